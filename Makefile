@@ -1,0 +1,51 @@
+# uav-mission-planner: the two set-up commands are `make run` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+HOST   ?= 127.0.0.1
+PORT   ?= 8000
+
+.PHONY: run test lint typecheck bench openapi docs fuzz load clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip >/dev/null
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e '.[test]'
+	touch $(VENV)/.installed $@
+
+run: $(VENV)/.installed
+	$(BIN)/python -m service --host $(HOST) --port $(PORT)
+
+lint: $(VENV)/.installed-test
+	$(BIN)/ruff check planner_core service tests bench
+	$(BIN)/ruff format --check planner_core service tests bench
+
+typecheck: $(VENV)/.installed-test
+	$(BIN)/mypy planner_core service
+
+test: lint typecheck
+	$(BIN)/python -m pytest -q
+
+bench: $(VENV)/.installed-test
+	$(BIN)/python -m bench
+
+openapi: $(VENV)/.installed-test
+	$(BIN)/python -m service.openapi_export openapi/openapi.json
+
+docs: $(VENV)/.installed-test
+	$(BIN)/python -m service.docs_render docs
+
+fuzz: $(VENV)/.installed-test
+	FUZZ_EXAMPLES=2000 $(BIN)/python -m pytest -q tests/test_fuzz_contract.py
+
+load: $(VENV)/.installed-test
+	$(BIN)/python -m bench.load
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -1,0 +1,179 @@
+"""The planner's exception hierarchy (one module, as networkx keeps ``networkx.exception``).
+
+Every error the core raises on purpose derives from :class:`PlannerError`. The service maps
+each class to one RFC 9457 problem type in a single place; the CLI maps them to exit codes.
+
+- :class:`MissionValidationError` -- the mission is malformed or contradicts itself
+  (HTTP 422, CLI exit 2). Carries a list of :class:`FieldError` with JSON pointers.
+- :class:`InfeasibleMissionError` -- the mission is valid but no route satisfies the hard
+  constraints (HTTP 422 with its own problem type, CLI exit 3). Names the blocking constraint.
+- :class:`ComputeBudgetExceededError` -- the problem is too large for the configured limits
+  (nodes, time, memory); says which limit and how to shrink the problem.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "ComputeBudgetExceededError",
+    "Deadline",
+    "FieldError",
+    "InfeasibleMissionError",
+    "MissionValidationError",
+    "PlannerError",
+    "pointer_to_path",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class FieldError:
+    """One problem with one place of the request.
+
+    Parameters
+    ----------
+    pointer : str
+        RFC 6901 JSON pointer into the request document, e.g.
+        ``/mission/features/3/properties/radius_m``. ``""`` is the whole document.
+    detail : str
+        Human-readable sentence naming the field, e.g.
+        ``mission.features[3].properties.radius_m must be > 0``.
+    """
+
+    pointer: str
+    detail: str
+
+
+def pointer_to_path(pointer: str) -> str:
+    """Render a JSON pointer as a dotted path (``/a/3/b`` -> ``a[3].b``).
+
+    Complexity O(len(pointer)).
+    """
+    if not pointer:
+        return "request"
+    out = ""
+    for raw in pointer.lstrip("/").split("/"):
+        part = raw.replace("~1", "/").replace("~0", "~")
+        out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
+    return out
+
+
+class PlannerError(Exception):
+    """Base class of every error the planner raises on purpose."""
+
+    #: Short machine-readable code; the service derives its problem ``type`` from it.
+    code: str = "planner-error"
+
+    def __init__(self, detail: str) -> None:
+        super().__init__(detail)
+        self.detail = detail
+
+
+class MissionValidationError(PlannerError):
+    """The request is malformed or self-contradictory.
+
+    Parameters
+    ----------
+    errors : iterable of FieldError
+        At least one entry; each names the offending field by JSON pointer.
+    """
+
+    code = "invalid-request"
+
+    def __init__(self, errors: Iterable[FieldError]) -> None:
+        self.errors: list[FieldError] = list(errors)
+        if not self.errors:
+            self.errors = [FieldError("", "request is invalid")]
+        first = self.errors[0].detail
+        more = len(self.errors) - 1
+        super().__init__(first if not more else f"{first} (and {more} more)")
+
+    @classmethod
+    def single(cls, pointer: str, detail: str) -> MissionValidationError:
+        """One error at ``pointer``."""
+        return cls([FieldError(pointer, detail)])
+
+
+class InfeasibleMissionError(PlannerError):
+    """No route satisfies the hard constraints.
+
+    Parameters
+    ----------
+    constraint : str
+        The blocking constraint: ``"range"``, ``"approach_tolerance"``, ``"turn_limit"``,
+        ``"zones"`` (no-go zones seal off the end) or ``"max_length"``.
+    detail : str
+        A sentence with numbers, e.g. ``straight-line distance 312 km exceeds max_range_m 300 km``.
+    diagnostics : mapping, optional
+        Machine-readable figures backing the sentence (JSON-serialisable).
+    """
+
+    code = "no-feasible-route"
+
+    def __init__(
+        self, constraint: str, detail: str, *, diagnostics: Mapping[str, Any] | None = None
+    ) -> None:
+        super().__init__(detail)
+        self.constraint = constraint
+        self.diagnostics: dict[str, Any] = dict(diagnostics or {})
+
+
+class ComputeBudgetExceededError(PlannerError):
+    """The plan would exceed a compute limit.
+
+    Parameters
+    ----------
+    limit : str
+        Which limit: ``"max_nodes"``, ``"time_budget_s"``, ``"memory"``.
+    detail : str
+        What was exceeded and how to shrink the problem.
+    """
+
+    code = "compute-budget-exceeded"
+
+    def __init__(self, limit: str, detail: str) -> None:
+        super().__init__(detail)
+        self.limit = limit
+
+
+@dataclass(slots=True)
+class Deadline:
+    """Cooperative deadline checked between phases and inside long loops.
+
+    Parameters
+    ----------
+    at : float or None
+        ``time.monotonic()`` value after which :meth:`check` raises; ``None`` never expires.
+    budget_s : float or None
+        The budget it was created from, for the error message.
+    """
+
+    at: float | None = None
+    budget_s: float | None = None
+    phase: str = field(default="")
+
+    @classmethod
+    def after(cls, budget_s: float | None) -> Deadline:
+        """A deadline ``budget_s`` seconds from now (``None``: never)."""
+        import time
+
+        if budget_s is None:
+            return cls()
+        return cls(time.monotonic() + budget_s, budget_s)
+
+    def check(self, phase: str = "") -> None:
+        """Raise :class:`ComputeBudgetExceededError` when the deadline has passed. O(1)."""
+        if self.at is None:
+            return
+        import time
+
+        if time.monotonic() > self.at:
+            raise ComputeBudgetExceededError(
+                "time_budget_s",
+                f"plan exceeded its time budget of {self.budget_s:g} s"
+                + (f" during {phase}" if phase else "")
+                + "; reduce options.points_per_ring, raise options.ring_spacing_m, "
+                "lower options.routes or simplify the no-go zones",
+            )

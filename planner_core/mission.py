@@ -1,0 +1,215 @@
+"""The mission model: typed, validated inputs of one plan.
+
+These frozen dataclasses are what the core plans from. The service and the CLI build them
+from the JSON request document (``service.validation``); library users may build them
+directly. Coordinates are ``(lon, lat)`` degrees on WGS84; lengths in metres, speeds in
+metres per second, angles in degrees.
+
+Every object that came from a request feature keeps the JSON ``pointer`` of that feature
+(e.g. ``/mission/features/3``) so that errors and warnings can name it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "AreaOfInterest",
+    "LonLat",
+    "ManualWaypoint",
+    "Mission",
+    "NoGoZone",
+    "Options",
+    "Vehicle",
+    "Weights",
+]
+
+#: A position, ``(lon_deg, lat_deg)`` on WGS84.
+LonLat = tuple[float, float]
+
+Algorithm = Literal["exact", "paper"]
+
+
+@dataclass(frozen=True, slots=True)
+class Vehicle:
+    """Vehicle limits (paper sections III and VI).
+
+    Parameters
+    ----------
+    turn_radius_m : float
+        Minimum turn radius R (m); also the default ring spacing and take-off clearance.
+    max_turn_deg : float
+        Maximum heading change alpha at an intermediate waypoint (deg, 0 < alpha <= 180).
+    cruise_speed_mps : float
+        Average speed S (m/s).
+    max_range_m : float
+        Maximum route length L_max (m).
+    nav_drift_mps : float
+        INU error growth (m of position error per s of flight); 0 disables expansion.
+    safety_factor : float
+        f in 1.25..2.5, multiplies the straight-line distance to a zone.
+    takeoff_clearance_m : float or None
+        No nodes closer than this to the start; ``None`` means ``turn_radius_m``.
+    """
+
+    turn_radius_m: float
+    max_turn_deg: float
+    cruise_speed_mps: float
+    max_range_m: float
+    nav_drift_mps: float = 0.0
+    safety_factor: float = 1.5
+    takeoff_clearance_m: float | None = None
+
+    @property
+    def takeoff_clearance(self) -> float:
+        """Effective take-off clearance (m)."""
+        return self.turn_radius_m if self.takeoff_clearance_m is None else self.takeoff_clearance_m
+
+
+@dataclass(frozen=True, slots=True)
+class Weights:
+    """Objective weights of eq. 4: W_L, W_D, W_N, W_H (each >= 0, not all zero)."""
+
+    length: float = 1.0
+    aoi: float = 0.0
+    waypoints: float = 0.0
+    heading: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Options:
+    """Planning options.
+
+    Parameters
+    ----------
+    routes : int
+        k, the number of ranked routes wanted.
+    ring_spacing_m : float or None
+        Spacing of the regular rings around the end; ``None`` means the turn radius.
+    points_per_ring : int
+        Regular nodes per semicircle, half on each side of the line start-end (even).
+    include : frozenset of str
+        Extra response members; ``"graph"`` adds the search graph.
+    algorithm : {"exact", "paper"}
+        ``"exact"``: exact turn-constrained k-best search; ``"paper"``: the paper's algorithm.
+    waypoint_constant : float
+        c of the waypoint term C3 = c / N_max.
+    max_waypoints : int
+        N_max, normalisation of the waypoint term.
+    max_share : float
+        0 < s <= 1: a returned route shares at most this fraction of its length with any
+        better-ranked returned route.
+    max_nodes : int
+        Guard against absurd grids; more nodes is a :class:`ComputeBudgetExceededError`.
+    densify_m : float or None
+        Output only: maximum distance between the flown geodesic and the drawn lon/lat line.
+    altitude_m : float
+        Output only: relative altitude of exported waypoints.
+    route_rank : int
+        Output only: which route single-route formats export.
+    """
+
+    routes: int = 3
+    ring_spacing_m: float | None = None
+    points_per_ring: int = 6
+    include: frozenset[str] = frozenset()
+    algorithm: Algorithm = "exact"
+    waypoint_constant: float = 1.0
+    max_waypoints: int = 20
+    max_share: float = 1.0
+    max_nodes: int = 5000
+    densify_m: float | None = None
+    altitude_m: float = 100.0
+    route_rank: int = 1
+
+
+@dataclass(frozen=True, eq=False)
+class NoGoZone:
+    """A no-go zone: polygons with geodesic edges, or a geodesic circle.
+
+    Exactly one of ``polygons`` (non-empty) and ``circle`` is set.
+
+    Parameters
+    ----------
+    id : str
+        Name used in results and errors (the feature id, else ``"nogo-<index>"``).
+    pointer : str
+        JSON pointer of the feature in the request.
+    polygons : tuple of tuple of ndarray
+        Each polygon is ``(shell, hole, hole, ...)``; every ring an ``(n, 2)`` array of
+        ``(lon, lat)`` degrees, closed (first == last), either winding.
+    circle : tuple of (lon, lat, radius_m) or None
+        Centre and geodesic radius.
+    """
+
+    id: str
+    pointer: str
+    polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
+    circle: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class AreaOfInterest:
+    """An area of interest: a circle whose centre becomes a graph node.
+
+    ``value`` is the paper's D in [0, 1].
+    """
+
+    id: str
+    pointer: str
+    lon: float
+    lat: float
+    radius_m: float
+    value: float = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class ManualWaypoint:
+    """A manual node inserted by the user."""
+
+    id: str
+    pointer: str
+    lon: float
+    lat: float
+
+
+@dataclass(frozen=True, eq=False)
+class Mission:
+    """One complete, validated planning problem.
+
+    Parameters
+    ----------
+    start, end : LonLat
+        Take-off point I and landing point F, ``(lon, lat)`` degrees.
+    vehicle : Vehicle
+    weights : Weights
+    options : Options
+    approach_azimuth_deg : float or None
+        psi_des, desired direction of travel on arrival at F (deg clockwise from true north).
+    approach_tolerance_deg : float
+        delta-psi_max; edges into F deviating more are infeasible when an azimuth is given.
+    nogo_zones, aois, waypoints : tuple
+        The features of each role, in request order.
+    start_pointer, end_pointer : str
+        JSON pointers of the start and end features.
+    warnings : tuple of (code, pointer, detail)
+        Warnings raised while reading the request (carried into the response).
+    """
+
+    start: LonLat
+    end: LonLat
+    vehicle: Vehicle
+    weights: Weights = field(default_factory=Weights)
+    options: Options = field(default_factory=Options)
+    approach_azimuth_deg: float | None = None
+    approach_tolerance_deg: float = 90.0
+    nogo_zones: tuple[NoGoZone, ...] = ()
+    aois: tuple[AreaOfInterest, ...] = ()
+    waypoints: tuple[ManualWaypoint, ...] = ()
+    start_pointer: str = ""
+    end_pointer: str = ""
+    warnings: tuple[tuple[str, str, str], ...] = ()

@@ -1,0 +1,1 @@
+"""uav-mission-planner HTTP service, schemas, worker pool and CLI."""
