@@ -1,0 +1,502 @@
+"""The request document as pydantic v2 models: the OpenAPI contract of ``POST /plans``.
+
+The models are strict: numbers must be JSON numbers (no strings, no booleans), finite, and in
+the documented ranges; unknown members are rejected everywhere (``extra="forbid"``), including
+unknown feature properties and the obsolete GeoJSON ``crs`` member (RFC 7946 coordinates are
+always WGS84 ``[lon, lat]``). The features of ``mission`` form a union discriminated by
+``properties.role`` (and, for ``nogo``, by the geometry type), so an error names the member of
+the right feature.
+
+Checks that need more than one field or real geometry (exactly one start and end, polygon
+validity, antimeridian handling, limits) live in :mod:`service.validation`, which also turns
+pydantic errors into JSON pointers into the original document.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Strict,
+    Tag,
+    WithJsonSchema,
+    model_validator,
+)
+
+__all__ = [
+    "MAX_RADIUS_M",
+    "ROLES",
+    "AoiFeature",
+    "AoiProperties",
+    "EndFeature",
+    "EndProperties",
+    "Feature",
+    "FeatureCollection",
+    "MultiPolygonGeometry",
+    "NogoCircleFeature",
+    "NogoCircleProperties",
+    "NogoPolygonFeature",
+    "NogoPolygonProperties",
+    "OptionsModel",
+    "PlanRequest",
+    "PointGeometry",
+    "PolygonGeometry",
+    "StartFeature",
+    "StartProperties",
+    "VehicleModel",
+    "WaypointFeature",
+    "WaypointProperties",
+    "WeightsModel",
+    "paper_example",
+]
+
+#: Largest radius accepted for circles (m): about half the Earth's circumference.
+MAX_RADIUS_M = 20_000_000.0
+
+#: The feature roles, in the order the documentation lists them.
+ROLES = ("start", "end", "nogo", "aoi", "waypoint")
+
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+#: A finite JSON number (integers accepted, booleans and strings rejected).
+Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+#: A JSON integer (booleans and 3.0 rejected).
+Integer = Annotated[int, Strict()]
+#: A feature id: a non-empty string or an integer (RFC 7946 allows both).
+FeatureId = Annotated[
+    Annotated[str, Strict(), Field(min_length=1)] | Annotated[int, Strict()],
+    Field(
+        description="Name of the feature in results and errors (string or integer).",
+        examples=["zone-A"],
+    ),
+]
+
+
+def _check_position(value: list[float]) -> list[float]:
+    lon, lat = value[0], value[1]
+    if not -180.0 <= lon <= 180.0:
+        raise ValueError(f"longitude {lon:g} is outside [-180, 180]")
+    if not -90.0 <= lat <= 90.0:
+        raise ValueError(f"latitude {lat:g} is outside [-90, 90]")
+    return value
+
+
+_POSITION_SCHEMA: dict[str, Any] = {
+    "type": "array",
+    "description": "GeoJSON position [lon, lat] or [lon, lat, altitude] in WGS84 degrees "
+    "(a third coordinate is ignored with a warning: planning is 2-D).",
+    "minItems": 2,
+    "maxItems": 3,
+    "prefixItems": [
+        {"type": "number", "minimum": -180, "maximum": 180, "description": "longitude (deg)"},
+        {"type": "number", "minimum": -90, "maximum": 90, "description": "latitude (deg)"},
+        {"type": "number", "description": "altitude (m), ignored"},
+    ],
+    "items": {"type": "number"},
+    "examples": [[8.5, 47.4]],
+}
+
+#: A GeoJSON position ``[lon, lat]`` or ``[lon, lat, alt]`` of finite numbers.
+Position = Annotated[
+    list[Number],
+    Field(min_length=2, max_length=3),
+    AfterValidator(_check_position),
+    WithJsonSchema(_POSITION_SCHEMA),
+]
+
+
+def _check_closed(ring: list[list[float]]) -> list[list[float]]:
+    first, last = ring[0], ring[-1]
+    if first[:2] != last[:2]:
+        raise ValueError(
+            f"linear ring is not closed: first position {first[:2]} differs from last {last[:2]}"
+        )
+    return ring
+
+
+#: A closed linear ring of at least 4 positions (first == last); either winding.
+LinearRing = Annotated[
+    list[Position],
+    Field(
+        min_length=4,
+        description="Closed linear ring (first position == last), at least 4 positions; "
+        "either winding is accepted.",
+    ),
+    AfterValidator(_check_closed),
+]
+
+_BBox = Annotated[
+    list[Number],
+    Field(min_length=4, max_length=6, description="RFC 7946 bounding box (informational)."),
+]
+
+
+class PointGeometry(BaseModel):
+    """GeoJSON Point."""
+
+    model_config = _STRICT
+    type: Literal["Point"]
+    coordinates: Position
+    bbox: _BBox | None = None
+
+
+class PolygonGeometry(BaseModel):
+    """GeoJSON Polygon: a shell and optional holes, edges flown as geodesics."""
+
+    model_config = _STRICT
+    type: Literal["Polygon"]
+    coordinates: list[LinearRing] = Field(
+        min_length=1, description="Shell first, then holes (RFC 7946 section 3.1.6)."
+    )
+    bbox: _BBox | None = None
+
+
+class MultiPolygonGeometry(BaseModel):
+    """GeoJSON MultiPolygon: several polygons (each shell + holes) forming one zone."""
+
+    model_config = _STRICT
+    type: Literal["MultiPolygon"]
+    coordinates: list[Annotated[list[LinearRing], Field(min_length=1)]] = Field(min_length=1)
+    bbox: _BBox | None = None
+
+
+def _geometry_type(value: Any) -> str | None:
+    if isinstance(value, dict):
+        kind = value.get("type")
+        return kind if isinstance(kind, str) else None
+    if isinstance(value, BaseModel):
+        return getattr(value, "type", None)
+    return None
+
+
+_AreaGeometry = Annotated[
+    Annotated[PolygonGeometry, Tag("Polygon")]
+    | Annotated[MultiPolygonGeometry, Tag("MultiPolygon")],
+    Discriminator(
+        _geometry_type,
+        custom_error_type="geometry_type",
+        custom_error_message="geometry.type must be Polygon or MultiPolygon",
+    ),
+]
+
+_Radius = Annotated[
+    float,
+    Strict(),
+    Field(
+        gt=0,
+        le=MAX_RADIUS_M,
+        allow_inf_nan=False,
+        description="Geodesic radius (m), > 0 and at most 20,000 km.",
+        examples=[15000],
+    ),
+]
+
+
+class StartProperties(BaseModel):
+    """Properties of the take-off point I."""
+
+    model_config = _STRICT
+    role: Literal["start"]
+    id: FeatureId | None = None
+
+
+class EndProperties(BaseModel):
+    """Properties of the landing point F."""
+
+    model_config = _STRICT
+    role: Literal["end"]
+    id: FeatureId | None = None
+    approach_azimuth_deg: Number | None = Field(
+        default=None,
+        ge=0,
+        lt=360,
+        description="psi_des: desired direction of travel on arrival at the end (deg clockwise "
+        "from true north, [0, 360)); none means any direction.",
+        examples=[90],
+    )
+    approach_tolerance_deg: Number = Field(
+        default=90.0,
+        gt=0,
+        le=180,
+        description="delta-psi_max: largest accepted deviation from approach_azimuth_deg (deg, "
+        "(0, 180]); only used with approach_azimuth_deg.",
+    )
+
+
+class NogoPolygonProperties(BaseModel):
+    """Properties of a polygonal no-go zone."""
+
+    model_config = _STRICT
+    role: Literal["nogo"]
+    id: FeatureId | None = None
+
+
+class NogoCircleProperties(BaseModel):
+    """Properties of a circular no-go zone (a Point with a radius)."""
+
+    model_config = _STRICT
+    role: Literal["nogo"]
+    id: FeatureId | None = None
+    radius_m: _Radius
+
+
+class AoiProperties(BaseModel):
+    """Properties of an area of interest: a circle whose centre becomes a graph node."""
+
+    model_config = _STRICT
+    role: Literal["aoi"]
+    id: FeatureId | None = None
+    radius_m: _Radius
+    value: Number = Field(
+        default=1.0, ge=0, le=1, description="D, the value of visiting the area (0..1)."
+    )
+
+
+class WaypointProperties(BaseModel):
+    """Properties of a manual waypoint (a node the user adds to the graph)."""
+
+    model_config = _STRICT
+    role: Literal["waypoint"]
+    id: FeatureId | None = None
+
+
+class _FeatureBase(BaseModel):
+    model_config = _STRICT
+    type: Literal["Feature"]
+    id: FeatureId | None = None
+    bbox: _BBox | None = None
+
+
+class StartFeature(_FeatureBase):
+    """The take-off point I (exactly one)."""
+
+    geometry: PointGeometry
+    properties: StartProperties
+
+
+class EndFeature(_FeatureBase):
+    """The landing point F (exactly one)."""
+
+    geometry: PointGeometry
+    properties: EndProperties
+
+
+class NogoPolygonFeature(_FeatureBase):
+    """A no-go zone given as Polygon or MultiPolygon (convex or concave, holes allowed)."""
+
+    geometry: _AreaGeometry
+    properties: NogoPolygonProperties
+
+
+class NogoCircleFeature(_FeatureBase):
+    """A circular no-go zone: a Point centre with ``properties.radius_m``."""
+
+    geometry: PointGeometry
+    properties: NogoCircleProperties
+
+
+class AoiFeature(_FeatureBase):
+    """An area of interest: a Point centre with ``radius_m`` and ``value``."""
+
+    geometry: PointGeometry
+    properties: AoiProperties
+
+
+class WaypointFeature(_FeatureBase):
+    """A manual waypoint."""
+
+    geometry: PointGeometry
+    properties: WaypointProperties
+
+
+def feature_tag(value: Any) -> str | None:
+    """The union tag of a raw feature: its role, ``nogo-circle`` or ``nogo-polygon``."""
+    if isinstance(value, BaseModel):
+        props: Any = getattr(value, "properties", None)
+        role = getattr(props, "role", None)
+        if role == "nogo":
+            return "nogo-circle" if isinstance(value, NogoCircleFeature) else "nogo-polygon"
+        return role if isinstance(role, str) else None
+    if not isinstance(value, dict):
+        return None
+    props = value.get("properties")
+    role = props.get("role") if isinstance(props, dict) else None
+    if not isinstance(role, str) or role not in ROLES:
+        return None
+    if role == "nogo":
+        return "nogo-circle" if _geometry_type(value.get("geometry")) == "Point" else "nogo-polygon"
+    return role
+
+
+#: One feature of the mission, discriminated by ``properties.role``.
+Feature = Annotated[
+    Annotated[StartFeature, Tag("start")]
+    | Annotated[EndFeature, Tag("end")]
+    | Annotated[NogoPolygonFeature, Tag("nogo-polygon")]
+    | Annotated[NogoCircleFeature, Tag("nogo-circle")]
+    | Annotated[AoiFeature, Tag("aoi")]
+    | Annotated[WaypointFeature, Tag("waypoint")],
+    Discriminator(
+        feature_tag,
+        custom_error_type="feature_role",
+        custom_error_message="properties.role must be one of start, end, nogo, aoi, waypoint",
+    ),
+]
+
+
+class FeatureCollection(BaseModel):
+    """The mission: a GeoJSON FeatureCollection (RFC 7946; no ``crs`` member)."""
+
+    model_config = _STRICT
+    type: Literal["FeatureCollection"]
+    features: list[Feature] = Field(
+        description="Exactly one start and one end; any number of nogo, aoi and waypoint "
+        "features (up to the server's feature limit)."
+    )
+    bbox: _BBox | None = None
+
+
+class VehicleModel(BaseModel):
+    """Vehicle limits (paper sections III and VI)."""
+
+    model_config = _STRICT
+    turn_radius_m: Number = Field(
+        gt=0, description="R: minimum turn radius (m); default ring spacing and clearance."
+    )
+    max_turn_deg: Number = Field(
+        gt=0, le=180, description="alpha: largest heading change at a waypoint (deg, (0, 180])."
+    )
+    cruise_speed_mps: Number = Field(gt=0, description="S: average speed (m/s).")
+    max_range_m: Number = Field(gt=0, description="L_max: maximum route length (m).")
+    nav_drift_mps: Number = Field(
+        default=0.0,
+        ge=0,
+        description="INU position error growth (m per s of flight); 0 disables zone expansion.",
+    )
+    safety_factor: Number = Field(
+        default=1.5,
+        ge=1.25,
+        le=2.5,
+        description="f: multiplies the straight-line distance to a zone (1.25..2.5).",
+    )
+    takeoff_clearance_m: Number | None = Field(
+        default=None,
+        ge=0,
+        description="No nodes closer than this to the start (m); default turn_radius_m.",
+    )
+
+
+class WeightsModel(BaseModel):
+    """Objective weights of eq. 4 (each >= 0, not all zero)."""
+
+    model_config = _STRICT
+    length: Number = Field(default=1.0, ge=0, description="W_L: weight of the length term.")
+    aoi: Number = Field(default=0.0, ge=0, description="W_D: weight of the AOI value term.")
+    waypoints: Number = Field(
+        default=0.0, ge=0, description="W_N: weight of the waypoint-count term."
+    )
+    heading: Number = Field(
+        default=0.0, ge=0, description="W_H: weight of the approach-heading term."
+    )
+
+    @model_validator(mode="after")
+    def _not_all_zero(self) -> WeightsModel:
+        if not (self.length or self.aoi or self.waypoints or self.heading):
+            raise ValueError("at least one weight must be > 0")
+        return self
+
+
+class OptionsModel(BaseModel):
+    """Planning options (``format`` is a query parameter / CLI flag, not an option)."""
+
+    model_config = _STRICT
+    routes: Integer = Field(
+        default=3, ge=1, description="k: ranked routes wanted (1..server limit, default 20)."
+    )
+    ring_spacing_m: Number | None = Field(
+        default=None, gt=0, description="Spacing of the regular rings (m); default turn_radius_m."
+    )
+    points_per_ring: Integer = Field(
+        default=6, ge=2, multiple_of=2, description="Regular nodes per ring (even, >= 2)."
+    )
+    include: list[Literal["graph"]] = Field(
+        default_factory=list, description='Extra response members: "graph" adds the graph.'
+    )
+    algorithm: Literal["exact", "paper"] = Field(
+        default="exact",
+        description='"exact": exact turn-constrained k-best search; "paper": the paper\'s '
+        "forward/reverse algorithm.",
+    )
+    waypoint_constant: Number = Field(
+        default=1.0, gt=0, description="c of the waypoint term C3 = c / N_max."
+    )
+    max_waypoints: Integer = Field(
+        default=20, ge=1, description="N_max, normalisation of the waypoint term."
+    )
+    max_share: Number = Field(
+        default=1.0,
+        gt=0,
+        le=1,
+        description="Largest fraction of its length a route may share with a better one.",
+    )
+    max_nodes: Integer = Field(
+        default=5000, ge=2, description="Largest graph accepted (capped by the server limit)."
+    )
+    densify_m: Number | None = Field(
+        default=None,
+        gt=0,
+        description="Output only: largest distance between the flown geodesic and the drawn "
+        "line (m); none draws waypoints only.",
+    )
+    altitude_m: Number = Field(
+        default=100.0, gt=0, description="Output only: relative altitude of exported waypoints."
+    )
+    route_rank: Integer = Field(
+        default=1, ge=1, description="Output only: the route single-route formats export."
+    )
+
+
+class PlanRequest(BaseModel):
+    """A plan request: the mission features, the vehicle, the objective weights, options."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        json_schema_extra={"examples": []},  # filled lazily by paper_example()
+    )
+    mission: FeatureCollection
+    vehicle: VehicleModel
+    weights: WeightsModel = Field(default_factory=WeightsModel)
+    options: OptionsModel = Field(default_factory=OptionsModel)
+
+
+_EXAMPLE_NAME = "paper_scenario.json"
+
+
+@lru_cache(maxsize=1)
+def _load_example_text() -> str:
+    data = resources.files("service").joinpath("data", _EXAMPLE_NAME)
+    if data.is_file():
+        return data.read_text(encoding="utf-8")
+    repo_copy = Path(__file__).resolve().parents[2] / "examples" / _EXAMPLE_NAME
+    return repo_copy.read_text(encoding="utf-8")
+
+
+def paper_example() -> dict[str, Any]:
+    """The paper-scale example request (a fresh copy each call).
+
+    Read lazily from the package data ``service/data/paper_scenario.json`` (a copy of
+    ``examples/paper_scenario.json``), falling back to the repository's ``examples/``.
+    """
+    result: dict[str, Any] = json.loads(_load_example_text())
+    return result
