@@ -41,6 +41,7 @@ from planner_core.mission import (
 from .schemas import request as rq
 
 __all__ = [
+    "DEFAULT_LIMITS",
     "RequestBodyError",
     "RequestLimits",
     "load_json_strict",
@@ -85,6 +86,10 @@ class RequestLimits:
     max_vertices: int = 100_000
     max_routes: int = 20
     max_nodes: int = 5000
+
+
+#: The default limits (what the CLI uses).
+DEFAULT_LIMITS = RequestLimits()
 
 
 # --------------------------------------------------------------------------- strict JSON
@@ -478,8 +483,11 @@ def _unwrap_ring(ring: NDArray[np.float64], ref_lon: float) -> NDArray[np.float6
     lon = ring[:, 0]
     steps = (np.diff(lon) + 180.0) % 360.0 - 180.0
     first = ref_lon + _wrap(float(lon[0]) - ref_lon)
+    continuous = first + np.concatenate(([0.0], np.cumsum(steps)))
+    # Shift each original longitude by a whole number of turns, so values stay exact
+    # (a closed ring stays exactly closed unless it really winds around a pole).
     out = ring.copy()
-    out[:, 0] = first + np.concatenate(([0.0], np.cumsum(steps)))
+    out[:, 0] = lon + 360.0 * np.round((continuous - lon) / 360.0)
     return out
 
 
@@ -510,7 +518,7 @@ def _check_polygon(rings: list[NDArray[np.float64]], base: list[str | int]) -> l
     ref = float(rings[0][0, 0])
     unwrapped = [_unwrap_ring(ring, ref) for ring in rings]
     for r, ring in enumerate(unwrapped):
-        if abs(ring[-1, 0] - ring[0, 0]) > 1e-9:
+        if ring[-1, 0] != ring[0, 0]:
             pole = "north" if float(np.mean(ring[:, 1])) > 0 else "south"
             ptr = _pointer([*base, r])
             errors.append(
@@ -581,7 +589,7 @@ def _feature_id(feature: Any, base: list[str | int]) -> tuple[str | None, str, F
     return None, _pointer(base), None
 
 
-def parse_request(doc: object, *, limits: RequestLimits = RequestLimits()) -> Mission:
+def parse_request(doc: object, *, limits: RequestLimits = DEFAULT_LIMITS) -> Mission:
     """Validate a request document and build the :class:`~planner_core.Mission`.
 
     Parameters

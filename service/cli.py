@@ -1,0 +1,197 @@
+"""``uav-planner``: plan or validate a request document from the command line.
+
+Subcommands::
+
+    uav-planner plan REQUEST.json [-o OUT] [--format geojson] [--time-budget-s S]
+    uav-planner validate REQUEST.json
+    uav-planner example
+
+``REQUEST`` may be ``-`` for standard input. The request goes through exactly the same code
+path as the HTTP API (:func:`service.planning.plan_document`).
+
+Exit codes: 0 success; 2 invalid request (unreadable file, not strict JSON, or a
+:class:`~planner_core.MissionValidationError`; every error on stderr as ``pointer: detail``);
+3 no feasible route (:class:`~planner_core.InfeasibleMissionError`); 4 compute budget
+exceeded (:class:`~planner_core.ComputeBudgetExceededError`); 1 any other planner error or
+an unwritable output file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from planner_core.errors import (
+    ComputeBudgetExceededError,
+    FieldError,
+    InfeasibleMissionError,
+    MissionValidationError,
+    PlannerError,
+)
+
+from .schemas.request import paper_example
+from .validation import RequestBodyError, load_json_strict, parse_request
+
+__all__ = ["EXIT_BUDGET", "EXIT_INFEASIBLE", "EXIT_INVALID", "EXIT_OK", "main"]
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_INVALID = 2
+EXIT_INFEASIBLE = 3
+EXIT_BUDGET = 4
+
+#: Output formats of ``plan``; more (e.g. KML, QGC plan) may be added later.
+FORMATS = ("geojson",)
+
+
+class _InputError(Exception):
+    """The request could not be read or decoded (exit 2)."""
+
+
+def _read_request(source: str) -> object:
+    try:
+        if source == "-":
+            stream: Any = sys.stdin
+            data: bytes | str = stream.buffer.read() if hasattr(stream, "buffer") else stream.read()
+        else:
+            data = Path(source).read_bytes()
+    except OSError as exc:
+        raise _InputError(f"cannot read {source}: {exc.strerror or exc}") from None
+    try:
+        return load_json_strict(data)
+    except RequestBodyError as exc:
+        raise _InputError(f"{'stdin' if source == '-' else source}: {exc}") from None
+
+
+def _print_errors(errors: Sequence[FieldError], stream: IO[str]) -> None:
+    for err in errors:
+        print(f"{err.pointer or '(request)'}: {err.detail}", file=stream)
+
+
+def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
+    for item in warnings:
+        if isinstance(item, dict):
+            code, pointer, detail = item.get("code"), item.get("pointer"), item.get("detail")
+        else:
+            code, pointer, detail = item
+        print(f"warning [{code}] {pointer or '(request)'}: {detail}", file=stream)
+
+
+def _write(text: str, out: str | None) -> None:
+    if out is None or out == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        Path(out).write_text(text, encoding="utf-8")
+
+
+def _load_or_report(source: str) -> object | int:
+    try:
+        return _read_request(source)
+    except _InputError as exc:
+        print(f"(request): {exc}", file=sys.stderr)
+        return EXIT_INVALID
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .planning import plan_document
+
+    doc = _load_or_report(args.request)
+    if isinstance(doc, int) and not isinstance(doc, bool):
+        return doc
+    try:
+        result = plan_document(doc, time_budget_s=args.time_budget_s)
+    except MissionValidationError as exc:
+        _print_errors(exc.errors, sys.stderr)
+        return EXIT_INVALID
+    except InfeasibleMissionError as exc:
+        print(f"no feasible route (constraint: {exc.constraint}): {exc.detail}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    except ComputeBudgetExceededError as exc:
+        print(f"compute budget exceeded (limit: {exc.limit}): {exc.detail}", file=sys.stderr)
+        return EXIT_BUDGET
+    except PlannerError as exc:
+        print(f"planner error: {exc.detail}", file=sys.stderr)
+        return EXIT_ERROR
+    plan_info = result.get("plan")
+    if isinstance(plan_info, dict):
+        _print_warnings(plan_info.get("warnings") or [], sys.stderr)
+    try:
+        _write(json.dumps(result, indent=2, allow_nan=False) + "\n", args.output)
+    except OSError as exc:
+        print(f"cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_ERROR
+    return EXIT_OK
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    doc = _load_or_report(args.request)
+    if isinstance(doc, int) and not isinstance(doc, bool):
+        return doc
+    try:
+        mission = parse_request(doc)
+    except MissionValidationError as exc:
+        _print_errors(exc.errors, sys.stderr)
+        return EXIT_INVALID
+    _print_warnings(mission.warnings, sys.stderr)
+    print(
+        f"valid: {len(mission.nogo_zones)} no-go zones, {len(mission.aois)} areas of interest, "
+        f"{len(mission.waypoints)} manual waypoints"
+    )
+    return EXIT_OK
+
+
+def _cmd_example(args: argparse.Namespace) -> int:
+    sys.stdout.write(json.dumps(paper_example(), indent=2) + "\n")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``uav-planner`` argument parser (subcommands ``plan``, ``validate``, ``example``)."""
+    parser = argparse.ArgumentParser(
+        prog="uav-planner",
+        description="Plan 2-D UAV missions: k ranked, turn-constrained routes around no-go zones.",
+        epilog="exit codes: 0 ok, 2 invalid request, 3 no feasible route, "
+        "4 compute budget exceeded, 1 other error",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p_plan = sub.add_parser("plan", help="plan a request and write the response document")
+    p_plan.add_argument("request", metavar="REQUEST", help="request JSON file, or - for stdin")
+    p_plan.add_argument(
+        "-o", "--output", metavar="OUT", help="write the response here (default stdout)"
+    )
+    p_plan.add_argument(
+        "--format", choices=FORMATS, default="geojson", help="output format (default geojson)"
+    )
+    p_plan.add_argument(
+        "--time-budget-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="give up with exit code 4 after S seconds (default: no limit)",
+    )
+    p_plan.set_defaults(func=_cmd_plan)
+
+    p_val = sub.add_parser("validate", help="validate a request only")
+    p_val.add_argument("request", metavar="REQUEST", help="request JSON file, or - for stdin")
+    p_val.set_defaults(func=_cmd_validate)
+
+    p_ex = sub.add_parser("example", help="print the paper-scale example request")
+    p_ex.set_defaults(func=_cmd_example)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``uav-planner`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    args = build_parser().parse_args(argv)
+    code: int = args.func(args)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
