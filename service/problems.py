@@ -1,0 +1,274 @@
+"""RFC 9457 problem details: the ONE place mapping errors to HTTP problems.
+
+Every error answer of the service is ``application/problem+json`` with ``type``, ``title``,
+``status``, ``detail``, ``instance`` (``urn:uuid:<request id>``) and ``errors`` (a list of
+``{pointer, detail}``; ``pointer`` is an RFC 6901 pointer into the request body, or
+``parameter`` names a query parameter). Problem types are stable URNs, one per class of
+error (:data:`PROBLEM_TYPES`); clients switch on ``type``, never on ``detail``.
+
+:func:`problem_for_exception` maps the core exceptions (:mod:`planner_core.errors`) and the
+pool's (:mod:`service.pool`) to problems; the CLI maps the same exceptions to exit codes.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from planner_core import (
+    ComputeBudgetExceededError,
+    InfeasibleMissionError,
+    MissionValidationError,
+    PlannerError,
+)
+
+from .pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
+
+__all__ = [
+    "PROBLEM_MEDIA_TYPE",
+    "PROBLEM_PREFIX",
+    "PROBLEM_TYPES",
+    "Problem",
+    "ProblemError",
+    "ProblemType",
+    "problem_for_exception",
+    "problem_type_uri",
+]
+
+log = logging.getLogger("service.problems")
+
+PROBLEM_MEDIA_TYPE = "application/problem+json"
+PROBLEM_PREFIX = "urn:uav-mission-planner:problem:"
+
+
+@dataclass(frozen=True, slots=True)
+class ProblemType:
+    """One class of problem: stable slug (the URN suffix), title, HTTP status, meaning."""
+
+    slug: str
+    title: str
+    status: int
+    meaning: str
+
+    @property
+    def uri(self) -> str:
+        """The ``type`` member, e.g. ``urn:uav-mission-planner:problem:invalid-request``."""
+        return PROBLEM_PREFIX + self.slug
+
+
+_TYPES = [
+    ProblemType(
+        "malformed-json",
+        "Request body is not acceptable JSON",
+        400,
+        "Invalid UTF-8, a JSON syntax error, a duplicate key, NaN/Infinity, or a top-level "
+        "value that is not an object.",
+    ),
+    ProblemType("not-found", "Not found", 404, "No such path."),
+    ProblemType("method-not-allowed", "Method not allowed", 405, "Wrong HTTP method."),
+    ProblemType(
+        "request-timeout",
+        "Request body not received in time",
+        408,
+        "The body did not arrive within request_read_timeout_s.",
+    ),
+    ProblemType(
+        "body-too-large",
+        "Request body too large",
+        413,
+        "The body (declared or streamed) exceeds max_body_bytes.",
+    ),
+    ProblemType(
+        "unsupported-media-type",
+        "Unsupported media type",
+        415,
+        "Content-Type must be application/json or application/geo+json.",
+    ),
+    ProblemType(
+        "invalid-request",
+        "Invalid mission request",
+        422,
+        "The document is malformed or self-contradictory; errors[] names every field.",
+    ),
+    ProblemType(
+        "no-feasible-route",
+        "No feasible route",
+        422,
+        "The mission is valid but no route satisfies a hard constraint; `constraint` names "
+        "it and `diagnostics` carries the figures.",
+    ),
+    ProblemType(
+        "compute-budget-exceeded",
+        "Compute budget exceeded",
+        422,
+        "The plan would exceed a server limit; `limit` names it (max_nodes, time_budget_s, "
+        "memory) and `detail` says how to shrink the problem.",
+    ),
+    ProblemType(
+        "client-closed-request",
+        "Client closed the request",
+        499,
+        "Internal: the client disconnected before the plan finished (never received).",
+    ),
+    ProblemType(
+        "internal-error",
+        "Internal error",
+        500,
+        "A bug in the service (logged with a traceback); please report the instance URN.",
+    ),
+    ProblemType(
+        "overloaded",
+        "Service overloaded",
+        503,
+        "All workers are busy and the queue is full; retry after Retry-After seconds.",
+    ),
+    ProblemType(
+        "worker-lost",
+        "Planner worker lost",
+        503,
+        "The worker process running the plan died (killed, out of memory); it has been "
+        "replaced; retry after Retry-After seconds.",
+    ),
+    ProblemType(
+        "unavailable",
+        "Service unavailable",
+        503,
+        "The planner pool is starting or shutting down.",
+    ),
+]
+
+#: Every problem type by slug.
+PROBLEM_TYPES: dict[str, ProblemType] = {t.slug: t for t in _TYPES}
+
+
+def problem_type_uri(slug: str) -> str:
+    """The stable URN of problem type ``slug``."""
+    return PROBLEM_TYPES[slug].uri
+
+
+@dataclass(slots=True)
+class Problem:
+    """One problem answer. ``extra`` members are added to the document (e.g. ``limit``)."""
+
+    slug: str
+    detail: str
+    errors: list[dict[str, str]] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+    headers: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def kind(self) -> ProblemType:
+        """The :class:`ProblemType` of this problem."""
+        return PROBLEM_TYPES[self.slug]
+
+    @property
+    def status(self) -> int:
+        """HTTP status code."""
+        return self.kind.status
+
+    @classmethod
+    def at(
+        cls,
+        slug: str,
+        detail: str,
+        *,
+        pointer: str = "",
+        parameter: str | None = None,
+        **extra: Any,
+    ) -> Problem:
+        """A problem with one ``errors`` entry at ``pointer`` (or query ``parameter``)."""
+        entry: dict[str, str] = {"pointer": pointer, "detail": detail}
+        if parameter is not None:
+            entry["parameter"] = parameter
+        return cls(slug, detail, [entry], dict(extra))
+
+    def document(self, *, instance: str | None = None) -> dict[str, Any]:
+        """The problem+json document."""
+        kind = self.kind
+        doc: dict[str, Any] = {
+            "type": kind.uri,
+            "title": kind.title,
+            "status": kind.status,
+            "detail": self.detail,
+        }
+        if instance:
+            doc["instance"] = instance
+        doc["errors"] = list(self.errors) or [{"pointer": "", "detail": self.detail}]
+        for key, value in self.extra.items():
+            doc.setdefault(key, value)
+        return doc
+
+    def body(self, *, instance: str | None = None) -> bytes:
+        """The document as UTF-8 JSON bytes (never fails: unserialisable extras are dropped)."""
+        doc = self.document(instance=instance)
+        try:
+            return json.dumps(doc, allow_nan=False, ensure_ascii=False).encode()
+        except (TypeError, ValueError):
+            for key in self.extra:
+                doc.pop(key, None)
+            return json.dumps(doc, ensure_ascii=False, default=str).encode()
+
+
+class ProblemError(Exception):
+    """Raise to answer the current request with ``problem`` (handled in :mod:`service.main`)."""
+
+    def __init__(self, problem: Problem) -> None:
+        super().__init__(problem.detail)
+        self.problem = problem
+
+
+def _field_errors(exc: MissionValidationError) -> list[dict[str, str]]:
+    return [{"pointer": e.pointer, "detail": e.detail} for e in exc.errors]
+
+
+def problem_for_exception(exc: BaseException, *, retry_after_s: int = 1) -> Problem:
+    """Map a core or pool exception to its problem; anything else is ``internal-error``.
+
+    ``retry_after_s`` fills the ``Retry-After`` header of the retryable 503 problems.
+    """
+    retry = {"Retry-After": str(retry_after_s)}
+    if isinstance(exc, MissionValidationError):
+        return Problem("invalid-request", exc.detail, _field_errors(exc))
+    if isinstance(exc, InfeasibleMissionError):
+        return Problem(
+            "no-feasible-route",
+            exc.detail,
+            [{"pointer": "", "detail": exc.detail}],
+            {"constraint": exc.constraint, "diagnostics": dict(exc.diagnostics)},
+        )
+    if isinstance(exc, ComputeBudgetExceededError):
+        pointer = "/options" if exc.limit == "max_nodes" else ""
+        return Problem(
+            "compute-budget-exceeded",
+            exc.detail,
+            [{"pointer": pointer, "detail": exc.detail}],
+            {"limit": exc.limit},
+        )
+    if isinstance(exc, PoolFullError):
+        return Problem("overloaded", str(exc), headers=retry)
+    if isinstance(exc, WorkerLostError):
+        return Problem(
+            "worker-lost",
+            f"{exc.detail}; the worker was replaced, retry the request",
+            headers=retry,
+        )
+    if isinstance(exc, PoolClosedError):
+        return Problem("unavailable", str(exc), headers=retry)
+    if isinstance(exc, TaskBugError):
+        log.error("planner bug in worker:\n%s", exc.traceback_text)
+        return Problem("internal-error", "the planner failed unexpectedly (a bug, logged)")
+    if isinstance(exc, PlannerError):
+        log.error("unmapped planner error %s: %s", type(exc).__name__, exc.detail)
+        return Problem("internal-error", "the planner failed unexpectedly (a bug, logged)")
+    log.error("unhandled error", exc_info=exc)
+    return Problem("internal-error", "the service failed unexpectedly (a bug, logged)")
+
+
+def problem_documents(slugs: Iterable[str] | None = None) -> Mapping[str, ProblemType]:
+    """The problem types (all, or the given slugs), for documentation and OpenAPI."""
+    if slugs is None:
+        return dict(PROBLEM_TYPES)
+    return {s: PROBLEM_TYPES[s] for s in slugs}

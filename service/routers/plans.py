@@ -1,0 +1,156 @@
+"""``POST /v1/plans``: plan a mission in a worker and return the response document."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from typing import Any
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import Response
+
+from ..dependencies import (
+    check_content_type,
+    get_metrics,
+    get_pool,
+    get_settings,
+    read_body_limited,
+    read_json_object,
+)
+from ..pool import PlanOutcome, WorkerPool
+from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
+from ..rendering import DEFAULT_FORMAT, RENDERINGS
+from ..schemas.problem import Problem as ProblemModel
+from ..schemas.response import PlanResponse
+
+__all__ = ["PLAN_RESPONSES", "router"]
+
+log = logging.getLogger("service.plans")
+
+
+class ClientDisconnectedError(Exception):
+    """The client went away before its plan finished (its worker was freed)."""
+
+
+router = APIRouter(tags=["plans"])
+
+
+def _describe(*slugs: str) -> str:
+    return "; ".join(f"`{PROBLEM_TYPES[s].uri}`: {PROBLEM_TYPES[s].meaning}" for s in slugs)
+
+
+#: Documented responses of ``POST /v1/plans`` (status -> OpenAPI response object).
+PLAN_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ProblemModel, "description": _describe("malformed-json")},
+    408: {"model": ProblemModel, "description": _describe("request-timeout")},
+    413: {"model": ProblemModel, "description": _describe("body-too-large")},
+    415: {"model": ProblemModel, "description": _describe("unsupported-media-type")},
+    422: {
+        "model": ProblemModel,
+        "description": _describe("invalid-request", "no-feasible-route", "compute-budget-exceeded"),
+    },
+    500: {"model": ProblemModel, "description": _describe("internal-error")},
+    503: {
+        "model": ProblemModel,
+        "description": _describe("overloaded", "worker-lost", "unavailable")
+        + ". Sent with a Retry-After header (s).",
+        "headers": {
+            "Retry-After": {"description": "Seconds to wait", "schema": {"type": "integer"}}
+        },
+    },
+}
+
+
+async def _wait_disconnect(request: Request) -> None:
+    """Return when the client goes away (after the body has been read)."""
+    while True:
+        message = await request.receive()
+        if message["type"] == "http.disconnect":
+            return
+
+
+async def _plan_or_disconnect(
+    pool: WorkerPool, request: Request, doc: Any, fmt: str
+) -> PlanOutcome:
+    """Run the plan; if the client disconnects first, cancel it (freeing the worker/slot)."""
+    plan_task = asyncio.ensure_future(pool.submit(doc, fmt=fmt))
+    watch = asyncio.ensure_future(_wait_disconnect(request))
+    try:
+        done, _ = await asyncio.wait({plan_task, watch}, return_when=asyncio.FIRST_COMPLETED)
+    except asyncio.CancelledError:
+        plan_task.cancel()
+        raise
+    finally:
+        watch.cancel()
+    if plan_task not in done:
+        plan_task.cancel()
+        log.info("client disconnected; plan cancelled")
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await plan_task
+        raise ClientDisconnectedError
+    return plan_task.result()
+
+
+@router.post(
+    "/v1/plans",
+    operation_id="createPlan",
+    summary="Plan a mission: ranked routes as a GeoJSON FeatureCollection",
+    response_model=PlanResponse,
+    response_class=Response,
+    responses={
+        200: {
+            "description": "The ranked routes (media type per `format`; GeoJSON by default).",
+            "content": {"application/geo+json": {}},
+        },
+        **PLAN_RESPONSES,
+    },
+)
+async def create_plan(
+    request: Request,
+    fmt: str = Query(
+        DEFAULT_FORMAT,
+        alias="format",
+        description="Rendering of the response: " + ", ".join(RENDERINGS) + ".",
+        json_schema_extra={"enum": list(RENDERINGS)},
+    ),
+) -> Response:
+    """Validate and plan the mission request in a worker process.
+
+    The body is the request document of docs/architecture.md (media type
+    application/json or application/geo+json, UTF-8). Errors are RFC 9457 problems.
+    """
+    settings = get_settings(request)
+    if fmt not in RENDERINGS:
+        raise ProblemError(
+            Problem.at(
+                "invalid-request",
+                f"query parameter format must be one of {', '.join(RENDERINGS)}, got {fmt!r}",
+                parameter="format",
+            )
+        )
+    check_content_type(request.headers.get("content-type"))
+    body = await read_body_limited(
+        request,
+        max_bytes=settings.max_body_bytes,
+        timeout_s=settings.request_read_timeout_s,
+    )
+    doc = read_json_object(body)
+    pool = get_pool(request)
+    try:
+        outcome = await _plan_or_disconnect(pool, request, doc, fmt)
+    except ClientDisconnectedError:
+        # Nobody reads this answer; it only gives the access log and metrics a status.
+        raise ProblemError(Problem("client-closed-request", "client disconnected")) from None
+    except Exception as exc:
+        raise ProblemError(
+            problem_for_exception(exc, retry_after_s=settings.retry_after_s)
+        ) from exc
+    get_metrics(request).observe_plan(outcome.timings_ms, outcome.queue_wait_s)
+    request.state.plan_figures = {
+        "worker_pid": outcome.worker_pid,
+        "queue_wait_ms": round(outcome.queue_wait_s * 1000, 3),
+        "plan_ms": round(outcome.run_s * 1000, 3),
+        "response_bytes": len(outcome.body),
+    }
+    return Response(content=outcome.body, media_type=outcome.media_type)

@@ -1,0 +1,60 @@
+"""The RFC 9457 problem document (``application/problem+json``), for the OpenAPI contract."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["Problem", "ProblemFieldError"]
+
+
+class ProblemFieldError(BaseModel):
+    """One offending place of the request."""
+
+    model_config = ConfigDict(extra="allow")
+
+    pointer: str = Field(
+        description="RFC 6901 JSON pointer into the request body ('' = the whole body).",
+        examples=["/vehicle/turn_radius_m"],
+    )
+    detail: str = Field(
+        description="Sentence naming the field and what is wrong with it.",
+        examples=["vehicle.turn_radius_m must be > 0, got -5"],
+    )
+    parameter: str | None = Field(
+        default=None, description="Name of the offending query parameter, when it is one."
+    )
+
+
+class Problem(BaseModel):
+    """RFC 9457 problem details. Switch on ``type`` (a stable URN), not on ``detail``."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: str = Field(
+        description="Stable problem type URN.",
+        examples=["urn:uav-mission-planner:problem:invalid-request"],
+    )
+    title: str = Field(description="Short summary of the problem type.")
+    status: int = Field(description="HTTP status code.", ge=400, le=599)
+    detail: str = Field(description="What went wrong in this occurrence.")
+    instance: str | None = Field(
+        default=None,
+        description="This occurrence: urn:uuid:<request id> (also the X-Request-ID header).",
+    )
+    errors: list[ProblemFieldError] = Field(
+        default_factory=list, description="Every offending field (at least one entry)."
+    )
+    constraint: str | None = Field(
+        default=None,
+        description="no-feasible-route only: range, approach_tolerance, turn_limit, zones or "
+        "max_length.",
+    )
+    diagnostics: dict[str, Any] | None = Field(
+        default=None, description="no-feasible-route only: figures backing the detail."
+    )
+    limit: str | None = Field(
+        default=None,
+        description="compute-budget-exceeded only: max_nodes, time_budget_s or memory.",
+    )

@@ -1,0 +1,120 @@
+"""The response document (``application/geo+json``), for the OpenAPI contract.
+
+Mirrors ``docs/architecture.md`` ("The response document"): a GeoJSON FeatureCollection of
+ranked route LineStrings with a ``plan`` member (and ``graph`` when
+``options.include`` contains ``"graph"``). Lengths in metres, times in seconds, angles in
+degrees, coordinates ``[lon, lat]`` on WGS84. Extra members are allowed (forward compatible).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "CostTerms",
+    "GraphMember",
+    "PlanMember",
+    "PlanResponse",
+    "PlanWarning",
+    "RouteFeature",
+    "RouteGeometry",
+    "RouteProperties",
+]
+
+_OPEN = ConfigDict(extra="allow")
+
+
+class CostTerms(BaseModel):
+    """The four weighted terms of eq. 4 (dimensionless); they sum to ``cost``."""
+
+    model_config = _OPEN
+    length: float
+    aoi: float
+    waypoints: float
+    heading: float
+
+
+class RouteProperties(BaseModel):
+    """Properties of one ranked route."""
+
+    model_config = _OPEN
+    role: Literal["route"] = "route"
+    rank: int = Field(ge=1, description="1 = best.")
+    cost: float = Field(description="Objective value of eq. 4 (lower is better).")
+    cost_terms: CostTerms
+    length_m: float = Field(ge=0, description="Geodesic length (m).")
+    flight_time_s: float = Field(ge=0, description="length_m / cruise_speed_mps (s).")
+    waypoint_count: int = Field(ge=0, description="Intermediate waypoints (start/end excluded).")
+    turn_angles_deg: list[float] = Field(description="Heading change at each waypoint (deg).")
+    aois_visited: list[str] = Field(description="Ids of the areas of interest on the route.")
+    approach_azimuth_deg: float | None = Field(
+        default=None, description="Direction of travel on arrival (deg clockwise from north)."
+    )
+    min_clearance_m: float | None = Field(
+        default=None, description="Smallest distance to an original no-go zone (m)."
+    )
+
+
+class RouteGeometry(BaseModel):
+    """The route as a lon/lat LineString (geodesic legs, optionally densified)."""
+
+    model_config = _OPEN
+    type: Literal["LineString"] = "LineString"
+    coordinates: list[list[float]] = Field(description="[lon, lat] positions (deg).")
+
+
+class RouteFeature(BaseModel):
+    """One ranked route."""
+
+    model_config = _OPEN
+    type: Literal["Feature"] = "Feature"
+    id: str = Field(examples=["route-1"])
+    geometry: RouteGeometry
+    properties: RouteProperties
+
+
+class PlanWarning(BaseModel):
+    """A warning about the request that did not prevent planning."""
+
+    model_config = _OPEN
+    code: str
+    pointer: str
+    detail: str
+
+
+class PlanMember(BaseModel):
+    """How the plan was made: graph size, exhaustiveness, phase timings, warnings."""
+
+    model_config = _OPEN
+    algorithm: str = Field(description="exact or paper.")
+    node_count: int
+    edge_count: int
+    candidate_edge_count: int
+    nodes_removed: dict[str, int]
+    max_waypoints: int
+    routes_requested: int
+    routes_found: int
+    exhaustive: bool
+    timings_ms: dict[str, float] = Field(description="Phase timings (ms), including total.")
+    warnings: list[PlanWarning] = Field(default_factory=list)
+
+
+class GraphMember(BaseModel):
+    """The search graph (only with options.include = ["graph"])."""
+
+    model_config = _OPEN
+    nodes: list[list[float]] = Field(description="[lon, lat] of every node (deg).")
+    kinds: list[str]
+    edges: list[list[int]] = Field(description="[src, dst] node indices, sorted.")
+
+
+class PlanResponse(BaseModel):
+    """The response document: ranked routes as a GeoJSON FeatureCollection."""
+
+    model_config = _OPEN
+    type: Literal["FeatureCollection"] = "FeatureCollection"
+    features: list[RouteFeature]
+    plan: PlanMember
+    graph: GraphMember | None = None

@@ -1,0 +1,91 @@
+"""Service settings (pydantic-settings, environment prefix ``UAV_PLANNER_``).
+
+Every field is documented in ``docs/service.md``; e.g. ``UAV_PLANNER_WORKERS=2`` sets
+:attr:`Settings.workers`. Units are in the names (``_s`` seconds, ``_bytes``, ``_mb``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+__all__ = ["DEFAULT_TASK", "Settings"]
+
+#: The planning entry point the workers run: one code path with the CLI.
+DEFAULT_TASK = "service.planning:plan_document"
+
+
+def _cpu_count() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Settings(BaseSettings):
+    """Runtime configuration of the HTTP service and its worker pool."""
+
+    model_config = SettingsConfigDict(env_prefix="UAV_PLANNER_", extra="ignore", frozen=True)
+
+    workers: int = Field(default_factory=_cpu_count, ge=1, le=256)
+    """Planner worker processes (default: CPUs available to the service)."""
+
+    queue_length: int = Field(default=8, ge=0, le=10_000)
+    """Requests allowed to wait for a busy worker; beyond workers + queue_length -> 503."""
+
+    plan_time_budget_s: float = Field(default=30.0, gt=0)
+    """Cooperative time budget of one plan (s), passed to the planner's deadline."""
+
+    kill_grace_s: float = Field(default=2.0, ge=0)
+    """Extra time (s) after the budget before the worker is SIGKILLed (hard backstop)."""
+
+    max_body_bytes: int = Field(default=2_000_000, ge=1)
+    """Largest accepted request body (bytes), enforced while reading -> 413."""
+
+    max_nodes: int = Field(default=5000, ge=1)
+    """Largest planning graph (nodes); larger is a 422 compute-budget problem."""
+
+    max_features: int = Field(default=2000, ge=1)
+    """Most GeoJSON features in ``mission``."""
+
+    max_vertices: int = Field(default=100_000, ge=1)
+    """Most polygon vertices over all no-go zones."""
+
+    max_routes: int = Field(default=10, ge=1)
+    """Largest ``options.routes`` (k)."""
+
+    worker_max_tasks: int = Field(default=500, ge=1)
+    """A worker is replaced by a fresh process after this many plans (recycling)."""
+
+    worker_memory_mb: int | None = Field(default=None, ge=64)
+    """Address-space cap of each worker (RLIMIT_AS, MiB); unset = no cap."""
+
+    worker_start_timeout_s: float = Field(default=60.0, gt=0)
+    """How long a starting worker may take to import the planner before it is replaced."""
+
+    retry_after_s: int = Field(default=1, ge=0)
+    """``Retry-After`` (s) sent with 503 (queue full, worker lost, not ready)."""
+
+    request_read_timeout_s: float = Field(default=10.0, gt=0)
+    """Longest time (s) to receive the whole request body -> 408."""
+
+    log_level: Literal["debug", "info", "warning", "error", "critical"] = "info"
+    """Level of the JSON logs on stderr."""
+
+    cors_allow_origins: list[str] = Field(default_factory=list)
+    """Origins allowed by CORS (JSON list); empty = CORS off (the default)."""
+
+    task: str = DEFAULT_TASK
+    """Dotted path ``module:function`` the workers call; tests inject sleep/crash tasks."""
+
+    def limits_kwargs(self) -> dict[str, int]:
+        """The ``RequestLimits`` fields (``service.validation``) as keyword arguments."""
+        return {
+            "max_features": self.max_features,
+            "max_vertices": self.max_vertices,
+            "max_routes": self.max_routes,
+            "max_nodes": self.max_nodes,
+        }

@@ -1,0 +1,194 @@
+"""Code that runs inside a planner worker process (never imports the web framework).
+
+A worker imports the planner once at start-up (warm), reports ``("ready", pid)`` on its
+pipe, then loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task,
+render the result, send back a *tagged result* -- never a raw exception, because core
+exceptions do not survive pickling with their fields:
+
+- ``("ok", job_id, body_bytes, media_type, timings_ms)``
+- ``("error", job_id, record)`` -- a :class:`~planner_core.PlannerError` as a plain dict
+  (see :func:`error_record` / :func:`rebuild_error`)
+- ``("bug", job_id, traceback_text)`` -- anything else (a planner bug)
+
+``None`` on the pipe asks the worker to exit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import json
+import os
+import signal
+import traceback
+from collections.abc import Callable, Mapping
+from multiprocessing.connection import Connection
+from typing import Any
+
+from planner_core import (
+    ComputeBudgetExceededError,
+    FieldError,
+    InfeasibleMissionError,
+    MissionValidationError,
+    PlannerError,
+)
+
+from .rendering import render
+
+__all__ = [
+    "PRELOAD_MODULES",
+    "error_record",
+    "rebuild_error",
+    "resolve_task",
+    "run_job",
+    "worker_main",
+]
+
+#: Imported once per worker (and by the fork server) so that requests never pay for it.
+PRELOAD_MODULES = ("numpy", "shapely", "pyproj", "planner_core", "service.rendering")
+
+TaskFn = Callable[..., Mapping[str, Any]]
+
+
+def resolve_task(path: str) -> TaskFn:
+    """Import ``"package.module:function"`` (or ``package.module.function``)."""
+    module_name, sep, attr = path.partition(":")
+    if not sep:
+        module_name, _, attr = path.rpartition(".")
+    fn = getattr(importlib.import_module(module_name), attr)
+    if not callable(fn):
+        raise TypeError(f"task {path!r} is not callable")
+    return fn  # type: ignore[no-any-return]
+
+
+def _build_limits(limits: Mapping[str, int]) -> Any:
+    """``service.validation.RequestLimits(**limits)`` when that module exists, else the dict."""
+    try:
+        from service.validation import RequestLimits
+    except ImportError:
+        return dict(limits)
+    import dataclasses
+
+    names = {f.name for f in dataclasses.fields(RequestLimits)}
+    return RequestLimits(**{k: v for k, v in limits.items() if k in names})
+
+
+def _json_safe(value: Any) -> Any:
+    try:
+        return json.loads(json.dumps(value, default=str, allow_nan=False))
+    except (TypeError, ValueError):
+        return {"unserialisable": repr(value)[:500]}
+
+
+def error_record(exc: BaseException) -> dict[str, Any] | None:
+    """A picklable description of a planner exception, or ``None`` if it is not one."""
+    if isinstance(exc, MissionValidationError):
+        return {
+            "class": "MissionValidationError",
+            "errors": [[e.pointer, e.detail] for e in exc.errors],
+        }
+    if isinstance(exc, InfeasibleMissionError):
+        return {
+            "class": "InfeasibleMissionError",
+            "constraint": exc.constraint,
+            "detail": exc.detail,
+            "diagnostics": _json_safe(exc.diagnostics),
+        }
+    if isinstance(exc, ComputeBudgetExceededError):
+        return {"class": "ComputeBudgetExceededError", "limit": exc.limit, "detail": exc.detail}
+    if isinstance(exc, MemoryError):
+        return {
+            "class": "ComputeBudgetExceededError",
+            "limit": "memory",
+            "detail": "plan exceeded the worker memory cap; reduce options.points_per_ring, "
+            "raise options.ring_spacing_m or lower options.routes",
+        }
+    if isinstance(exc, PlannerError):
+        return {"class": "PlannerError", "detail": exc.detail}
+    return None
+
+
+def rebuild_error(record: Mapping[str, Any]) -> PlannerError:
+    """Inverse of :func:`error_record`: the exception with its fields, in the parent."""
+    cls = record.get("class")
+    if cls == "MissionValidationError":
+        return MissionValidationError(FieldError(str(p), str(d)) for p, d in record["errors"])
+    if cls == "InfeasibleMissionError":
+        return InfeasibleMissionError(
+            str(record["constraint"]),
+            str(record["detail"]),
+            diagnostics=record.get("diagnostics") or {},
+        )
+    if cls == "ComputeBudgetExceededError":
+        return ComputeBudgetExceededError(str(record["limit"]), str(record["detail"]))
+    return PlannerError(str(record.get("detail", "planner error")))
+
+
+def run_job(
+    fn: TaskFn,
+    limits: Any,
+    job_id: int,
+    doc: Any,
+    time_budget_s: float | None,
+    fmt: str,
+) -> tuple[Any, ...]:
+    """Run one job and return its tagged result (see the module docstring)."""
+    try:
+        result = fn(doc, limits=limits, time_budget_s=time_budget_s)
+        body, media_type = render(result, fmt)
+        plan = result.get("plan") if isinstance(result, Mapping) else None
+        timings = plan.get("timings_ms") if isinstance(plan, Mapping) else None
+        timings_ms = (
+            {str(k): float(v) for k, v in timings.items() if isinstance(v, int | float)}
+            if isinstance(timings, Mapping)
+            else {}
+        )
+        return ("ok", job_id, body, media_type, timings_ms)
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt | SystemExit):
+            raise
+        record = error_record(exc)
+        if record is not None:
+            return ("error", job_id, record)
+        return ("bug", job_id, "".join(traceback.format_exception(exc))[-8000:])
+
+
+def _cap_memory(memory_mb: int | None) -> None:
+    if not memory_mb:
+        return
+    import resource
+
+    cap = int(memory_mb) * 1024 * 1024
+    with contextlib.suppress(ValueError, OSError):
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
+
+def worker_main(
+    conn: Connection,
+    task_path: str,
+    limits: Mapping[str, int],
+    memory_mb: int | None,
+) -> None:
+    """Entry point of a worker process: warm up, report ready, serve jobs until told to stop."""
+    # Ctrl-C reaches the whole process group: the parent drains, then stops us itself.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in PRELOAD_MODULES:
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+    fn = resolve_task(task_path)
+    built_limits = _build_limits(limits)
+    _cap_memory(memory_mb)
+    conn.send(("ready", os.getpid()))
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return  # the parent went away
+        if msg is None:
+            return
+        job_id, doc, time_budget_s, fmt = msg
+        result = run_job(fn, built_limits, job_id, doc, time_budget_s, fmt)
+        try:
+            conn.send(result)
+        except (BrokenPipeError, OSError):
+            return
