@@ -36,7 +36,7 @@ from planner_core.errors import (
 from .schemas.request import paper_example
 from .validation import RequestBodyError, load_json_strict, parse_request
 
-__all__ = ["EXIT_BUDGET", "EXIT_INFEASIBLE", "EXIT_INVALID", "EXIT_OK", "main"]
+__all__ = ["EXIT_BUDGET", "EXIT_INFEASIBLE", "EXIT_INVALID", "EXIT_OK", "build_parser", "main"]
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -44,8 +44,24 @@ EXIT_INVALID = 2
 EXIT_INFEASIBLE = 3
 EXIT_BUDGET = 4
 
-#: Output formats of ``plan``; more (e.g. KML, QGC plan) may be added later.
-FORMATS = ("geojson",)
+
+def _formats() -> list[str]:
+    """Output formats of ``plan``: the service's rendering registry, ``geojson`` first."""
+    try:
+        from .rendering import RENDERINGS
+    except ImportError:
+        return ["geojson"]
+    return ["geojson", *sorted(name for name in RENDERINGS if name != "geojson")]
+
+
+def _render(doc: dict[str, Any], fmt: str) -> bytes:
+    """The response in ``fmt``; GeoJSON is indented for people, others come from the registry."""
+    if fmt == "geojson":
+        return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
+    from .rendering import render
+
+    body, _media_type = render(doc, fmt)
+    return body
 
 
 class _InputError(Exception):
@@ -81,12 +97,17 @@ def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
         print(f"warning [{code}] {pointer or '(request)'}: {detail}", file=stream)
 
 
-def _write(text: str, out: str | None) -> None:
+def _write(body: bytes, out: str | None) -> None:
     if out is None or out == "-":
-        sys.stdout.write(text)
         sys.stdout.flush()
+        stream: Any = sys.stdout
+        if hasattr(stream, "buffer"):
+            stream.buffer.write(body)
+            stream.buffer.flush()
+        else:
+            stream.write(body.decode("utf-8"))
     else:
-        Path(out).write_text(text, encoding="utf-8")
+        Path(out).write_bytes(body)
 
 
 def _load_or_report(source: str) -> object | int:
@@ -121,7 +142,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if isinstance(plan_info, dict):
         _print_warnings(plan_info.get("warnings") or [], sys.stderr)
     try:
-        _write(json.dumps(result, indent=2, allow_nan=False) + "\n", args.output)
+        _write(_render(result, args.format), args.output)
     except OSError as exc:
         print(f"cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_ERROR
@@ -166,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", metavar="OUT", help="write the response here (default stdout)"
     )
     p_plan.add_argument(
-        "--format", choices=FORMATS, default="geojson", help="output format (default geojson)"
+        "--format", choices=_formats(), default="geojson", help="output format (default geojson)"
     )
     p_plan.add_argument(
         "--time-budget-s",
