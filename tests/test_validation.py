@@ -786,6 +786,8 @@ def test_json_schema_is_a_usable_contract() -> None:
     assert vehicle["max_turn_deg"]["maximum"] == 180
     assert vehicle["turn_radius_m"]["exclusiveMinimum"] == 0
     assert "(m)" in vehicle["turn_radius_m"]["description"]
+    for example in schema["examples"]:
+        assert parse_request(example).vehicle.turn_radius_m > 0
     point_schema = schema["$defs"]["PointGeometry"]["properties"]["coordinates"]
     assert point_schema["prefixItems"][0]["maximum"] == 180
     json.dumps(schema)

@@ -34,6 +34,7 @@ from pydantic import (
 
 __all__ = [
     "MAX_RADIUS_M",
+    "MINIMAL_EXAMPLE",
     "ROLES",
     "AoiFeature",
     "AoiProperties",
@@ -465,6 +466,39 @@ class OptionsModel(BaseModel):
     )
 
 
+#: The smallest useful request (the full paper-scale one is :func:`paper_example`).
+MINIMAL_EXAMPLE: dict[str, Any] = {
+    "mission": {
+        "type": "FeatureCollection",
+        "features": [
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [10.0, 45.0]},
+                "properties": {"role": "start"},
+            },
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [11.0, 46.0]},
+                "properties": {"role": "end", "approach_azimuth_deg": 45},
+            },
+            {
+                "type": "Feature",
+                "id": "lake",
+                "geometry": {"type": "Point", "coordinates": [10.5, 45.5]},
+                "properties": {"role": "nogo", "radius_m": 10000},
+            },
+        ],
+    },
+    "vehicle": {
+        "turn_radius_m": 5000,
+        "max_turn_deg": 60,
+        "cruise_speed_mps": 50,
+        "max_range_m": 600000,
+    },
+    "options": {"routes": 3},
+}
+
+
 class PlanRequest(BaseModel):
     """A plan request: the mission features, the vehicle, the objective weights, options."""
 
@@ -472,7 +506,7 @@ class PlanRequest(BaseModel):
         extra="forbid",
         strict=True,
         allow_inf_nan=False,
-        json_schema_extra={"examples": []},  # filled lazily by paper_example()
+        json_schema_extra={"examples": [MINIMAL_EXAMPLE]},
     )
     mission: FeatureCollection
     vehicle: VehicleModel
