@@ -1,0 +1,238 @@
+"""Route outputs: the same plan rendered for people and for flight software.
+
+=============  ======================================  ==========================================
+format         media type                              what
+=============  ======================================  ==========================================
+``geojson``    ``application/geo+json``                the response document (default); legs
+                                                       densified with ``options.densify_m``,
+                                                       antimeridian cut (RFC 7946)
+``qgc-plan``   ``application/json``                    QGroundControl ``.plan`` of route
+                                                       ``options.route_rank`` with the no-go
+                                                       zones as an exclusion geofence
+``gpx``        ``application/gpx+xml``                 GPX 1.1, one ``<rte>`` per ranked route
+``kml``        ``application/vnd.google-earth.kml+xml`` KML 2.2: routes, zones, expanded zones,
+                                                       AOIs
+``svg``        ``image/svg+xml``                       briefing picture after the paper's
+                                                       figures 2-5
+=============  ======================================  ==========================================
+
+:func:`negotiate` picks the format from ``?format=`` (wins) or the ``Accept`` header;
+:func:`render` renders a :class:`~planner_core.planner.PlanResult`; :func:`render_failure`
+draws a mission for which no route exists, with the reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from planner_core.errors import InfeasibleMissionError
+    from planner_core.mission import Mission
+    from planner_core.planner import PlanResult
+
+__all__ = [
+    "DEFAULT_FORMAT",
+    "FILE_EXTENSIONS",
+    "FORMATS",
+    "MEDIA_TYPES",
+    "Rendered",
+    "negotiate",
+    "render",
+    "render_failure",
+]
+
+FORMATS: tuple[str, ...] = ("geojson", "qgc-plan", "gpx", "kml", "svg")
+DEFAULT_FORMAT = "geojson"
+
+MEDIA_TYPES: dict[str, str] = {
+    "geojson": "application/geo+json",
+    "qgc-plan": "application/json",
+    "gpx": "application/gpx+xml",
+    "kml": "application/vnd.google-earth.kml+xml",
+    "svg": "image/svg+xml",
+}
+
+FILE_EXTENSIONS: dict[str, str] = {
+    "geojson": "geojson",
+    "qgc-plan": "plan",
+    "gpx": "gpx",
+    "kml": "kml",
+    "svg": "svg",
+}
+
+#: Media ranges of ``Accept`` naming a format. ``application/json`` selects ``geojson``
+#: (the response document is JSON, and generic JSON clients send it by default); the
+#: .plan file, whose media type is also ``application/json``, needs ``?format=qgc-plan``.
+_ACCEPT_ALIASES: dict[str, str] = {
+    "application/geo+json": "geojson",
+    "application/vnd.geo+json": "geojson",
+    "application/json": "geojson",
+    "application/gpx+xml": "gpx",
+    "application/vnd.google-earth.kml+xml": "kml",
+    "application/vnd.google-earth.kml": "kml",
+    "image/svg+xml": "svg",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Rendered:
+    """A rendered plan: the body, its media type and a file name for downloads."""
+
+    body: bytes
+    media_type: str
+    filename: str
+
+
+def _accepted() -> str:
+    return ", ".join(FORMATS)
+
+
+def _parse_accept(accept: str) -> list[tuple[float, int, str]]:
+    """``Accept`` entries as ``(q, order, media range)``; malformed q counts as 0."""
+    out: list[tuple[float, int, str]] = []
+    for order, entry in enumerate(accept.split(",")):
+        fields = [f.strip() for f in entry.split(";")]
+        media = fields[0].lower()
+        if not media:
+            continue
+        q = 1.0
+        for param in fields[1:]:
+            name, _, value = param.partition("=")
+            if name.strip().lower() == "q":
+                try:
+                    q = float(value)
+                except ValueError:
+                    q = 0.0
+        out.append((q, order, media))
+    return out
+
+
+def negotiate(format_param: str | None, accept: str | None) -> str:
+    """The output format of a request.
+
+    Parameters
+    ----------
+    format_param : str or None
+        The ``?format=`` query value; when given it wins over ``Accept``.
+    accept : str or None
+        The ``Accept`` header. The highest-q media range naming a format is used (ties:
+        first listed); ``*/*``, ``application/*``, a missing header, or one naming no format
+        give ``geojson``. ``application/json`` selects ``geojson`` too (generic JSON
+        clients send it); ``qgc-plan`` needs ``?format=qgc-plan``.
+
+    Returns
+    -------
+    str
+        One of :data:`FORMATS`.
+
+    Raises
+    ------
+    ValueError
+        ``format_param`` is not one of :data:`FORMATS` (the message names the accepted
+        values).
+    """
+    if format_param is not None:
+        fmt = format_param.strip().lower()
+        if fmt not in FORMATS:
+            raise ValueError(
+                f"format {format_param!r} is not supported; accepted values: {_accepted()}"
+            )
+        return fmt
+    if not accept:
+        return DEFAULT_FORMAT
+    ranked = sorted(_parse_accept(accept), key=lambda e: (-e[0], e[1]))
+    for q, _, media in ranked:
+        if q <= 0:
+            continue
+        if media in _ACCEPT_ALIASES:
+            return _ACCEPT_ALIASES[media]
+        if media in ("*/*", "application/*"):
+            return DEFAULT_FORMAT
+    return DEFAULT_FORMAT
+
+
+def _renderers() -> dict[str, Callable[[Any], bytes]]:
+    from .geojson import render_geojson
+    from .gpx import render_gpx
+    from .kml import render_kml
+    from .qgc import render_qgc_plan
+    from .svg import render_svg
+
+    return {
+        "geojson": render_geojson,
+        "qgc-plan": render_qgc_plan,
+        "gpx": render_gpx,
+        "kml": render_kml,
+        "svg": render_svg,
+    }
+
+
+def _check(fmt: str) -> None:
+    if fmt not in FORMATS:
+        raise ValueError(f"format {fmt!r} is not supported; accepted values: {_accepted()}")
+
+
+def render(result: PlanResult, *, fmt: str = DEFAULT_FORMAT) -> Rendered:
+    """Render a plan in one format.
+
+    Parameters
+    ----------
+    result : PlanResult
+        What :func:`planner_core.planner.plan` returned. Options are read from
+        ``result.mission.options``: ``densify_m`` (geojson, kml), ``altitude_m`` (qgc-plan,
+        kml), ``route_rank`` (qgc-plan), ``include`` (svg draws the graph with ``"graph"``).
+    fmt : str
+        One of :data:`FORMATS`.
+
+    Returns
+    -------
+    Rendered
+
+    Raises
+    ------
+    ValueError
+        Unknown ``fmt``.
+    planner_core.MissionValidationError
+        ``qgc-plan`` with ``options.route_rank`` beyond the routes found (pointer
+        ``/options/route_rank``).
+    """
+    _check(fmt)
+    body = _renderers()[fmt](result)
+    suffix = f"-route-{result.mission.options.route_rank}" if fmt == "qgc-plan" else ""
+    return Rendered(body, MEDIA_TYPES[fmt], f"mission-plan{suffix}.{FILE_EXTENSIONS[fmt]}")
+
+
+def render_failure(
+    mission: Mission,
+    graph: Any,
+    error: InfeasibleMissionError,
+    *,
+    fmt: str = "svg",
+) -> Rendered:
+    """Render a mission with no feasible route: the map with the reason instead of routes.
+
+    Parameters
+    ----------
+    mission : Mission
+    graph : Graph or None
+        The graph built before the search failed (adds the expanded zones, and with
+        ``options.include`` containing ``"graph"`` the nodes); ``None`` draws the mission only.
+    error : InfeasibleMissionError
+        Its ``constraint``, ``detail`` and scalar ``diagnostics`` are written on the picture.
+    fmt : str
+        Only ``"svg"`` has a failure rendering; the other formats answer with a problem.
+
+    Raises
+    ------
+    ValueError
+        ``fmt`` other than ``"svg"``.
+    """
+    if fmt != "svg":
+        raise ValueError(f"format {fmt!r} has no failure rendering; only svg does")
+    from .svg import render_failure_svg
+
+    return Rendered(
+        render_failure_svg(mission, graph, error), MEDIA_TYPES["svg"], "mission-infeasible.svg"
+    )

@@ -1,0 +1,121 @@
+"""Small helpers shared by the formats: route selection, waypoint names, zone rings."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner_core.errors import MissionValidationError
+
+if TYPE_CHECKING:
+    from planner_core.mission import Mission
+    from planner_core.planner import PlanResult
+    from planner_core.routes import Route
+
+__all__ = [
+    "expanded_zone_polygons",
+    "selected_route",
+    "signed_area",
+    "summary",
+    "waypoint_names",
+    "weights_text",
+]
+
+
+def selected_route(result: PlanResult) -> Route:
+    """The route ``options.route_rank`` names (1 = best).
+
+    Raises
+    ------
+    MissionValidationError
+        At ``/options/route_rank`` when the rank is beyond the routes found.
+    """
+    rank = int(result.mission.options.route_rank)
+    if not 1 <= rank <= len(result.routes):
+        raise MissionValidationError.single(
+            "/options/route_rank",
+            f"options.route_rank {rank} is beyond the {len(result.routes)} route"
+            f"{'s' if len(result.routes) != 1 else ''} found (use 1..{len(result.routes)})",
+        )
+    return result.routes[rank - 1]
+
+
+def waypoint_names(result: PlanResult, route: Route) -> list[str]:
+    """A name per waypoint: ``I``, the AOI or manual-waypoint id, ``WP<n>``, ``F``."""
+    g, m = result.graph, result.mission
+    names: list[str] = []
+    nodes = np.asarray(route.nodes)
+    for i, v in enumerate(nodes):
+        if i == 0:
+            names.append("I")
+        elif i == nodes.shape[0] - 1:
+            names.append("F")
+        elif int(g.aoi_index[v]) >= 0:
+            names.append(m.aois[int(g.aoi_index[v])].id)
+        elif int(g.waypoint_index[v]) >= 0:
+            names.append(m.waypoints[int(g.waypoint_index[v])].id)
+        else:
+            names.append(f"WP{i}")
+    return names
+
+
+def weights_text(mission: Mission) -> str:
+    """``W_L=0 W_D=1 W_N=0 W_H=10`` (the paper's notation)."""
+    w = mission.weights
+    return f"W_L={w.length:g} W_D={w.aoi:g} W_N={w.waypoints:g} W_H={w.heading:g}"
+
+
+def summary(route: Route) -> str:
+    """One line: length, waypoints, AOIs."""
+    aois = ", ".join(route.aois_visited) if route.aois_visited else "none"
+    return (
+        f"length {route.length_m / 1000:.1f} km, {route.waypoint_count} waypoints, "
+        f"{len(route.aois_visited)} AOIs ({aois})"
+    )
+
+
+def signed_area(ring: NDArray[np.float64]) -> float:
+    """Shoelace area of a ring in its own x/y (positive = counter-clockwise)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1]))
+
+
+def _rings_of(geom: Any) -> Iterator[list[NDArray[np.float64]]]:
+    """Polygons of a shapely geometry as lists of rings (shell first)."""
+    gtype = getattr(geom, "geom_type", "")
+    if gtype == "Polygon":
+        if not geom.is_empty:
+            yield [np.asarray(geom.exterior.coords)] + [
+                np.asarray(r.coords) for r in geom.interiors
+            ]
+    elif gtype in ("MultiPolygon", "GeometryCollection"):
+        for part in geom.geoms:
+            yield from _rings_of(part)
+
+
+def expanded_zone_polygons(result_graph: Any) -> list[list[NDArray[np.float64]]]:
+    """The expanded no-go geometry as lon/lat polygons (rings), [] when unavailable.
+
+    Reads ``graph.zones.merged`` (``planner_core.zones.ExpandedZones``: the union of the
+    expanded zones in the local gnomonic plane) and converts it with
+    ``graph.frame.to_lonlat``; nothing else of the graph's zone model is used.
+    """
+    zones = getattr(result_graph, "zones", None)
+    frame = getattr(result_graph, "frame", None)
+    if zones is None or frame is None:
+        return []
+    geom = getattr(zones, "merged", None)
+    if geom is None:
+        return []
+    polys = list(_rings_of(geom))
+    out: list[list[NDArray[np.float64]]] = []
+    for rings in polys:
+        converted = []
+        for ring in rings:
+            lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
+            converted.append(np.column_stack([np.asarray(lon), np.asarray(lat)]))
+        out.append(converted)
+    return out

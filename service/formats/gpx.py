@@ -1,0 +1,55 @@
+"""``gpx``: the ranked routes as GPX 1.1 routes (``http://www.topografix.com/GPX/1/1``).
+
+One ``<rte>`` per ranked route, in rank order: ``<name>`` carries the rank and cost,
+``<desc>`` the length, waypoint count and AOIs visited, ``<number>`` the rank, then one
+``<rtept lat lon>`` per waypoint named ``I``, the AOI or manual-waypoint id, ``WP<n>``, ``F``.
+A GPS receiver joins route points by its own straight lines; the legs are geodesics, so
+for long legs use the ``geojson`` or ``kml`` output with ``options.densify_m`` to draw them.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
+
+from ._common import summary, waypoint_names, weights_text
+
+if TYPE_CHECKING:
+    from planner_core.planner import PlanResult
+
+__all__ = ["GPX_NS", "render_gpx"]
+
+GPX_NS = "http://www.topografix.com/GPX/1/1"
+
+
+def render_gpx(result: PlanResult) -> bytes:
+    """GPX 1.1 document of every ranked route. O(total waypoints)."""
+    ET.register_namespace("", GPX_NS)
+
+    def sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
+        el = ET.SubElement(parent, f"{{{GPX_NS}}}{tag}", attrs)
+        if text is not None:
+            el.text = text
+        return el
+
+    mission = result.mission
+    root = ET.Element(f"{{{GPX_NS}}}gpx", {"version": "1.1", "creator": "uav-mission-planner"})
+    meta = sub(root, "metadata")
+    sub(meta, "name", "UAV mission plan")
+    sub(
+        meta,
+        "desc",
+        f"{len(result.routes)} ranked routes; weights {weights_text(mission)}; "
+        f"max turn {mission.vehicle.max_turn_deg:g} deg, "
+        f"max range {mission.vehicle.max_range_m / 1000:g} km",
+    )
+    for route in result.routes:
+        rte = sub(root, "rte")
+        sub(rte, "name", f"Route {route.rank} (cost {route.cost:.4f})")
+        sub(rte, "desc", summary(route))
+        sub(rte, "number", str(route.rank))
+        for (lon, lat), name in zip(route.lonlat, waypoint_names(result, route), strict=True):
+            pt = sub(rte, "rtept", lat=f"{float(lat):.9f}", lon=f"{float(lon):.9f}")
+            sub(pt, "name", name)
+    ET.indent(root)
+    return bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))

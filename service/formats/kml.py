@@ -1,0 +1,129 @@
+"""``kml``: the plan as a KML 2.2 document (``http://www.opengis.net/kml/2.2``).
+
+A ``Document`` with one ``Style`` per rank (the SVG colours) and for zones and AOIs; one
+``Placemark`` per ranked route (``LineString``, ``tessellate`` 1, so viewers draw it on the
+ground; with ``options.densify_m`` the geodesic legs are densified as in ``geojson``);
+Placemarks for I and F; ``Folder`` s of Polygons: the original no-go zones, the expanded
+no-go zones (what the planner avoided) and the AOIs (geodesic circles). Coordinates are
+``lon,lat`` (routes: ``lon,lat,alt`` with ``options.altitude_m``).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._common import expanded_zone_polygons, summary, waypoint_names, weights_text
+from ._geo import densify_route, geodesic_circle, geodesic_ring
+from .palette import route_colour
+
+if TYPE_CHECKING:
+    from planner_core.planner import PlanResult
+
+__all__ = ["KML_NS", "render_kml"]
+
+KML_NS = "http://www.opengis.net/kml/2.2"
+
+
+def _kml_colour(hex_rgb: str, alpha: int = 255) -> str:
+    """``#rrggbb`` -> KML ``aabbggrr``."""
+    r, g, b = hex_rgb[1:3], hex_rgb[3:5], hex_rgb[5:7]
+    return f"{alpha:02x}{b}{g}{r}"
+
+
+def _coords(ring: NDArray[np.float64], alt: float | None = None) -> str:
+    if alt is None:
+        return " ".join(f"{float(x):.7f},{float(y):.7f}" for x, y in ring)
+    return " ".join(f"{float(x):.7f},{float(y):.7f},{alt:g}" for x, y in ring)
+
+
+def render_kml(result: PlanResult) -> bytes:
+    """KML 2.2 document of the plan. O(output size)."""
+    ET.register_namespace("", KML_NS)
+
+    def sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
+        el = ET.SubElement(parent, f"{{{KML_NS}}}{tag}", attrs)
+        if text is not None:
+            el.text = text
+        return el
+
+    mission = result.mission
+    alt = float(mission.options.altitude_m)
+    root = ET.Element(f"{{{KML_NS}}}kml")
+    doc = sub(root, "Document")
+    sub(doc, "name", "UAV mission plan")
+    sub(doc, "description", f"{len(result.routes)} ranked routes; {weights_text(mission)}")
+
+    for route in result.routes:
+        style = sub(doc, "Style", id=f"route-{route.rank}")
+        line = sub(style, "LineStyle")
+        sub(line, "color", _kml_colour(route_colour(route.rank)))
+        sub(line, "width", "4" if route.rank == 1 else "3")
+    for sid, line_hex, fill_hex, fill_alpha in (
+        ("nogo", "#c62828", "#e53935", 110),
+        ("nogo-expanded", "#ef9a9a", "#ffcdd2", 60),
+        ("aoi", "#2e7d32", "#66bb6a", 90),
+    ):
+        style = sub(doc, "Style", id=sid)
+        line = sub(style, "LineStyle")
+        sub(line, "color", _kml_colour(line_hex))
+        sub(line, "width", "2")
+        poly = sub(style, "PolyStyle")
+        sub(poly, "color", _kml_colour(fill_hex, fill_alpha))
+
+    def polygon(
+        parent: ET.Element, name: str, style: str, rings: list[NDArray[np.float64]]
+    ) -> None:
+        pm = sub(parent, "Placemark")
+        sub(pm, "name", name)
+        sub(pm, "styleUrl", f"#{style}")
+        poly = sub(pm, "Polygon")
+        sub(poly, "tessellate", "1")
+        for k, ring in enumerate(rings):
+            boundary = sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
+            sub(sub(boundary, "LinearRing"), "coordinates", _coords(ring))
+
+    routes = sub(doc, "Folder")
+    sub(routes, "name", "Routes")
+    for route in result.routes:
+        pm = sub(routes, "Placemark", id=f"route-{route.rank}")
+        sub(pm, "name", f"Route {route.rank} (cost {route.cost:.4f})")
+        names = " - ".join(waypoint_names(result, route))
+        sub(pm, "description", f"{summary(route)}; waypoints {names}")
+        sub(pm, "styleUrl", f"#route-{route.rank}")
+        ls = sub(pm, "LineString")
+        sub(ls, "tessellate", "1")
+        sub(ls, "altitudeMode", "relativeToGround")
+        dense = densify_route(
+            np.asarray(route.lonlat, dtype=np.float64), densify_m=mission.options.densify_m
+        )
+        wrapped = dense.lonlat.copy()
+        wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
+        sub(ls, "coordinates", _coords(wrapped, alt))
+    for label, (lon, lat) in (("I (start)", mission.start), ("F (end)", mission.end)):
+        pm = sub(routes, "Placemark")
+        sub(pm, "name", label)
+        sub(sub(pm, "Point"), "coordinates", f"{lon:.7f},{lat:.7f}")
+
+    original = sub(doc, "Folder")
+    sub(original, "name", "No-go zones")
+    for zone in mission.nogo_zones:
+        if zone.circle is not None:
+            polygon(original, zone.id, "nogo", [geodesic_circle(*zone.circle)])
+        for zone_rings in zone.polygons:
+            polygon(
+                original, zone.id, "nogo", [geodesic_ring(r, step_m=5000.0) for r in zone_rings]
+            )
+    expanded = sub(doc, "Folder")
+    sub(expanded, "name", "No-go zones, expanded for navigation drift")
+    for k, expanded_rings in enumerate(expanded_zone_polygons(result.graph)):
+        polygon(expanded, f"expanded-{k + 1}", "nogo-expanded", expanded_rings)
+    aois = sub(doc, "Folder")
+    sub(aois, "name", "Areas of interest")
+    for aoi in mission.aois:
+        polygon(aois, aoi.id, "aoi", [geodesic_circle(aoi.lon, aoi.lat, aoi.radius_m)])
+    ET.indent(root)
+    return bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))

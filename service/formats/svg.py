@@ -1,0 +1,597 @@
+"""``svg``: a briefing picture of the plan, after the paper's figures 2-5.
+
+The map is drawn true to scale in an azimuthal equidistant projection (WGS84) centred on the
+geodesic midpoint of start and end (distances from the centre are exact; elsewhere the
+scale error over a 400 km mission is well under 1 %). North is up at the centre.
+
+Drawn: a lon/lat graticule; the expanded no-go zones (light red, dashed) under the original
+ones (red); AOI circles (green); the start I and end F as green and red stars (the paper's
+marks) and the requested approach direction at F; with ``options.include`` containing
+``"graph"`` the range ellipse (black dots) and the graph nodes by kind (regular blue,
+expanded-zone vertices cyan, manual waypoints magenta); the ranked routes (rank 1 red, 2 blue,
+3 black as in the paper, then more colours), legs drawn along their geodesics with the
+waypoints marked. A side panel holds the title, the weights, the legend (rank, cost,
+length, waypoints, AOIs) and the map key, so nothing covers the map; a scale bar and a north
+arrow sit under the map.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+import pyproj
+from numpy.typing import NDArray
+
+from ._common import expanded_zone_polygons, weights_text
+from ._geo import GEOD, geodesic_circle, geodesic_ring, range_ellipse
+from .palette import route_colour
+
+if TYPE_CHECKING:
+    from planner_core.errors import InfeasibleMissionError
+    from planner_core.mission import Mission
+    from planner_core.planner import PlanResult
+    from planner_core.routes import Route
+
+__all__ = ["SVG_NS", "render_failure_svg", "render_scenario_svg", "render_svg"]
+
+SVG_NS = "http://www.w3.org/2000/svg"
+
+FONT = "DejaVu Sans, Helvetica, Arial, sans-serif"
+MAP_MAX_PX = 860.0
+MARGIN = 24.0
+TITLE_H = 64.0
+PANEL_W = 380.0
+FOOTER_H = 64.0
+GRATICULE_PAD = 22.0
+
+# Node kinds (planner_core.graph.NodeKind values) and how they are drawn.
+_NODE_STYLE = {
+    2: ("#1f77b4", 1.7, "regular node"),
+    3: ("#00bcd4", 2.0, "expanded-zone vertex"),
+    5: ("#c2185b", 2.4, "manual waypoint"),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class _View:
+    """Projection lon/lat -> SVG pixels."""
+
+    transformer: pyproj.Transformer
+    x0: float
+    y1: float
+    scale: float  # px per metre
+    left: float
+    top: float
+
+    def px(self, lonlat: NDArray[np.float64]) -> NDArray[np.float64]:
+        pts = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        x, y = self.transformer.transform(pts[:, 0], pts[:, 1])
+        return np.column_stack(
+            [
+                self.left + (np.asarray(x) - self.x0) * self.scale,
+                self.top + (self.y1 - np.asarray(y)) * self.scale,
+            ]
+        )
+
+
+def _path(px: NDArray[np.float64], *, closed: bool = False) -> str:
+    if px.shape[0] == 0:
+        return ""
+    body = " L".join(f"{x:.1f},{y:.1f}" for x, y in px)
+    return f"M{body}{' Z' if closed else ''}"
+
+
+def _star(cx: float, cy: float, r: float) -> str:
+    pts = []
+    for k in range(10):
+        rr = r if k % 2 == 0 else r * 0.45
+        a = math.pi / 2 + k * math.pi / 5
+        pts.append((cx + rr * math.cos(a), cy - rr * math.sin(a)))
+    return "M" + " L".join(f"{x:.1f},{y:.1f}" for x, y in pts) + " Z"
+
+
+def _wrap(text: str, width_chars: int) -> list[str]:
+    words, lines, cur = text.split(), [], ""
+    for w in words:
+        if cur and len(cur) + 1 + len(w) > width_chars:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = f"{cur} {w}" if cur else w
+    if cur:
+        lines.append(cur)
+    return lines
+
+
+def _nice(x: float) -> float:
+    """Largest 1/2/5 x 10^k not above x."""
+    k = 10.0 ** math.floor(math.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * k <= x:
+            return m * k
+    return k
+
+
+def _route_line(route: Route, *, step_m: float) -> NDArray[np.float64]:
+    pts = np.asarray(route.lonlat, dtype=np.float64)
+    out: list[list[float]] = [[float(pts[0, 0]), float(pts[0, 1])]]
+    for a, b in itertools.pairwise(pts):
+        _, _, d = GEOD.inv(a[0], a[1], b[0], b[1])
+        n = int(float(d) // step_m)
+        if n > 0:
+            out.extend([q[0], q[1]] for q in GEOD.npts(a[0], a[1], b[0], b[1], n))
+        out.append([float(b[0]), float(b[1])])
+    return np.asarray(out)
+
+
+class _Svg:
+    def __init__(self) -> None:
+        self.parts: list[str] = []
+
+    def add(self, s: str) -> None:
+        self.parts.append(s)
+
+    def text(
+        self,
+        x: float,
+        y: float,
+        s: str,
+        *,
+        size: float = 13,
+        weight: str = "normal",
+        anchor: str = "start",
+        fill: str = "#222",
+        halo: bool = False,
+    ) -> None:
+        extra = (
+            ' stroke="#ffffff" stroke-width="3" stroke-linejoin="round" paint-order="stroke"'
+            if halo
+            else ""
+        )
+        self.add(
+            f'<text x="{x:.1f}" y="{y:.1f}" font-size="{size:g}" font-weight="{weight}" '
+            f'text-anchor="{anchor}" fill="{fill}"{extra}>{escape(s)}</text>'
+        )
+
+
+def _draw(
+    mission: Mission,
+    graph: Any,
+    routes: Sequence[Route],
+    *,
+    title: str,
+    show_graph: bool,
+    failure: InfeasibleMissionError | None = None,
+    notes: Sequence[str] = (),
+) -> bytes:
+    lon_c, lat_c = _midpoint(mission.start, mission.end)
+    crs = f"+proj=aeqd +lat_0={lat_c!r} +lon_0={lon_c!r} +ellps=WGS84 +units=m"
+    tr = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+
+    # --- geometry in lon/lat ---------------------------------------------------------
+    original: list[tuple[str, list[NDArray[np.float64]]]] = []
+    for zone in mission.nogo_zones:
+        if zone.circle is not None:
+            original.append((zone.id, [geodesic_circle(*zone.circle)]))
+        for zone_rings in zone.polygons:
+            original.append((zone.id, [geodesic_ring(r, step_m=2000.0) for r in zone_rings]))
+    expanded = expanded_zone_polygons(graph) if graph is not None else []
+    aoi_rings = [(a, geodesic_circle(a.lon, a.lat, a.radius_m, n=48)) for a in mission.aois]
+    ellipse = (
+        range_ellipse(mission.start, mission.end, mission.vehicle.max_range_m)
+        if show_graph
+        else np.zeros((0, 2))
+    )
+    route_lines = [_route_line(r, step_m=2000.0) for r in routes]
+    nodes = np.asarray(graph.lonlat) if (show_graph and graph is not None) else np.zeros((0, 2))
+
+    # --- extent ------------------------------------------------------------------------
+    clouds = [np.array([mission.start, mission.end])]
+    clouds += [r for _, rings in original for r in rings[:1]]
+    clouds += [rings[0] for rings in expanded]
+    clouds += [ring for _, ring in aoi_rings]
+    clouds += route_lines
+    clouds += [np.array([[w.lon, w.lat]]) for w in mission.waypoints]
+    if ellipse.shape[0]:
+        clouds.append(ellipse)
+    if nodes.shape[0]:
+        clouds.append(nodes)
+    allpts = np.vstack(clouds)
+    ax, ay = tr.transform(allpts[:, 0], allpts[:, 1])
+    ax, ay = np.asarray(ax), np.asarray(ay)
+    xmin, xmax, ymin, ymax = ax.min(), ax.max(), ay.min(), ay.max()
+    span = max(xmax - xmin, ymax - ymin, 2000.0)
+    pad = 0.04 * span
+    xmin, xmax, ymin, ymax = xmin - pad, xmax + pad, ymin - pad, ymax + pad
+    w_m, h_m = xmax - xmin, ymax - ymin
+    scale = MAP_MAX_PX / max(w_m, h_m)
+    map_w, map_h = w_m * scale, h_m * scale
+    left, top = MARGIN + GRATICULE_PAD + 20.0, TITLE_H + GRATICULE_PAD
+    view = _View(tr, float(xmin), float(ymax), float(scale), left, top)
+    width = left + map_w + MARGIN + PANEL_W + MARGIN
+    panel_x = left + map_w + MARGIN
+    height = max(top + map_h + FOOTER_H, 0.0)
+
+    svg = _Svg()
+    # --- map ---------------------------------------------------------------------------
+    svg.add(
+        f'<rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" height="{map_h:.1f}" '
+        'fill="#f6f8fa" stroke="#888" stroke-width="1"/>'
+    )
+    svg.add(
+        f'<clipPath id="map"><rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
+        f'height="{map_h:.1f}"/></clipPath>'
+    )
+    svg.add('<g clip-path="url(#map)">')
+    _graticule(svg, view, allpts, map_w, map_h)
+    for ex_rings in expanded:
+        d = " ".join(_path(view.px(r), closed=True) for r in ex_rings)
+        svg.add(
+            f'<path d="{d}" fill="#ffcdd2" fill-opacity="0.55" fill-rule="evenodd" '
+            'stroke="#e57373" stroke-width="1" stroke-dasharray="4 3"/>'
+        )
+    for _, rings in original:
+        d = " ".join(_path(view.px(r), closed=True) for r in rings)
+        svg.add(
+            f'<path d="{d}" fill="#e53935" fill-opacity="0.75" fill-rule="evenodd" '
+            'stroke="#b71c1c" stroke-width="1.2"/>'
+        )
+    for _, ring in aoi_rings:
+        svg.add(
+            f'<path d="{_path(view.px(ring), closed=True)}" fill="#66bb6a" fill-opacity="0.35" '
+            'stroke="#2e7d32" stroke-width="1.4"/>'
+        )
+    if ellipse.shape[0]:
+        for x, y in view.px(ellipse):
+            svg.add(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="1.6" fill="#000"/>')
+    if nodes.shape[0]:
+        kinds = np.asarray(graph.kinds)
+        for kind, (colour, r, _) in _NODE_STYLE.items():
+            for x, y in view.px(nodes[kinds == kind]):
+                svg.add(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{r}" fill="{colour}"/>')
+    for route, line in sorted(zip(routes, route_lines, strict=True), key=lambda rl: -rl[0].rank):
+        colour = route_colour(route.rank)
+        width_px = 3.2 if route.rank == 1 else 2.4
+        svg.add(
+            f'<path id="route-{route.rank}" d="{_path(view.px(line))}" fill="none" '
+            f'stroke="{colour}" stroke-width="{width_px}" stroke-linejoin="round" '
+            'stroke-linecap="round" stroke-opacity="0.9"/>'
+        )
+        for x, y in view.px(np.asarray(route.lonlat))[1:-1]:
+            svg.add(
+                f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3.2" fill="#fff" stroke="{colour}" '
+                'stroke-width="1.8"/>'
+            )
+    for a, _ in aoi_rings:
+        ((x, y),) = view.px(np.array([[a.lon, a.lat]]))
+        r_px = a.radius_m * scale
+        svg.text(x + r_px + 2, y + 4, a.id, size=10, fill="#1b5e20", halo=True)
+    for zid, rings in original:
+        cx, cy = view.px(rings[0]).mean(axis=0)
+        svg.text(cx, cy + 4, zid, size=10, anchor="middle", fill="#7f0000", halo=True)
+    if mission.approach_azimuth_deg is not None:
+        _approach_arrow(svg, view, mission)
+    for (lon, lat), colour, label in (
+        (mission.start, "#2e7d32", "I"),
+        (mission.end, "#c62828", "F"),
+    ):
+        ((x, y),) = view.px(np.array([[lon, lat]]))
+        svg.add(f'<path d="{_star(x, y, 11)}" fill="{colour}" stroke="#fff" stroke-width="1.2"/>')
+        svg.text(x + 12, y - 8, label, size=15, weight="bold", fill=colour, halo=True)
+    svg.add("</g>")
+
+    # --- footer: scale bar, north arrow ----------------------------------------------
+    _scale_bar(svg, left, top + map_h + 34, scale, map_w)
+    _north_arrow(svg, left + map_w - 16, top + map_h + 12)
+
+    # --- title and panel ---------------------------------------------------------------
+    svg.text(MARGIN, 30, title, size=20, weight="bold")
+    v = mission.vehicle
+    sub = (
+        f"Weights {weights_text(mission)}"
+        + (
+            f"  ·  approach {mission.approach_azimuth_deg:g}° ± {mission.approach_tolerance_deg:g}°"
+            if mission.approach_azimuth_deg is not None
+            else ""
+        )
+        + f"  ·  turn ≤ {v.max_turn_deg:g}°, R {v.turn_radius_m / 1000:g} km, "
+        f"range {v.max_range_m / 1000:g} km"
+    )
+    svg.text(MARGIN, 52, sub, size=13, fill="#444")
+    y = top + 6
+    if failure is not None:
+        y = _failure_box(svg, panel_x, y, failure)
+    elif routes:
+        svg.text(panel_x, y + 12, "Ranked routes", size=15, weight="bold")
+        y += 22
+        for route in routes:
+            y = _legend_route(svg, panel_x, y, route)
+    for note in notes:
+        for note_line in _wrap(note, 50):
+            y += 17
+            svg.text(panel_x, y, note_line, size=12, fill="#333")
+    if notes:
+        y += 10
+    y = _map_key(svg, panel_x, y + 14, mission, show_graph=show_graph, graph=graph, ex=expanded)
+    height = max(height, y + MARGIN)
+
+    head = (
+        f'<svg xmlns="{SVG_NS}" version="1.1" width="{width:.0f}" height="{height:.0f}" '
+        f'viewBox="0 0 {width:.0f} {height:.0f}" font-family={quoteattr(FONT)}>'
+        f"<title>{escape(title)}</title>"
+        f'<rect width="100%" height="100%" fill="#ffffff"/>'
+    )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n' + head + "\n".join(svg.parts) + "</svg>\n"
+    ).encode()
+
+
+def _midpoint(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    az, _, d = GEOD.inv(a[0], a[1], b[0], b[1])
+    lon, lat, _ = GEOD.fwd(a[0], a[1], az, float(d) / 2.0)
+    return float(lon), float(lat)
+
+
+def _graticule(
+    svg: _Svg, view: _View, allpts: NDArray[np.float64], map_w: float, map_h: float
+) -> None:
+    """Lon/lat lines at a round spacing, labelled outside the frame (left and top)."""
+    lon_lo, lon_hi = float(allpts[:, 0].min()), float(allpts[:, 0].max())
+    lat_lo, lat_hi = float(allpts[:, 1].min()), float(allpts[:, 1].max())
+    span = max(lon_hi - lon_lo, lat_hi - lat_lo, 1e-3)
+    step = next(
+        s for s in (0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1, 2, 5, 10, 15, 30) if span / s <= 8
+    )
+    pad = 0.25 * span
+    lons = np.arange(math.floor((lon_lo - pad) / step) * step, lon_hi + pad + step, step)
+    lats = np.arange(math.floor((lat_lo - pad) / step) * step, lat_hi + pad + step, step)
+    lats = lats[(lats > -90) & (lats < 90)]
+    labels: list[str] = []
+    for lon in lons:
+        line = np.column_stack([np.full(60, lon), np.linspace(lats[0], lats[-1], 60)])
+        px = view.px(line)
+        svg.add(f'<path d="{_path(px)}" fill="none" stroke="#d0d7de" stroke-width="0.8"/>')
+        x_top = float(np.interp(view.top, px[::-1, 1], px[::-1, 0]))
+        if view.left + 12 <= x_top <= view.left + map_w - 12:
+            labels.append(
+                f'<text x="{x_top:.1f}" y="{view.top - 6:.1f}" font-size="11" '
+                f'text-anchor="middle" fill="#555">{lon:g}°{"E" if lon >= 0 else "W"}</text>'
+            )
+    for lat in lats:
+        line = np.column_stack([np.linspace(lons[0], lons[-1], 60), np.full(60, lat)])
+        px = view.px(line)
+        svg.add(f'<path d="{_path(px)}" fill="none" stroke="#d0d7de" stroke-width="0.8"/>')
+        y_left = float(np.interp(view.left, px[:, 0], px[:, 1]))
+        if view.top + 10 <= y_left <= view.top + map_h - 10:
+            labels.append(
+                f'<text x="{view.left - 5:.1f}" y="{y_left + 4:.1f}" font-size="11" '
+                f'text-anchor="end" fill="#555">{abs(lat):g}°{"N" if lat >= 0 else "S"}</text>'
+            )
+    # Labels are outside the clip path: close the group, write them, reopen.
+    svg.add("</g>")
+    svg.parts.extend(labels)
+    svg.add('<g clip-path="url(#map)">')
+
+
+def _approach_arrow(svg: _Svg, view: _View, mission: Mission) -> None:
+    """Arrow into F along the requested approach azimuth, 6 % of the map long."""
+    az = float(mission.approach_azimuth_deg or 0.0)
+    ((fx, fy),) = view.px(np.array([mission.end]))
+    length = 0.06 * MAP_MAX_PX
+    a = math.radians(az)
+    dx, dy = math.sin(a), -math.cos(a)  # direction of travel in px (y down)
+    sx, sy = fx - dx * (length + 14), fy - dy * (length + 14)
+    ex, ey = fx - dx * 14, fy - dy * 14
+    svg.add(
+        f'<line x1="{sx:.1f}" y1="{sy:.1f}" x2="{ex:.1f}" y2="{ey:.1f}" stroke="#6a1b9a" '
+        'stroke-width="2.2" stroke-dasharray="5 3"/>'
+    )
+    hx, hy = -dy, dx
+    tip = f"{ex:.1f},{ey:.1f}"
+    b1 = f"{ex - dx * 9 + hx * 5:.1f},{ey - dy * 9 + hy * 5:.1f}"
+    b2 = f"{ex - dx * 9 - hx * 5:.1f},{ey - dy * 9 - hy * 5:.1f}"
+    svg.add(f'<polygon points="{tip} {b1} {b2}" fill="#6a1b9a"/>')
+    svg.text(sx, sy - 6, f"approach {az:g}°", size=11, anchor="middle", fill="#6a1b9a", halo=True)
+
+
+def _scale_bar(svg: _Svg, x: float, y: float, scale: float, map_w: float) -> None:
+    length_m = _nice(0.25 * map_w / scale)
+    seg = length_m * scale / 4
+    for k in range(4):
+        fill = "#333" if k % 2 == 0 else "#fff"
+        svg.add(
+            f'<rect x="{x + k * seg:.1f}" y="{y:.1f}" width="{seg:.1f}" height="6" '
+            f'fill="{fill}" stroke="#333" stroke-width="0.8"/>'
+        )
+    for k in (0, 2, 4):
+        m = length_m * k / 4
+        label = f"{m / 1000:g} km" if length_m >= 1000 else f"{m:g} m"
+        svg.text(x + k * seg, y + 20, label, size=11, anchor="middle")
+    svg.text(x + 4 * seg + 14, y + 7, "azimuthal equidistant, WGS84", size=11, fill="#555")
+
+
+def _north_arrow(svg: _Svg, x: float, y: float) -> None:
+    svg.add(
+        f'<polygon points="{x:.1f},{y:.1f} {x - 7:.1f},{y + 22:.1f} {x:.1f},{y + 16:.1f}" '
+        'fill="#333"/>'
+        f'<polygon points="{x:.1f},{y:.1f} {x + 7:.1f},{y + 22:.1f} {x:.1f},{y + 16:.1f}" '
+        'fill="#fff" stroke="#333" stroke-width="0.8"/>'
+    )
+    svg.text(x, y + 40, "N", size=13, weight="bold", anchor="middle")
+
+
+def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
+    colour = route_colour(route.rank)
+    svg.add(
+        f'<line x1="{x:.1f}" y1="{y + 8:.1f}" x2="{x + 30:.1f}" y2="{y + 8:.1f}" '
+        f'stroke="{colour}" stroke-width="{3.2 if route.rank == 1 else 2.4}"/>'
+    )
+    svg.text(x + 40, y + 13, f"Route {route.rank}   cost {route.cost:.4f}", size=13, weight="bold")
+    y += 30
+    svg.text(
+        x + 40,
+        y,
+        f"{route.length_m / 1000:.1f} km · {route.waypoint_count} waypoints · "
+        f"{route.flight_time_s / 60:.0f} min",
+        size=12,
+    )
+    aois = ", ".join(route.aois_visited) if route.aois_visited else "none"
+    for line in _wrap(f"{len(route.aois_visited)} AOIs: {aois}", 44):
+        y += 16
+        svg.text(x + 40, y, line, size=12, fill="#333")
+    return y + 16
+
+
+def _failure_box(svg: _Svg, x: float, y: float, failure: InfeasibleMissionError) -> float:
+    lines = _wrap(failure.detail, 48)
+    figures = [
+        f"{k}: {_fmt(v)}" for k, v in failure.diagnostics.items() if not isinstance(v, dict | list)
+    ]
+    h = 46 + 17 * len(lines) + (10 + 15 * len(figures) if figures else 0)
+    svg.add(
+        f'<rect x="{x:.1f}" y="{y:.1f}" width="{PANEL_W - 8:.1f}" height="{h:.1f}" rx="6" '
+        'fill="#fff5f5" stroke="#c62828" stroke-width="1.5"/>'
+    )
+    svg.text(x + 12, y + 22, "No feasible route", size=16, weight="bold", fill="#b71c1c")
+    svg.text(x + 12, y + 40, f"blocking constraint: {failure.constraint}", size=12, weight="bold")
+    yy = y + 40
+    for line in lines:
+        yy += 17
+        svg.text(x + 12, yy, line, size=12)
+    if figures:
+        yy += 8
+        for fig in figures:
+            yy += 15
+            svg.text(x + 12, yy, fig, size=11, fill="#555")
+    return y + h + 10
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:,.1f}" if abs(v) >= 100 else f"{v:g}"
+    return str(v)
+
+
+def _map_key(
+    svg: _Svg,
+    x: float,
+    y: float,
+    mission: Mission,
+    *,
+    show_graph: bool,
+    graph: Any,
+    ex: list[Any],
+) -> float:
+    svg.text(x, y + 12, "Map key", size=15, weight="bold")
+    y += 24
+    rows: list[tuple[str, str]] = [
+        (f'<path d="{_star(x + 15, y, 8)}" fill="#2e7d32"/>', "start I"),
+        (f'<path d="{_star(x + 15, y, 8)}" fill="#c62828"/>', "end F"),
+        (
+            '<rect x="{x0}" y="{y0}" width="30" height="12" fill="#e53935" fill-opacity="0.75" '
+            'stroke="#b71c1c"/>',
+            "no-go zone",
+        ),
+    ]
+    if ex:
+        rows.append(
+            (
+                '<rect x="{x0}" y="{y0}" width="30" height="12" fill="#ffcdd2" '
+                'stroke="#e57373" stroke-dasharray="4 3"/>',
+                "no-go zone expanded for navigation drift",
+            )
+        )
+    rows.append(
+        (
+            '<circle cx="{cx}" cy="{cy}" r="7" fill="#66bb6a" fill-opacity="0.35" '
+            'stroke="#2e7d32" stroke-width="1.4"/>',
+            "area of interest (AOI)",
+        )
+    )
+    rows.append(
+        (
+            '<circle cx="{cx}" cy="{cy}" r="3.2" fill="#fff" stroke="#555" stroke-width="1.8"/>',
+            "route waypoint",
+        )
+    )
+    if mission.approach_azimuth_deg is not None:
+        rows.append(
+            (
+                '<line x1="{x0}" y1="{cy}" x2="{x1}" y2="{cy}" stroke="#6a1b9a" stroke-width="2.2" '
+                'stroke-dasharray="5 3"/>',
+                "requested approach direction",
+            )
+        )
+    if show_graph and graph is not None:
+        kinds = np.asarray(graph.kinds)
+        for kind, (colour, r, label) in _NODE_STYLE.items():
+            count = int(np.count_nonzero(kinds == kind))
+            if count:
+                rows.append(
+                    (
+                        f'<circle cx="{{cx}}" cy="{{cy}}" r="{r + 0.8}" fill="{colour}"/>',
+                        f"{label} ({count})",
+                    )
+                )
+        rows.append(
+            (
+                '<circle cx="{x0}" cy="{cy}" r="1.6" fill="#000"/>'
+                '<circle cx="{cx}" cy="{cy}" r="1.6" fill="#000"/>'
+                '<circle cx="{x1}" cy="{cy}" r="1.6" fill="#000"/>',
+                "range ellipse (max range)",
+            )
+        )
+    for k, (shape, label) in enumerate(rows):
+        yy = y + 20 * k
+        if k < 2:
+            shape = (
+                f'<path d="{_star(x + 15, yy, 8)}" fill="{"#2e7d32" if k == 0 else "#c62828"}"/>'
+            )
+        svg.add(shape.format(x0=x, y0=yy - 6, cx=x + 15, cy=yy, x1=x + 30))
+        svg.text(x + 40, yy + 4, label, size=12)
+    return y + 20 * len(rows)
+
+
+def render_svg(result: PlanResult) -> bytes:
+    """SVG picture of a plan (see the module docstring). O(drawn vertices)."""
+    mission = result.mission
+    n = len(result.routes)
+    return _draw(
+        mission,
+        result.graph,
+        result.routes,
+        title=f"UAV mission plan: {n} ranked route{'s' if n != 1 else ''}",
+        show_graph="graph" in mission.options.include,
+    )
+
+
+def render_scenario_svg(mission: Mission, graph: Any, *, title: str) -> bytes:
+    """The scenario with its graph and range ellipse, no routes (the paper's figure 2)."""
+    removed = getattr(graph, "removed", {}) or {}
+    notes = [
+        f"{int(graph.n_nodes)} nodes, {int(graph.n_edges)} forward legs after the no-go test"
+        + (
+            "; removed: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in removed.items())
+            if removed
+            else ""
+        )
+    ]
+    return _draw(mission, graph, (), title=title, show_graph=True, notes=notes)
+
+
+def render_failure_svg(mission: Mission, graph: Any, error: InfeasibleMissionError) -> bytes:
+    """The mission drawn with the reason no route exists instead of routes."""
+    return _draw(
+        mission,
+        graph,
+        (),
+        title="UAV mission plan: no feasible route",
+        show_graph=graph is not None and "graph" in mission.options.include,
+        failure=error,
+    )
