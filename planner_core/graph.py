@@ -9,14 +9,18 @@ is a DAG whose topological order is the node index.
 from __future__ import annotations
 
 import enum
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import Deadline
+
 if TYPE_CHECKING:
     from .geodesy import LocalFrame
+    from .mission import Mission
     from .zones import ExpandedZones
 
 __all__ = ["Graph", "NodeKind", "build_graph"]
@@ -73,6 +77,11 @@ class Graph:
         Forward pairs considered before the no-go test.
     timings_ms : dict of str to float
         Phase timings of the build (``zones``, ``nodes``, ``edges``).
+    warnings : tuple of (code, pointer, detail)
+        ``Mission.warnings`` followed by the build's own (``aoi-inside-nogo``,
+        ``waypoint-inside-nogo``).
+    generated_nodes : int
+        Candidate nodes before removal.
     """
 
     lonlat: NDArray[np.float64]
@@ -90,6 +99,8 @@ class Graph:
     zones: ExpandedZones
     candidate_edges: int = 0
     timings_ms: dict[str, float] = field(default_factory=dict)
+    warnings: tuple[tuple[str, str, str], ...] = ()
+    generated_nodes: int = 0
 
     @property
     def n_nodes(self) -> int:
@@ -102,6 +113,75 @@ class Graph:
         return int(self.src.shape[0])
 
 
-def build_graph(mission: object, **kwargs: object) -> Graph:  # pragma: no cover - placeholder
-    """Build the search graph of a mission (implemented with the nodes and edges modules)."""
-    raise NotImplementedError
+def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
+    """Build the search graph of a mission (paper sections III-IV).
+
+    Parameters
+    ----------
+    mission : Mission
+    deadline : Deadline, optional
+        Checked between phases and between edge chunks.
+
+    Returns
+    -------
+    Graph
+        Nodes sorted (0 = I, N-1 = F), feasible forward edges with geodesic lengths and
+        azimuths, removal counts, warnings and phase timings (ms).
+
+    Raises
+    ------
+    InfeasibleMissionError
+        ``"range"``: ``d(I, F) > vehicle.max_range_m``.
+    MissionValidationError
+        Start or end inside an expanded no-go zone; a feature too far from the mission
+        centre for the local plane; an invalid polygon.
+    ComputeBudgetExceededError
+        ``"max_nodes"`` (grid too fine) or ``"time_budget_s"`` (deadline).
+
+    Notes
+    -----
+    Complexity O(M log M) for M candidate nodes, plus O(N^2 s) for the edges (N surviving
+    nodes, s boundary segments near a leg) and one inverse geodesic per feasible edge.
+    """
+    from .edges import build_edges, sort_order
+    from .geodesy import LocalFrame
+    from .nodes import check_range, generate_nodes
+    from .zones import expand_zones
+
+    dl = deadline if deadline is not None else Deadline()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    d_if = check_range(mission)
+    frame = LocalFrame.for_endpoints(mission.start, mission.end)
+    zones = expand_zones(mission, frame)
+    t1 = time.perf_counter()
+    timings["zones"] = (t1 - t0) * 1e3
+    dl.check("zones")
+    nodes = generate_nodes(mission, frame, zones, d_if_m=d_if)
+    order = sort_order(nodes.lonlat, mission.start, mission.end, mission.vehicle.max_range_m)
+    lonlat = nodes.lonlat[order]
+    xy = nodes.xy[order]
+    t2 = time.perf_counter()
+    timings["nodes"] = (t2 - t1) * 1e3
+    dl.check("nodes")
+    edges = build_edges(lonlat, xy, zones, deadline=dl)
+    timings["edges"] = (time.perf_counter() - t2) * 1e3
+    return Graph(
+        lonlat=lonlat,
+        xy=xy,
+        kinds=nodes.kinds[order],
+        aoi_index=nodes.aoi_index[order],
+        waypoint_index=nodes.waypoint_index[order],
+        src=edges.src,
+        dst=edges.dst,
+        length_m=edges.length_m,
+        azimuth_departure_deg=edges.azimuth_departure_deg,
+        azimuth_arrival_deg=edges.azimuth_arrival_deg,
+        removed=dict(nodes.removed),
+        frame=frame,
+        zones=zones,
+        candidate_edges=edges.candidate_edges,
+        timings_ms=timings,
+        warnings=tuple(mission.warnings) + nodes.warnings,
+        generated_nodes=nodes.generated,
+    )

@@ -1,0 +1,366 @@
+"""Node generation and removal (paper section III.A).
+
+Candidates are the start I, the end F, regular nodes on semicircles around F facing I, AOI
+centres, manual waypoints and the expanded no-go vertices. Nodes are then removed, each for
+the first reason that applies, in this order:
+
+``inside_nogo``
+    in the interior of the merged expanded no-go zones (AOIs and waypoints whose centre lies
+    in an *original* zone are also dropped with a warning and counted here);
+``takeoff_clearance``
+    closer than ``vehicle.takeoff_clearance`` to I (geodesic);
+``range_ellipse``
+    ``d(I, V) + d(V, F) > max_range_m`` (geodesic, eq. 3);
+``duplicate``
+    closer than :data:`DUPLICATE_M` to a more specific surviving node
+    (AOI > waypoint > no-go vertex > regular; I and F always survive).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from .errors import (
+    ComputeBudgetExceededError,
+    FieldError,
+    InfeasibleMissionError,
+    MissionValidationError,
+)
+from .geodesy import MAX_FRAME_RADIUS_M, LocalFrame, geodesic_forward, geodesic_inverse
+from .graph import NodeKind
+from .mission import AreaOfInterest, ManualWaypoint, Mission
+from .zones import ExpandedZones
+
+__all__ = [
+    "DUPLICATE_M",
+    "REMOVAL_REASONS",
+    "NodeSet",
+    "check_range",
+    "generate_nodes",
+    "regular_grid",
+    "ring_count",
+]
+
+#: Nodes closer than this (m, plane) are merged.
+DUPLICATE_M = 1.0
+
+#: Removal reasons in the order they are tested.
+REMOVAL_REASONS = ("inside_nogo", "takeoff_clearance", "range_ellipse", "duplicate")
+
+# Merge priority of each kind (lower wins).
+_PRIORITY = {
+    NodeKind.START: 0,
+    NodeKind.END: 0,
+    NodeKind.AOI: 1,
+    NodeKind.WAYPOINT: 2,
+    NodeKind.NOGO_VERTEX: 3,
+    NodeKind.REGULAR: 4,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class NodeSet:
+    """Surviving nodes, unsorted except that index 0 is I and the last index is F.
+
+    Attributes
+    ----------
+    lonlat, xy : ndarray, shape (N, 2)
+        Positions (deg; plane m).
+    kinds : ndarray of int8
+        :class:`~.graph.NodeKind` values.
+    aoi_index, waypoint_index : ndarray of int64
+        Index into ``Mission.aois`` / ``Mission.waypoints``, else -1.
+    dist_start_m, dist_end_m : ndarray
+        Geodesic distance of each node from I and from F (m).
+    removed : dict of str to int
+        Removal counts by reason (all four keys present).
+    warnings : tuple of (code, pointer, detail)
+        ``aoi-inside-nogo`` / ``waypoint-inside-nogo`` warnings.
+    generated : int
+        Candidate nodes before removal.
+    """
+
+    lonlat: NDArray[np.float64]
+    xy: NDArray[np.float64]
+    kinds: NDArray[np.int8]
+    aoi_index: NDArray[np.int64]
+    waypoint_index: NDArray[np.int64]
+    dist_start_m: NDArray[np.float64]
+    dist_end_m: NDArray[np.float64]
+    removed: dict[str, int]
+    warnings: tuple[tuple[str, str, str], ...]
+    generated: int
+
+
+def check_range(mission: Mission) -> float:
+    """Return ``d(I, F)`` (m); raise when it exceeds ``vehicle.max_range_m``. O(1).
+
+    Raises
+    ------
+    InfeasibleMissionError
+        ``constraint="range"`` with the two distances in ``diagnostics``.
+    """
+    (_, _, d) = geodesic_inverse(*mission.start, *mission.end)
+    dist = float(d[0])
+    l_max = mission.vehicle.max_range_m
+    if dist > l_max:
+        raise InfeasibleMissionError(
+            "range",
+            f"straight-line distance {dist / 1000:.3f} km from start to end exceeds "
+            f"vehicle.max_range_m {l_max / 1000:.3f} km",
+            diagnostics={"distance_m": dist, "max_range_m": l_max},
+        )
+    return dist
+
+
+def ring_count(distance_m: float, spacing_m: float) -> int:
+    """Number of rings ``n`` with ``n * spacing_m <= distance_m`` (1e-9 relative slack). O(1)."""
+    if distance_m <= 0:
+        return 0
+    return math.floor(distance_m / spacing_m * (1.0 + 1e-9))
+
+
+def regular_grid(
+    start: tuple[float, float],
+    end: tuple[float, float],
+    *,
+    spacing_m: float,
+    points_per_ring: int,
+    n_rings: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Regular nodes: semicircles around F facing I (paper Fig. 1).
+
+    Ring ``k`` (1..n_rings) has radius ``k * spacing_m``; its ``p`` points are at bearings
+    ``az(F->I) + (i + 0.5) * 180 / p - 90`` for ``i`` in ``0..p-1`` (half each side of the
+    line F->I), placed with the geodesic direct problem.
+
+    Returns
+    -------
+    lon, lat : ndarray, shape (n_rings * p,)
+        Ring-major order.
+
+    Notes
+    -----
+    Complexity O(n_rings * p).
+    """
+    dep, _, _ = geodesic_inverse(end[0], end[1], start[0], start[1])
+    p = points_per_ring
+    bearings = dep[0] + (np.arange(p, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
+    radii = np.arange(1, n_rings + 1, dtype=np.float64) * spacing_m
+    az = np.tile(bearings, n_rings)
+    dist = np.repeat(radii, p)
+    return geodesic_forward(end[0], end[1], az, dist)
+
+
+def _spacing(mission: Mission) -> float:
+    opt = mission.options
+    s = mission.vehicle.turn_radius_m if opt.ring_spacing_m is None else opt.ring_spacing_m
+    pointer = (
+        "/options/ring_spacing_m" if opt.ring_spacing_m is not None else "/vehicle/turn_radius_m"
+    )
+    if not (math.isfinite(s) and s > 0):
+        raise MissionValidationError([FieldError(pointer, f"ring spacing must be > 0, got {s}")])
+    if opt.points_per_ring < 1:
+        raise MissionValidationError(
+            [FieldError("/options/points_per_ring", "options.points_per_ring must be >= 1")]
+        )
+    return float(s)
+
+
+def generate_nodes(
+    mission: Mission, frame: LocalFrame, zones: ExpandedZones, *, d_if_m: float | None = None
+) -> NodeSet:
+    """Generate the candidate nodes and remove the unacceptable ones.
+
+    Parameters
+    ----------
+    mission : Mission
+    frame : LocalFrame
+    zones : ExpandedZones
+    d_if_m : float, optional
+        ``d(I, F)`` if already known (m).
+
+    Returns
+    -------
+    NodeSet
+
+    Raises
+    ------
+    MissionValidationError
+        Start or end inside an expanded no-go zone (names the zone), an AOI or waypoint too
+        far from the mission centre, or surviving nodes beyond the local plane's reach.
+    ComputeBudgetExceededError
+        The candidate grid would exceed ``options.max_nodes`` (checked before allocating).
+
+    Notes
+    -----
+    Complexity O(M log M) in the candidate count M (geodesic problems are O(M); zone
+    containment O(M log S); duplicate detection with an STR tree).
+    """
+    opt = mission.options
+    veh = mission.vehicle
+    d_if = check_range(mission) if d_if_m is None else d_if_m
+    spacing = _spacing(mission)
+    n_rings = ring_count(d_if, spacing)
+    p = opt.points_per_ring
+    fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
+    raw = n_rings * p + fixed
+    if raw > opt.max_nodes:
+        fit_rings = max((opt.max_nodes - fixed) // p, 0)
+        hint = (
+            f"raise options.ring_spacing_m to at least {math.ceil(d_if / fit_rings)} m"
+            if fit_rings > 0
+            else "simplify the no-go zones or remove AOIs/waypoints"
+        )
+        raise ComputeBudgetExceededError(
+            "max_nodes",
+            f"the grid would have {raw} candidate nodes ({n_rings} rings x {p} points per ring "
+            f"at {spacing:g} m spacing over {d_if / 1000:.1f} km, plus {fixed} start/end/AOI/"
+            f"waypoint/no-go vertex nodes), more than options.max_nodes = {opt.max_nodes}; "
+            f"{hint} or lower options.points_per_ring",
+        )
+
+    # start / end must be clear of the expanded zones
+    for lonlat, pointer, name in (
+        (mission.start, mission.start_pointer, "start"),
+        (mission.end, mission.end_pointer, "end"),
+    ):
+        x, y = frame.check_lonlat(lonlat[0], lonlat[1], pointer=pointer, what=name)
+        zone = zones.expanded_zone_at(float(x[0]), float(y[0]))
+        if zone is not None:
+            raise MissionValidationError(
+                [
+                    FieldError(
+                        pointer,
+                        f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
+                        f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m",
+                    )
+                ]
+            )
+
+    warnings: list[tuple[str, str, str]] = []
+    removed = dict.fromkeys(REMOVAL_REASONS, 0)
+
+    # AOIs and waypoints: drop (with a warning) those whose centre is in an original zone
+    def _special(
+        items: Sequence[AreaOfInterest | ManualWaypoint], kind: str
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        if not items:
+            return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+        ll = np.array([(it.lon, it.lat) for it in items], dtype=np.float64)
+        xy = np.zeros_like(ll)
+        for i, it in enumerate(items):
+            x, y = frame.check_lonlat(
+                ll[i, 0], ll[i, 1], pointer=it.pointer, what=f"{kind} {it.id!r}"
+            )
+            xy[i] = (x[0], y[0])
+        zi = zones.original_zone_index(ll, xy)
+        keep = zi < 0
+        for bad in np.nonzero(~keep)[0].tolist():
+            it = items[bad]
+            zone = zones.zones[int(zi[bad])]
+            code = "aoi-inside-nogo" if kind == "AOI" else "waypoint-inside-nogo"
+            warnings.append(
+                (
+                    code,
+                    it.pointer,
+                    f"{kind} {it.id!r} lies inside no-go zone {zone.id!r} and was dropped",
+                )
+            )
+        removed["inside_nogo"] += int(np.count_nonzero(~keep))
+        return ll[keep], np.nonzero(keep)[0].astype(np.int64)
+
+    aoi_ll, aoi_idx = _special(mission.aois, "AOI")
+    wp_ll, wp_idx = _special(mission.waypoints, "waypoint")
+    vx = zones.vertex_xy
+    v_lon, v_lat = frame.to_lonlat(vx[:, 0], vx[:, 1]) if vx.shape[0] else (np.zeros(0),) * 2
+    r_lon, r_lat = regular_grid(
+        mission.start, mission.end, spacing_m=spacing, points_per_ring=p, n_rings=n_rings
+    )
+    lon = np.concatenate(
+        [[mission.start[0]], aoi_ll[:, 0], wp_ll[:, 0], v_lon, r_lon, [mission.end[0]]]
+    )
+    lat = np.concatenate(
+        [[mission.start[1]], aoi_ll[:, 1], wp_ll[:, 1], v_lat, r_lat, [mission.end[1]]]
+    )
+    n_a, n_w, n_v, n_r = aoi_ll.shape[0], wp_ll.shape[0], v_lon.shape[0], r_lon.shape[0]
+    kinds = np.concatenate(
+        [
+            [NodeKind.START],
+            np.full(n_a, NodeKind.AOI),
+            np.full(n_w, NodeKind.WAYPOINT),
+            np.full(n_v, NodeKind.NOGO_VERTEX),
+            np.full(n_r, NodeKind.REGULAR),
+            [NodeKind.END],
+        ]
+    ).astype(np.int8)
+    m = lon.shape[0]
+    aoi_index = np.full(m, -1, dtype=np.int64)
+    aoi_index[1 : 1 + n_a] = aoi_idx
+    wp_index = np.full(m, -1, dtype=np.int64)
+    wp_index[1 + n_a : 1 + n_a + n_w] = wp_idx
+    x, y = frame.to_xy(lon, lat)
+    if n_v:
+        x[1 + n_a + n_w : 1 + n_a + n_w + n_v] = vx[:, 0]  # exact offsets, not round-tripped
+        y[1 + n_a + n_w : 1 + n_a + n_w + n_v] = vx[:, 1]
+    xy = np.column_stack([x, y])
+
+    _, _, d_start = geodesic_inverse(mission.start[0], mission.start[1], lon, lat)
+    _, _, d_end = geodesic_inverse(lon, lat, mission.end[0], mission.end[1])
+    fixed_mask = np.zeros(m, dtype=bool)
+    fixed_mask[[0, m - 1]] = True
+    inside = zones.contains_xy(xy) & ~fixed_mask
+    takeoff = (d_start < veh.takeoff_clearance) & ~fixed_mask & ~inside
+    ellipse = (d_start + d_end > veh.max_range_m) & ~fixed_mask & ~inside & ~takeoff
+    removed["inside_nogo"] += int(np.count_nonzero(inside))
+    removed["takeoff_clearance"] = int(np.count_nonzero(takeoff))
+    removed["range_ellipse"] = int(np.count_nonzero(ellipse))
+    keep = ~(inside | takeoff | ellipse)
+
+    # duplicates among survivors: drop a node within DUPLICATE_M of a higher-priority one
+    cand = np.nonzero(keep)[0]
+    if cand.shape[0] > 1:
+        pts = shapely.points(xy[cand])
+        tree = shapely.STRtree(pts)
+        qi, ti = tree.query(pts, predicate="dwithin", distance=DUPLICATE_M)
+        prio = np.array([_PRIORITY[NodeKind(int(k))] for k in range(6)], dtype=np.int64)[
+            kinds[cand]
+        ]
+        rank = prio * (m + 1) + cand  # total order: priority, then position
+        loser = np.where(rank[qi] > rank[ti], qi, ti)[qi != ti]
+        loser = np.unique(loser)
+        loser = loser[~fixed_mask[cand[loser]]]
+        keep[cand[loser]] = False
+        removed["duplicate"] = int(loser.shape[0])
+
+    idx = np.nonzero(keep)[0]
+    _, _, d_centre = geodesic_inverse(frame.lon0_deg, frame.lat0_deg, lon[idx], lat[idx])
+    if d_centre.size and float(np.max(d_centre)) > MAX_FRAME_RADIUS_M:
+        raise MissionValidationError(
+            [
+                FieldError(
+                    "/vehicle/max_range_m",
+                    f"nodes within vehicle.max_range_m lie up to {np.max(d_centre) / 1000:.0f} km "
+                    f"from the mission centre; the local plane accepts "
+                    f"{MAX_FRAME_RADIUS_M / 1000:.0f} km: lower max_range_m or split the mission",
+                )
+            ]
+        )
+    return NodeSet(
+        lonlat=np.column_stack([lon[idx], lat[idx]]),
+        xy=xy[idx],
+        kinds=kinds[idx],
+        aoi_index=aoi_index[idx],
+        waypoint_index=wp_index[idx],
+        dist_start_m=d_start[idx],
+        dist_end_m=d_end[idx],
+        removed=removed,
+        warnings=tuple(warnings),
+        generated=m,
+    )

@@ -1,0 +1,441 @@
+"""Original and expanded no-go geometry in the local plane (paper section III.A.2).
+
+Each zone ``i`` is expanded by the navigation error expected when the vehicle reaches it::
+
+    clearance_i = nav_drift_mps * d_i * safety_factor / cruise_speed_mps
+
+with ``d_i`` the geodesic distance from the start I to the zone's farthest vertex (circle:
+farthest boundary point, ``d(I, centre) + radius``). The expanded boundary keeps at least
+``clearance_i`` of true (geodesic) distance from the original zone everywhere:
+
+- polygons (geodesic edges) are projected to the gnomonic plane, where their edges are
+  straight, and buffered by ``clearance_i * k`` with ``k`` an upper bound of the projection's
+  scale factor around the zone (plane distances overstate true ones by at most ``k``). Joins
+  are mitred (the paper's "vertices moved along the bisectors") with a mitre limit that
+  bevels spikes; GEOS places the bevel at the limit distance, so it never cuts into the
+  clearance. Holes shrink by the same rule.
+- circles become polygons circumscribing the true geodesic circle of radius
+  ``radius + clearance_i`` (checked against a dense sample of the true circle and inflated
+  if needed), so the expanded polygon contains every point within ``clearance_i`` of the
+  circle (triangle inequality).
+
+Overlapping expanded zones merge (shapely union). The merged boundary is kept as arrays of
+segments grouped in short chains with bounding boxes, for the vectorized leg tests in
+:mod:`.edges`; its vertices, moved 0.5 m outward along the bisector, are the paper's
+"expanded no-go nodes".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from .errors import FieldError, MissionValidationError
+from .geodesy import LocalFrame, geodesic_forward, geodesic_inverse
+from .mission import Mission, NoGoZone
+
+__all__ = ["ExpandedZones", "ZoneGeometry", "expand_zones"]
+
+#: Boundary segments per chain (one bounding box each) in :class:`ExpandedZones`.
+CHAIN_SEGMENTS = 8
+
+
+@dataclass(frozen=True, eq=False)
+class ZoneGeometry:
+    """One no-go zone in the local plane.
+
+    Attributes
+    ----------
+    id, pointer : str
+        Zone id and JSON pointer of its feature.
+    original : shapely geometry
+        The zone in the plane (m); a circle is its circumscribed polygon.
+    expanded : shapely geometry
+        The zone expanded by its clearance (m).
+    clearance_m : float
+        True (geodesic) clearance guaranteed between ``original`` and the expanded boundary.
+    buffer_m : float
+        Plane buffer distance used (``clearance_m`` times the scale bound).
+    farthest_m : float
+        ``d_i``: geodesic distance from the start to the farthest vertex (m).
+    circle : tuple of (lon, lat, radius_m) or None
+        The true circle, for circle zones.
+    """
+
+    id: str
+    pointer: str
+    original: shapely.Geometry
+    expanded: shapely.Geometry
+    clearance_m: float
+    buffer_m: float
+    farthest_m: float
+    circle: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ExpandedZones:
+    """All no-go zones of a mission, original and expanded, in the local plane.
+
+    Attributes
+    ----------
+    zones : tuple of ZoneGeometry
+        One entry per ``Mission.nogo_zones`` entry, same order.
+    merged : shapely geometry
+        Union of the expanded zones (prepared for fast predicates); empty without zones.
+    original_union : shapely geometry
+        Union of the original zones.
+    seg_a, seg_b : ndarray, shape (S, 2)
+        Start and end of every boundary segment of ``merged`` (exteriors and holes), grouped
+        by chain.
+    chain_offsets : ndarray of int64, shape (C + 1,)
+        Segments of chain ``c`` are ``seg_a[chain_offsets[c]:chain_offsets[c + 1]]``.
+    chain_bounds : ndarray, shape (C, 4)
+        ``(xmin, ymin, xmax, ymax)`` of each chain.
+    chain_part : ndarray of int64, shape (C,)
+        Index of the merged part (polygon) each chain belongs to.
+    part_bounds : ndarray, shape (P, 4)
+        Bounding box of each merged part.
+    vertex_xy : ndarray, shape (V, 2)
+        Expanded-zone vertex nodes: each vertex of ``merged`` moved ``vertex_offset_m``
+        outward along its bisector (outside the expanded zone, so legs touch but never cross).
+    scale_bound : float
+        Upper bound of the gnomonic scale factor over the zones' neighbourhood.
+    """
+
+    zones: tuple[ZoneGeometry, ...]
+    merged: shapely.Geometry
+    original_union: shapely.Geometry
+    seg_a: NDArray[np.float64]
+    seg_b: NDArray[np.float64]
+    chain_offsets: NDArray[np.int64]
+    chain_bounds: NDArray[np.float64]
+    chain_part: NDArray[np.int64]
+    part_bounds: NDArray[np.float64]
+    vertex_xy: NDArray[np.float64]
+    scale_bound: float = 1.0
+
+    @property
+    def is_empty(self) -> bool:
+        """True when the mission has no no-go zones."""
+        return len(self.zones) == 0
+
+    @property
+    def n_segments(self) -> int:
+        """Number of expanded boundary segments S."""
+        return int(self.seg_a.shape[0])
+
+    def contains_xy(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """True where a plane point lies in the interior of the merged expanded zones.
+
+        Boundary points are outside (legs may touch the boundary). O(n log S).
+        """
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if self.is_empty or pts.shape[0] == 0:
+            return np.zeros(pts.shape[0], dtype=bool)
+        return np.asarray(shapely.contains_xy(self.merged, pts[:, 0], pts[:, 1]), dtype=bool)
+
+    def expanded_zone_at(self, x: float, y: float) -> ZoneGeometry | None:
+        """First zone whose expanded geometry covers the plane point, else None. O(zones)."""
+        for zone in self.zones:
+            if bool(shapely.intersects_xy(zone.expanded, x, y)):
+                return zone
+        return None
+
+    def original_zone_index(
+        self, lonlat: NDArray[np.float64], xy: NDArray[np.float64]
+    ) -> NDArray[np.int64]:
+        """Index of the first original zone covering each point, else -1.
+
+        Circles use the exact geodesic distance to the centre; polygons the plane polygon
+        (exact, as edges are geodesics). Complexity O(n * zones).
+        """
+        ll = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        out = np.full(pts.shape[0], -1, dtype=np.int64)
+        for i, zone in enumerate(self.zones):
+            if zone.circle is not None:
+                lon, lat, radius = zone.circle
+                _, _, dist = geodesic_inverse(lon, lat, ll[:, 0], ll[:, 1])
+                hit = dist <= radius
+            else:
+                hit = np.asarray(shapely.intersects_xy(zone.original, pts[:, 0], pts[:, 1]))
+            out[(out < 0) & hit] = i
+        return out
+
+    def min_distance_to_original_m(self, xy_polyline: NDArray[np.float64]) -> float:
+        """Conservative least geodesic distance (m) from a plane polyline to any original zone.
+
+        The plane distance divided by the scale bound over the polyline and the zones: a
+        lower bound of the true distance (the geodesic between the two nearest points is a
+        plane segment whose plane length overstates its true length by at most that bound).
+        Circles count as their circumscribed polygon, which understates distance by at most
+        ``radius * (1 / cos(pi / n) - 1)``. ``inf`` without zones; 0 when touching.
+        Complexity O(n log S) (shapely).
+        """
+        pts = np.asarray(xy_polyline, dtype=np.float64).reshape(-1, 2)
+        if self.is_empty or pts.shape[0] == 0:
+            return math.inf
+        geom = shapely.points(pts[0]) if pts.shape[0] == 1 else shapely.linestrings(pts)
+        plane = float(shapely.distance(geom, self.original_union))
+        k = max(self.scale_bound, LocalFrame.scale_bound(np.hypot(pts[:, 0], pts[:, 1])))
+        return plane / k
+
+    def min_clearance_m(self, xy_polyline: NDArray[np.float64]) -> float:
+        """Alias of :meth:`min_distance_to_original_m` (a route's ``min_clearance_m``)."""
+        return self.min_distance_to_original_m(xy_polyline)
+
+
+def _circumscribed(
+    frame: LocalFrame, lon: float, lat: float, radius_m: float, n: int
+) -> shapely.Polygon:
+    """Plane polygon that contains the true geodesic circle (radius ``radius_m``). O(n)."""
+    az = np.arange(n, dtype=np.float64) * (360.0 / n)
+    # dense sample of the true circle, pushed out by the sagitta between samples
+    m = 16 * n
+    az_s = np.arange(m, dtype=np.float64) * (360.0 / m)
+    r_s = radius_m * (1.0 + 0.5 * (math.pi / m) ** 2) + 1e-3
+    slon, slat = geodesic_forward(lon, lat, az_s, r_s)
+    sx, sy = frame.to_xy(slon, slat)
+    factor = 1.0 / math.cos(math.pi / n)
+    for _ in range(60):
+        vlon, vlat = geodesic_forward(lon, lat, az, radius_m * factor + 1.0)
+        vx, vy = frame.to_xy(vlon, vlat)
+        poly = shapely.Polygon(np.column_stack([vx, vy]))
+        if bool(np.all(shapely.contains_xy(poly, sx, sy))):
+            return poly
+        factor *= 1.002
+    raise AssertionError("circumscribed polygon did not converge")  # pragma: no cover
+
+
+def _zone_vertices_lonlat(zone: NoGoZone) -> NDArray[np.float64]:
+    rings = [np.asarray(r, dtype=np.float64).reshape(-1, 2) for p in zone.polygons for r in p]
+    return np.concatenate(rings) if rings else np.zeros((0, 2))
+
+
+def _zone_polygon(
+    zone: NoGoZone, frame: LocalFrame
+) -> tuple[shapely.Geometry, NDArray[np.float64]]:
+    """Plane geometry of a polygon zone and its lon/lat vertices."""
+    polys = []
+    what = f"no-go zone {zone.id!r}"
+    for k, rings in enumerate(zone.polygons):
+        xy_rings = []
+        for ring in rings:
+            ll = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer=zone.pointer, what=what)
+            xy_rings.append(np.column_stack([x, y]))
+        if not xy_rings or xy_rings[0].shape[0] < 4:
+            raise MissionValidationError(
+                [FieldError(zone.pointer, f"{what} polygon {k} needs at least 3 distinct vertices")]
+            )
+        poly = shapely.Polygon(xy_rings[0], xy_rings[1:])
+        if not shapely.is_valid(poly):
+            reason = shapely.is_valid_reason(poly)
+            raise MissionValidationError(
+                [
+                    FieldError(
+                        zone.pointer,
+                        f"{what} polygon {k} is not valid with geodesic edges ({reason})",
+                    )
+                ]
+            )
+        polys.append(poly)
+    geom = shapely.union_all(polys) if len(polys) > 1 else polys[0]
+    return geom, _zone_vertices_lonlat(zone)
+
+
+def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
+    parts = [
+        p for p in shapely.get_parts(merged) if isinstance(p, shapely.Polygon) and not p.is_empty
+    ]
+    return [shapely.orient_polygons(p) for p in parts]  # exterior CCW, holes CW
+
+
+def _boundary_arrays(
+    parts: list[shapely.Polygon], vertex_offset_m: float
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]:
+    """Segments in chains, chain boxes, part boxes and offset vertex nodes. O(S)."""
+    seg_a: list[NDArray[np.float64]] = []
+    seg_b: list[NDArray[np.float64]] = []
+    offsets = [0]
+    bounds: list[NDArray[np.float64]] = []
+    chain_part: list[int] = []
+    verts: list[NDArray[np.float64]] = []
+    for pi, part in enumerate(parts):
+        for ring in [part.exterior, *part.interiors]:
+            c = np.asarray(ring.coords, dtype=np.float64)[:, :2]
+            v = c[:-1]
+            if v.shape[0] < 3:
+                continue
+            a, b = c[:-1], c[1:]
+            # outward vertex nodes: interior on the left of every ring after orientation
+            e_in = v - np.roll(v, 1, axis=0)
+            e_out = np.roll(v, -1, axis=0) - v
+            n_in = np.column_stack([e_in[:, 1], -e_in[:, 0]])
+            n_out = np.column_stack([e_out[:, 1], -e_out[:, 0]])
+            n_in /= np.maximum(np.hypot(n_in[:, 0], n_in[:, 1]), 1e-300)[:, None]
+            n_out /= np.maximum(np.hypot(n_out[:, 0], n_out[:, 1]), 1e-300)[:, None]
+            bis = n_in + n_out
+            norm = np.hypot(bis[:, 0], bis[:, 1])
+            degenerate = norm < 1e-9
+            bis[degenerate] = n_in[degenerate]
+            norm[degenerate] = 1.0
+            verts.append(v + vertex_offset_m * bis / norm[:, None])
+            for s in range(0, a.shape[0], CHAIN_SEGMENTS):
+                ca, cb = a[s : s + CHAIN_SEGMENTS], b[s : s + CHAIN_SEGMENTS]
+                seg_a.append(ca)
+                seg_b.append(cb)
+                offsets.append(offsets[-1] + ca.shape[0])
+                both = np.concatenate([ca, cb])
+                bounds.append(np.concatenate([both.min(axis=0), both.max(axis=0)]))
+                chain_part.append(pi)
+    part_bounds = (
+        np.array([p.bounds for p in parts], dtype=np.float64) if parts else np.zeros((0, 4))
+    )
+    return (
+        np.concatenate(seg_a) if seg_a else np.zeros((0, 2)),
+        np.concatenate(seg_b) if seg_b else np.zeros((0, 2)),
+        np.asarray(offsets, dtype=np.int64),
+        np.array(bounds, dtype=np.float64).reshape(-1, 4),
+        np.asarray(chain_part, dtype=np.int64),
+        part_bounds.reshape(-1, 4),
+        np.concatenate(verts) if verts else np.zeros((0, 2)),
+    )
+
+
+def expand_zones(
+    mission: Mission,
+    frame: LocalFrame,
+    *,
+    circle_vertices: int = 32,
+    mitre_limit: float = 2.0,
+    vertex_offset_m: float = 0.5,
+) -> ExpandedZones:
+    """Expand and merge the mission's no-go zones in the local plane.
+
+    Parameters
+    ----------
+    mission : Mission
+        Uses ``nogo_zones``, ``start`` and the vehicle's drift, speed and safety factor.
+    frame : LocalFrame
+        The local plane.
+    circle_vertices : int
+        Vertices of each circumscribed circle polygon.
+    mitre_limit : float
+        Mitre limit of the polygon buffer (ratio of spike length to buffer distance).
+    vertex_offset_m : float
+        Distance (m, plane) the vertex nodes sit outside the expanded boundary.
+
+    Returns
+    -------
+    ExpandedZones
+
+    Raises
+    ------
+    MissionValidationError
+        A zone is too far from the mission centre, not projectable, or an invalid polygon;
+        the error names the zone's feature pointer.
+
+    Notes
+    -----
+    Complexity O(V log V) in the total vertex count V (GEOS buffer and union).
+    """
+    v = mission.vehicle
+    rate = v.nav_drift_mps * v.safety_factor / v.cruise_speed_mps if v.cruise_speed_mps > 0 else 0.0
+    slon, slat = mission.start
+    geoms: list[ZoneGeometry] = []
+    max_r = 0.0
+    for zone in mission.nogo_zones:
+        what = f"no-go zone {zone.id!r}"
+        if zone.circle is not None:
+            clon, clat, radius = zone.circle
+            if not (math.isfinite(radius) and radius > 0):
+                raise MissionValidationError(
+                    [FieldError(zone.pointer, f"{what} radius_m must be > 0")]
+                )
+            cx, cy = frame.check_lonlat(clon, clat, pointer=zone.pointer, what=what)
+            _, _, d_centre = geodesic_inverse(slon, slat, clon, clat)
+            farthest = float(d_centre[0]) + radius
+            clearance = rate * farthest
+            original = _circumscribed(frame, clon, clat, radius, circle_vertices)
+            expanded = (
+                _circumscribed(frame, clon, clat, radius + clearance, circle_vertices)
+                if clearance > 0
+                else original
+            )
+            # the plane buffer equivalent is not used for circles; report the true clearance
+            buffer_m = clearance * frame.scale_bound(float(np.hypot(cx[0], cy[0])) + radius)
+            geoms.append(
+                ZoneGeometry(
+                    zone.id,
+                    zone.pointer,
+                    original,
+                    expanded,
+                    clearance,
+                    buffer_m,
+                    farthest,
+                    circle=(clon, clat, radius),
+                )
+            )
+        else:
+            original, ll = _zone_polygon(zone, frame)
+            _, _, dist = geodesic_inverse(slon, slat, ll[:, 0], ll[:, 1])
+            farthest = float(np.max(dist))
+            clearance = rate * farthest
+            xy = shapely.get_coordinates(original)
+            r_zone = float(np.max(np.hypot(xy[:, 0], xy[:, 1])))
+            k = frame.scale_bound(r_zone + 1.5 * mitre_limit * clearance)
+            buffer_m = clearance * k
+            expanded = (
+                shapely.buffer(original, buffer_m, join_style="mitre", mitre_limit=mitre_limit)
+                if buffer_m > 0
+                else original
+            )
+            geoms.append(
+                ZoneGeometry(
+                    zone.id, zone.pointer, original, expanded, clearance, buffer_m, farthest
+                )
+            )
+        env = np.asarray(shapely.bounds(geoms[-1].expanded), dtype=np.float64)
+        max_r = max(max_r, float(np.max(np.hypot(env[[0, 2, 0, 2]], env[[1, 1, 3, 3]]))))
+    if not geoms:
+        empty = shapely.GeometryCollection()
+        z2 = np.zeros((0, 2))
+        return ExpandedZones(
+            (), empty, empty, z2, z2, np.zeros(1, dtype=np.int64), np.zeros((0, 4)),
+            np.zeros(0, dtype=np.int64), np.zeros((0, 4)), z2, 1.0,
+        )  # fmt: skip
+    merged = shapely.union_all([g.expanded for g in geoms])
+    original_union = shapely.union_all([g.original for g in geoms])
+    parts = _oriented_parts(merged)
+    seg_a, seg_b, offsets, chain_bounds, chain_part, part_bounds, vertex_xy = _boundary_arrays(
+        parts, vertex_offset_m
+    )
+    merged = shapely.MultiPolygon(parts) if len(parts) != 1 else parts[0]
+    shapely.prepare(merged)
+    shapely.prepare(original_union)
+    return ExpandedZones(
+        tuple(geoms),
+        merged,
+        original_union,
+        seg_a,
+        seg_b,
+        offsets,
+        chain_bounds,
+        chain_part,
+        part_bounds,
+        vertex_xy,
+        frame.scale_bound(max_r),
+    )
