@@ -221,8 +221,8 @@ def _draw(
     svg = _Svg()
     # --- map ---------------------------------------------------------------------------
     svg.add(
-        f'<rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" height="{map_h:.1f}" '
-        'fill="#f6f8fa" stroke="#888" stroke-width="1"/>'
+        f'<rect id="map-frame" x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
+        f'height="{map_h:.1f}" fill="#f6f8fa" stroke="#888" stroke-width="1"/>'
     )
     svg.add(
         f'<clipPath id="map"><rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
@@ -282,7 +282,11 @@ def _draw(
         (mission.end, "#c62828", "F"),
     ):
         ((x, y),) = view.px(np.array([[lon, lat]]))
-        svg.add(f'<path d="{_star(x, y, 11)}" fill="{colour}" stroke="#fff" stroke-width="1.2"/>')
+        mark = "start" if label == "I" else "end"
+        svg.add(
+            f'<path id="{mark}" d="{_star(x, y, 11)}" fill="{colour}" stroke="#fff" '
+            'stroke-width="1.2"/>'
+        )
         svg.text(x + 12, y - 8, label, size=15, weight="bold", fill=colour, halo=True)
     svg.add("</g>")
 
@@ -308,10 +312,12 @@ def _draw(
     if failure is not None:
         y = _failure_box(svg, panel_x, y, failure)
     elif routes:
+        svg.add('<g id="legend">')
         svg.text(panel_x, y + 12, "Ranked routes", size=15, weight="bold")
         y += 22
         for route in routes:
             y = _legend_route(svg, panel_x, y, route)
+        svg.add("</g>")
     for note in notes:
         for note_line in _wrap(note, 50):
             y += 17
@@ -403,6 +409,7 @@ def _approach_arrow(svg: _Svg, view: _View, mission: Mission) -> None:
 def _scale_bar(svg: _Svg, x: float, y: float, scale: float, map_w: float) -> None:
     length_m = _nice(0.25 * map_w / scale)
     seg = length_m * scale / 4
+    svg.add(f'<g id="scale-bar" data-length-m="{length_m:g}">')
     for k in range(4):
         fill = "#333" if k % 2 == 0 else "#fff"
         svg.add(
@@ -413,17 +420,20 @@ def _scale_bar(svg: _Svg, x: float, y: float, scale: float, map_w: float) -> Non
         m = length_m * k / 4
         label = f"{m / 1000:g} km" if length_m >= 1000 else f"{m:g} m"
         svg.text(x + k * seg, y + 20, label, size=11, anchor="middle")
+    svg.add("</g>")
     svg.text(x + 4 * seg + 14, y + 7, "azimuthal equidistant, WGS84", size=11, fill="#555")
 
 
 def _north_arrow(svg: _Svg, x: float, y: float) -> None:
     svg.add(
+        '<g id="north-arrow">'
         f'<polygon points="{x:.1f},{y:.1f} {x - 7:.1f},{y + 22:.1f} {x:.1f},{y + 16:.1f}" '
         'fill="#333"/>'
         f'<polygon points="{x:.1f},{y:.1f} {x + 7:.1f},{y + 22:.1f} {x:.1f},{y + 16:.1f}" '
         'fill="#fff" stroke="#333" stroke-width="0.8"/>'
     )
     svg.text(x, y + 40, "N", size=13, weight="bold", anchor="middle")
+    svg.add("</g>")
 
 
 def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
@@ -442,7 +452,8 @@ def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
         size=12,
     )
     aois = ", ".join(route.aois_visited) if route.aois_visited else "none"
-    for line in _wrap(f"{len(route.aois_visited)} AOIs: {aois}", 44):
+    n_aoi = len(route.aois_visited)
+    for line in _wrap(f"{n_aoi} AOI{'' if n_aoi == 1 else 's'}: {aois}", 44):
         y += 16
         svg.text(x + 40, y, line, size=12, fill="#333")
     return y + 16
@@ -455,7 +466,8 @@ def _failure_box(svg: _Svg, x: float, y: float, failure: InfeasibleMissionError)
     ]
     h = 46 + 17 * len(lines) + (10 + 15 * len(figures) if figures else 0)
     svg.add(
-        f'<rect x="{x:.1f}" y="{y:.1f}" width="{PANEL_W - 8:.1f}" height="{h:.1f}" rx="6" '
+        f'<rect id="failure" x="{x:.1f}" y="{y:.1f}" width="{PANEL_W - 8:.1f}" '
+        f'height="{h:.1f}" rx="6" '
         'fill="#fff5f5" stroke="#c62828" stroke-width="1.5"/>'
     )
     svg.text(x + 12, y + 22, "No feasible route", size=16, weight="bold", fill="#b71c1c")
@@ -491,8 +503,8 @@ def _map_key(
     svg.text(x, y + 12, "Map key", size=15, weight="bold")
     y += 24
     rows: list[tuple[str, str]] = [
-        (f'<path d="{_star(x + 15, y, 8)}" fill="#2e7d32"/>', "start I"),
-        (f'<path d="{_star(x + 15, y, 8)}" fill="#c62828"/>', "end F"),
+        ('<path d="{star}" fill="#2e7d32"/>', "start I"),
+        ('<path d="{star}" fill="#c62828"/>', "end F"),
         (
             '<rect x="{x0}" y="{y0}" width="30" height="12" fill="#e53935" fill-opacity="0.75" '
             'stroke="#b71c1c"/>',
@@ -549,11 +561,8 @@ def _map_key(
         )
     for k, (shape, label) in enumerate(rows):
         yy = y + 20 * k
-        if k < 2:
-            shape = (
-                f'<path d="{_star(x + 15, yy, 8)}" fill="{"#2e7d32" if k == 0 else "#c62828"}"/>'
-            )
-        svg.add(shape.format(x0=x, y0=yy - 6, cx=x + 15, cy=yy, x1=x + 30))
+        star = _star(x + 15, yy, 8)
+        svg.add(shape.format(x0=x, y0=yy - 6, cx=x + 15, cy=yy, x1=x + 30, star=star))
         svg.text(x + 40, yy + 4, label, size=12)
     return y + 20 * len(rows)
 
