@@ -1,0 +1,147 @@
+"""Ranked routes: the search's edge sequences turned into flyable, checked results.
+
+A :class:`Route` is a sequence of waypoints (start first, end last) joined by WGS84 geodesics,
+with the cost split into the four weighted terms of eq. 4 and the figures a mission manager
+checks: geodesic length, flight time, turn angles, the AOIs visited, the arrival azimuth and
+the least clearance from the original no-go zones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .cost import TERM_NAMES, angle_difference_deg
+
+if TYPE_CHECKING:
+    from .cost import EdgeCosts
+    from .graph import Graph
+    from .mission import Mission
+    from .search import RouteCandidate
+
+__all__ = ["Route", "build_route"]
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """One ranked route.
+
+    Attributes
+    ----------
+    rank : int
+        1 = best.
+    nodes : ndarray of int64
+        Graph node indices, start first, end last.
+    edges : ndarray of int64
+        Graph edge indices in flight order.
+    lonlat : ndarray, shape (n, 2)
+        Waypoints ``(lon, lat)`` degrees.
+    cost : float
+        Sum of the edge costs (eq. 2).
+    cost_terms : dict of str to float
+        Weighted, normalized contributions ``length``, ``aoi``, ``waypoints``, ``heading``;
+        they sum to ``cost``.
+    length_m : float
+        Geodesic length (m).
+    flight_time_s : float
+        ``length_m / cruise_speed_mps`` (s).
+    turn_angles_deg : ndarray
+        Heading change at each intermediate waypoint (deg).
+    aois_visited : tuple of str
+        Ids of the AOIs whose centres the route passes, in flight order.
+    approach_azimuth_deg : float
+        Geodesic direction of travel on arrival at the end (deg).
+    min_clearance_m : float or None
+        Least geodesic distance from the route to any original no-go zone; ``None`` without zones.
+    """
+
+    rank: int
+    nodes: NDArray[np.int64]
+    edges: NDArray[np.int64]
+    lonlat: NDArray[np.float64]
+    cost: float
+    cost_terms: dict[str, float]
+    length_m: float
+    flight_time_s: float
+    turn_angles_deg: NDArray[np.float64]
+    aois_visited: tuple[str, ...]
+    approach_azimuth_deg: float
+    min_clearance_m: float | None
+
+    @property
+    def waypoint_count(self) -> int:
+        """Number of intermediate waypoints (start and end excluded)."""
+        return max(int(self.nodes.shape[0]) - 2, 0)
+
+    def to_feature(self) -> dict[str, Any]:
+        """The route as a GeoJSON Feature (LineString through the waypoints)."""
+        return {
+            "type": "Feature",
+            "id": f"route-{self.rank}",
+            "geometry": {
+                "type": "LineString",
+                "coordinates": [[float(lon), float(lat)] for lon, lat in self.lonlat],
+            },
+            "properties": {
+                "role": "route",
+                "rank": self.rank,
+                "cost": self.cost,
+                "cost_terms": dict(self.cost_terms),
+                "length_m": self.length_m,
+                "flight_time_s": self.flight_time_s,
+                "waypoint_count": self.waypoint_count,
+                "turn_angles_deg": [float(a) for a in self.turn_angles_deg],
+                "aois_visited": list(self.aois_visited),
+                "approach_azimuth_deg": self.approach_azimuth_deg,
+                "min_clearance_m": self.min_clearance_m,
+            },
+        }
+
+
+def turn_angles_deg(graph: Graph, edges: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Heading change at each junction of consecutive edges (deg). O(len(edges))."""
+    if edges.shape[0] < 2:
+        return np.zeros(0, dtype=np.float64)
+    return angle_difference_deg(
+        graph.azimuth_departure_deg[edges[1:]], graph.azimuth_arrival_deg[edges[:-1]]
+    )
+
+
+def build_route(
+    *,
+    rank: int,
+    candidate: RouteCandidate,
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+) -> Route:
+    """Turn a search result into a :class:`Route`.
+
+    Complexity O(n + Z) for n legs and Z boundary vertices of the original zones.
+    """
+    edges = np.asarray(candidate.edges, dtype=np.int64)
+    nodes = np.asarray(candidate.nodes, dtype=np.int64)
+    term_totals = costs.terms[edges].sum(axis=0)
+    cost_terms = {name: float(v) for name, v in zip(TERM_NAMES, term_totals, strict=True)}
+    length_m = float(graph.length_m[edges].sum())
+    aoi_ids = tuple(
+        mission.aois[int(graph.aoi_index[v])].id for v in nodes[1:-1] if graph.aoi_index[v] >= 0
+    )
+    clearance = graph.zones.min_clearance_m(graph.xy[nodes]) if mission.nogo_zones else None
+    return Route(
+        rank=rank,
+        nodes=nodes,
+        edges=edges,
+        lonlat=graph.lonlat[nodes],
+        cost=float(costs.total[edges].sum()),
+        cost_terms=cost_terms,
+        length_m=length_m,
+        flight_time_s=length_m / mission.vehicle.cruise_speed_mps,
+        turn_angles_deg=turn_angles_deg(graph, edges),
+        aois_visited=aoi_ids,
+        approach_azimuth_deg=float(graph.azimuth_arrival_deg[edges[-1]]),
+        min_clearance_m=None if clearance is None else float(clearance),
+    )

@@ -1,0 +1,168 @@
+"""End-to-end plans: every returned route passes every hard constraint, checked independently."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import pathlib
+
+import numpy as np
+import pyproj
+import pytest
+import shapely
+
+from planner_core import (
+    AreaOfInterest,
+    InfeasibleMissionError,
+    Mission,
+    NoGoZone,
+    Options,
+    Vehicle,
+    Weights,
+)
+from planner_core.planner import plan
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GEOD = pyproj.Geod(ellps="WGS84")
+
+
+def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
+    return np.array(
+        [
+            [lon - half_deg, lat - half_deg],
+            [lon + half_deg, lat - half_deg],
+            [lon + half_deg, lat + half_deg],
+            [lon - half_deg, lat + half_deg],
+            [lon - half_deg, lat - half_deg],
+        ]
+    )
+
+
+def small_mission(**over: object) -> Mission:
+    kw: dict[str, object] = {
+        "start": (10.0, 45.0),
+        "end": (11.0, 45.3),
+        "vehicle": Vehicle(
+            turn_radius_m=10_000.0,
+            max_turn_deg=60.0,
+            cruise_speed_mps=40.0,
+            max_range_m=150_000.0,
+            nav_drift_mps=0.05,
+        ),
+        "weights": Weights(length=1.0, aoi=1.0),
+        "options": Options(routes=3, points_per_ring=4),
+        "nogo_zones": (
+            NoGoZone("block", "/mission/features/2", polygons=((square(10.5, 45.15, 0.05),),)),
+        ),
+        "aois": (
+            AreaOfInterest("aoi-1", "/mission/features/3", 10.4, 45.3, 3000.0, 0.9),
+            AreaOfInterest("aoi-2", "/mission/features/4", 10.7, 45.05, 3000.0, 0.6),
+        ),
+        "start_pointer": "/mission/features/0",
+        "end_pointer": "/mission/features/1",
+    }
+    kw.update(over)
+    return Mission(**kw)  # type: ignore[arg-type]
+
+
+def geodesic_line(lonlat: np.ndarray, step_m: float = 500.0) -> list[tuple[float, float]]:
+    pts: list[tuple[float, float]] = []
+    for (lon1, lat1), (lon2, lat2) in itertools.pairwise(lonlat):
+        dist = GEOD.inv(lon1, lat1, lon2, lat2)[2]
+        n = max(int(dist // step_m), 1)
+        pts.append((lon1, lat1))
+        pts.extend(GEOD.npts(lon1, lat1, lon2, lat2, n - 1) if n > 1 else [])
+    pts.append(tuple(lonlat[-1]))
+    return pts
+
+
+def check_route_constraints(result, mission: Mission) -> None:
+    v = mission.vehicle
+    for route in result.routes:
+        ll = route.lonlat
+        assert tuple(ll[0]) == pytest.approx(mission.start)
+        assert tuple(ll[-1]) == pytest.approx(mission.end)
+        # geodesic length, independently
+        az1, az2, d = GEOD.inv(ll[:-1, 0], ll[:-1, 1], ll[1:, 0], ll[1:, 1])
+        assert route.length_m == pytest.approx(float(np.sum(d)), rel=1e-9)
+        assert route.length_m <= v.max_range_m + 1e-6
+        # turn angles from independent azimuths
+        arrive = (np.asarray(az2) + 180.0) % 360.0
+        turns = np.abs((np.asarray(az1)[1:] - arrive[:-1] + 180.0) % 360.0 - 180.0)
+        np.testing.assert_allclose(route.turn_angles_deg, turns, atol=1e-6)
+        assert (turns <= v.max_turn_deg + 1e-6).all()
+        # terms sum to the cost
+        assert sum(route.cost_terms.values()) == pytest.approx(route.cost, abs=1e-12)
+        # the flown geodesic never enters an original zone (shapely on densified legs, in lon/lat
+        # is fine here: these test zones are small and far from the antimeridian)
+        line = shapely.LineString(geodesic_line(ll))
+        for z in mission.nogo_zones:
+            for rings in z.polygons:
+                poly = shapely.Polygon(rings[0], rings[1:])
+                assert not line.intersects(poly.buffer(-1e-9)), (route.rank, z.id)
+    costs = [r.cost for r in result.routes]
+    assert costs == sorted(costs)
+    assert [r.rank for r in result.routes] == list(range(1, len(result.routes) + 1))
+
+
+def test_small_mission_routes_pass_every_constraint() -> None:
+    m = small_mission()
+    result = plan(m)
+    assert 1 <= len(result.routes) <= 3
+    check_route_constraints(result, m)
+    doc = result.to_document()
+    json.dumps(doc, allow_nan=False)
+    assert doc["type"] == "FeatureCollection"
+    assert doc["plan"]["routes_found"] == len(result.routes)
+    assert "graph" not in doc
+
+
+def test_graph_member_is_in_sorted_order() -> None:
+    m = small_mission(options=Options(routes=2, points_per_ring=4, include=frozenset({"graph"})))
+    doc = plan(m).to_document()
+    g = doc["graph"]
+    assert g["kinds"][0] == "start" and g["kinds"][-1] == "end"
+    assert g["nodes"][0] == pytest.approx(list(m.start))
+    assert all(u < v for u, v in g["edges"])
+    assert len(g["edges"]) == doc["plan"]["edge_count"]
+
+
+def test_aoi_weight_pulls_route_through_aois() -> None:
+    only_length = plan(small_mission(weights=Weights(length=1.0))).routes[0]
+    aoi_heavy = plan(small_mission(weights=Weights(length=0.0, aoi=1.0))).routes[0]
+    assert len(aoi_heavy.aois_visited) >= 1
+    assert aoi_heavy.cost_terms["aoi"] < 0
+    assert only_length.length_m <= aoi_heavy.length_m + 1e-6
+
+
+def test_approach_azimuth_is_honoured() -> None:
+    m = small_mission(
+        approach_azimuth_deg=120.0, approach_tolerance_deg=45.0, weights=Weights(1, 0, 0, 1)
+    )
+    result = plan(m)
+    check_route_constraints(result, m)
+    for r in result.routes:
+        dev = abs((r.approach_azimuth_deg - 120.0 + 180.0) % 360.0 - 180.0)
+        assert dev <= 45.0 + 1e-9
+        assert r.cost_terms["heading"] == pytest.approx(-0.5 * (1 - dev / 45.0))
+
+
+def test_out_of_range_is_infeasible_and_named() -> None:
+    m = small_mission(vehicle=Vehicle(10_000.0, 60.0, 40.0, max_range_m=50_000.0))
+    with pytest.raises(InfeasibleMissionError) as err:
+        plan(m)
+    assert err.value.constraint == "range"
+
+
+def test_paper_scenario_plans() -> None:
+    path = ROOT / "examples" / "paper_scenario.json"
+    if not path.exists():
+        pytest.skip("examples/paper_scenario.json not written yet")
+    from service.validation import parse_request
+
+    mission = parse_request(json.loads(path.read_text()))
+    result = plan(mission)
+    assert len(result.routes) == mission.options.routes
+    check_route_constraints(result, mission)
+    assert math.isfinite(result.routes[0].cost)
