@@ -6,10 +6,11 @@ for connection to every node after it; a leg is kept unless it crosses the *inte
 merged expanded no-go zones (touching the boundary is allowed).
 
 Feasibility is vectorized (no Python loop over edges): candidate pairs are generated in
-chunks of rows; per chunk, a bounding-box prefilter against each merged part, then against
-each chain of :data:`~.zones.CHAIN_SEGMENTS` boundary segments, then numpy orientation tests
-of the surviving (leg, segment) pairs. A leg properly crossing a boundary segment (all four
-orientations clear of a 1 um tolerance) is infeasible. A leg with no crossing and no near
+chunks of rows; per chunk, a bounding-box prefilter against each merged part, then the side
+of every part vertex relative to each leg's line, then the remaining orientation tests of
+the (leg, segment) pairs whose segment straddles the leg's line. A leg properly crossing a
+boundary segment (all four orientations clear of a 1 um tolerance) is infeasible. A leg with
+no crossing and no near
 contact lies entirely outside, because its endpoints are outside (nodes inside were removed,
 start/end inside are errors). The rare legs with a near contact (through a vertex, along the
 boundary, endpoint on it) are decided exactly by GEOS (interior/interior ``relate``).
@@ -41,7 +42,7 @@ __all__ = [
 CONTACT_TOLERANCE_M = 1e-6
 
 #: Candidate pairs per chunk (bounds temporary memory to a few tens of MB).
-_CHUNK_PAIRS = 1 << 17
+_CHUNK_PAIRS = 1 << 15
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +133,13 @@ def _row_blocks(n: int, chunk: int) -> list[tuple[int, int]]:
 def _blocked_in_chunk(
     p: NDArray[np.float64], q: NDArray[np.float64], zones: ExpandedZones
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(proper crossing, near contact) flags of legs p->q against the merged boundary."""
+    """(proper crossing, near contact) flags of legs p->q against the merged boundary.
+
+    Per merged part: bounding-box prefilter; the side of every part vertex relative to each
+    leg's line (one cross product per leg and vertex, shared by the two segments meeting
+    there); only segments whose endpoints are not strictly on one side get the second pair
+    of orientation tests, on compressed 1-D arrays.
+    """
     n = p.shape[0]
     blocked = np.zeros(n, dtype=bool)
     contact = np.zeros(n, dtype=bool)
@@ -140,42 +147,56 @@ def _blocked_in_chunk(
     xmax = np.maximum(p[:, 0], q[:, 0])
     ymin = np.minimum(p[:, 1], q[:, 1])
     ymax = np.maximum(p[:, 1], q[:, 1])
-    tol = CONTACT_TOLERANCE_M
+    d_all = q - p
+    tol_all = np.hypot(d_all[:, 0], d_all[:, 1]) * CONTACT_TOLERANCE_M
     for part in range(zones.part_bounds.shape[0]):
         b = zones.part_bounds[part]
         sel = np.nonzero((xmax >= b[0]) & (xmin <= b[2]) & (ymax >= b[1]) & (ymin <= b[3]))[0]
         if sel.shape[0] == 0:
             continue
-        sx0, sx1, sy0, sy1 = xmin[sel], xmax[sel], ymin[sel], ymax[sel]
-        for c in np.nonzero(zones.chain_part == part)[0].tolist():
-            cb = zones.chain_bounds[c]
-            hit = (sx1 >= cb[0]) & (sx0 <= cb[2]) & (sy1 >= cb[1]) & (sy0 <= cb[3])
-            sub = sel[hit]
-            if sub.shape[0] == 0:
-                continue
-            lo, hi = int(zones.chain_offsets[c]), int(zones.chain_offsets[c + 1])
-            a = zones.seg_a[lo:hi]  # (K, 2)
-            e = zones.seg_b[lo:hi] - a  # (K, 2)
-            ps, qs = p[sub], q[sub]
-            d = qs - ps  # (n, 2)
-            dlen = np.hypot(d[:, 0], d[:, 1])[:, None] * tol
-            elen = np.hypot(e[:, 0], e[:, 1])[None, :] * tol
-            apx = a[None, :, 0] - ps[:, None, 0]
-            apy = a[None, :, 1] - ps[:, None, 1]
-            o1 = d[:, None, 0] * apy - d[:, None, 1] * apx
-            o2 = o1 + d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]
-            o3 = e[None, :, 0] * (-apy) - e[None, :, 1] * (-apx)
-            o4 = o3 + e[None, :, 0] * d[:, None, 1] - e[None, :, 1] * d[:, None, 0]
-            s1 = np.sign(o1) * (np.abs(o1) > dlen)
-            s2 = np.sign(o2) * (np.abs(o2) > dlen)
-            s3 = np.sign(o3) * (np.abs(o3) > elen)
-            s4 = np.sign(o4) * (np.abs(o4) > elen)
-            m12 = s1 * s2
-            m34 = s3 * s4
-            proper = (m12 < 0) & (m34 < 0)
-            touch = (m12 <= 0) & (m34 <= 0)
-            blocked[sub] |= proper.any(axis=1)
-            contact[sub] |= touch.any(axis=1)
+        # exact segment-vs-box: drop legs whose line leaves all four box corners on one side
+        ps, d = p[sel], d_all[sel]
+        corners = np.array([[b[0], b[1]], [b[2], b[1]], [b[0], b[3]], [b[2], b[3]]])
+        oc = d[:, 0:1] * (corners[None, :, 1] - ps[:, 1:2]) - d[:, 1:2] * (
+            corners[None, :, 0] - ps[:, 0:1]
+        )
+        keep = ~((oc > 0).all(axis=1) | (oc < 0).all(axis=1))
+        sel = sel[keep]
+        if sel.shape[0] == 0:
+            continue
+        v0, v1 = zones.part_vertex_offsets[part], zones.part_vertex_offsets[part + 1]
+        s0, s1 = zones.part_segment_offsets[part], zones.part_segment_offsets[part + 1]
+        verts = zones.ring_xy[v0:v1]
+        ps = p[sel]
+        d = d_all[sel]
+        tol = tol_all[sel][:, None]
+        # side of each vertex w.r.t. each leg line: +1 left, -1 right, 0 within tolerance
+        ov = d[:, 0:1] * (verts[None, :, 1] - ps[:, 1:2]) - d[:, 1:2] * (
+            verts[None, :, 0] - ps[:, 0:1]
+        )
+        side = (ov > tol).astype(np.int8) - (ov < -tol).astype(np.int8)
+        m12 = side[:, zones.seg_v0[s0:s1]] * side[:, zones.seg_v1[s0:s1]]
+        ci, si = np.nonzero(m12 <= 0)
+        if ci.shape[0] == 0:
+            continue
+        si = si + s0
+        a = zones.seg_a[si]
+        e = zones.seg_b[si] - a
+        pp = ps[ci]
+        dd = d[ci]
+        apx = pp[:, 0] - a[:, 0]
+        apy = pp[:, 1] - a[:, 1]
+        o3 = e[:, 0] * apy - e[:, 1] * apx
+        o4 = o3 + e[:, 0] * dd[:, 1] - e[:, 1] * dd[:, 0]
+        etol = np.hypot(e[:, 0], e[:, 1]) * CONTACT_TOLERANCE_M
+        s3 = (o3 > etol).astype(np.int8) - (o3 < -etol).astype(np.int8)
+        s4 = (o4 > etol).astype(np.int8) - (o4 < -etol).astype(np.int8)
+        m34 = s3 * s4
+        m = m12[ci, si - s0]
+        proper = (m < 0) & (m34 < 0)
+        touch = (m34 <= 0) & ~proper
+        blocked[sel[ci[proper]]] = True
+        contact[sel[ci[touch]]] = True
     return blocked, contact
 
 

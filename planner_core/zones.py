@@ -38,7 +38,7 @@ from .errors import FieldError, MissionValidationError
 from .geodesy import LocalFrame, geodesic_forward, geodesic_inverse
 from .mission import Mission, NoGoZone
 
-__all__ = ["ExpandedZones", "ZoneGeometry", "expand_zones"]
+__all__ = ["ExpandedZones", "ZoneGeometry", "assemble_zones", "expand_zones"]
 
 #: Boundary segments per chain (one bounding box each) in :class:`ExpandedZones`.
 CHAIN_SEGMENTS = 8
@@ -99,6 +99,13 @@ class ExpandedZones:
         Index of the merged part (polygon) each chain belongs to.
     part_bounds : ndarray, shape (P, 4)
         Bounding box of each merged part.
+    ring_xy : ndarray, shape (V, 2)
+        Distinct vertices of every ring of ``merged``, grouped by part.
+    part_vertex_offsets, part_segment_offsets : ndarray of int64, shape (P + 1,)
+        Vertices of part ``p`` are ``ring_xy[part_vertex_offsets[p]:part_vertex_offsets[p+1]]``;
+        its segments likewise in ``seg_a``/``seg_b`` (segments are grouped by part).
+    seg_v0, seg_v1 : ndarray of int64, shape (S,)
+        Endpoints of each segment as indices into its part's vertices.
     vertex_xy : ndarray, shape (V, 2)
         Expanded-zone vertex nodes: each vertex of ``merged`` moved ``vertex_offset_m``
         outward along its bisector (outside the expanded zone, so legs touch but never cross).
@@ -115,6 +122,11 @@ class ExpandedZones:
     chain_bounds: NDArray[np.float64]
     chain_part: NDArray[np.int64]
     part_bounds: NDArray[np.float64]
+    ring_xy: NDArray[np.float64]
+    part_vertex_offsets: NDArray[np.int64]
+    part_segment_offsets: NDArray[np.int64]
+    seg_v0: NDArray[np.int64]
+    seg_v1: NDArray[np.int64]
     vertex_xy: NDArray[np.float64]
     scale_bound: float = 1.0
 
@@ -255,34 +267,54 @@ def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
     return [shapely.orient_polygons(p) for p in parts]  # exterior CCW, holes CW
 
 
-def _boundary_arrays(
-    parts: list[shapely.Polygon], vertex_offset_m: float
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-]:
-    """Segments in chains, chain boxes, part boxes and offset vertex nodes. O(S)."""
+@dataclass(frozen=True)
+class _Boundary:
+    seg_a: NDArray[np.float64]
+    seg_b: NDArray[np.float64]
+    chain_offsets: NDArray[np.int64]
+    chain_bounds: NDArray[np.float64]
+    chain_part: NDArray[np.int64]
+    part_bounds: NDArray[np.float64]
+    ring_xy: NDArray[np.float64]
+    part_vertex_offsets: NDArray[np.int64]
+    part_segment_offsets: NDArray[np.int64]
+    seg_v0: NDArray[np.int64]
+    seg_v1: NDArray[np.int64]
+    vertex_xy: NDArray[np.float64]
+
+
+def _boundary_arrays(parts: list[shapely.Polygon], vertex_offset_m: float) -> _Boundary:
+    """Segments (by part, in chains), boxes, ring vertices and offset vertex nodes. O(S)."""
     seg_a: list[NDArray[np.float64]] = []
     seg_b: list[NDArray[np.float64]] = []
     offsets = [0]
     bounds: list[NDArray[np.float64]] = []
     chain_part: list[int] = []
     verts: list[NDArray[np.float64]] = []
+    ring_v: list[NDArray[np.float64]] = []
+    v0s: list[NDArray[np.int64]] = []
+    v1s: list[NDArray[np.int64]] = []
+    pv_off = [0]
+    ps_off = [0]
     for pi, part in enumerate(parts):
+        local = 0
+        n_seg = 0
         for ring in [part.exterior, *part.interiors]:
             c = np.asarray(ring.coords, dtype=np.float64)[:, :2]
             v = c[:-1]
-            if v.shape[0] < 3:
+            m = v.shape[0]
+            if m < 3:
                 continue
-            a, b = c[:-1], c[1:]
+            a, b = v, np.roll(v, -1, axis=0)
+            ring_v.append(v)
+            idx = np.arange(m, dtype=np.int64)
+            v0s.append(local + idx)
+            v1s.append(local + (idx + 1) % m)
+            local += m
+            n_seg += m
             # outward vertex nodes: interior on the left of every ring after orientation
             e_in = v - np.roll(v, 1, axis=0)
-            e_out = np.roll(v, -1, axis=0) - v
+            e_out = b - v
             n_in = np.column_stack([e_in[:, 1], -e_in[:, 0]])
             n_out = np.column_stack([e_out[:, 1], -e_out[:, 0]])
             n_in /= np.maximum(np.hypot(n_in[:, 0], n_in[:, 1]), 1e-300)[:, None]
@@ -293,7 +325,7 @@ def _boundary_arrays(
             bis[degenerate] = n_in[degenerate]
             norm[degenerate] = 1.0
             verts.append(v + vertex_offset_m * bis / norm[:, None])
-            for s in range(0, a.shape[0], CHAIN_SEGMENTS):
+            for s in range(0, m, CHAIN_SEGMENTS):
                 ca, cb = a[s : s + CHAIN_SEGMENTS], b[s : s + CHAIN_SEGMENTS]
                 seg_a.append(ca)
                 seg_b.append(cb)
@@ -301,17 +333,23 @@ def _boundary_arrays(
                 both = np.concatenate([ca, cb])
                 bounds.append(np.concatenate([both.min(axis=0), both.max(axis=0)]))
                 chain_part.append(pi)
-    part_bounds = (
-        np.array([p.bounds for p in parts], dtype=np.float64) if parts else np.zeros((0, 4))
-    )
-    return (
-        np.concatenate(seg_a) if seg_a else np.zeros((0, 2)),
-        np.concatenate(seg_b) if seg_b else np.zeros((0, 2)),
-        np.asarray(offsets, dtype=np.int64),
-        np.array(bounds, dtype=np.float64).reshape(-1, 4),
-        np.asarray(chain_part, dtype=np.int64),
-        part_bounds.reshape(-1, 4),
-        np.concatenate(verts) if verts else np.zeros((0, 2)),
+        pv_off.append(pv_off[-1] + local)
+        ps_off.append(ps_off[-1] + n_seg)
+    z2 = np.zeros((0, 2))
+    zi = np.zeros(0, dtype=np.int64)
+    return _Boundary(
+        seg_a=np.concatenate(seg_a) if seg_a else z2,
+        seg_b=np.concatenate(seg_b) if seg_b else z2,
+        chain_offsets=np.asarray(offsets, dtype=np.int64),
+        chain_bounds=np.array(bounds, dtype=np.float64).reshape(-1, 4),
+        chain_part=np.asarray(chain_part, dtype=np.int64),
+        part_bounds=np.array([p.bounds for p in parts], dtype=np.float64).reshape(-1, 4),
+        ring_xy=np.concatenate(ring_v) if ring_v else z2,
+        part_vertex_offsets=np.asarray(pv_off, dtype=np.int64),
+        part_segment_offsets=np.asarray(ps_off, dtype=np.int64),
+        seg_v0=np.concatenate(v0s) if v0s else zi,
+        seg_v1=np.concatenate(v1s) if v1s else zi,
+        vertex_xy=np.concatenate(verts) if verts else z2,
     )
 
 
@@ -413,29 +451,51 @@ def expand_zones(
     if not geoms:
         empty = shapely.GeometryCollection()
         z2 = np.zeros((0, 2))
+        zi = np.zeros(0, dtype=np.int64)
+        one = np.zeros(1, dtype=np.int64)
+        z4 = np.zeros((0, 4))
         return ExpandedZones(
-            (), empty, empty, z2, z2, np.zeros(1, dtype=np.int64), np.zeros((0, 4)),
-            np.zeros(0, dtype=np.int64), np.zeros((0, 4)), z2, 1.0,
-        )  # fmt: skip
+            (), empty, empty, z2, z2, one, z4, zi, z4, z2, one, one, zi, zi, z2, 1.0
+        )
+    return assemble_zones(
+        geoms, scale_bound=frame.scale_bound(max_r), vertex_offset_m=vertex_offset_m
+    )
+
+
+def assemble_zones(
+    geoms: list[ZoneGeometry] | tuple[ZoneGeometry, ...],
+    *,
+    scale_bound: float = 1.0,
+    vertex_offset_m: float = 0.5,
+) -> ExpandedZones:
+    """Merge per-zone plane geometry into an :class:`ExpandedZones` (union, arrays, nodes).
+
+    Used by :func:`expand_zones`; also lets tests build zones directly in the plane.
+    Complexity O(V log V).
+    """
+    geoms = tuple(geoms)
     merged = shapely.union_all([g.expanded for g in geoms])
     original_union = shapely.union_all([g.original for g in geoms])
     parts = _oriented_parts(merged)
-    seg_a, seg_b, offsets, chain_bounds, chain_part, part_bounds, vertex_xy = _boundary_arrays(
-        parts, vertex_offset_m
-    )
+    bd = _boundary_arrays(parts, vertex_offset_m)
     merged = shapely.MultiPolygon(parts) if len(parts) != 1 else parts[0]
     shapely.prepare(merged)
     shapely.prepare(original_union)
     return ExpandedZones(
-        tuple(geoms),
+        geoms,
         merged,
         original_union,
-        seg_a,
-        seg_b,
-        offsets,
-        chain_bounds,
-        chain_part,
-        part_bounds,
-        vertex_xy,
-        frame.scale_bound(max_r),
+        bd.seg_a,
+        bd.seg_b,
+        bd.chain_offsets,
+        bd.chain_bounds,
+        bd.chain_part,
+        bd.part_bounds,
+        bd.ring_xy,
+        bd.part_vertex_offsets,
+        bd.part_segment_offsets,
+        bd.seg_v0,
+        bd.seg_v1,
+        bd.vertex_xy,
+        scale_bound,
     )
