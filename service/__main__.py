@@ -1,4 +1,9 @@
-"""``python -m service``: run the HTTP service with uvicorn (what ``make run`` calls)."""
+"""``python -m service --host H --port P``: run the HTTP service with uvicorn (``make run``).
+
+Pool, limits and logging come from the ``UAV_PLANNER_*`` environment (docs/service.md).
+SIGTERM/SIGINT stop accepting connections, let in-flight plans finish (up to the plan time
+budget plus the kill grace plus 5 s), then stop the workers.
+"""
 
 from __future__ import annotations
 
@@ -6,13 +11,28 @@ import argparse
 
 import uvicorn
 
+from .logs import configure_logging
+from .settings import Settings
+
 
 def main(argv: list[str] | None = None) -> None:
+    """Parse ``--host``/``--port`` and serve ``service.main:app``."""
     parser = argparse.ArgumentParser(prog="python -m service", description=__doc__)
-    parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=8000)
+    parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
     args = parser.parse_args(argv)
-    uvicorn.run("service.main:app", host=args.host, port=args.port, log_config=None)
+    settings = Settings()
+    configure_logging(settings.log_level)
+    uvicorn.run(
+        "service.main:app",
+        host=args.host,
+        port=args.port,
+        log_config=None,
+        access_log=False,
+        log_level=settings.log_level,
+        timeout_graceful_shutdown=int(settings.plan_time_budget_s + settings.kill_grace_s + 5),
+        server_header=False,
+    )
 
 
 if __name__ == "__main__":

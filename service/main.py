@@ -114,6 +114,7 @@ class RequestContextMiddleware:
                 "route": label,
                 "status": status,
                 "duration_ms": round(duration_s * 1000, 3),
+                "request_id": rid,
             }
             figures = state.get("plan_figures")
             if isinstance(figures, dict):

@@ -40,6 +40,9 @@ def scenario_task(doc: Any, *, limits: Any = None, time_budget_s: float | None =
     """Do what ``doc["action"]`` says (default: echo)."""
     action = doc.get("action", "echo") if isinstance(doc, dict) else "echo"
     seconds = float(doc.get("seconds", 0.0)) if isinstance(doc, dict) else 0.0
+    if isinstance(doc, dict) and doc.get("pid_file"):
+        with open(doc["pid_file"], "w") as fh:  # lets a test find (and kill) this worker
+            fh.write(str(os.getpid()))
     if action == "sleep":
         time.sleep(seconds)
     elif action == "spin":  # ignores the cooperative deadline: only the hard kill stops it

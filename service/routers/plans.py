@@ -37,7 +37,7 @@ router = APIRouter(tags=["plans"])
 
 
 def _describe(*slugs: str) -> str:
-    return "; ".join(f"`{PROBLEM_TYPES[s].uri}`: {PROBLEM_TYPES[s].meaning}" for s in slugs)
+    return "\n".join(f"- `{PROBLEM_TYPES[s].uri}`: {PROBLEM_TYPES[s].meaning}" for s in slugs)
 
 
 #: Documented responses of ``POST /v1/plans`` (status -> OpenAPI response object).
@@ -54,7 +54,7 @@ PLAN_RESPONSES: dict[int | str, dict[str, Any]] = {
     503: {
         "model": ProblemModel,
         "description": _describe("overloaded", "worker-lost", "unavailable")
-        + ". Sent with a Retry-After header (s).",
+        + "\n\nSent with a Retry-After header (s).",
         "headers": {
             "Retry-After": {"description": "Seconds to wait", "schema": {"type": "integer"}}
         },

@@ -1,0 +1,264 @@
+"""The service as clients meet it: a real ``python -m service`` (uvicorn) on loopback.
+
+Covers what only a real server shows: concurrency beyond workers + queue is refused at once,
+a worker SIGKILLed mid-plan (and an idle one), a runaway plan over its budget, a chunked
+upload over the limit, a client that disconnects, and a graceful shutdown that drains.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+TESTS = ROOT / "tests"
+PREFIX = "urn:uav-mission-planner:problem:"
+JSON = {"content-type": "application/json"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+class Server:
+    """A ``python -m service`` subprocess on 127.0.0.1 with the given settings."""
+
+    def __init__(self, log_path: pathlib.Path, **settings: Any) -> None:
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        env = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)]),
+            "UAV_PLANNER_TASK": "test_pool_tasks:scenario_task",
+            "UAV_PLANNER_LOG_LEVEL": "warning",
+        }
+        env.update({f"UAV_PLANNER_{k.upper()}": str(v) for k, v in settings.items()})
+        self.log_path = log_path
+        self._log = log_path.open("wb")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "service", "--host", "127.0.0.1", "--port", str(self.port)],
+            cwd=ROOT,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+        )
+        self.wait_ready()
+
+    def wait_ready(self, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
+            try:
+                if httpx.get(self.url + "/readyz", timeout=1.0).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.05)
+        raise RuntimeError(f"server not ready: {self.log_path.read_text()[-2000:]}")
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    srv = Server(
+        tmp_path_factory.mktemp("uvicorn") / "server.log",
+        workers=2,
+        queue_length=4,
+        plan_time_budget_s=1.0,
+        kill_grace_s=0.3,
+        max_body_bytes=4096,
+        retry_after_s=2,
+    )
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+def problem_type(r: httpx.Response) -> str:
+    assert r.headers["content-type"].startswith("application/problem+json"), r.text
+    value: str = r.json()["type"]
+    return value.removeprefix(PREFIX)
+
+
+def test_plan_over_real_http(server: Server) -> None:
+    r = httpx.post(server.url + "/v1/plans", json={"echo": "real"}, timeout=10)
+    assert r.status_code == 200
+    assert r.headers["content-type"] == "application/geo+json"
+    assert r.json()["plan"]["echo"] == "real"
+    assert r.headers["x-request-id"]
+
+
+@pytest.mark.parametrize(
+    ("body", "headers", "status", "slug"),
+    [
+        (b'{"a": 1, "a": 1}', JSON, 400, "malformed-json"),
+        (b"\xc3\x28", JSON, 400, "malformed-json"),
+        (b"{}", {"content-type": "text/csv"}, 415, "unsupported-media-type"),
+        (b"x" * 5000, JSON, 413, "body-too-large"),
+        (b'{"action": "invalid"}', JSON, 422, "invalid-request"),
+        (b'{"action": "infeasible"}', JSON, 422, "no-feasible-route"),
+        (b'{"action": "budget"}', JSON, 422, "compute-budget-exceeded"),
+    ],
+)
+def test_status_codes_over_real_http(
+    server: Server, body: bytes, headers: dict[str, str], status: int, slug: str
+) -> None:
+    r = httpx.post(server.url + "/v1/plans", content=body, headers=headers, timeout=10)
+    assert r.status_code == status
+    assert problem_type(r) == slug
+
+
+def test_chunked_upload_over_limit_is_413(server: Server) -> None:
+    def chunks() -> Iterator[bytes]:
+        yield b'{"pad": "'
+        for _ in range(8):
+            yield b"x" * 1024
+        yield b'"}'
+
+    r = httpx.post(server.url + "/v1/plans", content=chunks(), headers=JSON, timeout=10)
+    assert r.request.headers.get("transfer-encoding") == "chunked"
+    assert r.status_code == 413
+    assert problem_type(r) == "body-too-large"
+
+
+def test_runaway_plan_gets_422_compute_budget_and_next_plan_succeeds(server: Server) -> None:
+    t0 = time.monotonic()
+    r = httpx.post(server.url + "/v1/plans", json={"action": "spin", "seconds": 60}, timeout=20)
+    elapsed = time.monotonic() - t0
+    assert r.status_code == 422
+    assert problem_type(r) == "compute-budget-exceeded"
+    assert r.json()["limit"] == "time_budget_s"
+    assert elapsed < 5.0  # budget 1 s + grace 0.3 s, not the 60 s the task wanted
+    assert httpx.post(server.url + "/v1/plans", json={}, timeout=20).status_code == 200
+
+
+def test_twenty_concurrent_requests_against_two_workers_and_queue_of_four(
+    server: Server,
+) -> None:
+    async def one(client: httpx.AsyncClient) -> tuple[int, float, httpx.Response]:
+        t0 = time.monotonic()
+        r = await client.post("/v1/plans", json={"action": "sleep", "seconds": 0.6})
+        return r.status_code, time.monotonic() - t0, r
+
+    async def main() -> list[tuple[int, float, httpx.Response]]:
+        limits = httpx.Limits(max_connections=20, max_keepalive_connections=0)
+        async with httpx.AsyncClient(base_url=server.url, limits=limits, timeout=20) as c:
+            return await asyncio.gather(*(one(c) for _ in range(20)))
+
+    results = asyncio.run(main())
+    ok = [t for s, t, _ in results if s == 200]
+    busy = [(t, r) for s, t, r in results if s == 503]
+    assert len(ok) == 6, [s for s, _, _ in results]
+    assert len(busy) == 14
+    for elapsed, r in busy:
+        assert problem_type(r) == "overloaded"
+        assert r.headers["retry-after"] == "2"
+        assert elapsed < 0.5  # refused at once, not queued behind 0.6 s plans
+    assert max(ok) < 10.0
+
+
+def _metric(url: str, line_prefix: str) -> float:
+    text = httpx.get(url + "/metrics", timeout=5).text
+    return sum(float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(line_prefix))
+
+
+def test_sigkill_busy_and_idle_worker(server: Server, tmp_path: pathlib.Path) -> None:
+    pid_file = tmp_path / "busy.pid"
+    died = 'uav_planner_worker_restarts_total{reason="died"}'
+    died_before = _metric(server.url, died)
+
+    async def main() -> None:
+        async with httpx.AsyncClient(base_url=server.url, timeout=30) as c:
+            busy_req = asyncio.ensure_future(
+                c.post(
+                    "/v1/plans",
+                    json={"action": "sleep", "seconds": 0.9, "pid_file": str(pid_file)},
+                )
+            )
+            for _ in range(500):
+                if pid_file.exists() and pid_file.read_text():
+                    break
+                await asyncio.sleep(0.01)
+            busy = int(pid_file.read_text())
+            idle_doc = (await c.post("/v1/plans", json={})).json()
+            idle = idle_doc["plan"]["worker_pid"]
+            assert idle != busy
+            os.kill(idle, signal.SIGKILL)
+            os.kill(busy, signal.SIGKILL)
+            r = await busy_req
+            assert r.status_code == 503
+            assert problem_type(r) == "worker-lost"
+            assert "retry-after" in r.headers
+            server.wait_ready()
+            for _ in range(200):  # both replacements up
+                if httpx.get(server.url + "/readyz").json().get("workers_live") == 2:
+                    break
+                await asyncio.sleep(0.05)
+            after = {
+                (await c.post("/v1/plans", json={})).json()["plan"]["worker_pid"] for _ in range(4)
+            }
+            assert not after & {busy, idle}
+
+    asyncio.run(main())
+    assert _metric(server.url, died) == died_before + 2
+
+
+def test_client_disconnect_frees_its_worker(server: Server) -> None:
+    cancelled = 'uav_planner_worker_restarts_total{reason="cancelled"}'
+    before = _metric(server.url, cancelled)
+    with pytest.raises(httpx.ReadTimeout):
+        httpx.post(server.url + "/v1/plans", json={"action": "sleep", "seconds": 0.9}, timeout=0.2)
+    deadline = time.monotonic() + 5
+    while _metric(server.url, cancelled) < before + 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _metric(server.url, cancelled) == before + 1
+    assert httpx.post(server.url + "/v1/plans", json={}, timeout=10).status_code == 200
+
+
+def test_graceful_shutdown_drains_in_flight_plan(tmp_path: pathlib.Path) -> None:
+    srv = Server(tmp_path / "drain.log", workers=1, queue_length=1, plan_time_budget_s=5)
+    try:
+
+        async def main() -> httpx.Response:
+            async with httpx.AsyncClient(base_url=srv.url, timeout=20) as c:
+                req = asyncio.ensure_future(
+                    c.post("/v1/plans", json={"action": "sleep", "seconds": 0.8, "echo": "d"})
+                )
+                await asyncio.sleep(0.3)
+                srv.proc.send_signal(signal.SIGTERM)
+                return await req
+
+        r = asyncio.run(main())
+        assert r.status_code == 200
+        assert r.json()["plan"]["echo"] == "d"
+        # uvicorn re-raises the signal it handled once it has shut down cleanly
+        assert srv.proc.wait(15) in (0, -signal.SIGTERM)
+        assert "Traceback" not in srv.log_path.read_text()
+    finally:
+        srv.stop()
