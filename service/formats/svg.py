@@ -26,6 +26,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 import pyproj
+import shapely
 from numpy.typing import NDArray
 
 from ._common import expanded_zone_polygons, weights_text
@@ -116,6 +117,12 @@ def _nice(x: float) -> float:
         if m * k <= x:
             return m * k
     return k
+
+
+def _route_width(rank: int, n_routes: int) -> float:
+    """Stroke width (px): worse ranks are drawn first and wider, so where routes share legs
+    each shows as a casing around the better one (rank 1 innermost)."""
+    return 2.8 + 2.4 * min(n_routes - rank, 4)
 
 
 def _route_line(route: Route, *, step_m: float) -> NDArray[np.float64]:
@@ -257,7 +264,7 @@ def _draw(
                 svg.add(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{r}" fill="{colour}"/>')
     for route, line in sorted(zip(routes, route_lines, strict=True), key=lambda rl: -rl[0].rank):
         colour = route_colour(route.rank)
-        width_px = 3.2 if route.rank == 1 else 2.4
+        width_px = _route_width(route.rank, len(routes))
         svg.add(
             f'<path id="route-{route.rank}" d="{_path(view.px(line))}" fill="none" '
             f'stroke="{colour}" stroke-width="{width_px}" stroke-linejoin="round" '
@@ -273,7 +280,9 @@ def _draw(
         r_px = a.radius_m * scale
         svg.text(x + r_px + 2, y + 4, a.id, size=10, fill="#1b5e20", halo=True)
     for zid, rings in original:
-        cx, cy = view.px(rings[0]).mean(axis=0)
+        px_rings = [view.px(r) for r in rings]
+        label_at = shapely.Polygon(px_rings[0], px_rings[1:]).representative_point()
+        cx, cy = label_at.x, label_at.y
         svg.text(cx, cy + 4, zid, size=10, anchor="middle", fill="#7f0000", halo=True)
     if mission.approach_azimuth_deg is not None:
         _approach_arrow(svg, view, mission)
@@ -317,6 +326,12 @@ def _draw(
         y += 22
         for route in routes:
             y = _legend_route(svg, panel_x, y, route)
+        if len(routes) > 1:
+            for note_line in _wrap(
+                "Where routes share legs, the better-ranked one is drawn inside the other.", 54
+            ):
+                svg.text(panel_x, y + 2, note_line, size=11, fill="#555")
+                y += 15
         svg.add("</g>")
     for note in notes:
         for note_line in _wrap(note, 50):
@@ -324,7 +339,16 @@ def _draw(
             svg.text(panel_x, y, note_line, size=12, fill="#333")
     if notes:
         y += 10
-    y = _map_key(svg, panel_x, y + 14, mission, show_graph=show_graph, graph=graph, ex=expanded)
+    y = _map_key(
+        svg,
+        panel_x,
+        y + 14,
+        mission,
+        show_graph=show_graph,
+        graph=graph,
+        ex=expanded,
+        with_routes=bool(routes),
+    )
     height = max(height, y + MARGIN)
 
     head = (
@@ -440,15 +464,16 @@ def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
     colour = route_colour(route.rank)
     svg.add(
         f'<line x1="{x:.1f}" y1="{y + 8:.1f}" x2="{x + 30:.1f}" y2="{y + 8:.1f}" '
-        f'stroke="{colour}" stroke-width="{3.2 if route.rank == 1 else 2.4}"/>'
+        f'stroke="{colour}" stroke-width="3"/>'
     )
     svg.text(x + 40, y + 13, f"Route {route.rank}   cost {route.cost:.4f}", size=13, weight="bold")
     y += 30
     svg.text(
         x + 40,
         y,
-        f"{route.length_m / 1000:.1f} km · {route.waypoint_count} waypoints · "
-        f"{route.flight_time_s / 60:.0f} min",
+        f"{route.length_m / 1000:.1f} km · {route.waypoint_count} "
+        f"waypoint{'' if route.waypoint_count == 1 else 's'} · "
+        f"{route.flight_time_s / 60:.0f} min · arrives {route.approach_azimuth_deg:.0f}°",
         size=12,
     )
     aois = ", ".join(route.aois_visited) if route.aois_visited else "none"
@@ -499,6 +524,7 @@ def _map_key(
     show_graph: bool,
     graph: Any,
     ex: list[Any],
+    with_routes: bool,
 ) -> float:
     svg.text(x, y + 12, "Map key", size=15, weight="bold")
     y += 24
@@ -526,12 +552,14 @@ def _map_key(
             "area of interest (AOI)",
         )
     )
-    rows.append(
-        (
-            '<circle cx="{cx}" cy="{cy}" r="3.2" fill="#fff" stroke="#555" stroke-width="1.8"/>',
-            "route waypoint",
+    if with_routes:
+        rows.append(
+            (
+                '<circle cx="{cx}" cy="{cy}" r="3.2" fill="#fff" stroke="#555" '
+                'stroke-width="1.8"/>',
+                "route waypoint",
+            )
         )
-    )
     if mission.approach_azimuth_deg is not None:
         rows.append(
             (
@@ -567,7 +595,7 @@ def _map_key(
     return y + 20 * len(rows)
 
 
-def render_svg(result: PlanResult) -> bytes:
+def render_svg(result: PlanResult, *, title: str | None = None) -> bytes:
     """SVG picture of a plan (see the module docstring). O(drawn vertices)."""
     mission = result.mission
     n = len(result.routes)
@@ -575,7 +603,7 @@ def render_svg(result: PlanResult) -> bytes:
         mission,
         result.graph,
         result.routes,
-        title=f"UAV mission plan: {n} ranked route{'s' if n != 1 else ''}",
+        title=title or f"UAV mission plan: {n} ranked route{'s' if n != 1 else ''}",
         show_graph="graph" in mission.options.include,
     )
 

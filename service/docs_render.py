@@ -1,0 +1,190 @@
+"""Render the README figures: ``python -m service.docs_render docs`` (what ``make docs`` runs).
+
+Plans ``examples/paper_scenario.json`` (the paper's section VII scenario: 3 x 3 degrees,
+8 no-go zones, 20 AOIs, turn limit 60 deg) with the paper's three weight settings and
+writes, into the output directory:
+
+- ``paper-fig2.svg``: the scenario with its graph (regular nodes, expanded-zone vertices)
+  and the range ellipse, as the paper's figure 2;
+- ``paper-fig3.svg``: W = 0/1/0/0 (AOIs only), figure 3;
+- ``paper-fig4.svg``: W = 0/1/0/10 with a 120 deg approach azimuth at the end, figure 4;
+- ``paper-fig5.svg``: W = 1/1/20/0 (few waypoints, short), figure 5;
+- ``paper-results.md``: the three ranked routes of each setting (cost, length, waypoints,
+  AOIs visited) next to what the paper reports.
+
+The output is deterministic (no timings, no dates), so regenerated files only change when
+the planner's results do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import pathlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from planner_core.graph import build_graph
+from planner_core.planner import PlanResult, plan
+
+from .formats.svg import render_scenario_svg, render_svg
+from .validation import parse_request
+
+__all__ = ["SETTINGS", "Setting", "main", "render_docs"]
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "examples" / "paper_scenario.json"
+
+
+@dataclass(frozen=True, slots=True)
+class Setting:
+    """One of the paper's weight settings and what the paper reports for it."""
+
+    figure: int
+    weights: tuple[float, float, float, float]  # W_L, W_D, W_N, W_H
+    approach_azimuth_deg: float | None
+    paper_says: str
+
+
+SETTINGS: tuple[Setting, ...] = (
+    Setting(
+        3,
+        (0.0, 1.0, 0.0, 0.0),
+        None,
+        "each of the three best paths selects four AOIs, the first AOI common to all",
+    ),
+    Setting(
+        4,
+        (0.0, 1.0, 0.0, 10.0),
+        120.0,
+        "all three paths approach F at the specified angle; the optimal path passes three "
+        "AOIs, the other two four each",
+    ),
+    Setting(
+        5,
+        (1.0, 1.0, 20.0, 0.0),
+        None,
+        "fewer waypoints: the optimal path has one turning and passes one AOI",
+    ),
+)
+
+
+def _request(setting: Setting | None, *, include_graph: bool = False) -> dict[str, Any]:
+    doc: dict[str, Any] = copy.deepcopy(json.loads(SCENARIO.read_text()))
+    if setting is not None:
+        w_l, w_d, w_n, w_h = setting.weights
+        doc["weights"] = {"length": w_l, "aoi": w_d, "waypoints": w_n, "heading": w_h}
+        if setting.approach_azimuth_deg is not None:
+            for feature in doc["mission"]["features"]:
+                if feature["properties"].get("role") == "end":
+                    feature["properties"]["approach_azimuth_deg"] = setting.approach_azimuth_deg
+    if include_graph:
+        doc.setdefault("options", {})["include"] = ["graph"]
+    return doc
+
+
+def _w(setting: Setting) -> str:
+    return "/".join(f"{w:g}" for w in setting.weights)
+
+
+def _results_table(setting: Setting, result: PlanResult) -> list[str]:
+    w_l, w_d, w_n, w_h = setting.weights
+    head = f"W_L={w_l:g}, W_D={w_d:g}, W_N={w_n:g}, W_H={w_h:g}"
+    if setting.approach_azimuth_deg is not None:
+        head += f", approach azimuth {setting.approach_azimuth_deg:g} deg"
+    lines = [
+        f"## Figure {setting.figure}: {head}",
+        "",
+        f"![Figure {setting.figure}](paper-fig{setting.figure}.svg)",
+        "",
+        f"The paper: {setting.paper_says}.",
+        "",
+        "| rank | cost | length (km) | waypoints | arrival azimuth (deg) | AOIs visited |",
+        "|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in result.routes:
+        aois = ", ".join(r.aois_visited) if r.aois_visited else "none"
+        lines.append(
+            f"| {r.rank} | {r.cost:.4f} | {r.length_m / 1000:.1f} | {r.waypoint_count} | "
+            f"{r.approach_azimuth_deg:.1f} | {len(r.aois_visited)}: {aois} |"
+        )
+    if len(result.routes) < result.mission.options.routes:
+        lines.append("")
+        lines.append(
+            f"Only {len(result.routes)} of {result.mission.options.routes} routes exist "
+            "under the constraints."
+        )
+    return [*lines, ""]
+
+
+def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
+    """Plan the paper scenario with each setting and write the figures and the table.
+
+    Returns the paths written. Takes a few seconds per plan.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[pathlib.Path] = []
+
+    scenario = parse_request(_request(None, include_graph=True))
+    graph = build_graph(scenario)
+    fig2 = out_dir / "paper-fig2.svg"
+    fig2.write_bytes(
+        render_scenario_svg(
+            scenario,
+            graph,
+            title="Paper scenario (fig. 2): 8 no-go zones, 20 AOIs, graph and range ellipse",
+        )
+    )
+    written.append(fig2)
+
+    md = [
+        "# The paper's scenario, planned",
+        "",
+        "Generated by `make docs` (`python -m service.docs_render docs`) from",
+        "`examples/paper_scenario.json`: the 3 x 3 degree scenario of section VII of the paper",
+        f"(8 no-go zones, 20 AOIs, turn limit {scenario.vehicle.max_turn_deg:g} deg, "
+        f"turn radius {scenario.vehicle.turn_radius_m / 1000:g} km, "
+        f"max range {scenario.vehicle.max_range_m / 1000:g} km), with the exact "
+        "turn-constrained k-best search. Costs are eq. 4 normalised by the weight sum, so",
+        "they compare within a setting, not across settings. Waypoints count intermediate",
+        "turn points (start and end excluded).",
+        "",
+        "![Figure 2](paper-fig2.svg)",
+        "",
+        f"Figure 2: {graph.n_nodes} nodes, {graph.n_edges} forward legs after the no-go test; "
+        "removed: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in graph.removed.items()),
+        "",
+    ]
+    for setting in SETTINGS:
+        mission = parse_request(_request(setting))
+        result = plan(mission)
+        path = out_dir / f"paper-fig{setting.figure}.svg"
+        w_l, w_d, w_n, w_h = setting.weights
+        body = render_svg(
+            result,
+            title=f"Paper fig. {setting.figure}: three best routes, "
+            f"W_L={w_l:g} W_D={w_d:g} W_N={w_n:g} W_H={w_h:g}",
+        )
+        path.write_bytes(body)
+        written.append(path)
+        md.extend(_results_table(setting, result))
+    results = out_dir / "paper-results.md"
+    results.write_text("\n".join(md))
+    written.append(results)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python -m service.docs_render OUT_DIR``."""
+    parser = argparse.ArgumentParser(prog="python -m service.docs_render", description=__doc__)
+    parser.add_argument("out_dir", nargs="?", default="docs", type=pathlib.Path)
+    args = parser.parse_args(argv)
+    for path in render_docs(args.out_dir):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
