@@ -226,8 +226,8 @@ def paper_document() -> dict[str, Any]:
 
 
 #: Grid of the dense scenario (about 2,000 nodes after removals).
-DENSE_RING_SPACING_M = 2000.0
-DENSE_POINTS_PER_RING = 14
+DENSE_RING_SPACING_M = 1900.0
+DENSE_POINTS_PER_RING = 16
 
 
 def dense_document() -> dict[str, Any]:
