@@ -1,0 +1,149 @@
+"""Infeasible missions: one small mission built to fail for each blocking constraint.
+
+Each test checks the constraint named, the numbers in ``diagnostics`` against an independent
+computation (pyproj geodesics, the graph's own arrays, or re-planning with the limit the
+diagnosis says would be enough), and that the SVG failure rendering carries the reason.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+
+import numpy as np
+import pyproj
+import pytest
+
+from planner_core import InfeasibleMissionError, Mission, NoGoZone, Options, Vehicle, Weights
+from planner_core.cost import CostModel
+from planner_core.diagnostics import diagnose_infeasible
+from planner_core.graph import build_graph
+from planner_core.planner import plan
+from service.formats import render_failure
+
+GEOD = pyproj.Geod(ellps="WGS84")
+SVG = "{http://www.w3.org/2000/svg}"
+START, END = (10.0, 45.0), (11.0, 45.3)
+D_IF = float(GEOD.inv(*START, *END)[2])
+
+
+def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
+    return np.array(
+        [
+            [lon - half_deg, lat - half_deg],
+            [lon + half_deg, lat - half_deg],
+            [lon + half_deg, lat + half_deg],
+            [lon - half_deg, lat + half_deg],
+            [lon - half_deg, lat - half_deg],
+        ]
+    )
+
+
+BASE = Mission(
+    start=START,
+    end=END,
+    vehicle=Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05),
+    weights=Weights(length=1.0, aoi=1.0),
+    options=Options(routes=3, points_per_ring=4),
+    start_pointer="/mission/features/0",
+    end_pointer="/mission/features/1",
+)
+BLOCK = NoGoZone("block", "/mission/features/2", polygons=((square(10.5, 45.15, 0.08),),))
+
+
+def diagnose(mission: Mission) -> InfeasibleMissionError:
+    """The improved diagnosis on the mission's own graph (after checking plan() fails)."""
+    with pytest.raises(InfeasibleMissionError):
+        plan(mission)
+    graph = build_graph(mission)
+    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
+    costs = CostModel.from_mission(mission).edge_costs(graph, aoi_values)
+    return diagnose_infeasible(mission, graph, costs)
+
+
+def failure_text(mission: Mission, error: InfeasibleMissionError) -> str:
+    root = ET.fromstring(render_failure(mission, None, error).body)
+    ids = {el.get("id") for el in root.iter()}
+    assert "failure" in ids and "route-1" not in ids
+    return " ".join(t.text or "" for t in root.iter(f"{SVG}text"))
+
+
+def test_end_beyond_max_range_in_a_straight_line() -> None:
+    mission = replace(BASE, vehicle=replace(BASE.vehicle, max_range_m=0.8 * D_IF))
+    with pytest.raises(InfeasibleMissionError) as info:
+        plan(mission)
+    err = info.value
+    assert err.constraint == "range"
+    numbers = err.diagnostics
+    straight = numbers.get("straight_line_m", numbers.get("distance_m"))
+    assert straight == pytest.approx(D_IF, abs=1.0)
+    assert numbers["max_range_m"] == pytest.approx(0.8 * D_IF)
+    assert f"{D_IF / 1000:.1f}" in err.detail
+    assert "No feasible route" in failure_text(mission, err)
+
+
+def test_approach_no_leg_can_meet() -> None:
+    # F is approached from the south-west by every node; ask for an arrival towards 250 deg.
+    mission = replace(BASE, approach_azimuth_deg=250.0, approach_tolerance_deg=10.0)
+    err = diagnose(mission)
+    assert err.constraint == "approach_tolerance"
+    d = err.diagnostics
+    assert d["edges_into_end_within_approach_tolerance"] == 0
+    assert d["edges_into_end"] > 0
+    assert d["closest_arrival_deviation_deg"] > 10.0
+    # Independent: the deviation of the best leg into F, from the graph's arrays.
+    graph = build_graph(replace(mission, vehicle=replace(mission.vehicle, max_range_m=3 * D_IF)))
+    into = graph.dst == graph.n_nodes - 1
+    dev = np.abs((graph.azimuth_arrival_deg[into] - 250.0 + 180.0) % 360.0 - 180.0)
+    assert d["closest_arrival_deviation_deg"] == pytest.approx(float(dev.min()), abs=1e-9)
+    assert "approach_tolerance_deg 10" in err.detail and "250" in err.detail
+    assert "approach_tolerance" in failure_text(mission, err)
+
+
+def test_turn_limit_so_tight_no_route_exists() -> None:
+    mission = replace(BASE, nogo_zones=(BLOCK,), vehicle=replace(BASE.vehicle, max_turn_deg=2.0))
+    err = diagnose(mission)
+    assert err.constraint == "turn_limit"
+    needed = err.diagnostics["min_turn_limit_needed_deg"]
+    assert 2.0 < needed <= 180.0
+    assert f"{needed:.1f}" in err.detail
+    # Independent: with the limit the diagnosis names the mission plans; 1 deg less it fails.
+    wide = replace(BASE.vehicle, max_turn_deg=needed, max_range_m=3 * D_IF)
+    routes = plan(replace(mission, vehicle=wide)).routes
+    assert max(float(np.max(r.turn_angles_deg, initial=0.0)) for r in routes) <= needed + 1e-9
+    with pytest.raises(InfeasibleMissionError):
+        plan(replace(mission, vehicle=replace(wide, max_turn_deg=needed - 1.0)))
+
+
+def test_zones_seal_off_the_end() -> None:
+    moat = NoGoZone(
+        "moat",
+        "/mission/features/2",
+        polygons=((square(11.0, 45.3, 0.3), square(11.0, 45.3, 0.15)[::-1]),),
+    )
+    mission = replace(BASE, nogo_zones=(moat,))
+    err = diagnose(mission)
+    assert err.constraint == "zones"
+    assert err.diagnostics["edges_into_end"] >= 0
+    assert "seal off the end" in err.detail
+    assert err.diagnostics["checks"]["zones"].startswith("blocks")
+
+
+def test_route_exists_but_longer_than_max_range() -> None:
+    # The block forces a detour of a few km; max_range_m allows only 1 % over |IF|.
+    mission = replace(
+        BASE, nogo_zones=(BLOCK,), vehicle=replace(BASE.vehicle, max_range_m=1.01 * D_IF)
+    )
+    err = diagnose(mission)
+    assert err.constraint == "range"
+    shortest = err.diagnostics["shortest_feasible_length_m"]
+    assert shortest > mission.vehicle.max_range_m
+    assert err.diagnostics["straight_line_m"] == pytest.approx(D_IF, abs=1.0)
+    assert f"{shortest / 1000:.1f} km" in err.detail
+    # Independent: with max_range_m just above the reported length the mission plans, and
+    # no route found is shorter than the reported shortest.
+    roomy = replace(mission, vehicle=replace(mission.vehicle, max_range_m=shortest * 1.001))
+    routes = plan(roomy).routes
+    assert min(r.length_m for r in routes) >= shortest - 1.0
+    for family in ("zones", "turn_limit"):
+        assert err.diagnostics["checks"][family].startswith("passes")
