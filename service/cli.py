@@ -2,12 +2,12 @@
 
 Subcommands::
 
-    uav-planner plan REQUEST.json [-o OUT] [--format geojson] [--time-budget-s S]
+    uav-planner plan REQUEST.json [-o OUT] [--format FORMAT] [--time-budget-s S]
     uav-planner validate REQUEST.json
     uav-planner example
 
 ``REQUEST`` may be ``-`` for standard input. The request goes through exactly the same code
-path as the HTTP API (:func:`service.planning.plan_document`).
+path as the HTTP API (:func:`service.planning.plan_rendered`).
 
 Exit codes: 0 success; 2 invalid request (unreadable file, not strict JSON, or a
 :class:`~planner_core.MissionValidationError`; every error on stderr as ``pointer: detail``);
@@ -33,6 +33,7 @@ from planner_core.errors import (
     PlannerError,
 )
 
+from .formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, Rendered
 from .schemas.request import paper_example
 from .validation import RequestBodyError, load_json_strict, parse_request
 
@@ -45,23 +46,11 @@ EXIT_INFEASIBLE = 3
 EXIT_BUDGET = 4
 
 
-def _formats() -> list[str]:
-    """Output formats of ``plan``: the service's rendering registry, ``geojson`` first."""
-    try:
-        from .rendering import RENDERINGS
-    except ImportError:
-        return ["geojson"]
-    return ["geojson", *sorted(name for name in RENDERINGS if name != "geojson")]
-
-
-def _render(doc: dict[str, Any], fmt: str) -> bytes:
-    """The response in ``fmt``; GeoJSON is indented for people, others come from the registry."""
-    if fmt == "geojson":
-        return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
-    from .rendering import render
-
-    body, _media_type = render(doc, fmt)
-    return body
+def _indented(rendered: Rendered) -> bytes:
+    """GeoJSON is indented for people; other formats are written as rendered."""
+    if rendered.media_type != MEDIA_TYPES["geojson"]:
+        return rendered.body
+    return (json.dumps(json.loads(rendered.body), indent=2, allow_nan=False) + "\n").encode()
 
 
 class _InputError(Exception):
@@ -119,13 +108,13 @@ def _load_or_report(source: str) -> object | int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from .planning import plan_document
+    from .planning import plan_rendered
 
     doc = _load_or_report(args.request)
     if isinstance(doc, int) and not isinstance(doc, bool):
         return doc
     try:
-        result = plan_document(doc, time_budget_s=args.time_budget_s)
+        output = plan_rendered(doc, fmt=args.format, time_budget_s=args.time_budget_s)
     except MissionValidationError as exc:
         _print_errors(exc.errors, sys.stderr)
         return EXIT_INVALID
@@ -138,14 +127,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     except PlannerError as exc:
         print(f"planner error: {exc.detail}", file=sys.stderr)
         return EXIT_ERROR
-    plan_info = result.get("plan")
-    if isinstance(plan_info, dict):
-        _print_warnings(plan_info.get("warnings") or [], sys.stderr)
+    _print_warnings(output.plan.get("warnings") or [], sys.stderr)
     try:
-        _write(_render(result, args.format), args.output)
+        _write(_indented(output.rendered), args.output)
     except OSError as exc:
         print(f"cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_ERROR
+    if output.error is not None:  # a picture of the mission with the reason
+        failure = output.error
+        print(
+            f"no feasible route (constraint: {failure.constraint}): {failure.detail}",
+            file=sys.stderr,
+        )
+        return EXIT_INFEASIBLE
     return EXIT_OK
 
 
@@ -187,7 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", metavar="OUT", help="write the response here (default stdout)"
     )
     p_plan.add_argument(
-        "--format", choices=_formats(), default="geojson", help="output format (default geojson)"
+        "--format",
+        choices=FORMATS,
+        default=DEFAULT_FORMAT,
+        help=f"output format (default {DEFAULT_FORMAT})",
     )
     p_plan.add_argument(
         "--time-budget-s",

@@ -1,32 +1,57 @@
-"""The one code path from a request document to a response document.
+"""The one code path from a request document to a rendered response.
 
-Both the HTTP worker pool and the CLI call :func:`plan_document`; nothing else turns a request
-into a plan, so validation, limits and the response shape cannot drift between them.
+Both the HTTP worker pool and the CLI call :func:`plan_rendered`; nothing else turns a request
+into a plan, so validation, limits, rendering and the response shape cannot drift between them.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
-from planner_core.errors import Deadline
+from planner_core.errors import Deadline, InfeasibleMissionError
 
+from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
 
-__all__ = ["plan_document"]
+__all__ = ["PlanOutput", "plan_document", "plan_rendered"]
 
 
-def plan_document(
+@dataclass(frozen=True, slots=True)
+class PlanOutput:
+    """A rendered plan (or, for pictures, a rendered failure).
+
+    Attributes
+    ----------
+    rendered : Rendered
+        Body, media type and a file name.
+    plan : dict
+        The response's ``plan`` member (timings, counts, warnings); empty on failure.
+    error : InfeasibleMissionError or None
+        Set when no route exists and the format draws the mission with the reason
+        (``svg``); the caller answers it as a failure with this body.
+    """
+
+    rendered: Rendered
+    plan: dict[str, Any] = field(default_factory=dict)
+    error: InfeasibleMissionError | None = None
+
+
+def plan_rendered(
     doc: object,
     *,
+    fmt: str = DEFAULT_FORMAT,
     limits: RequestLimits = DEFAULT_LIMITS,
     time_budget_s: float | None = None,
-) -> dict[str, Any]:
-    """Validate ``doc``, plan it and return the response document (a GeoJSON dict).
+) -> PlanOutput:
+    """Validate ``doc``, plan it and render the result in format ``fmt``.
 
     Parameters
     ----------
     doc : object
         The decoded request document (see :func:`service.validation.load_json_strict`).
+    fmt : str
+        One of :data:`service.formats.FORMATS`.
     limits : RequestLimits
         Server limits checked during validation.
     time_budget_s : float or None
@@ -37,13 +62,43 @@ def plan_document(
     planner_core.MissionValidationError
         The request is invalid (every problem, with JSON pointers).
     planner_core.InfeasibleMissionError
-        No route satisfies the hard constraints.
+        No route satisfies the hard constraints (except for ``svg``, see :class:`PlanOutput`).
     planner_core.ComputeBudgetExceededError
         A node or time limit was exceeded.
     """
     deadline = Deadline.after(time_budget_s)
     mission = parse_request(doc, limits=limits)
-    from planner_core.planner import plan  # lazy: keeps this module importable on its own
+    from planner_core.graph import build_graph
+    from planner_core.planner import plan  # lazy: keeps this module light to import
 
-    document: dict[str, Any] = plan(mission, deadline=deadline).to_document()
-    return document
+    try:
+        result = plan(mission, deadline=deadline)
+    except InfeasibleMissionError as exc:
+        if fmt != "svg":
+            raise
+        try:
+            graph = build_graph(mission, deadline=deadline)
+        except InfeasibleMissionError:
+            graph = None  # e.g. the end beyond range: draw the mission alone
+        return PlanOutput(render_failure(mission, graph, exc, fmt=fmt), error=exc)
+    return PlanOutput(render(result, fmt=fmt), result.plan_member())
+
+
+def plan_document(
+    doc: object,
+    *,
+    limits: RequestLimits = DEFAULT_LIMITS,
+    time_budget_s: float | None = None,
+) -> dict[str, Any]:
+    """Validate ``doc``, plan it and return the GeoJSON response document as a dict.
+
+    The library-level twin of ``plan_rendered(doc, fmt="geojson")`` (same document, not
+    serialized). Raises as :func:`plan_rendered`.
+    """
+    from planner_core.planner import plan
+
+    from .formats.geojson import document
+
+    deadline = Deadline.after(time_budget_s)
+    mission = parse_request(doc, limits=limits)
+    return document(plan(mission, deadline=deadline))

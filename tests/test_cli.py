@@ -19,17 +19,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_scenario.json"
 
 
-def _planner_available() -> bool:
-    try:
-        from planner_core.planner import plan  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-needs_planner = pytest.mark.skipif(not _planner_available(), reason="planner_core.plan missing")
-
-
 def small_request(**vehicle: Any) -> dict[str, Any]:
     """A quick mission: 60 km hop with one circular zone in the way."""
 
@@ -147,10 +136,10 @@ def test_planner_errors_map_to_exit_codes(
     code: int,
     needles: list[str],
 ) -> None:
-    def raise_error(doc: object, **_: object) -> dict[str, Any]:
+    def raise_error(doc: object, **_: object) -> Any:
         raise error
 
-    monkeypatch.setattr(planning, "plan_document", raise_error)
+    monkeypatch.setattr(planning, "plan_rendered", raise_error)
     out = tmp_path / "out.json"
     assert main(["plan", write(tmp_path, small_request()), "-o", str(out)]) == code
     err = capsys.readouterr().err
@@ -159,7 +148,6 @@ def test_planner_errors_map_to_exit_codes(
     assert not out.exists()
 
 
-@needs_planner
 def test_plan_writes_response_document(
     tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -176,7 +164,6 @@ def test_plan_writes_response_document(
     assert doc["plan"]["routes_requested"] == 2
 
 
-@needs_planner
 def test_plan_to_stdout_with_time_budget(
     tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -184,7 +171,6 @@ def test_plan_to_stdout_with_time_budget(
     assert json.loads(capsys.readouterr().out)["type"] == "FeatureCollection"
 
 
-@needs_planner
 def test_subprocess_exit_codes(tmp_path: pathlib.Path) -> None:
     """The installed console script: 0 with an output file, 2 invalid, 3 out of range."""
     exe = pathlib.Path(sys.executable).with_name("uav-planner")
