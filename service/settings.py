@@ -52,9 +52,9 @@ class Settings(BaseSettings):
     """Most GeoJSON features in ``mission``."""
 
     max_vertices: int = Field(default=100_000, ge=1)
-    """Most polygon vertices over all no-go zones."""
+    """Most positions over all geometries of the request."""
 
-    max_routes: int = Field(default=10, ge=1)
+    max_routes: int = Field(default=20, ge=1)
     """Largest ``options.routes`` (k)."""
 
     worker_max_tasks: int = Field(default=500, ge=1)

@@ -93,6 +93,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         kill_grace_s=0.3,
         max_body_bytes=4096,
         retry_after_s=2,
+        request_read_timeout_s=0.5,
     )
     try:
         yield srv
@@ -145,6 +146,23 @@ def test_chunked_upload_over_limit_is_413(server: Server) -> None:
     assert r.request.headers.get("transfer-encoding") == "chunked"
     assert r.status_code == 413
     assert problem_type(r) == "body-too-large"
+
+
+def test_stalled_body_is_408(server: Server) -> None:
+    with socket.create_connection(("127.0.0.1", server.port), timeout=10) as sock:
+        sock.sendall(
+            b"POST /v1/plans HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+            b'Content-Type: application/json\r\nContent-Length: 100\r\n\r\n{"echo": '
+        )
+        reply = b""
+        while b"\r\n\r\n" not in reply:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            reply += chunk
+    status_line = reply.split(b"\r\n", 1)[0]
+    assert b" 408 " in status_line, reply[:500]
+    assert b"application/problem+json" in reply
 
 
 def test_runaway_plan_gets_422_compute_budget_and_next_plan_succeeds(server: Server) -> None:
