@@ -7,7 +7,6 @@ FeatureCollection the service and the CLI hand out (see ``docs/architecture.md``
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .cost import CostModel, EdgeCosts
-from .errors import Deadline, InfeasibleMissionError
+from .diagnostics import diagnose_infeasible
+from .errors import Deadline
 from .graph import Graph, NodeKind, build_graph
 from .mission import Mission
 from .routes import Route, build_route
@@ -123,85 +123,6 @@ def _search(
         paper_result: SearchResult = paper_routes(**common)
         return paper_result
     return k_best_routes(**common, max_share=mission.options.max_share)
-
-
-def diagnose_infeasible(
-    mission: Mission, graph: Graph, costs: EdgeCosts, *, deadline: Deadline | None = None
-) -> InfeasibleMissionError:
-    """Explain why no route exists, naming the blocking constraint with numbers.
-
-    Relaxes the hard constraints one family at a time (zones/graph connectivity, approach
-    tolerance, turn limit, range) with the exact search, and reports the first family whose
-    relaxation makes a route appear. Complexity: a few searches, O(E log E) each.
-    """
-    v = mission.vehicle
-    target = graph.n_nodes - 1
-    into = graph.dst == target
-    n_into = int(np.count_nonzero(into))
-    n_into_ok = int(np.count_nonzero(into & costs.feasible))
-    diagnostics: dict[str, Any] = {
-        "node_count": graph.n_nodes,
-        "edge_count": graph.n_edges,
-        "edges_into_end": n_into,
-        "edges_into_end_within_approach_tolerance": n_into_ok,
-        "nodes_removed": dict(graph.removed),
-        "max_range_m": v.max_range_m,
-        "max_turn_deg": v.max_turn_deg,
-    }
-
-    def found(cost: NDArray[np.float64], *, turn: float, length: float) -> SearchResult:
-        return k_best_routes(
-            n_nodes=graph.n_nodes,
-            src=graph.src,
-            dst=graph.dst,
-            cost=cost,
-            length_m=graph.length_m,
-            azimuth_departure_deg=graph.azimuth_departure_deg,
-            azimuth_arrival_deg=graph.azimuth_arrival_deg,
-            max_turn_deg=turn,
-            max_length_m=length,
-            k=1,
-            deadline=deadline,
-        )
-
-    # 1. Connectivity alone (no turn, approach or length limits), by graph length.
-    if not found(graph.length_m, turn=180.0, length=math.inf).routes:
-        return InfeasibleMissionError(
-            "zones",
-            f"no-go zones seal off the end: no obstacle-free chain of legs joins start and end "
-            f"({n_into} legs reach the end; {graph.n_nodes} nodes, {graph.n_edges} legs after "
-            f"expanding the zones)",
-            diagnostics=diagnostics,
-        )
-    # 2. Approach tolerance.
-    if n_into_ok == 0 or not found(costs.total, turn=180.0, length=math.inf).routes:
-        return InfeasibleMissionError(
-            "approach_tolerance",
-            f"no leg reaches the end within approach_tolerance_deg "
-            f"{mission.approach_tolerance_deg:g} of approach_azimuth_deg "
-            f"{mission.approach_azimuth_deg:g} ({n_into} legs reach the end, "
-            f"{n_into_ok} within tolerance)",
-            diagnostics=diagnostics,
-        )
-    # 3. Turn limit (with the approach tolerance, without the length limit).
-    by_length = np.where(np.isfinite(costs.total), graph.length_m, np.inf)
-    if not found(by_length, turn=v.max_turn_deg, length=math.inf).routes:
-        return InfeasibleMissionError(
-            "turn_limit",
-            f"every obstacle-free route needs a turn sharper than vehicle.max_turn_deg "
-            f"{v.max_turn_deg:g}",
-            diagnostics=diagnostics,
-        )
-    # 4. Range: the shortest turn-feasible route is longer than L_max.
-    shortest = found(by_length, turn=v.max_turn_deg, length=math.inf).routes[0]
-    diagnostics["shortest_feasible_length_m"] = shortest.length_m
-    return InfeasibleMissionError(
-        "range",
-        f"the shortest route that avoids the zones and respects the turn limit is "
-        f"{shortest.length_m / 1000:.1f} km, more than vehicle.max_range_m "
-        f"{v.max_range_m / 1000:.1f} km",
-        diagnostics=diagnostics,
-    )
 
 
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
