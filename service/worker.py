@@ -170,8 +170,10 @@ def worker_main(
     memory_mb: int | None,
 ) -> None:
     """Entry point of a worker process: warm up, report ready, serve jobs until told to stop."""
-    # Ctrl-C reaches the whole process group: the parent drains, then stops us itself.
+    # Ctrl-C, `timeout` and systemd signal the whole process group or cgroup: the parent
+    # drains in-flight plans, then stops us itself (a message, or SIGKILL).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     for name in PRELOAD_MODULES:
         with contextlib.suppress(ImportError):
             importlib.import_module(name)

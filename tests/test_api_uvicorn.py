@@ -55,6 +55,7 @@ class Server:
             env=env,
             stdout=self._log,
             stderr=subprocess.STDOUT,
+            start_new_session=True,  # its own process group, like a service manager's
         )
         self.wait_ready()
 
@@ -259,7 +260,9 @@ def test_client_disconnect_frees_its_worker(server: Server) -> None:
     assert httpx.post(server.url + "/v1/plans", json={}, timeout=10).status_code == 200
 
 
-def test_graceful_shutdown_drains_in_flight_plan(tmp_path: pathlib.Path) -> None:
+def test_graceful_shutdown_drains_in_flight_plan_even_when_group_is_signalled(
+    tmp_path: pathlib.Path,
+) -> None:
     srv = Server(tmp_path / "drain.log", workers=1, queue_length=1, plan_time_budget_s=5)
     try:
 
@@ -269,7 +272,8 @@ def test_graceful_shutdown_drains_in_flight_plan(tmp_path: pathlib.Path) -> None
                     c.post("/v1/plans", json={"action": "sleep", "seconds": 0.8, "echo": "d"})
                 )
                 await asyncio.sleep(0.3)
-                srv.proc.send_signal(signal.SIGTERM)
+                # the whole group, as Ctrl-C, `timeout` or systemd do: workers must survive
+                os.killpg(srv.proc.pid, signal.SIGTERM)
                 return await req
 
         r = asyncio.run(main())
