@@ -1,0 +1,111 @@
+"""Search benchmark: exact k-best (sparse table) vs the |in| x |out| reference.
+
+Synthetic complete forward DAGs: nodes at random points of a 300 km square, sorted by
+distance from the square's south-west corner (node 0 = start, last = end), an edge for every
+pair ``i < j``, planar azimuths, and an eq. 4 style cost mixing normalised length, AOI
+rewards (10 % of the nodes, value U(0, 1)) and a per-waypoint constant, max turn 60 deg.
+
+Prints median wall times (``time.perf_counter``) and the quadratic/exact ratio, then a
+cProfile summary of one exact run. Run with ``python -m bench search``.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import io
+import pstats
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner_core.search import SearchResult, k_best_routes, k_best_routes_quadratic
+
+__all__ = ["complete_dag", "main"]
+
+SQUARE_M = 300_000.0
+MAX_TURN_DEG = 60.0
+
+
+def complete_dag(n_nodes: int, *, seed: int = 0) -> dict[str, object]:
+    """Keyword arguments of :func:`k_best_routes` for a complete forward DAG of ``n_nodes``.
+
+    Complexity O(N^2) time and memory (N (N - 1) / 2 edges).
+    """
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, SQUARE_M, size=(n_nodes, 2))
+    xy = xy[np.argsort(np.hypot(xy[:, 0], xy[:, 1]), kind="stable")]
+    src, dst = np.triu_indices(n_nodes, 1)
+    d = xy[dst] - xy[src]
+    length_m: NDArray[np.float64] = np.hypot(d[:, 0], d[:, 1])
+    az: NDArray[np.float64] = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
+    aoi = np.where(rng.random(n_nodes) < 0.1, rng.random(n_nodes), 0.0)
+    aoi[[0, -1]] = 0.0
+    l_max_m = 2.0 * SQUARE_M
+    w_len, w_aoi, w_wp = 1.0, 1.0, 1.0
+    cost = (w_len * length_m / l_max_m - w_aoi * aoi[dst] + w_wp / 20.0) / (w_len + w_aoi + w_wp)
+    return {
+        "n_nodes": n_nodes,
+        "src": src.astype(np.int64),
+        "dst": dst.astype(np.int64),
+        "cost": cost,
+        "length_m": length_m,
+        "azimuth_departure_deg": az,
+        "azimuth_arrival_deg": az.copy(),
+        "max_turn_deg": MAX_TURN_DEG,
+    }
+
+
+def _median_time(
+    fn: Callable[..., SearchResult], kwargs: dict[str, object], repeat: int
+) -> tuple[float, SearchResult]:
+    times: list[float] = []
+    result: SearchResult | None = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = fn(**kwargs)
+        times.append(time.perf_counter() - t0)
+    assert result is not None
+    return statistics.median(times), result
+
+
+def _case(n_nodes: int, *, k: int, repeat_exact: int, repeat_quadratic: int) -> None:
+    graph = complete_dag(n_nodes)
+    kwargs = {**graph, "k": k}
+    n_edges = int(np.asarray(graph["src"]).size)
+    t_exact, r_exact = _median_time(k_best_routes, kwargs, repeat_exact)
+    t_quad, r_quad = _median_time(k_best_routes_quadratic, kwargs, repeat_quadratic)
+    same = [r.edges.tolist() for r in r_exact.routes] == [r.edges.tolist() for r in r_quad.routes]
+    costs = ", ".join(f"{r.cost:.6f}" for r in r_exact.routes)
+    print(
+        f"N={n_nodes} E={n_edges} k={k}: exact median {t_exact:.3f} s (n={repeat_exact}), "
+        f"quadratic median {t_quad:.3f} s (n={repeat_quadratic}), "
+        f"ratio quadratic/exact {t_quad / t_exact:.1f}x; same routes: {same}; "
+        f"costs [{costs}]; exhaustive {r_exact.exhaustive}",
+        flush=True,
+    )
+
+
+def _profile(n_nodes: int, *, k: int) -> None:
+    kwargs = {**complete_dag(n_nodes), "k": k}
+    prof = cProfile.Profile()
+    prof.enable()
+    k_best_routes(**kwargs)
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
+    print(f"profile of one exact run, N={n_nodes} k={k} (top 12 by own time):")
+    print("\n".join(line for line in buf.getvalue().splitlines() if line.strip()), flush=True)
+
+
+def main() -> None:
+    """Print the medians and ratios (no assertion: the machines are shared)."""
+    _case(500, k=3, repeat_exact=5, repeat_quadratic=3)
+    _case(2000, k=3, repeat_exact=3, repeat_quadratic=1)
+    _profile(2000, k=3)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,828 @@
+"""Exact turn-constrained k-best route search over edge states (paper section VI, made exact).
+
+The paper labels *nodes* with their best incoming edge; that loses every route whose best
+prefix to a node ends in a heading the next leg cannot turn from. This module labels *edges*
+instead: the labels of edge ``j`` are the ``K`` best routes from the source that end with
+``j``. The graph is a DAG whose topological order is the node index, so one pass over the
+nodes in index order computes all labels, and negative edge costs are fine.
+
+At a node ``v`` the feasible predecessors of an outgoing edge ``b`` are the incoming edges
+whose arrival azimuth lies in the window ``[dep_b - alpha, dep_b + alpha]`` (modulo 360).
+The incoming edges are sorted by arrival azimuth and doubled (shifted by 360 deg) so every
+window is one contiguous index range; a sparse table of range minima over the edges' best
+label ranks answers "the ``K`` best incoming edges in the window" by ``K`` rounds of
+range-minimum-and-split, and the ``K`` best labels of the window are among the ``K`` labels
+of those ``K`` edges. Everything inside a node is vectorized with numpy; Python loops run
+over nodes and over the ``K`` ranks only, never over edges.
+
+Ranking is lexicographic on ``(cost, number of edges, length)``. Edge costs are quantised to
+integer multiples of :data:`COST_QUANTUM` (1e-9) before ranking so route costs add up
+exactly; two routes whose quantised costs are equal are tied on cost (costs closer than about
+``n_edges * 1e-9`` may tie) and the route with fewer edges, then the shorter one, ranks
+first. The key is additive, so the dynamic programme is exact for it. The reported
+:attr:`RouteCandidate.cost` is the float sum of the unquantised edge costs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import Deadline
+
+__all__ = [
+    "COST_QUANTUM",
+    "DEFAULT_MAX_LABELS",
+    "RouteCandidate",
+    "SearchResult",
+    "k_best_routes",
+    "k_best_routes_quadratic",
+    "turn_angle_deg",
+]
+
+#: Absolute cost resolution of the ranking: edge costs are rounded to multiples of this.
+COST_QUANTUM: float = 1e-9
+
+#: Default upper bound of the labels kept per edge when widening (length limit, diversity).
+DEFAULT_MAX_LABELS: int = 64
+
+_BIG = np.int64(2**62)  # key of "no label"; valid keys are below 2**61 in magnitude
+_SENT = np.int64(np.iinfo(np.int64).max)  # rank of "no label"
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class RouteCandidate:
+    """One route found by a search.
+
+    Attributes
+    ----------
+    edges : ndarray of int64
+        Edge indices in flight order.
+    nodes : ndarray of int64
+        Node indices, source first, target last (``len(edges) + 1`` entries).
+    cost : float
+        Sum of the edge costs (dimensionless, eq. 4 units).
+    length_m : float
+        Sum of the edge lengths (m).
+    """
+
+    edges: IntArray
+    nodes: IntArray
+    cost: float
+    length_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """Ranked routes of a search.
+
+    Attributes
+    ----------
+    routes : tuple of RouteCandidate
+        Best first; empty when no feasible route exists (the caller raises).
+    exhaustive : bool
+        True when provably no better (or, with fewer than ``k`` routes, no other) feasible
+        route was missed.
+    labels_per_edge : int
+        Labels per edge state in the final run (after widening).
+    stats : dict
+        Figures of the run: ``labels`` (labels created in the final run), ``runs``,
+        ``widenings``, ``candidates_examined``, ``rejected_length``, ``rejected_share``...
+    """
+
+    routes: tuple[RouteCandidate, ...]
+    exhaustive: bool
+    labels_per_edge: int
+    stats: dict[str, float | int] = field(default_factory=dict)
+
+
+def turn_angle_deg(
+    departure_deg: FloatArray | float, arrival_deg: FloatArray | float
+) -> FloatArray:
+    """Heading change between arriving and departing legs, ``|((dep - arr + 180) mod 360) - 180|``.
+
+    Parameters
+    ----------
+    departure_deg, arrival_deg : array_like
+        Departure azimuth of the next leg and arrival azimuth of the previous leg (deg);
+        broadcast against each other.
+
+    Returns
+    -------
+    ndarray of float64
+        Turn angles in [0, 180] (deg). Complexity O(size).
+    """
+    diff = np.asarray(departure_deg, dtype=np.float64) - np.asarray(arrival_deg, dtype=np.float64)
+    out: FloatArray = np.abs(np.remainder(diff + 180.0, 360.0) - 180.0)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# preparation
+
+
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    n_nodes: int
+    src: IntArray
+    dst: IntArray
+    cost: FloatArray
+    ekey: IntArray  # (quantised cost << shift) + 1, 0 where the edge is unusable
+    quantum: float  # cost resolution actually used
+    usable: NDArray[np.bool_]
+    length: FloatArray
+    dep: FloatArray
+    arr: FloatArray
+    alpha: float
+    source: int
+    target: int
+    out_ptr: IntArray  # edges of src v: out_ptr[v]:out_ptr[v + 1]
+    in_order: IntArray  # edge indices grouped by dst
+    in_ptr: IntArray  # edges into v: in_order[in_ptr[v]:in_ptr[v + 1]]
+    floor_log2: IntArray  # floor(log2(i)) for i >= 1, -1 for i = 0
+
+
+def _prepare(
+    *,
+    n_nodes: int,
+    src: object,
+    dst: object,
+    cost: object,
+    length_m: object,
+    azimuth_departure_deg: object,
+    azimuth_arrival_deg: object,
+    max_turn_deg: float,
+    k: int,
+    max_share: float,
+    source: int,
+    target: int | None,
+) -> _Prepared:
+    """Validate and convert the arrays; O(E) plus one O(E log E) sort by destination."""
+    s = np.ascontiguousarray(src, dtype=np.int64).ravel()
+    d = np.ascontiguousarray(dst, dtype=np.int64).ravel()
+    c = np.ascontiguousarray(cost, dtype=np.float64).ravel()
+    ln = np.ascontiguousarray(length_m, dtype=np.float64).ravel()
+    dep = np.ascontiguousarray(azimuth_departure_deg, dtype=np.float64).ravel()
+    arr = np.ascontiguousarray(azimuth_arrival_deg, dtype=np.float64).ravel()
+    n_edges = s.size
+    if any(a.size != n_edges for a in (d, c, ln, dep, arr)):
+        raise ValueError("src, dst, cost, length_m and the azimuths must have the same length")
+    if n_nodes < 1:
+        raise ValueError("n_nodes must be >= 1")
+    tgt = n_nodes - 1 if target is None else int(target)
+    if not 0 <= source < tgt < n_nodes:
+        raise ValueError(f"need 0 <= source < target < n_nodes, got {source}, {tgt}, {n_nodes}")
+    if k < 1:
+        raise ValueError("k must be >= 1")
+    if not 0.0 < max_share <= 1.0:
+        raise ValueError("max_share must be in (0, 1]")
+    if not max_turn_deg >= 0.0:
+        raise ValueError("max_turn_deg must be >= 0")
+    if n_edges:
+        if s.min() < 0 or d.max() >= n_nodes or not bool(np.all(s < d)):
+            raise ValueError("every edge needs 0 <= src < dst < n_nodes")
+        ds, dd = np.diff(s), np.diff(d)
+        if not bool(np.all((ds > 0) | ((ds == 0) & (dd >= 0)))):
+            raise ValueError("edges must be sorted by (src, dst)")
+    if np.isnan(c).any() or np.isneginf(c).any():
+        raise ValueError("cost must be finite or +inf")
+    if (ln < 0).any() or not np.isfinite(ln).all():
+        raise ValueError("length_m must be finite and >= 0")
+    usable = np.isfinite(c)
+    finite_c = np.where(usable, c, 0.0)
+    shift = max(1, int(n_nodes).bit_length())  # low bits of a key hold the edge count
+    budget = float(2 ** (60 - shift))  # |quantised route cost| stays below this
+    max_abs = float(np.abs(finite_c).max()) if n_edges else 0.0
+    quantum = max(COST_QUANTUM, max_abs * n_nodes / budget)
+    ekey = np.rint(finite_c / quantum).astype(np.int64) * (1 << shift) + 1
+    ekey[~usable] = 0
+    out_ptr = np.searchsorted(s, np.arange(n_nodes + 1)).astype(np.int64)
+    in_order = np.argsort(d, kind="stable").astype(np.int64)
+    counts = np.bincount(d, minlength=n_nodes)
+    in_ptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+    max_in = int(counts.max()) if n_edges else 0
+    lg = np.full(2 * max_in + 2, -1, dtype=np.int64)
+    if lg.size > 1:
+        lg[1:] = np.floor(np.log2(np.arange(1, lg.size))).astype(np.int64)
+    return _Prepared(
+        n_nodes=n_nodes,
+        src=s,
+        dst=d,
+        cost=c,
+        ekey=ekey,
+        quantum=quantum,
+        usable=usable,
+        length=ln,
+        dep=dep,
+        arr=arr,
+        alpha=float(max_turn_deg),
+        source=int(source),
+        target=tgt,
+        out_ptr=out_ptr,
+        in_order=in_order,
+        in_ptr=in_ptr,
+        floor_log2=lg,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# per-node predecessor selection (the two interchangeable algorithms)
+
+#: (arrival az of the valid incoming edges, their label ranks (m, K), departure az of the
+#: outgoing edges, alpha, K, floor_log2) -> ranks of the K best feasible labels (o, K).
+_Selector = Callable[[FloatArray, IntArray, FloatArray, float, int, IntArray], IntArray]
+
+
+def _window_bounds(
+    a_sorted: FloatArray, dep: FloatArray, alpha: float
+) -> tuple[IntArray, IntArray]:
+    """Index range ``[lo, hi)`` of feasible arrivals in the doubled sorted array.
+
+    ``a_sorted`` (m,) ascending in [0, 360); the doubled array is ``a_sorted`` followed by
+    ``a_sorted + 360``. Bounds come from ``searchsorted``; queries with an element within
+    1e-9 deg of a bound are then corrected with the exact turn formula so that membership
+    agrees with :func:`turn_angle_deg` bit for bit. O(o log m).
+    """
+    m = a_sorted.size
+    o = dep.size
+    if alpha >= 180.0:
+        return np.zeros(o, dtype=np.int64), np.full(o, m, dtype=np.int64)
+    doubled = np.concatenate((a_sorted, a_sorted + 360.0))
+    centre = np.where(dep >= 180.0, dep, dep + 360.0)
+    by_centre = np.argsort(centre)  # sorted needles make searchsorted several times faster
+    bounds = np.concatenate((centre - alpha, centre + alpha))
+    both = np.concatenate((by_centre, by_centre + o))
+    found = np.empty(2 * o, dtype=np.int64)
+    found[both[:o]] = np.searchsorted(doubled, bounds[both[:o]], side="left")
+    found[both[o:]] = np.searchsorted(doubled, bounds[both[o:]], side="right")
+    lo, hi = found[:o], found[o:]
+    top = 2 * m - 1
+    near = np.concatenate((lo - 1, lo, hi - 1, hi)).clip(0, top)
+    gap = np.abs(doubled[near] - np.concatenate((bounds[:o], bounds[:o], bounds[o:], bounds[o:])))
+    close = (gap < 1e-9).reshape(4, o).any(axis=0)
+    if close.any():
+        q = np.flatnonzero(close)
+        lo_q, hi_q = _fix_bounds(a_sorted, dep[q], alpha, lo[q], hi[q])
+        lo[q], hi[q] = lo_q, hi_q
+    return lo, hi
+
+
+def _fix_bounds(
+    a_sorted: FloatArray, dep: FloatArray, alpha: float, lo: IntArray, hi: IntArray
+) -> tuple[IntArray, IntArray]:
+    """Move window bounds one element at a time until they agree with the turn formula."""
+    m = a_sorted.size
+    top = 2 * m - 1
+    for _ in range(2 * m + 2):  # each round moves a bound; rounding shifts only a few
+        idx = np.stack((lo - 1, lo, hi - 1, hi)).clip(0, top) % m
+        ok = turn_angle_deg(dep, a_sorted[idx]) <= alpha  # (4, o)
+        grow_lo = (lo > 0) & (hi - lo < m) & ok[0]
+        shrink_lo = ~grow_lo & (lo < hi) & ~ok[1]
+        grow_hi = (hi <= top) & (hi - lo < m) & ok[3]
+        shrink_hi = ~grow_hi & (hi > lo) & ~ok[2]
+        if not (grow_lo.any() or shrink_lo.any() or grow_hi.any() or shrink_hi.any()):
+            break
+        lo = lo - grow_lo + shrink_lo
+        hi = np.clip(hi + grow_hi - shrink_hi, lo, lo + m)
+    return lo, hi
+
+
+def _select_window(
+    a: FloatArray,
+    rank2: IntArray,
+    dep: FloatArray,
+    alpha: float,
+    k: int,
+    floor_log2: IntArray,
+) -> IntArray:
+    """K best feasible labels per outgoing edge with a sparse table; O((m + o K) log m).
+
+    ``floor_log2[i]`` is floor(log2(i)) for i >= 1 and -1 for i = 0.
+    """
+    m = a.size
+    o = dep.size
+    srt = np.argsort(a)
+    a_s = a[srt]
+    rank2 = rank2[srt]
+    lo, hi = _window_bounds(a_s, dep, alpha)
+    r0 = rank2[:, 0]
+    n2 = 2 * m
+    width = n2 + 1  # one padding column of _SENT
+    span = int((hi - lo).max()) if o else 0
+    if span <= 0:
+        return np.full((o, k), _SENT, dtype=np.int64)
+    n_lev = int(floor_log2[span]) + 1
+    # rows 0..n_lev-1: minima of blocks of 2**row; last row all _SENT (reached via level -1)
+    table = np.full((n_lev + 1, width), _SENT, dtype=np.int64)
+    table[0, :m] = r0
+    table[0, m:n2] = r0
+    for lev in range(1, n_lev):
+        half = 1 << (lev - 1)
+        w = n2 - (1 << lev) + 1
+        np.minimum(table[lev - 1, :w], table[lev - 1, half : half + w], out=table[lev, :w])
+    flat_table = table.ravel()
+    pow2 = np.zeros(n_lev + 1, dtype=np.int64)  # pow2[-1] = 0 for empty ranges
+    pow2[:n_lev] = np.int64(1) << np.arange(n_lev, dtype=np.int64)
+
+    def rmq(lo_: IntArray, hi_: IntArray) -> IntArray:
+        # empty ranges get level -1: both lookups hit the all-_SENT last row
+        lev_ = floor_log2[hi_ - lo_]
+        off = lev_ * width
+        res: IntArray = np.minimum(
+            flat_table.take(off + lo_), flat_table.take(off + hi_ - pow2.take(lev_))
+        )
+        return res
+
+    if k == 1:
+        return rmq(lo, hi)[:, None]
+    # position of each edge (by its best-label rank) in the undoubled array
+    pos_of_rank = np.zeros(int(r0.max()) + 1, dtype=np.int64)
+    pos_of_rank[r0] = np.arange(m, dtype=np.int64)
+    rows = np.arange(o, dtype=np.int64)
+    # candidate intervals, slot-major (k, o): interval t of query q at t * o + q
+    i_lo = np.zeros(k * o, dtype=np.int64)
+    i_hi = np.zeros(k * o, dtype=np.int64)
+    i_min = np.full((k, o), _SENT, dtype=np.int64)
+    i_lo[:o], i_hi[:o], i_min[0] = lo, hi, rmq(lo, hi)
+    flat_min = i_min.ravel()
+    picked = np.full((k, o), -1, dtype=np.int64)  # positions (undoubled) of the picked edges
+    for t in range(k):
+        if t:
+            mv, slot = i_min[0], np.zeros(o, dtype=np.int64)
+            for r in range(1, t + 1):  # argmin over the few slots, cheaper than axis-0 argmin
+                better = i_min[r] < mv
+                mv = np.where(better, i_min[r], mv)
+                slot[better] = r
+            j = slot * o + rows
+        else:
+            mv, j = i_min[0].copy(), rows
+        good = mv != _SENT
+        p0 = pos_of_rank.take(np.where(good, mv, 0))
+        picked[t] = np.where(good, p0, -1)
+        if t == k - 1 or not good.any():
+            break
+        lo_j, hi_j = i_lo.take(j), i_hi.take(j)
+        p = np.where(good, p0 + m * (p0 < lo_j), lo_j)  # the copy inside the interval
+        p1 = np.minimum(p + 1, hi_j)
+        both = rmq(np.concatenate((lo_j, p1)), np.concatenate((p, hi_j)))
+        flat_min[j] = both[:o]
+        i_hi[j] = p
+        nxt = slice((t + 1) * o, (t + 2) * o)
+        i_lo[nxt] = p1
+        i_hi[nxt] = hi_j
+        i_min[t + 1] = both[o:]
+    return _k_best_of_picked(rank2, picked, k)
+
+
+def _k_best_of_picked(rank2: IntArray, picked: IntArray, k: int) -> IntArray:
+    """The k smallest label ranks of the picked edges (k, o), best edge first.
+
+    The t-th picked edge can only contribute its first ``k - t`` labels (the earlier edges'
+    best labels are all smaller); closed forms for k <= 3, a small sort otherwise.
+    """
+    o = picked.shape[1]
+    ok = picked >= 0
+    pk = np.maximum(picked, 0)
+
+    def lab(t: int, i: int) -> IntArray:
+        res: IntArray = np.where(ok[t], rank2[pk[t], i], _SENT)
+        return res
+
+    a0 = lab(0, 0)
+    if k == 1:
+        return a0[:, None]
+    a1, b0 = lab(0, 1), lab(1, 0)
+    first = a1 < b0
+    out = np.empty((o, k), dtype=np.int64)
+    out[:, 0] = a0
+    out[:, 1] = np.where(first, a1, b0)
+    if k == 2:
+        return out
+    if k == 3:
+        a2, b1, c0 = lab(0, 2), lab(1, 1), lab(2, 0)
+        out[:, 2] = np.where(first, np.minimum(a2, b0), np.minimum(a1, np.minimum(b1, c0)))
+        return out
+    tri_t, tri_i = np.nonzero(np.add.outer(np.arange(k), np.arange(k)) < k)
+    cand = np.where(ok[tri_t], rank2[pk[tri_t], tri_i[:, None]], _SENT).T  # (o, k (k+1) / 2)
+    cand.sort(axis=1)
+    res: IntArray = np.ascontiguousarray(cand[:, :k])
+    return res
+
+
+def _select_quadratic(
+    a: FloatArray,
+    rank2: IntArray,
+    dep: FloatArray,
+    alpha: float,
+    k: int,
+    floor_log2: IntArray,
+) -> IntArray:
+    """Reference selection paying |in| x |out| per node; O(o m + o K^2 log K)."""
+    o = dep.size
+    feasible = turn_angle_deg(dep[:, None], a[None, :]) <= alpha  # (o, m)
+    by_best = np.argsort(rank2[:, 0], kind="stable")
+    fs = feasible[:, by_best]
+    count = np.cumsum(fs, axis=1)
+    rows, cols = np.nonzero(fs & (count <= k))
+    slot = count[rows, cols] - 1
+    cand = np.full((o, k, k), _SENT, dtype=np.int64)
+    cand[rows, slot] = rank2[by_best[cols]]
+    flat_cand = cand.reshape(o, k * k)
+    flat_cand.sort(axis=1)
+    out: IntArray = flat_cand[:, :k]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the dynamic programme over edge states
+
+
+@dataclass(frozen=True, eq=False)
+class _Labels:
+    packed: IntArray  # (E, 2K): route keys, then route lengths (m) as float64 bit patterns
+    pred: IntArray  # (E, K) previous label as edge * K + rank, -1 at the source
+
+    @property
+    def key(self) -> IntArray:
+        """(E, K) route key (quantised cost << shift) + n_edges; ``_BIG`` = no label."""
+        k = self.pred.shape[1]
+        res: IntArray = self.packed[:, :k]
+        return res
+
+    @property
+    def length(self) -> FloatArray:
+        """(E, K) route length (m); garbage where the key is ``_BIG``."""
+        k = self.pred.shape[1]
+        res: FloatArray = self.packed[:, k:].view(np.float64)
+        return res
+
+
+def _rank_labels(key: IntArray, ln: FloatArray) -> tuple[IntArray, IntArray]:
+    """Flat indices of the valid labels best first, and the rank of every label.
+
+    Order is by (key, length, flat index); invalid labels get rank ``_SENT``.
+    O(L log L) for L labels.
+    """
+    valid = np.flatnonzero(key < _BIG)
+    kv = key[valid]
+    order = np.argsort(kv)
+    s = kv[order]
+    if bool((s[1:] == s[:-1]).any()):
+        order = np.lexsort((ln[valid], kv))  # stable: ties keep the flat order
+    flat = valid[order]
+    rank = np.full(key.size, _SENT, dtype=np.int64)
+    rank[flat] = np.arange(flat.size, dtype=np.int64)
+    return flat, rank
+
+
+def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) -> _Labels:
+    """Labels of every edge reachable from the source; one pass over the nodes."""
+    n_edges = p.src.size
+    lab = np.empty((n_edges, 2 * k), dtype=np.int64)
+    lab[:, :k] = _BIG
+    lp = np.full((n_edges, k), -1, dtype=np.int64)
+    s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
+    lab[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], _BIG)
+    lab[s0:s1, k] = p.length[s0:s1].view(np.int64)
+    for v in range(p.source + 1, p.target):
+        if deadline is not None:
+            deadline.check("search")
+        o0, o1 = int(p.out_ptr[v]), int(p.out_ptr[v + 1])
+        if o0 == o1:
+            continue
+        if p.dst[o1 - 1] > p.target:
+            o1 = o0 + int(np.searchsorted(p.dst[o0:o1], p.target, side="right"))
+        usable = p.usable[o0:o1]
+        if not usable.any():
+            continue
+        in_e = p.in_order[p.in_ptr[v] : p.in_ptr[v + 1]]
+        rows = lab.take(in_e, axis=0)
+        live = rows[:, 0] < _BIG
+        if not live.all():
+            in_e = in_e[live]
+            rows = rows[live]
+        m = in_e.size
+        if m == 0:
+            continue
+        f_key = rows[:, :k].ravel()
+        f_len = rows[:, k:].ravel().view(np.float64)
+        flat_order, rank = _rank_labels(f_key, f_len)
+        ranks = select(p.arr[in_e], rank.reshape(m, k), p.dep[o0:o1], p.alpha, k, p.floor_log2)
+        good = ranks != _SENT
+        good &= usable[:, None]
+        flat = flat_order.take(np.where(good, ranks, 0))  # (o, K) index into the flat labels
+        out = lab[o0:o1]
+        out[:, :k] = np.where(good, f_key.take(flat) + p.ekey[o0:o1, None], _BIG)
+        out[:, k:] = (f_len.take(flat) + p.length[o0:o1, None]).view(np.int64)
+        q = flat // k
+        lp[o0:o1] = (in_e.take(q) - q) * k + flat
+    return _Labels(packed=lab, pred=lp)
+
+
+def _trace(p: _Prepared, lab: _Labels, edge: int, rank: int) -> RouteCandidate:
+    """Follow predecessor links from one label back to the source; O(route edges)."""
+    edges: list[int] = []
+    e, r = edge, rank
+    k = lab.key.shape[1]
+    while e >= 0:
+        edges.append(e)
+        prev = int(lab.pred[e, r])
+        e, r = (prev // k, prev % k) if prev >= 0 else (-1, 0)
+    arr_e = np.array(edges[::-1], dtype=np.int64)
+    nodes = np.concatenate((p.src[arr_e[:1]], p.dst[arr_e])).astype(np.int64)
+    return RouteCandidate(
+        edges=arr_e,
+        nodes=nodes,
+        cost=float(np.sum(p.cost[arr_e])),
+        length_m=float(np.sum(p.length[arr_e])),
+    )
+
+
+def _shared_fraction(route: RouteCandidate, other: RouteCandidate, length: FloatArray) -> float:
+    """Length of the edges ``route`` shares with ``other`` over the length of ``route``."""
+    common = np.intersect1d(route.edges, other.edges)
+    if common.size == 0:
+        return 0.0
+    if route.length_m <= 0.0:
+        return 1.0
+    return float(np.sum(length[common])) / route.length_m
+
+
+def _collect(
+    p: _Prepared,
+    lab: _Labels,
+    *,
+    k: int,
+    labels: int,
+    max_length_m: float,
+    max_share: float,
+    final: bool,
+    stats: dict[str, float | int],
+) -> tuple[list[RouteCandidate], bool, bool]:
+    """Pick the routes from the labels at the target.
+
+    Returns ``(routes, exhaustive, need_more)``. The sorted target labels are the exact
+    prefix of the global route ranking up to the K-th label of the first *full* incoming
+    edge (one holding ``labels`` labels: more routes may end with it); beyond that the list
+    is only best effort, used when ``final``.
+    """
+    in_e = p.in_order[p.in_ptr[p.target] : p.in_ptr[p.target + 1]]
+    in_e = in_e[lab.key[in_e, 0] < _BIG]
+    f_key = lab.key[in_e].ravel()
+    f_idx = np.flatnonzero(f_key < _BIG)
+    order = np.lexsort((lab.length[in_e].ravel()[f_idx], f_key[f_idx]))
+    cand = f_idx[order]  # flat indices (edge position * labels + rank), best first
+    full = lab.key[in_e, labels - 1] < _BIG
+    if full.any():
+        position = np.empty(f_key.size, dtype=np.int64)
+        position[cand] = np.arange(cand.size)
+        last_full = np.flatnonzero(full) * labels + (labels - 1)
+        exact_prefix = int(position[last_full].min()) + 1
+    else:
+        exact_prefix = cand.size
+    complete = not bool(full.any())
+    accepted: list[RouteCandidate] = []
+    f_len = lab.length[in_e].ravel()
+    examined = 0
+    rejected_length = 0
+    rejected_share = 0
+    for i, fl in enumerate(cand.tolist()):
+        if i >= exact_prefix and not final:
+            break
+        examined += 1
+        if f_len[fl] > max_length_m:
+            rejected_length += 1
+            continue
+        route = _trace(p, lab, int(in_e[fl // labels]), fl % labels)
+        if max_share < 1.0 and any(
+            _shared_fraction(route, better, p.length) > max_share for better in accepted
+        ):
+            rejected_share += 1
+            continue
+        accepted.append(route)
+        if len(accepted) == k:
+            break
+    stats["candidates_examined"] = examined
+    stats["rejected_length"] = rejected_length
+    stats["rejected_share"] = rejected_share
+    stats["exact_prefix"] = exact_prefix
+    if len(accepted) == k:
+        return accepted, examined <= exact_prefix, False
+    if complete:
+        return accepted, True, False
+    return accepted, False, True
+
+
+def _search(
+    select: _Selector,
+    *,
+    n_nodes: int,
+    src: object,
+    dst: object,
+    cost: object,
+    length_m: object,
+    azimuth_departure_deg: object,
+    azimuth_arrival_deg: object,
+    max_turn_deg: float,
+    k: int,
+    max_length_m: float,
+    max_share: float,
+    source: int,
+    target: int | None,
+    max_labels: int,
+    deadline: Deadline | None,
+) -> SearchResult:
+    p = _prepare(
+        n_nodes=n_nodes,
+        src=src,
+        dst=dst,
+        cost=cost,
+        length_m=length_m,
+        azimuth_departure_deg=azimuth_departure_deg,
+        azimuth_arrival_deg=azimuth_arrival_deg,
+        max_turn_deg=max_turn_deg,
+        k=k,
+        max_share=max_share,
+        source=source,
+        target=target,
+    )
+    labels = k
+    cap = max(int(max_labels), k)
+    runs = 0
+    while True:
+        runs += 1
+        lab = _run_dp(p, labels, select, deadline)
+        stats: dict[str, float | int] = {}
+        final = labels >= cap
+        routes, exhaustive, need_more = _collect(
+            p,
+            lab,
+            k=k,
+            labels=labels,
+            max_length_m=max_length_m,
+            max_share=max_share,
+            final=final,
+            stats=stats,
+        )
+        if not need_more or final:
+            break
+        labels = min(2 * labels, cap)
+    stats["runs"] = runs
+    stats["widenings"] = runs - 1
+    stats["labels"] = int(np.count_nonzero(lab.key < _BIG))
+    stats["cost_quantum"] = p.quantum
+    stats["edges"] = int(p.src.size)
+    return SearchResult(
+        routes=tuple(routes), exhaustive=exhaustive, labels_per_edge=labels, stats=stats
+    )
+
+
+_PARAMS_DOC = """
+    Parameters
+    ----------
+    n_nodes : int
+        Number of nodes N; node indices are a topological order.
+    src, dst : array_like of int, shape (E,)
+        Edge endpoints, ``src < dst``, sorted by ``(src, dst)``.
+    cost : array_like of float, shape (E,)
+        Edge costs, possibly negative; ``+inf`` marks an unusable edge.
+    length_m : array_like of float, shape (E,)
+        Edge lengths (m), >= 0.
+    azimuth_departure_deg, azimuth_arrival_deg : array_like of float, shape (E,)
+        Direction of travel leaving ``src`` / arriving at ``dst`` (deg clockwise from north).
+    max_turn_deg : float
+        Largest allowed turn at an intermediate node (deg); >= 180 means unconstrained.
+    k : int
+        Number of routes wanted (>= 1).
+    max_length_m : float, optional
+        Routes longer than this (m) are dropped.
+    max_share : float, optional
+        In (0, 1]; a route is returned only if at most this fraction of its length is shared
+        with each better-ranked returned route.
+    source, target : int, optional
+        Start and end node; ``target`` defaults to ``n_nodes - 1``.
+    max_labels : int, optional
+        Upper bound of the labels per edge when widening for the length limit or diversity.
+    deadline : Deadline, optional
+        Checked once per node (phase ``"search"``).
+
+    Returns
+    -------
+    SearchResult
+        Ranked routes; empty when none is feasible.
+"""
+
+
+def k_best_routes(
+    *,
+    n_nodes: int,
+    src: object,
+    dst: object,
+    cost: object,
+    length_m: object,
+    azimuth_departure_deg: object,
+    azimuth_arrival_deg: object,
+    max_turn_deg: float,
+    k: int,
+    max_length_m: float = math.inf,
+    max_share: float = 1.0,
+    source: int = 0,
+    target: int | None = None,
+    max_labels: int = DEFAULT_MAX_LABELS,
+    deadline: Deadline | None = None,
+) -> SearchResult:
+    return _search(
+        _select_window,
+        n_nodes=n_nodes,
+        src=src,
+        dst=dst,
+        cost=cost,
+        length_m=length_m,
+        azimuth_departure_deg=azimuth_departure_deg,
+        azimuth_arrival_deg=azimuth_arrival_deg,
+        max_turn_deg=max_turn_deg,
+        k=k,
+        max_length_m=max_length_m,
+        max_share=max_share,
+        source=source,
+        target=target,
+        max_labels=max_labels,
+        deadline=deadline,
+    )
+
+
+def k_best_routes_quadratic(
+    *,
+    n_nodes: int,
+    src: object,
+    dst: object,
+    cost: object,
+    length_m: object,
+    azimuth_departure_deg: object,
+    azimuth_arrival_deg: object,
+    max_turn_deg: float,
+    k: int,
+    max_length_m: float = math.inf,
+    max_share: float = 1.0,
+    source: int = 0,
+    target: int | None = None,
+    max_labels: int = DEFAULT_MAX_LABELS,
+    deadline: Deadline | None = None,
+) -> SearchResult:
+    return _search(
+        _select_quadratic,
+        n_nodes=n_nodes,
+        src=src,
+        dst=dst,
+        cost=cost,
+        length_m=length_m,
+        azimuth_departure_deg=azimuth_departure_deg,
+        azimuth_arrival_deg=azimuth_arrival_deg,
+        max_turn_deg=max_turn_deg,
+        k=k,
+        max_length_m=max_length_m,
+        max_share=max_share,
+        source=source,
+        target=target,
+        max_labels=max_labels,
+        deadline=deadline,
+    )
+
+
+k_best_routes.__doc__ = (
+    """Exact k cheapest turn-feasible routes from ``source`` to ``target`` of a DAG.
+
+    Labels edge states with their ``K`` best routes (``K = k`` first) in one pass over the
+    nodes in index order; at each node the feasible predecessors of all outgoing edges are
+    found with a sparse table over the incoming edges sorted by arrival azimuth (the window
+    ``[dep - alpha, dep + alpha]`` wraps at 360 deg). Routes over ``max_length_m`` or
+    violating ``max_share`` are skipped while walking the ranking; when that walk reaches
+    the part of the ranking the ``K`` labels cannot certify, ``K`` is doubled (up to
+    ``max_labels``) and the pass repeated.
+
+    Ranking: lexicographic on (cost quantised to :data:`COST_QUANTUM` = 1e-9, number of
+    edges, length), i.e. equal costs (to 1e-9) rank fewer waypoints first, then shorter.
+
+    Complexity: O(E K log E) time and O(E K) memory per pass (K = labels per edge).
+"""
+    + _PARAMS_DOC
+)
+
+k_best_routes_quadratic.__doc__ = (
+    """Reference implementation of :func:`k_best_routes` paying |in| x |out| per node.
+
+    Same dynamic programme and result; the feasible predecessors of every outgoing edge are
+    found by evaluating the turn of every (incoming, outgoing) pair with numpy broadcasting.
+    Used as the benchmark baseline and as a second oracle in the tests.
+
+    Complexity: O(sum over nodes of |in| |out|) time, O(max |in| |out|) extra memory.
+"""
+    + _PARAMS_DOC
+)
