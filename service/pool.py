@@ -46,6 +46,7 @@ __all__ = [
     "PlanOutcome",
     "PoolClosedError",
     "PoolFullError",
+    "RenderedFailureError",
     "TaskBugError",
     "WorkerLostError",
     "WorkerPool",
@@ -75,6 +76,20 @@ class WorkerLostError(Exception):
         self.exitcode = exitcode
 
 
+class RenderedFailureError(Exception):
+    """No route exists, and the format drew the mission with the reason (``svg``).
+
+    ``error`` is the planner's :class:`~planner_core.InfeasibleMissionError`; ``body`` and
+    ``media_type`` are the picture, sent with the problem's status (422).
+    """
+
+    def __init__(self, error: Exception, body: bytes, media_type: str) -> None:
+        super().__init__(str(error))
+        self.error = error
+        self.body = body
+        self.media_type = media_type
+
+
 class TaskBugError(Exception):
     """The task raised something that is not a planner error: a bug (HTTP 500)."""
 
@@ -97,6 +112,7 @@ class PlanOutcome:
     worker_pid: int
     queue_wait_s: float
     run_s: float
+    filename: str = "plan.geojson"
 
 
 class _State(enum.Enum):
@@ -486,10 +502,13 @@ class WorkerPool:
             self.in_flight -= 1
         tag = msg[0]
         if tag == "ok":
-            _, _, body, media_type, timings = msg
-            return PlanOutcome(body, media_type, timings, w.pid, t1 - t0, run_s)
+            _, _, body, media_type, timings, filename = msg
+            return PlanOutcome(body, media_type, timings, w.pid, t1 - t0, run_s, filename)
         if tag == "error":
             raise rebuild_error(msg[2])
+        if tag == "failed":
+            _, _, body, media_type, record = msg
+            raise RenderedFailureError(rebuild_error(record), body, media_type)
         raise TaskBugError(str(msg[2]) if len(msg) > 2 else "unknown worker result")
 
     async def _run_on(self, w: _Worker, doc: Any, fmt: str) -> tuple[Any, ...]:

@@ -15,7 +15,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 __all__ = ["DEFAULT_TASK", "Settings"]
 
 #: The planning entry point the workers run: one code path with the CLI.
-DEFAULT_TASK = "service.planning:plan_document"
+DEFAULT_TASK = "service.planning:plan_rendered"
 
 
 def _cpu_count() -> int:

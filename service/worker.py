@@ -1,11 +1,14 @@
 """Code that runs inside a planner worker process (never imports the web framework).
 
 A worker imports the planner once at start-up (warm), reports ``("ready", pid)`` on its
-pipe, then loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task,
-render the result, send back a *tagged result* -- never a raw exception, because core
-exceptions do not survive pickling with their fields:
+pipe, then loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task
+(``fn(doc, limits=, time_budget_s=, fmt=)``, by default
+:func:`service.planning.plan_rendered`), send back a *tagged result* -- never a raw
+exception, because core exceptions do not survive pickling with their fields:
 
-- ``("ok", job_id, body_bytes, media_type, timings_ms)``
+- ``("ok", job_id, body_bytes, media_type, timings_ms, filename)``
+- ``("failed", job_id, body_bytes, media_type, record)`` -- no route, but the format draws
+  the mission with the reason (``svg``); ``record`` as for ``"error"``
 - ``("error", job_id, record)`` -- a :class:`~planner_core.PlannerError` as a plain dict
   (see :func:`error_record` / :func:`rebuild_error`)
 - ``("bug", job_id, traceback_text)`` -- anything else (a planner bug)
@@ -33,7 +36,7 @@ from planner_core import (
     PlannerError,
 )
 
-from .rendering import render
+from .planning import PlanOutput
 
 __all__ = [
     "PRELOAD_MODULES",
@@ -45,9 +48,17 @@ __all__ = [
 ]
 
 #: Imported once per worker (and by the fork server) so that requests never pay for it.
-PRELOAD_MODULES = ("numpy", "shapely", "pyproj", "planner_core", "service.rendering")
+PRELOAD_MODULES = (
+    "numpy",
+    "shapely",
+    "pyproj",
+    "planner_core",
+    "planner_core.planner",
+    "service.planning",
+    "service.formats",
+)
 
-TaskFn = Callable[..., Mapping[str, Any]]
+TaskFn = Callable[..., PlanOutput | Mapping[str, Any]]
 
 
 def resolve_task(path: str) -> TaskFn:
@@ -124,6 +135,14 @@ def rebuild_error(record: Mapping[str, Any]) -> PlannerError:
     return PlannerError(str(record.get("detail", "planner error")))
 
 
+def _timings(plan: object) -> dict[str, float]:
+    """The numeric phase timings of a ``plan`` member (for metrics)."""
+    timings = plan.get("timings_ms") if isinstance(plan, Mapping) else None
+    if not isinstance(timings, Mapping):
+        return {}
+    return {str(k): float(v) for k, v in timings.items() if isinstance(v, int | float)}
+
+
 def run_job(
     fn: TaskFn,
     limits: Any,
@@ -134,16 +153,16 @@ def run_job(
 ) -> tuple[Any, ...]:
     """Run one job and return its tagged result (see the module docstring)."""
     try:
-        result = fn(doc, limits=limits, time_budget_s=time_budget_s)
-        body, media_type = render(result, fmt)
-        plan = result.get("plan") if isinstance(result, Mapping) else None
-        timings = plan.get("timings_ms") if isinstance(plan, Mapping) else None
-        timings_ms = (
-            {str(k): float(v) for k, v in timings.items() if isinstance(v, int | float)}
-            if isinstance(timings, Mapping)
-            else {}
-        )
-        return ("ok", job_id, body, media_type, timings_ms)
+        out = fn(doc, limits=limits, time_budget_s=time_budget_s, fmt=fmt)
+        if isinstance(out, PlanOutput):
+            r = out.rendered
+            if out.error is not None:
+                return ("failed", job_id, r.body, r.media_type, error_record(out.error))
+            return ("ok", job_id, r.body, r.media_type, _timings(out.plan), r.filename)
+        # A task returning the response document itself (test tasks): GeoJSON.
+        body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
+        plan = out.get("plan") if isinstance(out, Mapping) else None
+        return ("ok", job_id, body, "application/geo+json", _timings(plan), "plan.geojson")
     except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt | SystemExit):
             raise

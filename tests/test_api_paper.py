@@ -21,17 +21,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_scenario.json"
 
 
-def _planner_available() -> bool:
-    try:
-        from planner_core.planner import plan  # noqa: F401
-    except ImportError:
-        return False
-    return EXAMPLE.exists()
-
-
-pytestmark = pytest.mark.skipif(not _planner_available(), reason="planner_core.plan not built")
-
-
 @pytest.fixture(scope="module")
 def client() -> Iterator[TestClient]:
     settings = Settings(workers=1, queue_length=2, plan_time_budget_s=60.0)
@@ -72,3 +61,95 @@ def test_real_validation_errors_are_422_with_pointers(client: TestClient) -> Non
     doc = r.json()
     assert doc["type"] == "urn:uav-mission-planner:problem:invalid-request"
     assert "/vehicle/turn_radius_m" in [e["pointer"] for e in doc["errors"]]
+
+
+SMALL = {
+    "mission": {
+        "type": "FeatureCollection",
+        "features": [
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [10.0, 45.0]},
+                "properties": {"role": "start"},
+            },
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [10.6, 45.2]},
+                "properties": {"role": "end"},
+            },
+            {
+                "type": "Feature",
+                "id": "tower",
+                "geometry": {"type": "Point", "coordinates": [10.3, 45.1]},
+                "properties": {"role": "nogo", "radius_m": 4000},
+            },
+        ],
+    },
+    "vehicle": {
+        "turn_radius_m": 8000,
+        "max_turn_deg": 60,
+        "cruise_speed_mps": 40,
+        "max_range_m": 120000,
+    },
+    "options": {"routes": 2},
+}
+
+
+@pytest.mark.parametrize(
+    ("query", "accept", "media_type", "root"),
+    [
+        ("?format=gpx", None, "application/gpx+xml", "{http://www.topografix.com/GPX/1/1}gpx"),
+        (
+            "?format=kml",
+            None,
+            "application/vnd.google-earth.kml+xml",
+            "{http://www.opengis.net/kml/2.2}kml",
+        ),
+        ("", "image/svg+xml", "image/svg+xml", "{http://www.w3.org/2000/svg}svg"),
+        ("?format=svg", "application/gpx+xml", "image/svg+xml", "{http://www.w3.org/2000/svg}svg"),
+    ],
+)
+def test_formats_are_served_by_query_or_accept(
+    client: TestClient, query: str, accept: str | None, media_type: str, root: str
+) -> None:
+    import xml.etree.ElementTree as ET
+
+    headers = {"accept": accept} if accept else {}
+    r = client.post(f"/v1/plans{query}", json=SMALL, headers=headers)
+    assert r.status_code == 200, r.text[:500]
+    assert r.headers["content-type"].split(";")[0] == media_type
+    assert r.headers["content-disposition"].startswith("attachment; filename=")
+    assert ET.fromstring(r.content).tag == root
+
+
+def test_qgc_plan_format_is_a_plan_file(client: TestClient) -> None:
+    r = client.post("/v1/plans?format=qgc-plan", json=SMALL)
+    assert r.status_code == 200
+    plan = r.json()
+    assert plan["fileType"] == "Plan"
+    items = plan["mission"]["items"]
+    assert items[0]["command"] == 22 and items[-1]["command"] == 21
+    start = SMALL["mission"]["features"][0]["geometry"]["coordinates"]
+    assert items[0]["params"][4:6] == pytest.approx([start[1], start[0]])  # [lat, lon]
+
+
+def test_unknown_format_is_a_problem_naming_the_parameter(client: TestClient) -> None:
+    r = client.post("/v1/plans?format=shapefile", json=SMALL)
+    assert r.status_code == 422
+    doc = r.json()
+    assert doc["errors"][0]["detail"].startswith("format 'shapefile' is not supported")
+    assert "geojson" in doc["errors"][0]["detail"]
+
+
+def test_failed_svg_plan_is_422_with_the_picture(client: TestClient) -> None:
+    request = json.loads(json.dumps(SMALL))
+    request["vehicle"]["max_turn_deg"] = 1
+    r = client.post("/v1/plans?format=svg", json=request)
+    assert r.status_code == 422
+    assert r.headers["content-type"].startswith("image/svg+xml")
+    assert r.headers["x-problem-type"] == "urn:uav-mission-planner:problem:no-feasible-route"
+    assert b"turn" in r.content
+    # the same request as GeoJSON is a problem document
+    r = client.post("/v1/plans", json=request)
+    assert r.status_code == 422
+    assert r.json()["type"] == "urn:uav-mission-planner:problem:no-feasible-route"

@@ -1,7 +1,7 @@
 """Injectable worker tasks for the pool and API tests (no tests here).
 
-Each is called in a worker as ``fn(doc, limits=..., time_budget_s=...)`` like
-``service.planning.plan_document``; the request document says what to do, so one pool can
+Each is called in a worker as ``fn(doc, limits=..., time_budget_s=..., fmt=...)`` like
+``service.planning.plan_rendered``; the request document says what to do, so one pool can
 serve every scenario: ``{"action": "echo" | "sleep" | "spin" | "crash" | "invalid" |
 "infeasible" | "budget" | "bug" | "memory", "seconds": float}``.
 """
@@ -36,7 +36,9 @@ def _document(doc: dict[str, Any], **extra: Any) -> dict[str, Any]:
     }
 
 
-def scenario_task(doc: Any, *, limits: Any = None, time_budget_s: float | None = None) -> Any:
+def scenario_task(
+    doc: Any, *, limits: Any = None, time_budget_s: float | None = None, fmt: str = "geojson"
+) -> Any:
     """Do what ``doc["action"]`` says (default: echo)."""
     action = doc.get("action", "echo") if isinstance(doc, dict) else "echo"
     seconds = float(doc.get("seconds", 0.0)) if isinstance(doc, dict) else 0.0

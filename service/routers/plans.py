@@ -18,9 +18,9 @@ from ..dependencies import (
     read_body_limited,
     read_json_object,
 )
-from ..pool import PlanOutcome, WorkerPool
+from ..formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, negotiate
+from ..pool import PlanOutcome, RenderedFailureError, WorkerPool
 from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
-from ..rendering import DEFAULT_FORMAT, RENDERINGS
 from ..schemas.problem import Problem as ProblemModel
 from ..schemas.response import PlanResponse
 
@@ -100,19 +100,27 @@ async def _plan_or_disconnect(
     response_class=Response,
     responses={
         200: {
-            "description": "The ranked routes (media type per `format`; GeoJSON by default).",
-            "content": {"application/geo+json": {}},
+            "description": "The ranked routes, rendered per `format` (or the Accept header): "
+            "GeoJSON by default; QGroundControl .plan, GPX 1.1, KML 2.2 or an SVG picture. "
+            "Formats other than GeoJSON carry Content-Disposition with a file name.",
+            "content": {
+                "application/geo+json": {},
+                **{MEDIA_TYPES[f]: {} for f in FORMATS if f not in ("geojson", "qgc-plan")},
+            },
         },
         **PLAN_RESPONSES,
     },
 )
 async def create_plan(
     request: Request,
-    fmt: str = Query(
-        DEFAULT_FORMAT,
+    fmt: str | None = Query(
+        None,
         alias="format",
-        description="Rendering of the response: " + ", ".join(RENDERINGS) + ".",
-        json_schema_extra={"enum": list(RENDERINGS)},
+        description="Rendering of the response: "
+        + ", ".join(FORMATS)
+        + f". Wins over the Accept header; default {DEFAULT_FORMAT}. With svg, a mission "
+        "for which no route exists is answered 422 with the picture and the reason.",
+        json_schema_extra={"enum": list(FORMATS)},
     ),
 ) -> Response:
     """Validate and plan the mission request in a worker process.
@@ -121,14 +129,10 @@ async def create_plan(
     application/json or application/geo+json, UTF-8). Errors are RFC 9457 problems.
     """
     settings = get_settings(request)
-    if fmt not in RENDERINGS:
-        raise ProblemError(
-            Problem.at(
-                "invalid-request",
-                f"query parameter format must be one of {', '.join(RENDERINGS)}, got {fmt!r}",
-                parameter="format",
-            )
-        )
+    try:
+        chosen = negotiate(fmt, request.headers.get("accept"))
+    except ValueError as exc:
+        raise ProblemError(Problem.at("invalid-request", str(exc), parameter="format")) from None
     check_content_type(request.headers.get("content-type"))
     body = await read_body_limited(
         request,
@@ -138,7 +142,15 @@ async def create_plan(
     doc = read_json_object(body)
     pool = get_pool(request)
     try:
-        outcome = await _plan_or_disconnect(pool, request, doc, fmt)
+        outcome = await _plan_or_disconnect(pool, request, doc, chosen)
+    except RenderedFailureError as failure:
+        problem = problem_for_exception(failure.error, retry_after_s=settings.retry_after_s)
+        return Response(
+            content=failure.body,
+            status_code=problem.status,
+            media_type=failure.media_type,
+            headers={"X-Problem-Type": problem.kind.uri},
+        )
     except ClientDisconnectedError:
         # Nobody reads this answer; it only gives the access log and metrics a status.
         raise ProblemError(Problem("client-closed-request", "client disconnected")) from None
@@ -153,4 +165,7 @@ async def create_plan(
         "plan_ms": round(outcome.run_s * 1000, 3),
         "response_bytes": len(outcome.body),
     }
-    return Response(content=outcome.body, media_type=outcome.media_type)
+    headers = {}
+    if chosen != "geojson":
+        headers["Content-Disposition"] = f'attachment; filename="{outcome.filename}"'
+    return Response(content=outcome.body, media_type=outcome.media_type, headers=headers)
