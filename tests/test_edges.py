@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 from _missions import (
     GEOD,
     circle_zone,
     geodesic_polyline_xy,
     interior_overlap_m,
+    load_example,
     mission,
     polygon_zone,
 )
 
-from planner_core.edges import candidate_pairs, feasible_pairs, reference_point
+from planner_core.edges import (
+    candidate_pairs,
+    feasible_pairs,
+    feasible_pairs_reference,
+    reference_point,
+)
 from planner_core.graph import build_graph
 from planner_core.zones import ZoneGeometry, assemble_zones
 
@@ -134,3 +141,96 @@ def test_many_random_legs_against_holed_concave_zone() -> None:
         shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)), zones.merged, "T********"
     )
     assert np.array_equal(np.stack([src, dst]), np.stack([i[~crosses], j[~crosses]]))
+
+
+def _grid_scene(seed: int, offset: tuple[float, float] = (0.0, 0.0)):  # type: ignore[no-untyped-def]
+    """Unions of unit squares on an integer grid (holes, concave parts, corner contacts) and
+    grid nodes outside their interior: legs run along edges and through vertices."""
+    rng = np.random.default_rng(seed)
+    cells = rng.random((10, 10)) < 0.3
+    ox, oy = offset
+    squares = [
+        shapely.box(ox + x, oy + y, ox + x + 1, oy + y + 1)
+        for x, y in zip(*np.nonzero(cells), strict=True)
+    ]
+    zones = _plane_zones(*squares)
+    g = np.arange(-1, 12, dtype=np.float64)
+    pts = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2) + np.array([ox, oy])
+    half = rng.uniform(-1, 12, (40, 2)).round(1) + np.array([ox, oy])
+    pts = np.vstack([pts, half, zones.vertex_xy])
+    pts = pts[~zones.contains_xy(pts)]
+    return pts[rng.permutation(pts.shape[0])[:170]], zones
+
+
+def _star_scene(seed: int):  # type: ignore[no-untyped-def]
+    """Random star-shaped (concave) polygons, a holed one and circles, with their vertex nodes,
+    boundary vertices, points on edge extensions and random points as nodes."""
+    rng = np.random.default_rng(seed)
+    polys = []
+    for _ in range(4):
+        c = rng.uniform(0, 1000, 2)
+        k = int(rng.integers(3, 12))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+        rad = rng.uniform(20, 150, k)
+        polys.append(
+            shapely.Polygon(c + np.column_stack([np.cos(ang), np.sin(ang)]) * rad[:, None])
+        )
+    polys.append(shapely.Point(rng.uniform(0, 1000, 2)).buffer(60, quad_segs=4))
+    holed = shapely.box(600, 600, 800, 800).difference(shapely.box(650, 650, 750, 750))
+    polys.append(holed)
+    polys = [shapely.make_valid(p) for p in polys]
+    zones = _plane_zones(*[q for p in polys for q in shapely.get_parts(p)])
+    verts = shapely.get_coordinates(zones.merged)
+    a, b = zones.seg_a, zones.seg_b
+    ext = np.vstack([b + (b - a) * 0.5, a - (b - a) * 1.5])  # on the edges' lines
+    pts = np.vstack([rng.uniform(-100, 1100, (120, 2)), verts[:25], ext[:40], zones.vertex_xy])
+    pts = pts[~zones.contains_xy(pts)]
+    return pts[rng.permutation(pts.shape[0])[:220]], zones
+
+
+def _oracle_feasible(pts: np.ndarray, zones) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    i, j = candidate_pairs(len(pts), 0, len(pts) - 1)
+    crosses = shapely.relate_pattern(
+        shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)), zones.merged, "T********"
+    )
+    return i[~crosses], j[~crosses]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_feasibility_matches_reference_and_shapely_on_grid_scenes(seed: int) -> None:
+    # a far offset checks the certificates' rounding margins on large coordinates
+    offset = (0.0, 0.0) if seed % 2 == 0 else (1_234_567.0, -987_654.0)
+    pts, zones = _grid_scene(seed, offset)
+    src, dst, cand, _ = feasible_pairs(pts, zones)
+    rs, rd, rcand, _ = feasible_pairs_reference(pts, zones)
+    assert cand == rcand == len(pts) * (len(pts) - 1) // 2
+    assert np.array_equal(src, rs) and np.array_equal(dst, rd)
+    os_, od = _oracle_feasible(pts, zones)
+    assert np.array_equal(src, os_) and np.array_equal(dst, od)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_feasibility_matches_reference_and_shapely_on_star_scenes(seed: int) -> None:
+    pts, zones = _star_scene(seed)
+    src, dst, _, _ = feasible_pairs(pts, zones)
+    rs, rd, _, _ = feasible_pairs_reference(pts, zones)
+    assert np.array_equal(src, rs) and np.array_equal(dst, rd)
+    os_, od = _oracle_feasible(pts, zones)
+    assert np.array_equal(src, os_) and np.array_equal(dst, od)
+
+
+def test_fast_feasibility_matches_reference_on_examples() -> None:
+    for name in ("paper_scenario.json",):
+        g = build_graph(load_example(name))
+        rs, rd, _, _ = feasible_pairs_reference(g.xy, g.zones)
+        assert np.array_equal(g.src, rs) and np.array_equal(g.dst, rd)
+
+
+def test_fast_feasibility_small_blocks(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner_core.edges as edges
+
+    pts, zones = _star_scene(11)
+    monkeypatch.setattr(edges, "_BLOCK_ELEMS", 7)  # one row per block, ragged sizes
+    src, dst, _, _ = feasible_pairs(pts, zones)
+    os_, od = _oracle_feasible(pts, zones)
+    assert np.array_equal(src, os_) and np.array_equal(dst, od)
