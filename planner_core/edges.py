@@ -537,9 +537,9 @@ def build_edges(
     src, dst, candidates, exact = feasible_pairs(xy, zones, deadline=deadline)
     if deadline is not None:
         deadline.check("edges")
-    dep, arr, length = geodesic_inverse(
-        lonlat[src, 0], lonlat[src, 1], lonlat[dst, 0], lonlat[dst, 1]
-    )
+    lon = np.ascontiguousarray(lonlat[:, 0], dtype=np.float64)
+    lat = np.ascontiguousarray(lonlat[:, 1], dtype=np.float64)
+    dep, arr, length = geodesic_inverse(lon.take(src), lat.take(src), lon.take(dst), lat.take(dst))
     if src.shape[0] == 0:
         dep, arr, length = (np.zeros(0),) * 3
     return EdgeSet(src, dst, length, dep, arr, candidates, exact)

@@ -83,3 +83,26 @@ def test_check_lonlat_rejects_far_points_with_pointer() -> None:
     assert "'z'" in err.value.errors[0].detail
     with pytest.raises(MissionValidationError):
         frame.check_lonlat(float("nan"), 45.0, pointer="/p", what="thing")
+
+
+def test_inverse_two_thread_split_is_identical_and_leaves_inputs() -> None:
+    from planner_core.geodesy import PARALLEL_MIN_PAIRS
+
+    rng = np.random.default_rng(7)
+    n = 2 * PARALLEL_MIN_PAIRS + 3
+    lon1, lat1 = rng.uniform(-180, 180, n), rng.uniform(-80, 80, n)
+    lon2, lat2 = rng.uniform(-180, 180, n), rng.uniform(-80, 80, n)
+    before = [x.copy() for x in (lon1, lat1, lon2, lat2)]
+    dep, arr, dist = geodesic_inverse(lon1, lat1, lon2, lat2)
+    for x, y in zip((lon1, lat1, lon2, lat2), before, strict=True):
+        assert np.array_equal(x, y)
+    az12, az21, d = GEOD.inv(lon1, lat1, lon2, lat2)
+    assert np.array_equal(dist, d)
+    assert np.array_equal(dep, np.where(np.mod(az12, 360.0) >= 360.0, 0.0, np.mod(az12, 360.0)))
+    ref_arr = np.mod(az21 + 180.0, 360.0)
+    assert np.array_equal(arr, np.where(ref_arr >= 360.0, 0.0, ref_arr))
+    # broadcasting a scalar start, and 2-D shapes, through the split path
+    _, _, dist2 = geodesic_inverse(10.0, 45.0, lon2.reshape(-1, 1), lat2.reshape(-1, 1))
+    assert dist2.shape == (n, 1)
+    _, _, d2 = GEOD.inv(np.full(n, 10.0), np.full(n, 45.0), lon2, lat2)
+    assert np.array_equal(dist2.ravel(), d2)
