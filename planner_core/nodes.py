@@ -254,12 +254,13 @@ def generate_nodes(
         if not items:
             return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
         ll = np.array([(it.lon, it.lat) for it in items], dtype=np.float64)
-        xy = np.zeros_like(ll)
-        for i, it in enumerate(items):
-            x, y = frame.check_lonlat(
-                ll[i, 0], ll[i, 1], pointer=it.pointer, what=f"{kind} {it.id!r}"
-            )
-            xy[i] = (x[0], y[0])
+        try:  # all at once; on failure item by item, for the failing item's pointer
+            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer="", what=kind)
+        except MissionValidationError:
+            for i, it in enumerate(items):
+                frame.check_lonlat(ll[i, 0], ll[i, 1], pointer=it.pointer, what=f"{kind} {it.id!r}")
+            raise
+        xy = np.column_stack([x, y])
         zi = zones.original_zone_index(ll, xy)
         keep = zi < 0
         for bad in np.nonzero(~keep)[0].tolist():

@@ -105,3 +105,19 @@ def test_duplicates_keep_most_specific_and_indices() -> None:
         (row,) = np.nonzero(g.aoi_index == k)[0]
         assert g.kinds[row] == NodeKind.AOI and np.allclose(g.lonlat[row], (a.lon, a.lat))
     assert g.kinds[0] == NodeKind.START and g.kinds[-1] == NodeKind.END
+
+
+def test_far_aoi_and_waypoint_errors_name_the_feature() -> None:
+    from planner_core.errors import MissionValidationError
+
+    near = AreaOfInterest("a-ok", "/mission/features/2", 10.5, 45.5, 1000.0)
+    far = AreaOfInterest("a-far", "/mission/features/3", 60.0, 10.0, 1000.0)
+    with pytest.raises(MissionValidationError) as err:
+        build_graph(mission(START, END, aois=(near, far)))
+    assert err.value.errors[0].pointer == "/mission/features/3"
+    assert "a-far" in err.value.errors[0].detail
+    wp_far = ManualWaypoint("w-far", "/mission/features/5", -100.0, 40.0)
+    wp_ok = ManualWaypoint("w-ok", "/mission/features/4", 10.6, 45.6)
+    with pytest.raises(MissionValidationError) as err:
+        build_graph(mission(START, END, waypoints=(wp_ok, wp_far)))
+    assert err.value.errors[0].pointer == "/mission/features/5"
