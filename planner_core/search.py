@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -235,8 +236,10 @@ def _prepare(
 # --------------------------------------------------------------------------------------------
 # per-node predecessor selection (the two interchangeable algorithms)
 
-#: (arrival az of the valid incoming edges, their label ranks (m, K), departure az of the
-#: outgoing edges, alpha, K, floor_log2) -> ranks of the K best feasible labels (o, K).
+#: (arrival az of the live incoming edges (m,), rank of each one's best label (m,), departure
+#: az of the outgoing edges (o,), alpha, K, floor_log2) -> (K, o) positions (into the m
+#: incoming edges) of the K feasible incoming edges with the best first labels, best first,
+#: -1 where fewer are feasible.
 _Selector = Callable[[FloatArray, IntArray, FloatArray, float, int, IntArray], IntArray]
 
 
@@ -296,33 +299,39 @@ def _fix_bounds(
 
 def _select_window(
     a: FloatArray,
-    rank2: IntArray,
+    r0: IntArray,
     dep: FloatArray,
     alpha: float,
     k: int,
     floor_log2: IntArray,
 ) -> IntArray:
-    """K best feasible labels per outgoing edge with a sparse table; O((m + o K) log m).
+    """K best feasible incoming edges per outgoing edge with a sparse table.
 
+    Range minimum over the best-label ranks of the incoming edges sorted by arrival azimuth
+    (doubled for the wrap), then ``k - 1`` rounds of "split the interval at the minimum".
     ``floor_log2[i]`` is floor(log2(i)) for i >= 1 and -1 for i = 0.
+    Complexity O((m + o k) log m).
     """
     m = a.size
     o = dep.size
     srt = np.argsort(a)
     a_s = a[srt]
-    rank2 = rank2[srt]
+    r0 = r0[srt]
     lo, hi = _window_bounds(a_s, dep, alpha)
-    r0 = rank2[:, 0]
     n2 = 2 * m
     width = n2 + 1  # one padding column of _SENT
     span = int((hi - lo).max()) if o else 0
     if span <= 0:
-        return np.full((o, k), _SENT, dtype=np.int64)
+        return np.full((k, o), -1, dtype=np.int64)
     n_lev = int(floor_log2[span]) + 1
-    # rows 0..n_lev-1: minima of blocks of 2**row; last row all _SENT (reached via level -1)
+    # table values: (rank << shift) | position in the doubled array, so a minimum names its
+    # own position; rows 0..n_lev-1 hold minima of blocks of 2**row, the last row is all
+    # _SENT (reached via level -1 for empty ranges)
+    shift = n2.bit_length()
+    mask = (1 << shift) - 1
     table = np.full((n_lev + 1, width), _SENT, dtype=np.int64)
-    table[0, :m] = r0
-    table[0, m:n2] = r0
+    positions = np.arange(n2, dtype=np.int64)
+    table[0, :n2] = (np.concatenate((r0, r0)) << shift) | positions
     for lev in range(1, n_lev):
         half = 1 << (lev - 1)
         w = n2 - (1 << lev) + 1
@@ -330,9 +339,11 @@ def _select_window(
     flat_table = table.ravel()
     pow2 = np.zeros(n_lev + 1, dtype=np.int64)  # pow2[-1] = 0 for empty ranges
     pow2[:n_lev] = np.int64(1) << np.arange(n_lev, dtype=np.int64)
+    srt2 = np.full(mask + 1, -1, dtype=np.int64)  # doubled position -> incoming edge;
+    srt2[:m] = srt  # the all-ones position (that of _SENT) maps to -1
+    srt2[m:n2] = srt
 
     def rmq(lo_: IntArray, hi_: IntArray) -> IntArray:
-        # empty ranges get level -1: both lookups hit the all-_SENT last row
         lev_ = floor_log2[hi_ - lo_]
         off = lev_ * width
         res: IntArray = np.minimum(
@@ -340,19 +351,17 @@ def _select_window(
         )
         return res
 
+    first = rmq(lo, hi)
     if k == 1:
-        return rmq(lo, hi)[:, None]
-    # position of each edge (by its best-label rank) in the undoubled array
-    pos_of_rank = np.zeros(int(r0.max()) + 1, dtype=np.int64)
-    pos_of_rank[r0] = np.arange(m, dtype=np.int64)
+        return srt2.take(first & mask)[None, :]
     rows = np.arange(o, dtype=np.int64)
     # candidate intervals, slot-major (k, o): interval t of query q at t * o + q
     i_lo = np.zeros(k * o, dtype=np.int64)
     i_hi = np.zeros(k * o, dtype=np.int64)
     i_min = np.full((k, o), _SENT, dtype=np.int64)
-    i_lo[:o], i_hi[:o], i_min[0] = lo, hi, rmq(lo, hi)
+    i_lo[:o], i_hi[:o], i_min[0] = lo, hi, first
     flat_min = i_min.ravel()
-    picked = np.full((k, o), -1, dtype=np.int64)  # positions (undoubled) of the picked edges
+    picked = np.full((k, o), -1, dtype=np.int64)
     for t in range(k):
         if t:
             mv, slot = i_min[0], np.zeros(o, dtype=np.int64)
@@ -362,82 +371,103 @@ def _select_window(
                 slot[better] = r
             j = slot * o + rows
         else:
-            mv, j = i_min[0].copy(), rows
+            mv, j = first, rows
         good = mv != _SENT
-        p0 = pos_of_rank.take(np.where(good, mv, 0))
-        picked[t] = np.where(good, p0, -1)
+        pos = mv & mask
+        picked[t] = srt2.take(pos)
         if t == k - 1 or not good.any():
             break
         lo_j, hi_j = i_lo.take(j), i_hi.take(j)
-        p = np.where(good, p0 + m * (p0 < lo_j), lo_j)  # the copy inside the interval
-        p1 = np.minimum(p + 1, hi_j)
-        both = rmq(np.concatenate((lo_j, p1)), np.concatenate((p, hi_j)))
+        pos = np.where(good, pos, lo_j)
+        pos1 = np.minimum(pos + 1, hi_j)
+        both = rmq(np.concatenate((lo_j, pos1)), np.concatenate((pos, hi_j)))
         flat_min[j] = both[:o]
-        i_hi[j] = p
+        i_hi[j] = pos
         nxt = slice((t + 1) * o, (t + 2) * o)
-        i_lo[nxt] = p1
+        i_lo[nxt] = pos1
         i_hi[nxt] = hi_j
         i_min[t + 1] = both[o:]
-    return _k_best_of_picked(rank2, picked, k)
+    return picked
 
 
-def _k_best_of_picked(rank2: IntArray, picked: IntArray, k: int) -> IntArray:
-    """The k smallest label ranks of the picked edges (k, o), best edge first.
+def _k_best_of_picked(key: IntArray, length: FloatArray, picked: IntArray, k: int) -> IntArray:
+    """The k best labels of the picked incoming edges, as flat label indices (o, k).
 
-    The t-th picked edge can only contribute its first ``k - t`` labels (the earlier edges'
-    best labels are all smaller); closed forms for k <= 3, a small sort otherwise.
+    ``key``/``length`` (m, k) are the incoming labels (rows sorted best first); ``picked``
+    (k, o) the selected incoming edges, best first label first (-1 = none). The t-th picked
+    edge can only contribute its first ``k - t`` labels (the earlier edges' best labels are
+    all at least as good). Order is (key, length); closed forms for k <= 3, a lexsort
+    otherwise. Returns ``m * k`` (a "no label" index) where fewer labels exist.
+    Complexity O(o k^2) (O(o k^2 log k) for k > 3).
     """
     o = picked.shape[1]
-    ok = picked >= 0
-    pk = np.maximum(picked, 0)
+    none = key.size
+    tri_t, tri_i = np.nonzero(np.add.outer(np.arange(k), np.arange(k)) < k)
+    cand_edge = picked[tri_t]  # (c, o) with c = k (k + 1) / 2, in order (t, i)
+    missing = cand_edge < 0
+    idx = cand_edge * k + tri_i[:, None]  # negative where missing: wraps, masked below
+    kx = key.ravel().take(idx)
+    kx[missing] = _BIG
+    idx[missing] = none
+    if k == 1:
+        return idx.T.copy()
+    lx = length.ravel().take(idx.clip(0, none - 1))
+    slot = {(int(t), int(i)): c for c, (t, i) in enumerate(zip(tri_t, tri_i, strict=True))}
+    out = np.empty((o, k), dtype=np.int64)
+    out[:, 0] = idx[0]
+    a1, b0 = slot[0, 1], slot[1, 0]
 
-    def lab(t: int, i: int) -> IntArray:
-        res: IntArray = np.where(ok[t], rank2[pk[t], i], _SENT)
+    def better(x: int, y: int) -> NDArray[np.bool_]:
+        res: NDArray[np.bool_] = kx[x] < kx[y]
+        tie = kx[x] == kx[y]
+        tie &= kx[x] != _BIG
+        if tie.any():  # equal cost and edge count: the shorter first
+            res |= tie & (lx[x] < lx[y])
         return res
 
-    a0 = lab(0, 0)
-    if k == 1:
-        return a0[:, None]
-    a1, b0 = lab(0, 1), lab(1, 0)
-    first = a1 < b0
-    out = np.empty((o, k), dtype=np.int64)
-    out[:, 0] = a0
-    out[:, 1] = np.where(first, a1, b0)
+    first = better(a1, b0)
+    out[:, 1] = np.where(first, idx[a1], idx[b0])
     if k == 2:
         return out
     if k == 3:
-        a2, b1, c0 = lab(0, 2), lab(1, 1), lab(2, 0)
-        out[:, 2] = np.where(first, np.minimum(a2, b0), np.minimum(a1, np.minimum(b1, c0)))
+        a2, b1, c0 = slot[0, 2], slot[1, 1], slot[2, 0]
+        # after a1: the better of a2 and b0; after b0: the best of a1, b1 and c0
+        x = np.where(better(b0, a2), idx[b0], idx[a2])
+        y_bc = better(c0, b1)
+        kx_bc, idx_bc = np.where(y_bc, kx[c0], kx[b1]), np.where(y_bc, idx[c0], idx[b1])
+        lx_bc = np.where(y_bc, lx[c0], lx[b1])
+        take_bc = (kx_bc < kx[a1]) | ((kx_bc == kx[a1]) & (kx_bc != _BIG) & (lx_bc < lx[a1]))
+        y = np.where(take_bc, idx_bc, idx[a1])
+        out[:, 2] = np.where(first, x, y)
         return out
-    tri_t, tri_i = np.nonzero(np.add.outer(np.arange(k), np.arange(k)) < k)
-    cand = np.where(ok[tri_t], rank2[pk[tri_t], tri_i[:, None]], _SENT).T  # (o, k (k+1) / 2)
-    cand.sort(axis=1)
-    res: IntArray = np.ascontiguousarray(cand[:, :k])
-    return res
+    row = np.repeat(np.arange(o), tri_t.size)
+    cand = idx.T.ravel()
+    order = np.lexsort((lx.T.ravel(), kx.T.ravel(), row))
+    res: IntArray = cand[order].reshape(o, tri_t.size)[:, :k]
+    return np.ascontiguousarray(res)
 
 
 def _select_quadratic(
     a: FloatArray,
-    rank2: IntArray,
+    r0: IntArray,
     dep: FloatArray,
     alpha: float,
     k: int,
     floor_log2: IntArray,
 ) -> IntArray:
-    """Reference selection paying |in| x |out| per node; O(o m + o K^2 log K)."""
+    """Reference selection evaluating the turn of every (incoming, outgoing) pair.
+
+    Complexity O(o m) time and memory per node.
+    """
     o = dep.size
     feasible = turn_angle_deg(dep[:, None], a[None, :]) <= alpha  # (o, m)
-    by_best = np.argsort(rank2[:, 0], kind="stable")
+    by_best = np.argsort(r0, kind="stable")
     fs = feasible[:, by_best]
     count = np.cumsum(fs, axis=1)
     rows, cols = np.nonzero(fs & (count <= k))
-    slot = count[rows, cols] - 1
-    cand = np.full((o, k, k), _SENT, dtype=np.int64)
-    cand[rows, slot] = rank2[by_best[cols]]
-    flat_cand = cand.reshape(o, k * k)
-    flat_cand.sort(axis=1)
-    out: IntArray = flat_cand[:, :k]
-    return out
+    picked = np.full((k, o), -1, dtype=np.int64)
+    picked[count[rows, cols] - 1, rows] = by_best[cols]
+    return picked
 
 
 # --------------------------------------------------------------------------------------------
@@ -447,7 +477,7 @@ def _select_quadratic(
 @dataclass(frozen=True, eq=False)
 class _Labels:
     packed: IntArray  # (E, 2K): route keys, then route lengths (m) as float64 bit patterns
-    pred: IntArray  # (E, K) previous label as edge * K + rank, -1 at the source
+    pred: NDArray[np.signedinteger[Any]]  # (E, K) previous label as edge * K + rank, -1 at source
 
     @property
     def key(self) -> IntArray:
@@ -464,30 +494,29 @@ class _Labels:
         return res
 
 
-def _rank_labels(key: IntArray, ln: FloatArray) -> tuple[IntArray, IntArray]:
-    """Flat indices of the valid labels best first, and the rank of every label.
-
-    Order is by (key, length, flat index); invalid labels get rank ``_SENT``.
-    O(L log L) for L labels.
-    """
-    valid = np.flatnonzero(key < _BIG)
-    kv = key[valid]
-    order = np.argsort(kv)
-    s = kv[order]
+def _rank_first_labels(key: IntArray, length: FloatArray) -> IntArray:
+    """Rank of each incoming edge's best label by (key, length, position); O(m log m)."""
+    order = np.argsort(key)
+    s = key[order]
     if bool((s[1:] == s[:-1]).any()):
-        order = np.lexsort((ln[valid], kv))  # stable: ties keep the flat order
-    flat = valid[order]
-    rank = np.full(key.size, _SENT, dtype=np.int64)
-    rank[flat] = np.arange(flat.size, dtype=np.int64)
-    return flat, rank
+        order = np.lexsort((length, key))  # stable: ties keep the position order
+    rank = np.empty(key.size, dtype=np.int64)
+    rank[order] = np.arange(key.size, dtype=np.int64)
+    return rank
 
 
 def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) -> _Labels:
-    """Labels of every edge reachable from the source; one pass over the nodes."""
+    """Labels of every edge reachable from the source; one pass over the nodes.
+
+    Per node v: the live incoming edges (those holding a label), the rank of each one's
+    best label, the selector's K best feasible incoming edges per outgoing edge, and the
+    K best labels among those edges' labels, extended by the outgoing edge.
+    """
     n_edges = p.src.size
     lab = np.empty((n_edges, 2 * k), dtype=np.int64)
     lab[:, :k] = _BIG
-    lp = np.full((n_edges, k), -1, dtype=np.int64)
+    pred_dtype = np.int32 if n_edges * k < 2**31 else np.int64
+    lp = np.full((n_edges, k), -1, dtype=pred_dtype)
     s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
     lab[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], _BIG)
     lab[s0:s1, k] = p.length[s0:s1].view(np.int64)
@@ -511,16 +540,19 @@ def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) 
         m = in_e.size
         if m == 0:
             continue
-        f_key = rows[:, :k].ravel()
-        f_len = rows[:, k:].ravel().view(np.float64)
-        flat_order, rank = _rank_labels(f_key, f_len)
-        ranks = select(p.arr[in_e], rank.reshape(m, k), p.dep[o0:o1], p.alpha, k, p.floor_log2)
-        good = ranks != _SENT
+        f_key = rows[:, :k]
+        f_len = rows[:, k:].view(np.float64)
+        r0 = _rank_first_labels(f_key[:, 0], f_len[:, 0])
+        picked = select(p.arr.take(in_e), r0, p.dep[o0:o1], p.alpha, k, p.floor_log2)
+        flat = _k_best_of_picked(f_key, f_len, picked, k)  # (o, K); m * K = none
+        good = flat != m * k
         good &= usable[:, None]
-        flat = flat_order.take(np.where(good, ranks, 0))  # (o, K) index into the flat labels
+        flat = np.where(good, flat, 0)
+        new_key = f_key.ravel().take(flat)
+        good &= new_key != _BIG
         out = lab[o0:o1]
-        out[:, :k] = np.where(good, f_key.take(flat) + p.ekey[o0:o1, None], _BIG)
-        out[:, k:] = (f_len.take(flat) + p.length[o0:o1, None]).view(np.int64)
+        out[:, :k] = np.where(good, new_key + p.ekey[o0:o1, None], _BIG)
+        out[:, k:] = (f_len.ravel().take(flat) + p.length[o0:o1, None]).view(np.int64)
         q = flat // k
         lp[o0:o1] = (in_e.take(q) - q) * k + flat
     return _Labels(packed=lab, pred=lp)
