@@ -191,6 +191,36 @@ def _part_crossings(
     return blocked, contact
 
 
+def _proper_crossings(
+    p: NDArray[np.float64],
+    d: NDArray[np.float64],
+    tol: NDArray[np.float64],
+    seg: NDArray[np.int64],
+    zones: ExpandedZones,
+) -> NDArray[np.bool_]:
+    """True where leg ``p -> p + d`` properly crosses boundary segment ``seg`` (1-D arrays).
+
+    The criterion of :func:`_part_crossings`: all four orientations clear of their
+    tolerances and of opposite signs in pairs. Complexity O(legs).
+    """
+    a = zones.seg_a[seg]
+    e = zones.seg_b[seg] - a
+    apx = a[:, 0] - p[:, 0]
+    apy = a[:, 1] - p[:, 1]
+    o1 = d[:, 0] * apy - d[:, 1] * apx
+    o2 = o1 + d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
+    m12 = ((o1 > tol).astype(np.int8) - (o1 < -tol).astype(np.int8)) * (
+        (o2 > tol).astype(np.int8) - (o2 < -tol).astype(np.int8)
+    )
+    o3 = e[:, 1] * apx - e[:, 0] * apy
+    o4 = o3 + e[:, 0] * d[:, 1] - e[:, 1] * d[:, 0]
+    etol = np.hypot(e[:, 0], e[:, 1]) * CONTACT_TOLERANCE_M
+    m34 = ((o3 > etol).astype(np.int8) - (o3 < -etol).astype(np.int8)) * (
+        (o4 > etol).astype(np.int8) - (o4 < -etol).astype(np.int8)
+    )
+    return (m12 < 0) & (m34 < 0)
+
+
 def _blocked_in_chunk(
     p: NDArray[np.float64], q: NDArray[np.float64], zones: ExpandedZones
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -274,6 +304,9 @@ class _Wedges:
     convex hull). ``near2``: legs with squared length below it cannot reach the part.
     ``far2``: legs strictly inside the wedge with squared length above it cross the part's
     interior. ``delta``: absolute rounding allowance (m) of a leg's cross products.
+    ``own_part``, ``own_in``, ``own_out``, shape (N,): for a vertex node, its part and the
+    boundary segments ending and starting at its vertex (else -1); a leg properly crossing
+    one of them is blocked.
     """
 
     ax: NDArray[np.float64]
@@ -283,6 +316,9 @@ class _Wedges:
     near2: NDArray[np.float64]
     far2: NDArray[np.float64]
     delta: float
+    own_part: NDArray[np.int64]
+    own_in: NDArray[np.int64]
+    own_out: NDArray[np.int64]
 
 
 def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
@@ -302,8 +338,6 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     n_parts = int(zones.part_bounds.shape[0])
     shape = (n_parts, n)
     ax, ay, bx, by = (np.zeros(shape) for _ in range(4))
-    near2 = np.zeros(shape)
-    far2 = np.full(shape, np.inf)
     scale = max(float(np.max(np.abs(xy))), float(np.max(np.abs(zones.ring_xy))), 1.0)
     guard = 0.25 + 1e-6 * scale
     delta = 16.0 * float(np.spacing(scale))
@@ -311,41 +345,70 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     px = xy[:, 0:1]
     py = xy[:, 1:2]
     rows = np.arange(n)
+    pv = zones.part_vertex_offsets
+    ps = zones.part_segment_offsets
+    verts = zones.ring_xy
+    vpart = np.repeat(np.arange(n_parts), np.diff(pv))
+    # all vertices at once: offsets, distances, directions relative to each part's centre
+    dvx = verts[None, :, 0] - px
+    dvy = verts[None, :, 1] - py
+    dist = np.hypot(dvx, dvy)
+    centre = np.add.reduceat(verts, pv[:-1], axis=0) / np.diff(pv)[:, None]
+    theta_c = np.arctan2(centre[None, :, 1] - py, centre[None, :, 0] - px)
+    rel = np.arctan2(dvy, dvx) - theta_c[:, vpart]
+    rel += np.pi
+    np.mod(rel, 2.0 * np.pi, out=rel)
+    rel -= np.pi
+    dist_min = np.minimum.reduceat(dist, pv[:-1], axis=1)
+    far = np.maximum.reduceat(dist, pv[:-1], axis=1) * (1.0 + _DIST_REL) + _DIST_ABS_M
+    far2 = np.full(shape, np.inf)
     for k in range(n_parts):
-        v0, v1 = zones.part_vertex_offsets[k], zones.part_vertex_offsets[k + 1]
-        s0, s1 = zones.part_segment_offsets[k], zones.part_segment_offsets[k + 1]
-        verts = zones.ring_xy[v0:v1]
-        dvx = verts[None, :, 0] - px
-        dvy = verts[None, :, 1] - py
-        dist = np.hypot(dvx, dvy)
-        centre = verts.mean(axis=0)
-        theta_c = np.arctan2(centre[1] - py, centre[0] - px)
-        rel = np.arctan2(dvy, dvx) - theta_c
-        rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
-        lo = np.argmin(rel, axis=1)
-        hi = np.argmax(rel, axis=1)
-        width = rel[rows, hi] - rel[rows, lo]
-        ok = (width < np.pi - 1e-6) & (dist.min(axis=1) >= guard)
+        v0, v1 = int(pv[k]), int(pv[k + 1])
+        rk = rel[:, v0:v1]
+        lo = np.argmin(rk, axis=1) + v0
+        hi = np.argmax(rk, axis=1) + v0
+        ok = (rel[rows, hi] - rel[rows, lo] < np.pi - 1e-6) & (dist_min[:, k] >= guard)
         okf = ok.astype(np.float64)
-        dl = np.maximum(dist[rows, lo], guard)  # rows below the guard have no wedge
-        dh = np.maximum(dist[rows, hi], guard)
-        ax[k] = dvx[rows, lo] / dl * okf
-        ay[k] = dvy[rows, lo] / dl * okf
-        bx[k] = dvx[rows, hi] / dh * okf
-        by[k] = dvy[rows, hi] / dh * okf
-        far = dist.max(axis=1) * (1.0 + _DIST_REL) + _DIST_ABS_M
-        far2[k] = np.where(ok, far * far, np.inf)
-        # distance to the part's boundary segments
-        a = zones.seg_a[s0:s1]
-        e = zones.seg_b[s0:s1] - a
-        apx = px - a[None, :, 0]
-        apy = py - a[None, :, 1]
-        ee = np.maximum(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1], 1e-300)
-        t = np.clip((apx * e[None, :, 0] + apy * e[None, :, 1]) / ee, 0.0, 1.0)
-        dseg = np.hypot(apx - t * e[None, :, 0], apy - t * e[None, :, 1]).min(axis=1)
-        near = np.maximum(dseg * (1.0 - _DIST_REL) - _DIST_ABS_M, 0.0)
-        near2[k] = np.where(inside, 0.0, near * near)
-    return _Wedges(ax, ay, bx, by, near2, far2, delta)
+        dl = okf / np.maximum(dist[rows, lo], guard)  # zero: no wedge
+        dh = okf / np.maximum(dist[rows, hi], guard)
+        ax[k] = dvx[rows, lo] * dl
+        ay[k] = dvy[rows, lo] * dl
+        bx[k] = dvx[rows, hi] * dh
+        by[k] = dvy[rows, hi] * dh
+        far2[k, ok] = far[ok, k] ** 2
+    # distance to every boundary segment, least per part
+    a = zones.seg_a
+    e = zones.seg_b - a
+    apx = px - a[None, :, 0]
+    apy = py - a[None, :, 1]
+    ee = np.maximum(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1], 1e-300)
+    t = (apx * e[None, :, 0] + apy * e[None, :, 1]) / ee
+    np.clip(t, 0.0, 1.0, out=t)
+    dseg = np.hypot(apx - t * e[None, :, 0], apy - t * e[None, :, 1])
+    near = np.minimum.reduceat(dseg, ps[:-1], axis=1) * (1.0 - _DIST_REL) - _DIST_ABS_M
+    np.maximum(near, 0.0, out=near)
+    near[inside] = 0.0
+    near2 = np.ascontiguousarray((near * near).T)
+    # vertex nodes (exactly a zones.vertex_xy point): the two boundary segments at the vertex
+    own_in = np.full(n, -1, dtype=np.int64)
+    own_out = np.full(n, -1, dtype=np.int64)
+    own_part = np.full(n, -1, dtype=np.int64)
+    kv = zones.vertex_xy[:, 0] + 1j * zones.vertex_xy[:, 1]
+    kn = xy[:, 0] + 1j * xy[:, 1]
+    order = np.argsort(kv, kind="stable")
+    pos = np.minimum(np.searchsorted(kv[order], kn), kv.shape[0] - 1)
+    hit = kv[order][pos] == kn
+    vid = order[pos][hit]
+    spart = np.repeat(np.arange(n_parts), np.diff(ps))
+    seg_out = np.empty(verts.shape[0], dtype=np.int64)
+    seg_in = np.empty(verts.shape[0], dtype=np.int64)
+    seg_ids = np.arange(zones.seg_v0.shape[0], dtype=np.int64)
+    seg_out[pv[spart] + zones.seg_v0] = seg_ids
+    seg_in[pv[spart] + zones.seg_v1] = seg_ids
+    own_in[hit] = seg_in[vid]
+    own_out[hit] = seg_out[vid]
+    own_part[hit] = vpart[vid]
+    return _Wedges(ax, ay, bx, by, near2, far2, delta, own_part, own_in, own_out)
 
 
 def feasible_pairs(
@@ -398,7 +461,9 @@ def feasible_pairs(
     groups = [range(g, min(g + 8, n_parts)) for g in range(0, n_parts, 8)]
     srcs: list[NDArray[np.int64]] = []
     dsts: list[NDArray[np.int64]] = []
-    exact = 0
+    codes: list[list[NDArray[np.uint8]]] = [[] for _ in groups]
+    # stage 1, per block of source rows: the source node's certificates for every part;
+    # keeps the pairs not surely blocked, with a bit per part still undecided
     r0 = 0
     while r0 < n - 1:
         if deadline is not None:
@@ -407,8 +472,6 @@ def feasible_pairs(
         cols = n - c0
         r1 = min(n - 1, r0 + max(1, _BLOCK_ELEMS // cols))
         rows = r1 - r0
-        # column ci is node c0 + ci: a forward pair needs ci >= ri
-        forward = np.triu(np.ones((rows, min(rows, cols)), dtype=np.uint8))
         dx = xs[None, c0:] - xs[r0:r1, None]
         dy = ys[None, c0:] - ys[r0:r1, None]
         r2 = dx * dx
@@ -424,8 +487,7 @@ def feasible_pairs(
         clear = np.empty((rows, cols), dtype=bool)
         hit = np.empty((rows, cols), dtype=bool)
         flag = np.empty((rows, cols), dtype=np.uint8)
-        codes: list[NDArray[np.uint8]] = []
-        # stage 1: the source node's certificates, on the whole block
+        block_codes: list[NDArray[np.uint8]] = []
         for group in groups:
             code = np.zeros((rows, cols), dtype=np.uint8)
             for bit, k in enumerate(group):
@@ -445,68 +507,78 @@ def feasible_pairs(
                 np.logical_not(clear, out=clear)
                 np.left_shift(clear.view(np.uint8), bit, out=flag)
                 code |= flag
-            codes.append(code)
-        open_ = np.logical_not(blocked).view(np.uint8)
-        contact = np.zeros((rows, cols), dtype=bool)
-        any_contact = False
-        for group, code in zip(groups, codes, strict=True):
-            code *= open_
-            code[:, : forward.shape[1]] *= forward
-            flat = np.flatnonzero(code)
-            if flat.shape[0] == 0:
-                continue
-            item_code = code.ravel()[flat]
-            for bit, k in enumerate(group):
-                sel = flat[(item_code & (1 << bit)) != 0]
-                if sel.shape[0] == 0:
-                    continue
-                ri, ci = np.divmod(sel, cols)
-                ex = dx.ravel()[sel]
-                ey = dy.ravel()[sel]
-                er2 = r2.ravel()[sel]
-                etol = tol.ravel()[sel]
-                # stage 2: the target node's certificates (the leg seen backwards)
-                t = ci + c0
-                m1 = w.ay[k, t] * ex - w.ax[k, t] * ey
-                m2 = w.bx[k, t] * ey - w.by[k, t] * ex
-                mn = np.minimum(m1, m2)
-                t_hit = (mn > etol) & (er2 > w.far2[k, t])
-                t_clear = (mn < -etol) | (er2 < w.near2[k, t]) | t_hit
-                if t_hit.any():
-                    blocked[ri[t_hit], ci[t_hit]] = True
-                todo = np.flatnonzero(~t_clear)
-                if todo.shape[0] == 0:
-                    continue
-                ri, ci = ri[todo], ci[todo]
-                p = np.column_stack([xs[r0 + ri], ys[r0 + ri]])
-                d = np.column_stack([ex[todo], ey[todo]])
-                lt = np.sqrt(er2[todo]) * CONTACT_TOLERANCE_M
-                # stage 3: the segment test of the undecided (leg, part) pairs
-                bl, co = _part_crossings(p, d, lt, zones, k)
-                blocked[ri[bl], ci[bl]] = True
-                if co.any():
-                    contact[ri[co], ci[co]] = True
-                    any_contact = True
-        if any_contact:
-            ri, ci = np.nonzero(contact & ~blocked)
-            if ri.shape[0]:
-                exact += int(ri.shape[0])
-                a = np.column_stack([xs[r0 + ri], ys[r0 + ri]])
-                b = np.column_stack([xs[c0 + ci], ys[c0 + ci]])
-                lines = shapely.linestrings(np.stack([a, b], axis=1))
-                blocked[ri, ci] = shapely.relate_pattern(lines, zones.merged, "T********")
-        ok = np.logical_not(blocked)
-        ok[:, : forward.shape[1]] &= forward.view(bool)
-        ri, ci = np.nonzero(ok)
+            block_codes.append(code)
+        # column ci is node c0 + ci: a forward pair needs ci >= ri
+        np.logical_not(blocked, out=blocked)
+        f = min(rows, cols)
+        blocked[:, :f] &= np.triu(np.ones((rows, f), dtype=bool))
+        flat = np.flatnonzero(blocked)
+        ri, ci = np.divmod(flat, cols)
         srcs.append(ri + r0)
         dsts.append(ci + c0)
+        for g, code in enumerate(block_codes):
+            codes[g].append(code.ravel()[flat])
         r0 = r1
-    return (
-        np.concatenate(srcs).astype(np.int64, copy=False),
-        np.concatenate(dsts).astype(np.int64, copy=False),
-        candidates,
-        exact,
-    )
+    src = np.concatenate(srcs).astype(np.int64, copy=False)
+    dst = np.concatenate(dsts).astype(np.int64, copy=False)
+    blocked = np.zeros(src.shape[0], dtype=bool)
+    contact = np.zeros(src.shape[0], dtype=bool)
+    for group, group_codes in zip(groups, codes, strict=True):
+        code = np.concatenate(group_codes)
+        undecided = np.flatnonzero(code)
+        item_code = code[undecided]
+        for bit, k in enumerate(group):
+            if deadline is not None:
+                deadline.check("edges")
+            sel = undecided[(item_code & (1 << bit)) != 0]
+            sel = sel[~blocked[sel]]
+            if sel.shape[0] == 0:
+                continue
+            s, t = src[sel], dst[sel]
+            ex = xs[t] - xs[s]
+            ey = ys[t] - ys[s]
+            er2 = ex * ex + ey * ey
+            etol = np.sqrt(er2) * _WEDGE_EPS + w.delta
+            # stage 2: the target node's certificates (the leg seen backwards)
+            m1 = w.ay[k, t] * ex - w.ax[k, t] * ey
+            m2 = w.bx[k, t] * ey - w.by[k, t] * ex
+            mn = np.minimum(m1, m2)
+            t_hit = (mn > etol) & (er2 > w.far2[k, t])
+            blocked[sel[t_hit]] = True
+            todo = np.flatnonzero(~((mn < -etol) | (er2 < w.near2[k, t]) | t_hit))
+            if todo.shape[0] == 0:
+                continue
+            sel, s, t = sel[todo], s[todo], t[todo]
+            p = np.column_stack([xs[s], ys[s]])
+            d = np.column_stack([ex[todo], ey[todo]])
+            lt = np.sqrt(er2[todo]) * CONTACT_TOLERANCE_M
+            # a leg from / to a vertex node of this part crossing a segment at the vertex
+            own = np.zeros(sel.shape[0], dtype=bool)
+            for node in (s, t):
+                at = np.flatnonzero(w.own_part[node] == k)
+                if at.shape[0]:
+                    for segs in (w.own_in, w.own_out):
+                        own[at] |= _proper_crossings(p[at], d[at], lt[at], segs[node[at]], zones)
+            if own.any():
+                blocked[sel[own]] = True
+                keep = ~own
+                sel, p, d, lt = sel[keep], p[keep], d[keep], lt[keep]
+                if sel.shape[0] == 0:
+                    continue
+            # stage 3: the segment test of the (leg, part) pairs still undecided
+            bl, co = _part_crossings(p, d, lt, zones, k)
+            blocked[sel[bl]] = True
+            contact[sel[co]] = True
+    exact = 0
+    unsure = np.flatnonzero(contact & ~blocked)
+    if unsure.shape[0]:
+        exact = int(unsure.shape[0])
+        a = xy[src[unsure]]
+        b = xy[dst[unsure]]
+        lines = shapely.linestrings(np.stack([a, b], axis=1))
+        blocked[unsure] = shapely.relate_pattern(lines, zones.merged, "T********")
+    ok = ~blocked
+    return src[ok], dst[ok], candidates, exact
 
 
 def build_edges(
