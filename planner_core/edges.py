@@ -55,6 +55,10 @@ _WEDGE_EPS = 1e-8
 _DIST_REL = 1e-9
 _DIST_ABS_M = 1e-6
 
+#: The angular and relative squared-distance margins of the float32 first stage.
+_WEDGE_EPS_F32 = 1e-5
+_DIST_REL_F32 = 1e-5
+
 
 @dataclass(frozen=True, eq=False)
 class EdgeSet:
@@ -462,6 +466,11 @@ def feasible_pairs(
     srcs: list[NDArray[np.int64]] = []
     dsts: list[NDArray[np.int64]] = []
     codes: list[list[NDArray[np.uint8]]] = [[] for _ in groups]
+    # stage 1 runs in float32 (half the memory traffic): its margins are widened to
+    # _WEDGE_EPS_F32 and _DIST_REL_F32, far above float32 rounding (< 1e-6 relative)
+    ax32, ay32, bx32, by32 = (v.astype(np.float32) for v in (w.ax, w.ay, w.bx, w.by))
+    near2_32 = (w.near2 * (1.0 - _DIST_REL_F32)).astype(np.float32)
+    far2_32 = (w.far2 * (1.0 + _DIST_REL_F32)).astype(np.float32)
     # stage 1, per block of source rows: the source node's certificates for every part;
     # keeps the pairs not surely blocked, with a bit per part still undecided
     r0 = 0
@@ -472,18 +481,21 @@ def feasible_pairs(
         cols = n - c0
         r1 = min(n - 1, r0 + max(1, _BLOCK_ELEMS // cols))
         rows = r1 - r0
-        dx = xs[None, c0:] - xs[r0:r1, None]
-        dy = ys[None, c0:] - ys[r0:r1, None]
+        f32 = np.float32
+        dx = np.empty((rows, cols), dtype=f32)
+        dy = np.empty((rows, cols), dtype=f32)
+        np.subtract(xs[None, c0:], xs[r0:r1, None], out=dx, casting="same_kind")
+        np.subtract(ys[None, c0:], ys[r0:r1, None], out=dy, casting="same_kind")
         r2 = dx * dx
         r2 += dy * dy
         tol = np.sqrt(r2)
-        tol *= _WEDGE_EPS
-        tol += w.delta
+        tol *= f32(_WEDGE_EPS_F32)
+        tol += f32(w.delta)
         ntol = -tol
         blocked = np.zeros((rows, cols), dtype=bool)
-        c1 = np.empty((rows, cols))
-        c2 = np.empty((rows, cols))
-        tmp = np.empty((rows, cols))
+        c1 = np.empty((rows, cols), dtype=f32)
+        c2 = np.empty((rows, cols), dtype=f32)
+        tmp = np.empty((rows, cols), dtype=f32)
         clear = np.empty((rows, cols), dtype=bool)
         hit = np.empty((rows, cols), dtype=bool)
         flag = np.empty((rows, cols), dtype=np.uint8)
@@ -491,17 +503,17 @@ def feasible_pairs(
         for group in groups:
             code = np.zeros((rows, cols), dtype=np.uint8)
             for bit, k in enumerate(group):
-                np.multiply(dy, w.ax[k, r0:r1, None], out=c1)
-                np.multiply(dx, w.ay[k, r0:r1, None], out=tmp)
+                np.multiply(dy, ax32[k, r0:r1, None], out=c1)
+                np.multiply(dx, ay32[k, r0:r1, None], out=tmp)
                 c1 -= tmp
-                np.multiply(dx, w.by[k, r0:r1, None], out=c2)
-                np.multiply(dy, w.bx[k, r0:r1, None], out=tmp)
+                np.multiply(dx, by32[k, r0:r1, None], out=c2)
+                np.multiply(dy, bx32[k, r0:r1, None], out=tmp)
                 c2 -= tmp
                 np.minimum(c1, c2, out=c1)
                 np.less(c1, ntol, out=clear)
-                clear |= r2 < w.near2[k, r0:r1, None]
+                clear |= r2 < near2_32[k, r0:r1, None]
                 np.greater(c1, tol, out=hit)
-                hit &= r2 > w.far2[k, r0:r1, None]
+                hit &= r2 > far2_32[k, r0:r1, None]
                 blocked |= hit
                 clear |= hit
                 np.logical_not(clear, out=clear)

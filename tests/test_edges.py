@@ -234,3 +234,29 @@ def test_fast_feasibility_small_blocks(monkeypatch: pytest.MonkeyPatch) -> None:
     src, dst, _, _ = feasible_pairs(pts, zones)
     os_, od = _oracle_feasible(pts, zones)
     assert np.array_equal(src, os_) and np.array_equal(dst, od)
+
+
+@pytest.mark.parametrize("offset", [0.0, 1_500_000.0])
+def test_fast_feasibility_near_tangent_legs(offset: float) -> None:
+    # legs passing a vertex at 0 / 1e-7 .. 1e-2 m on either side, from 1 m to 300 km away
+    o = np.array([offset, -offset / 2])
+    poly = shapely.Polygon(np.array([(0, 0), (400, -30), (500, 300), (100, 350)]) + o)
+    zones = _plane_zones(poly)
+    rng = np.random.default_rng(5)
+    verts = np.asarray(poly.exterior.coords)[:-1]
+    pts = [verts]
+    for v in verts:
+        for dist in (1.0, 50.0, 3e3, 3e5):
+            ang = rng.uniform(0, 2 * np.pi, 3)
+            u = np.column_stack([np.cos(ang), np.sin(ang)])
+            nrm = np.column_stack([-u[:, 1], u[:, 0]])
+            for gap in (0.0, 1e-7, -1e-7, 1e-4, -1e-4, 1e-2, -1e-2):
+                pts.append(v + u * dist + nrm * gap)
+                pts.append(v - u * dist * 0.7 + nrm * gap)
+    allpts = np.vstack(pts)
+    allpts = allpts[~zones.contains_xy(allpts)]
+    src, dst, _, _ = feasible_pairs(allpts, zones)
+    rs, rd, _, _ = feasible_pairs_reference(allpts, zones)
+    assert np.array_equal(src, rs) and np.array_equal(dst, rd)
+    os_, od = _oracle_feasible(allpts, zones)
+    assert np.array_equal(src, os_) and np.array_equal(dst, od)
