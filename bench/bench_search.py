@@ -5,14 +5,16 @@ distance from the square's south-west corner (node 0 = start, last = end), an ed
 pair ``i < j``, planar azimuths, and an eq. 4 style cost mixing normalised length, AOI
 rewards (10 % of the nodes, value U(0, 1)) and a per-waypoint constant, max turn 60 deg.
 
-Prints median wall times (``time.perf_counter``) and the quadratic/exact ratio, then a
-cProfile summary of one exact run. Run with ``python -m bench search``.
+Prints median wall times (``time.perf_counter``) and process CPU times after one warm-up
+run, the quadratic/exact ratio and the load average (the machine is shared), then a
+cProfile summary of one exact run. Run with ``python -m bench search`` (about a minute).
 """
 
 from __future__ import annotations
 
 import cProfile
 import io
+import os
 import pstats
 import statistics
 import time
@@ -60,30 +62,35 @@ def complete_dag(n_nodes: int, *, seed: int = 0) -> dict[str, object]:
 
 def _median_time(
     fn: Callable[..., SearchResult], kwargs: dict[str, object], repeat: int
-) -> tuple[float, SearchResult]:
-    times: list[float] = []
+) -> tuple[float, float, SearchResult]:
+    """Median wall time (s), median process CPU time (s) and the last result."""
+    wall: list[float] = []
+    cpu: list[float] = []
     result: SearchResult | None = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = fn(**kwargs)
-        times.append(time.perf_counter() - t0)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     assert result is not None
-    return statistics.median(times), result
+    return statistics.median(wall), statistics.median(cpu), result
 
 
 def _case(n_nodes: int, *, k: int, repeat_exact: int, repeat_quadratic: int) -> None:
     graph = complete_dag(n_nodes)
     kwargs = {**graph, "k": k}
     n_edges = int(np.asarray(graph["src"]).size)
-    t_exact, r_exact = _median_time(k_best_routes, kwargs, repeat_exact)
-    t_quad, r_quad = _median_time(k_best_routes_quadratic, kwargs, repeat_quadratic)
+    k_best_routes(**kwargs)  # warm-up: first-touch page faults of the label arrays
+    t_exact, c_exact, r_exact = _median_time(k_best_routes, kwargs, repeat_exact)
+    t_quad, c_quad, r_quad = _median_time(k_best_routes_quadratic, kwargs, repeat_quadratic)
     same = [r.edges.tolist() for r in r_exact.routes] == [r.edges.tolist() for r in r_quad.routes]
     costs = ", ".join(f"{r.cost:.6f}" for r in r_exact.routes)
     print(
-        f"N={n_nodes} E={n_edges} k={k}: exact median {t_exact:.3f} s (n={repeat_exact}), "
-        f"quadratic median {t_quad:.3f} s (n={repeat_quadratic}), "
-        f"ratio quadratic/exact {t_quad / t_exact:.1f}x; same routes: {same}; "
-        f"costs [{costs}]; exhaustive {r_exact.exhaustive}",
+        f"N={n_nodes} E={n_edges} k={k}: exact median {t_exact:.3f} s wall / {c_exact:.3f} s "
+        f"cpu (n={repeat_exact}); quadratic median {t_quad:.3f} s wall / {c_quad:.3f} s cpu "
+        f"(n={repeat_quadratic}); ratio quadratic/exact {t_quad / t_exact:.1f}x; "
+        f"same routes: {same}; costs [{costs}]; exhaustive {r_exact.exhaustive}; "
+        f"load average {os.getloadavg()[0]:.2f}",
         flush=True,
     )
 

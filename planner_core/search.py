@@ -19,7 +19,8 @@ Ranking is lexicographic on ``(cost, number of edges, length)``. Edge costs are 
 integer multiples of :data:`COST_QUANTUM` (1e-9) before ranking so route costs add up
 exactly; two routes whose quantised costs are equal are tied on cost (costs closer than about
 ``n_edges * 1e-9`` may tie) and the route with fewer edges, then the shorter one, ranks
-first. The key is additive, so the dynamic programme is exact for it. The reported
+first. (The quantum grows only if ``max |cost| * n_nodes`` would overflow the 60-bit keys.)
+The key is additive, so the dynamic programme is exact for it. The reported
 :attr:`RouteCandidate.cost` is the float sum of the unquantised edge costs.
 """
 
@@ -53,6 +54,7 @@ DEFAULT_MAX_LABELS: int = 64
 
 _BIG = np.int64(2**62)  # key of "no label"; valid keys are below 2**61 in magnitude
 _SENT = np.int64(np.iinfo(np.int64).max)  # rank of "no label"
+_BOUND_EPS_DEG = 1e-9  # arrivals this close to a window bound are checked with the formula
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -251,7 +253,7 @@ def _window_bounds(
     ``a_sorted`` (m,) ascending in [0, 360); the doubled array is ``a_sorted`` followed by
     ``a_sorted + 360``. Bounds come from ``searchsorted``; queries with an element within
     1e-9 deg of a bound are then corrected with the exact turn formula so that membership
-    agrees with :func:`turn_angle_deg` bit for bit. O(o log m).
+    agrees with :func:`turn_angle_deg` at the window ends. O(o log m).
     """
     m = a_sorted.size
     o = dep.size
@@ -260,18 +262,25 @@ def _window_bounds(
     doubled = np.concatenate((a_sorted, a_sorted + 360.0))
     centre = np.where(dep >= 180.0, dep, dep + 360.0)
     by_centre = np.argsort(centre)  # sorted needles make searchsorted several times faster
-    bounds = np.concatenate((centre - alpha, centre + alpha))
-    both = np.concatenate((by_centre, by_centre + o))
-    found = np.empty(2 * o, dtype=np.int64)
-    found[both[:o]] = np.searchsorted(doubled, bounds[both[:o]], side="left")
-    found[both[o:]] = np.searchsorted(doubled, bounds[both[o:]], side="right")
-    lo, hi = found[:o], found[o:]
-    top = 2 * m - 1
-    near = np.concatenate((lo - 1, lo, hi - 1, hi)).clip(0, top)
-    gap = np.abs(doubled[near] - np.concatenate((bounds[:o], bounds[:o], bounds[o:], bounds[o:])))
-    close = (gap < 1e-9).reshape(4, o).any(axis=0)
-    if close.any():
-        q = np.flatnonzero(close)
+    c_sorted = centre.take(by_centre)
+    # one search for the four needles bound -/+ 1e-9 of both bounds; where the two results
+    # of a bound agree no arrival is within 1e-9 deg of it and rounding cannot matter
+    needles = np.concatenate(
+        (
+            c_sorted - (alpha + _BOUND_EPS_DEG),
+            c_sorted - (alpha - _BOUND_EPS_DEG),
+            c_sorted + (alpha - _BOUND_EPS_DEG),
+            c_sorted + (alpha + _BOUND_EPS_DEG),
+        )
+    )
+    found = np.searchsorted(doubled, needles).reshape(4, o)
+    lo = np.empty(o, dtype=np.int64)
+    hi = np.empty(o, dtype=np.int64)
+    lo[by_centre] = found[0]
+    hi[by_centre] = found[3]
+    close_sorted = (found[0] != found[1]) | (found[2] != found[3])
+    if close_sorted.any():
+        q = by_centre[close_sorted]
         lo_q, hi_q = _fix_bounds(a_sorted, dep[q], alpha, lo[q], hi[q])
         lo[q], hi[q] = lo_q, hi_q
     return lo, hi
@@ -716,7 +725,43 @@ def _search(
     )
 
 
-_PARAMS_DOC = """
+def k_best_routes(
+    *,
+    n_nodes: int,
+    src: object,
+    dst: object,
+    cost: object,
+    length_m: object,
+    azimuth_departure_deg: object,
+    azimuth_arrival_deg: object,
+    max_turn_deg: float,
+    k: int,
+    max_length_m: float = math.inf,
+    max_share: float = 1.0,
+    source: int = 0,
+    target: int | None = None,
+    max_labels: int = DEFAULT_MAX_LABELS,
+    deadline: Deadline | None = None,
+) -> SearchResult:
+    """Exact k cheapest turn-feasible routes from ``source`` to ``target`` of a DAG.
+
+    Labels edge states with their ``K`` best routes (``K = k`` first) in one pass over the
+    nodes in index order; at each node the feasible predecessors of all outgoing edges are
+    found with a sparse table over the incoming edges sorted by arrival azimuth (the window
+    ``[dep - alpha, dep + alpha]`` wraps at 360 deg). Routes over ``max_length_m`` or
+    violating ``max_share`` are skipped while walking the ranking; when that walk reaches
+    the part of the ranking the ``K`` labels cannot certify, ``K`` is doubled (up to
+    ``max_labels``) and the pass repeated.
+
+    Ranking: lexicographic on (cost quantised to :data:`COST_QUANTUM` = 1e-9, number of
+    edges, length), i.e. equal costs (to 1e-9) rank fewer waypoints first, then shorter.
+    The quantum is coarser only when ``max |cost| * n_nodes`` would not fit the integer
+    keys (about 1e6 for 2,000 nodes; e.g. costs in metres); ``stats["cost_quantum"]``
+    reports the one used.
+
+    Complexity: O(E K log E) time and O(E K) memory per pass (K = labels per edge; about
+    64 bytes per edge for K = 3).
+
     Parameters
     ----------
     n_nodes : int
@@ -749,27 +794,7 @@ _PARAMS_DOC = """
     -------
     SearchResult
         Ranked routes; empty when none is feasible.
-"""
-
-
-def k_best_routes(
-    *,
-    n_nodes: int,
-    src: object,
-    dst: object,
-    cost: object,
-    length_m: object,
-    azimuth_departure_deg: object,
-    azimuth_arrival_deg: object,
-    max_turn_deg: float,
-    k: int,
-    max_length_m: float = math.inf,
-    max_share: float = 1.0,
-    source: int = 0,
-    target: int | None = None,
-    max_labels: int = DEFAULT_MAX_LABELS,
-    deadline: Deadline | None = None,
-) -> SearchResult:
+    """
     return _search(
         _select_window,
         n_nodes=n_nodes,
@@ -808,6 +833,47 @@ def k_best_routes_quadratic(
     max_labels: int = DEFAULT_MAX_LABELS,
     deadline: Deadline | None = None,
 ) -> SearchResult:
+    """Reference implementation of :func:`k_best_routes` paying |in| x |out| per node.
+
+    Same dynamic programme and result; the feasible predecessors of every outgoing edge are
+    found by evaluating the turn of every (incoming, outgoing) pair with numpy broadcasting.
+    Used as the benchmark baseline and as a second oracle in the tests.
+
+    Complexity: O(sum over nodes of |in| |out|) time, O(max |in| |out|) extra memory.
+
+    Parameters
+    ----------
+    n_nodes : int
+        Number of nodes N; node indices are a topological order.
+    src, dst : array_like of int, shape (E,)
+        Edge endpoints, ``src < dst``, sorted by ``(src, dst)``.
+    cost : array_like of float, shape (E,)
+        Edge costs, possibly negative; ``+inf`` marks an unusable edge.
+    length_m : array_like of float, shape (E,)
+        Edge lengths (m), >= 0.
+    azimuth_departure_deg, azimuth_arrival_deg : array_like of float, shape (E,)
+        Direction of travel leaving ``src`` / arriving at ``dst`` (deg clockwise from north).
+    max_turn_deg : float
+        Largest allowed turn at an intermediate node (deg); >= 180 means unconstrained.
+    k : int
+        Number of routes wanted (>= 1).
+    max_length_m : float, optional
+        Routes longer than this (m) are dropped.
+    max_share : float, optional
+        In (0, 1]; a route is returned only if at most this fraction of its length is shared
+        with each better-ranked returned route.
+    source, target : int, optional
+        Start and end node; ``target`` defaults to ``n_nodes - 1``.
+    max_labels : int, optional
+        Upper bound of the labels per edge when widening for the length limit or diversity.
+    deadline : Deadline, optional
+        Checked once per node (phase ``"search"``).
+
+    Returns
+    -------
+    SearchResult
+        Ranked routes; empty when none is feasible.
+    """
     return _search(
         _select_quadratic,
         n_nodes=n_nodes,
@@ -826,35 +892,3 @@ def k_best_routes_quadratic(
         max_labels=max_labels,
         deadline=deadline,
     )
-
-
-k_best_routes.__doc__ = (
-    """Exact k cheapest turn-feasible routes from ``source`` to ``target`` of a DAG.
-
-    Labels edge states with their ``K`` best routes (``K = k`` first) in one pass over the
-    nodes in index order; at each node the feasible predecessors of all outgoing edges are
-    found with a sparse table over the incoming edges sorted by arrival azimuth (the window
-    ``[dep - alpha, dep + alpha]`` wraps at 360 deg). Routes over ``max_length_m`` or
-    violating ``max_share`` are skipped while walking the ranking; when that walk reaches
-    the part of the ranking the ``K`` labels cannot certify, ``K`` is doubled (up to
-    ``max_labels``) and the pass repeated.
-
-    Ranking: lexicographic on (cost quantised to :data:`COST_QUANTUM` = 1e-9, number of
-    edges, length), i.e. equal costs (to 1e-9) rank fewer waypoints first, then shorter.
-
-    Complexity: O(E K log E) time and O(E K) memory per pass (K = labels per edge).
-"""
-    + _PARAMS_DOC
-)
-
-k_best_routes_quadratic.__doc__ = (
-    """Reference implementation of :func:`k_best_routes` paying |in| x |out| per node.
-
-    Same dynamic programme and result; the feasible predecessors of every outgoing edge are
-    found by evaluating the turn of every (incoming, outgoing) pair with numpy broadcasting.
-    Used as the benchmark baseline and as a second oracle in the tests.
-
-    Complexity: O(sum over nodes of |in| |out|) time, O(max |in| |out|) extra memory.
-"""
-    + _PARAMS_DOC
-)
