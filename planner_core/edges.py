@@ -356,13 +356,12 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     # all vertices at once: offsets, distances, directions relative to each part's centre
     dvx = verts[None, :, 0] - px
     dvy = verts[None, :, 1] - py
-    dist = np.hypot(dvx, dvy)
+    dist = np.sqrt(dvx * dvx + dvy * dvy)
     centre = np.add.reduceat(verts, pv[:-1], axis=0) / np.diff(pv)[:, None]
-    theta_c = np.arctan2(centre[None, :, 1] - py, centre[None, :, 0] - px)
-    rel = np.arctan2(dvy, dvx) - theta_c[:, vpart]
-    rel += np.pi
-    np.mod(rel, 2.0 * np.pi, out=rel)
-    rel -= np.pi
+    # direction of each vertex relative to that of its part's centre, in [-pi, pi]
+    ux = (centre[None, :, 0] - px)[:, vpart]
+    uy = (centre[None, :, 1] - py)[:, vpart]
+    rel = np.arctan2(ux * dvy - uy * dvx, ux * dvx + uy * dvy)
     dist_min = np.minimum.reduceat(dist, pv[:-1], axis=1)
     far = np.maximum.reduceat(dist, pv[:-1], axis=1) * (1.0 + _DIST_REL) + _DIST_ABS_M
     far2 = np.full(shape, np.inf)
@@ -388,7 +387,9 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     ee = np.maximum(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1], 1e-300)
     t = (apx * e[None, :, 0] + apy * e[None, :, 1]) / ee
     np.clip(t, 0.0, 1.0, out=t)
-    dseg = np.hypot(apx - t * e[None, :, 0], apy - t * e[None, :, 1])
+    qx = apx - t * e[None, :, 0]
+    qy = apy - t * e[None, :, 1]
+    dseg = np.sqrt(qx * qx + qy * qy)
     near = np.minimum.reduceat(dseg, ps[:-1], axis=1) * (1.0 - _DIST_REL) - _DIST_ABS_M
     np.maximum(near, 0.0, out=near)
     near[inside] = 0.0
