@@ -5,15 +5,29 @@ F->I extended, ``max_range_m`` from F); I comes first and F last. Every node is 
 for connection to every node after it; a leg is kept unless it crosses the *interior* of the
 merged expanded no-go zones (touching the boundary is allowed).
 
-Feasibility is vectorized (no Python loop over edges): candidate pairs are generated in
-chunks of rows; per chunk, a bounding-box prefilter against each merged part, then the side
-of every part vertex relative to each leg's line, then the remaining orientation tests of
-the (leg, segment) pairs whose segment straddles the leg's line. A leg properly crossing a
-boundary segment (all four orientations clear of a 1 um tolerance) is infeasible. A leg with
-no crossing and no near
-contact lies entirely outside, because its endpoints are outside (nodes inside were removed,
-start/end inside are errors). The rare legs with a near contact (through a vertex, along the
-boundary, endpoint on it) are decided exactly by GEOS (interior/interior ``relate``).
+Feasibility is vectorized (no Python loop over edges), in stages:
+
+1. per node and merged part (:func:`_part_wedges`, O(N * V)): the angular wedge the part
+   subtends from the node (when the node is clearly outside its convex hull), the node's
+   distance to the part and to its farthest vertex;
+2. per block of source rows, on the whole block of forward pairs (float32, wide margins):
+   a leg is clear of a part when its direction is outside the source's wedge or it is
+   shorter than the source's distance to the part, and surely blocked when it is strictly
+   inside the wedge and longer than the farthest vertex (it then crosses the hull, hence
+   the part's connected interior);
+3. the few (leg, part) pairs left undecided: the same certificates from the target node,
+   then, for legs from or to a vertex node of the part, a proper crossing of a boundary
+   segment at that vertex, and finally the segment test of every part segment
+   (:func:`_part_crossings`: the side of every part vertex relative to the leg's line,
+   then orientation tests of the straddling segments).
+
+A leg properly crossing a boundary segment (all four orientations clear of a 1 um
+tolerance) is infeasible. A leg with no crossing and no near contact lies entirely
+outside, because its endpoints are outside (nodes inside were removed, start/end inside
+are errors). The rare legs with a near contact (through a vertex, along the boundary,
+endpoint on it) are decided exactly by GEOS (interior/interior ``relate``). Every
+certificate's margin is far above its rounding error, so the result equals the plain
+segment test of every leg (:func:`feasible_pairs_reference`).
 """
 
 from __future__ import annotations
@@ -617,7 +631,7 @@ def build_edges(
     Notes
     -----
     Complexity: :func:`feasible_pairs` plus one inverse geodesic per feasible edge
-    (about 0.7 us each).
+    (about 0.6 us each on one core; :func:`~.geodesy.geodesic_inverse` uses two threads).
     """
     src, dst, candidates, exact = feasible_pairs(xy, zones, deadline=deadline)
     if deadline is not None:

@@ -140,8 +140,10 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
 
     Notes
     -----
-    Complexity O(M log M) for M candidate nodes, plus O(N^2 s) for the edges (N surviving
-    nodes, s boundary segments near a leg) and one inverse geodesic per feasible edge.
+    Complexity O(M log M) for M candidate nodes, plus O(N^2 P) array work for the edges
+    (N surviving nodes, P merged no-go parts; see :mod:`.edges`), O(V) more for each of the
+    few legs the wedge certificates leave undecided, and one inverse geodesic per feasible
+    edge (split over two threads for large graphs).
     """
     from .edges import build_edges, sort_order
     from .geodesy import LocalFrame
