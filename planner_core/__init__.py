@@ -3,6 +3,7 @@
 Data flows mission model -> geodesy -> zones -> nodes -> edges -> cost -> search -> routes.
 """
 
+from .cost import CostModel, EdgeCosts
 from .errors import (
     ComputeBudgetExceededError,
     Deadline,
@@ -11,6 +12,7 @@ from .errors import (
     MissionValidationError,
     PlannerError,
 )
+from .geodesy import LocalFrame
 from .graph import Graph, NodeKind, build_graph
 from .mission import (
     AreaOfInterest,
@@ -21,22 +23,36 @@ from .mission import (
     Vehicle,
     Weights,
 )
+from .planner import PlanResult, plan
+from .routes import Route
+from .search import RouteCandidate, SearchResult, k_best_routes
+from .zones import ExpandedZones
 
 __all__ = [
     "AreaOfInterest",
     "ComputeBudgetExceededError",
+    "CostModel",
     "Deadline",
+    "EdgeCosts",
+    "ExpandedZones",
     "FieldError",
     "Graph",
     "InfeasibleMissionError",
+    "LocalFrame",
     "ManualWaypoint",
     "Mission",
     "MissionValidationError",
     "NoGoZone",
     "NodeKind",
     "Options",
+    "PlanResult",
     "PlannerError",
+    "Route",
+    "RouteCandidate",
+    "SearchResult",
     "Vehicle",
     "Weights",
     "build_graph",
+    "k_best_routes",
+    "plan",
 ]

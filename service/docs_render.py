@@ -32,7 +32,7 @@ from planner_core.planner import PlanResult, plan
 from .formats.svg import render_scenario_svg, render_svg
 from .validation import parse_request
 
-__all__ = ["SETTINGS", "Setting", "main", "render_docs"]
+__all__ = ["SETTINGS", "Setting", "main", "render_docs", "update_readme"]
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "examples" / "paper_scenario.json"
@@ -95,7 +95,7 @@ def _results_table(setting: Setting, result: PlanResult) -> list[str]:
     if setting.approach_azimuth_deg is not None:
         head += f", approach azimuth {setting.approach_azimuth_deg:g} deg"
     lines = [
-        f"## Figure {setting.figure}: {head}",
+        f"### Figure {setting.figure}: {head}",
         "",
         f"![Figure {setting.figure}](paper-fig{setting.figure}.svg)",
         "",
@@ -157,9 +157,14 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
         "removed: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in graph.removed.items()),
         "",
     ]
+    tables: list[str] = []
     for setting in SETTINGS:
         mission = parse_request(_request(setting))
         result = plan(mission)
+        tables.extend(
+            line.replace("](paper-fig", "](docs/paper-fig")
+            for line in _results_table(setting, result)
+        )
         path = out_dir / f"paper-fig{setting.figure}.svg"
         w_l, w_d, w_n, w_h = setting.weights
         body = render_svg(
@@ -173,7 +178,25 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
     results = out_dir / "paper-results.md"
     results.write_text("\n".join(md))
     written.append(results)
+    readme = out_dir.resolve().parent / "README.md"
+    if readme.exists() and update_readme(readme, tables):
+        written.append(readme)
     return written
+
+
+README_START = "<!-- paper-results:start (make docs writes this block) -->"
+README_END = "<!-- paper-results:end -->"
+
+
+def update_readme(readme: pathlib.Path, tables: list[str]) -> bool:
+    """Replace the README block between the paper-results markers; False if it has none."""
+    text = readme.read_text()
+    start, end = text.find(README_START), text.find(README_END)
+    if start < 0 or end < start:
+        return False
+    block = "\n".join([README_START, "", *tables, README_END])
+    readme.write_text(text[:start] + block + text[end + len(README_END) :])
+    return True
 
 
 def main(argv: Sequence[str] | None = None) -> int:
