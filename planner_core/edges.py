@@ -581,11 +581,19 @@ def feasible_pairs(
             lt = np.sqrt(er2[todo]) * CONTACT_TOLERANCE_M
             # a leg from / to a vertex node of this part crossing a segment at the vertex
             own = np.zeros(sel.shape[0], dtype=bool)
-            for node in (s, t):
-                at = np.flatnonzero(w.own_part[node] == k)
-                if at.shape[0]:
-                    for segs in (w.own_in, w.own_out):
-                        own[at] |= _proper_crossings(p[at], d[at], lt[at], segs[node[at]], zones)
+            at_s = np.flatnonzero(w.own_part[s] == k)
+            at_t = np.flatnonzero(w.own_part[t] == k)
+            if at_s.shape[0] or at_t.shape[0]:
+                at = np.concatenate([at_s, at_s, at_t, at_t])
+                segs = np.concatenate(
+                    [
+                        w.own_in[s[at_s]],
+                        w.own_out[s[at_s]],
+                        w.own_in[t[at_t]],
+                        w.own_out[t[at_t]],
+                    ]
+                )
+                own[at[_proper_crossings(p[at], d[at], lt[at], segs, zones)]] = True
             if own.any():
                 blocked[sel[own]] = True
                 keep = ~own
