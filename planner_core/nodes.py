@@ -44,6 +44,7 @@ __all__ = [
     "check_range",
     "generate_nodes",
     "regular_grid",
+    "ring_bearings_deg",
     "ring_count",
 ]
 
@@ -133,12 +134,19 @@ def regular_grid(
     spacing_m: float,
     points_per_ring: int,
     n_rings: int,
+    approach_azimuth_deg: float | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Regular nodes: semicircles around F facing I (paper Fig. 1).
 
     Ring ``k`` (1..n_rings) has radius ``k * spacing_m``; its ``p`` points are at bearings
     ``az(F->I) + (i + 0.5) * 180 / p - 90`` for ``i`` in ``0..p-1`` (half each side of the
     line F->I), placed with the geodesic direct problem.
+
+    With a desired approach azimuth psi_des, every ring also gets a point on the approach
+    line (bearing ``psi_des + 180`` from F), unless a ring point already lies there: a leg
+    from it arrives at F exactly on psi_des. The paper's six fixed bearings only offer
+    arrivals at their own directions, so without this a 120 deg approach could be flown at
+    best some tens of degrees off.
 
     Returns
     -------
@@ -150,12 +158,28 @@ def regular_grid(
     Complexity O(n_rings * p).
     """
     dep, _, _ = geodesic_inverse(end[0], end[1], start[0], start[1])
-    p = points_per_ring
-    bearings = dep[0] + (np.arange(p, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
+    bearings = ring_bearings_deg(
+        float(dep[0]), points_per_ring=points_per_ring, approach_azimuth_deg=approach_azimuth_deg
+    )
+    p = bearings.shape[0]
     radii = np.arange(1, n_rings + 1, dtype=np.float64) * spacing_m
     az = np.tile(bearings, n_rings)
     dist = np.repeat(radii, p)
     return geodesic_forward(end[0], end[1], az, dist)
+
+
+def ring_bearings_deg(
+    end_to_start_deg: float, *, points_per_ring: int, approach_azimuth_deg: float | None = None
+) -> NDArray[np.float64]:
+    """Bearings from F of the points of one ring (deg), see :func:`regular_grid`. O(p)."""
+    p = points_per_ring
+    bearings = end_to_start_deg + (np.arange(p, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
+    if approach_azimuth_deg is not None:
+        line = (approach_azimuth_deg + 180.0) % 360.0
+        gap = np.abs((bearings - line + 180.0) % 360.0 - 180.0)
+        if not np.any(gap < 1e-6):
+            bearings = np.append(bearings, line)
+    return bearings
 
 
 def _spacing(mission: Mission) -> float:
@@ -208,7 +232,7 @@ def generate_nodes(
     d_if = check_range(mission) if d_if_m is None else d_if_m
     spacing = _spacing(mission)
     n_rings = ring_count(d_if, spacing)
-    p = opt.points_per_ring
+    p = opt.points_per_ring + (mission.approach_azimuth_deg is not None)
     fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
     raw = n_rings * p + fixed
     if raw > opt.max_nodes:
@@ -282,7 +306,12 @@ def generate_nodes(
     vx = zones.vertex_xy
     v_lon, v_lat = frame.to_lonlat(vx[:, 0], vx[:, 1]) if vx.shape[0] else (np.zeros(0),) * 2
     r_lon, r_lat = regular_grid(
-        mission.start, mission.end, spacing_m=spacing, points_per_ring=p, n_rings=n_rings
+        mission.start,
+        mission.end,
+        spacing_m=spacing,
+        points_per_ring=opt.points_per_ring,
+        n_rings=n_rings,
+        approach_azimuth_deg=mission.approach_azimuth_deg,
     )
     lon = np.concatenate(
         [[mission.start[0]], aoi_ll[:, 0], wp_ll[:, 0], v_lon, r_lon, [mission.end[0]]]

@@ -166,3 +166,23 @@ def test_paper_scenario_plans() -> None:
     assert len(result.routes) == mission.options.routes
     check_route_constraints(result, mission)
     assert math.isfinite(result.routes[0].cost)
+
+
+def test_approach_line_nodes_let_routes_arrive_on_the_desired_azimuth() -> None:
+    # Bearing F->I is about 246 deg: the six paper bearings give arrivals near 351, 21, 51,
+    # 81, 111, 141 deg; 130 deg is only reachable exactly through the approach-line nodes.
+    m = small_mission(
+        approach_azimuth_deg=130.0,
+        approach_tolerance_deg=90.0,
+        weights=Weights(length=0.0, heading=1.0),
+        nogo_zones=(),
+        aois=(),
+        options=Options(routes=1, points_per_ring=6),
+    )
+    route = plan(m).routes[0]
+    assert abs(route.approach_azimuth_deg - 130.0) < 1e-6
+    assert route.cost_terms["heading"] == pytest.approx(-1.0)
+    # the node before F lies on the approach line: its geodesic bearing from F is 130 + 180
+    before = route.lonlat[-2]
+    az_from_end = GEOD.inv(m.end[0], m.end[1], before[0], before[1])[0] % 360.0
+    assert az_from_end == pytest.approx(310.0, abs=1e-6)
