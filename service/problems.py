@@ -34,6 +34,7 @@ __all__ = [
     "Problem",
     "ProblemError",
     "ProblemType",
+    "infeasible_pointer",
     "problem_for_exception",
     "problem_type_uri",
 ]
@@ -224,10 +225,49 @@ def _field_errors(exc: MissionValidationError) -> list[dict[str, str]]:
     return [{"pointer": e.pointer, "detail": e.detail} for e in exc.errors]
 
 
-def problem_for_exception(exc: BaseException, *, retry_after_s: int = 1) -> Problem:
+#: The request field that a blocking constraint of ``no-feasible-route`` names.
+INFEASIBLE_POINTERS = {
+    "range": "/vehicle/max_range_m",
+    "max_length": "/vehicle/max_range_m",
+    "turn_limit": "/vehicle/max_turn_deg",
+    "zones": "/mission/features",
+    "approach_tolerance": "/mission/features",
+}
+
+
+def _end_index(doc: object) -> int | None:
+    """Index of the (first) feature with role ``end`` in a raw request document."""
+    mission = doc.get("mission") if isinstance(doc, dict) else None
+    features = mission.get("features") if isinstance(mission, dict) else None
+    if not isinstance(features, list):
+        return None
+    for i, feature in enumerate(features):
+        props = feature.get("properties") if isinstance(feature, dict) else None
+        if isinstance(props, dict) and props.get("role") == "end":
+            return i
+    return None
+
+
+def infeasible_pointer(constraint: str, doc: object = None) -> str:
+    """The pointer a ``no-feasible-route`` problem names for ``constraint``.
+
+    With the request document, ``approach_tolerance`` names the end feature's
+    ``approach_tolerance_deg``.
+    """
+    if constraint == "approach_tolerance":
+        end = _end_index(doc)
+        if end is not None:
+            return f"/mission/features/{end}/properties/approach_tolerance_deg"
+    return INFEASIBLE_POINTERS.get(constraint, "")
+
+
+def problem_for_exception(
+    exc: BaseException, *, retry_after_s: int = 1, doc: object = None
+) -> Problem:
     """Map a core or pool exception to its problem; anything else is ``internal-error``.
 
-    ``retry_after_s`` fills the ``Retry-After`` header of the retryable 503 problems.
+    ``retry_after_s`` fills the ``Retry-After`` header of the retryable 503 problems; ``doc``
+    (the request document, optional) lets a ``no-feasible-route`` name the end feature.
     """
     retry = {"Retry-After": str(retry_after_s)}
     if isinstance(exc, MissionValidationError):
@@ -236,7 +276,7 @@ def problem_for_exception(exc: BaseException, *, retry_after_s: int = 1) -> Prob
         return Problem(
             "no-feasible-route",
             exc.detail,
-            [{"pointer": "", "detail": exc.detail}],
+            [{"pointer": infeasible_pointer(exc.constraint, doc), "detail": exc.detail}],
             {"constraint": exc.constraint, "diagnostics": dict(exc.diagnostics)},
         )
     if isinstance(exc, ComputeBudgetExceededError):

@@ -144,7 +144,9 @@ async def create_plan(
     try:
         outcome = await _plan_or_disconnect(pool, request, doc, chosen)
     except RenderedFailureError as failure:
-        problem = problem_for_exception(failure.error, retry_after_s=settings.retry_after_s)
+        problem = problem_for_exception(
+            failure.error, retry_after_s=settings.retry_after_s, doc=doc
+        )
         return Response(
             content=failure.body,
             status_code=problem.status,
@@ -156,7 +158,7 @@ async def create_plan(
         raise ProblemError(Problem("client-closed-request", "client disconnected")) from None
     except Exception as exc:
         raise ProblemError(
-            problem_for_exception(exc, retry_after_s=settings.retry_after_s)
+            problem_for_exception(exc, retry_after_s=settings.retry_after_s, doc=doc)
         ) from exc
     get_metrics(request).observe_plan(outcome.timings_ms, outcome.queue_wait_s)
     request.state.plan_figures = {

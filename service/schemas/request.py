@@ -82,12 +82,19 @@ FeatureId = Annotated[
 ]
 
 
+def _shown(value: float) -> str:
+    """A coordinate as typed: ``200`` for 200.0, every digit otherwise (90.0000001, not 90)."""
+    if float(value).is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return repr(float(value))
+
+
 def _check_position(value: list[float]) -> list[float]:
     lon, lat = value[0], value[1]
     if not -180.0 <= lon <= 180.0:
-        raise ValueError(f"longitude {lon:g} is outside [-180, 180]")
+        raise ValueError(f"longitude {_shown(lon)} is outside [-180, 180]")
     if not -90.0 <= lat <= 90.0:
-        raise ValueError(f"latitude {lat:g} is outside [-90, 90]")
+        raise ValueError(f"latitude {_shown(lat)} is outside [-90, 90]")
     return value
 
 

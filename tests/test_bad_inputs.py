@@ -1,0 +1,906 @@
+"""The bad-input catalogue: one row per bad request, through the HTTP API with the real planner.
+
+Each row says what must come back: the status, the problem ``type`` and the JSON pointer the
+first ``errors`` entry names (or, for the one accepted-with-a-warning row, the warning code and
+its pointer). None may be a 500. ``docs/bad-inputs.md`` is rendered from this table and a test
+fails when it drifts; regenerate it with ``.venv/bin/python tests/test_bad_inputs.py``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import pathlib
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import pytest
+
+from service.main import create_app
+from service.schemas.request import MINIMAL_EXAMPLE
+from service.settings import Settings
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "bad-inputs.md"
+PREFIX = "urn:uav-mission-planner:problem:"
+MAX_BODY = 2_000_000  # the default UAV_PLANNER_MAX_BODY_BYTES
+JSON_CT = "application/json"
+
+Doc = dict[str, Any]
+
+
+def base() -> Doc:
+    """A small valid request: start 0, end 1, circular no-go zone 2 ("lake")."""
+    return copy.deepcopy(MINIMAL_EXAMPLE)
+
+
+def feature(geometry: Doc, role: str = "nogo", **props: Any) -> Doc:
+    return {"type": "Feature", "geometry": geometry, "properties": {"role": role, **props}}
+
+
+def polygon(*rings: list[list[float]]) -> Doc:
+    return {"type": "Polygon", "coordinates": list(rings)}
+
+
+def square(lon: float, lat: float, size: float) -> list[list[float]]:
+    return [
+        [lon, lat],
+        [lon + size, lat],
+        [lon + size, lat + size],
+        [lon, lat + size],
+        [lon, lat],
+    ]
+
+
+def edit(fn: Callable[[Doc], None]) -> Callable[[], bytes]:
+    """A body builder: the base request changed by ``fn``."""
+
+    def build() -> bytes:
+        doc = base()
+        fn(doc)
+        return json.dumps(doc).encode()
+
+    return build
+
+
+def raw(data: bytes) -> Callable[[], bytes]:
+    return lambda: data
+
+
+def set_at(*path: Any, value: Any) -> Callable[[Doc], None]:
+    def fn(doc: Doc) -> None:
+        node: Any = doc
+        for part in path[:-1]:
+            node = node[part]
+        node[path[-1]] = value
+
+    return fn
+
+
+def delete_at(*path: Any) -> Callable[[Doc], None]:
+    def fn(doc: Doc) -> None:
+        node: Any = doc
+        for part in path[:-1]:
+            node = node[part]
+        del node[path[-1]]
+
+    return fn
+
+
+def start_at(value: Any) -> Callable[[Doc], None]:
+    return set_at("mission", "features", 0, "geometry", "coordinates", value=value)
+
+
+def end_at(value: Any) -> Callable[[Doc], None]:
+    return set_at("mission", "features", 1, "geometry", "coordinates", value=value)
+
+
+def zone(geometry: Doc, **props: Any) -> Callable[[Doc], None]:
+    """Replace the lake (feature 2) by a zone with this geometry."""
+    return set_at("mission", "features", 2, value=feature(geometry, **props))
+
+
+def append(*features: Doc) -> Callable[[Doc], None]:
+    def fn(doc: Doc) -> None:
+        doc["mission"]["features"].extend(copy.deepcopy(list(features)))
+
+    return fn
+
+
+def textual(fn: Callable[[Doc], None], old: str, new: str) -> Callable[[], bytes]:
+    """The edited base request as text with ``old`` replaced by ``new`` (non-JSON literals)."""
+
+    def build() -> bytes:
+        doc = base()
+        fn(doc)
+        text = json.dumps(doc)
+        assert old in text
+        return text.replace(old, new, 1).encode()
+
+    return build
+
+
+def many_vertices(count: int) -> Callable[[], bytes]:
+    """A zone whose shell has ``count`` positions (a fine zig-zag, compact JSON)."""
+
+    def build() -> bytes:
+        n = count - 1
+        lons = [10.2 + 0.2 * i / n for i in range(n)]
+        shell = [[round(x, 9), 45.2] for x in lons] + [[10.4, 45.3], [10.2, 45.2]]
+        doc = base()
+        doc["mission"]["features"][2] = feature(polygon([*shell[: count - 1], shell[0]]))
+        return json.dumps(doc, separators=(",", ":")).encode()
+
+    return build
+
+
+def many_zones(count: int) -> Callable[[], bytes]:
+    def build() -> bytes:
+        doc = base()
+        zones = [
+            feature({"type": "Point", "coordinates": [20.0 + i * 1e-4, 40.0]}, radius_m=10)
+            for i in range(count)
+        ]
+        doc["mission"]["features"].extend(zones)
+        return json.dumps(doc, separators=(",", ":")).encode()
+
+    return build
+
+
+def deeply_nested() -> bytes:
+    return b'{"mission": ' + b"[" * 100_000 + b"]" * 100_000 + b"}"
+
+
+def chunks_over_limit() -> Iterator[bytes]:
+    yield b'{"pad": "'
+    for _ in range(MAX_BODY // 65536 + 2):
+        yield b"x" * 65536
+    yield b'"}'
+
+
+# A ring of no-go polygon around the end (a square with a square hole): no way in.
+MOAT = feature(polygon(square(10.7, 45.8, 0.6), square(10.9, 45.95, 0.1)), id="moat")
+
+
+@dataclass(frozen=True)
+class Bad:
+    """One catalogue row: a bad request and the answer it must get."""
+
+    name: str
+    what: str
+    status: int
+    slug: str  # problem type slug; for a 200, the warning code
+    pointer: str  # errors[0].pointer (for a 200: the warning's pointer)
+    body: Callable[[], bytes] = field(default=lambda: b"{}")
+    content_type: str | None = JSON_CT
+    parameter: str | None = None
+    query: str = ""
+    method: str = "POST"
+    path: str = "/v1/plans"
+    chunked: bool = False
+    members: dict[str, Any] = field(default_factory=dict)  # extra problem members expected
+    says: tuple[str, ...] = ()  # substrings errors[0].detail must contain
+
+
+F = "/mission/features"
+
+CATALOGUE: list[Bad] = [
+    # ---- the body as bytes
+    Bad("empty-body", "empty body", 400, "malformed-json", "", raw(b"")),
+    Bad("whitespace-body", "body of only whitespace", 400, "malformed-json", "", raw(b" \r\n ")),
+    Bad("not-json", "not JSON (`hello`)", 400, "malformed-json", "", raw(b"hello")),
+    Bad("truncated-json", "JSON cut off mid-object", 400, "malformed-json", "", raw(b'{"a": [1,')),
+    Bad(
+        "invalid-utf8", "invalid UTF-8 (`\\xc3\\x28`)", 400, "malformed-json", "", raw(b"\xc3\x28")
+    ),
+    Bad(
+        "utf16-body",
+        "UTF-16 encoded body",
+        400,
+        "malformed-json",
+        "",
+        raw('{"mission": 1}'.encode("utf-16")),
+    ),
+    Bad("top-array", "top-level array", 400, "malformed-json", "", raw(b"[]")),
+    Bad("top-null", "top-level `null`", 400, "malformed-json", "", raw(b"null")),
+    Bad("top-string", "top-level string", 400, "malformed-json", "", raw(b'"plan"')),
+    Bad(
+        "duplicate-key",
+        "duplicate key (`vehicle` twice)",
+        400,
+        "malformed-json",
+        "",
+        textual(lambda d: None, '"vehicle": {', '"vehicle": {}, "vehicle": {'),
+    ),
+    Bad(
+        "nan-literal",
+        "`NaN` as a weight",
+        400,
+        "malformed-json",
+        "",
+        textual(set_at("weights", value={"length": 12345.5}), "12345.5", "NaN"),
+    ),
+    Bad(
+        "infinity-literal",
+        "`Infinity` as the range",
+        400,
+        "malformed-json",
+        "",
+        textual(lambda d: None, '"max_range_m": 600000', '"max_range_m": Infinity'),
+    ),
+    Bad(
+        "overflow-number",
+        "`1e999` (overflows to infinity) as the range",
+        400,
+        "malformed-json",
+        "",
+        textual(lambda d: None, '"max_range_m": 600000', '"max_range_m": 1e999'),
+    ),
+    Bad(
+        "huge-integer",
+        "an integer of 5000 digits",
+        400,
+        "malformed-json",
+        "",
+        textual(lambda d: None, '"routes": 3', '"routes": ' + "9" * 5000),
+    ),
+    Bad("deep-nesting", "arrays nested 100000 deep", 400, "malformed-json", "", deeply_nested),
+    # ---- the HTTP envelope
+    Bad(
+        "wrong-content-type",
+        "Content-Type `text/plain`",
+        415,
+        "unsupported-media-type",
+        "",
+        edit(lambda d: None),
+        content_type="text/plain",
+        parameter="Content-Type",
+    ),
+    Bad(
+        "no-content-type",
+        "no Content-Type",
+        415,
+        "unsupported-media-type",
+        "",
+        edit(lambda d: None),
+        content_type=None,
+        parameter="Content-Type",
+    ),
+    Bad(
+        "latin1-charset",
+        "Content-Type `application/json; charset=latin-1`",
+        415,
+        "unsupported-media-type",
+        "",
+        edit(lambda d: None),
+        content_type="application/json; charset=latin-1",
+        parameter="Content-Type",
+    ),
+    Bad(
+        "body-over-limit",
+        "body over the limit with Content-Length (2 MB + 1)",
+        413,
+        "body-too-large",
+        "",
+        raw(b"x" * (MAX_BODY + 1)),
+        members={"max_body_bytes": MAX_BODY},
+    ),
+    Bad(
+        "chunked-over-limit",
+        "body over the limit without Content-Length (chunked)",
+        413,
+        "body-too-large",
+        "",
+        chunked=True,
+        members={"max_body_bytes": MAX_BODY},
+    ),
+    Bad(
+        "million-vertices",
+        "10^6 vertices (about 21 MB: refused by its size)",
+        413,
+        "body-too-large",
+        "",
+        many_vertices(1_000_000),
+    ),
+    Bad(
+        "unknown-format",
+        "`?format=shapefile`",
+        422,
+        "invalid-request",
+        "",
+        edit(lambda d: None),
+        query="?format=shapefile",
+        parameter="format",
+    ),
+    Bad("get-plans", "GET /v1/plans", 405, "method-not-allowed", "", method="GET"),
+    Bad("unknown-path", "POST /v1/plan (no such path)", 404, "not-found", "", path="/v1/plan"),
+    # ---- document structure
+    Bad("empty-object", "`{}`", 422, "invalid-request", "/mission"),
+    Bad(
+        "unknown-member",
+        "unknown top-level member",
+        422,
+        "invalid-request",
+        "/colour",
+        edit(set_at("colour", value="red")),
+    ),
+    Bad(
+        "no-vehicle",
+        "missing vehicle",
+        422,
+        "invalid-request",
+        "/vehicle",
+        edit(delete_at("vehicle")),
+    ),
+    Bad(
+        "features-null",
+        "`features: null`",
+        422,
+        "invalid-request",
+        F,
+        edit(set_at("mission", "features", value=None)),
+    ),
+    Bad(
+        "not-a-collection",
+        "mission of type `Feature`",
+        422,
+        "invalid-request",
+        "/mission/type",
+        edit(set_at("mission", "type", value="Feature")),
+    ),
+    Bad(
+        "crs-member",
+        "a `crs` member",
+        422,
+        "invalid-request",
+        "/mission/crs",
+        edit(set_at("mission", "crs", value={"type": "name", "properties": {"name": "EPSG:3857"}})),
+    ),
+    Bad(
+        "unknown-role",
+        "feature role `tower`",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/role",
+        edit(set_at("mission", "features", 2, "properties", "role", value="tower")),
+    ),
+    Bad(
+        "feature-not-object",
+        "a feature that is a number",
+        422,
+        "invalid-request",
+        f"{F}/2",
+        edit(set_at("mission", "features", 2, value=7)),
+    ),
+    # ---- positions
+    Bad(
+        "string-coordinate",
+        'string as a coordinate (`"10"`)',
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates/0",
+        edit(start_at(["10", 45])),
+    ),
+    Bad(
+        "boolean-coordinate",
+        "boolean as a coordinate",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates/1",
+        edit(start_at([10, True])),
+    ),
+    Bad(
+        "null-coordinate",
+        "`null` as a coordinate",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates/1",
+        edit(start_at([10, None])),
+    ),
+    Bad(
+        "position-1d",
+        "1-D position `[10]`",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates",
+        edit(start_at([10])),
+    ),
+    Bad(
+        "position-4d",
+        "4-D position",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates",
+        edit(start_at([10, 45, 100, 7])),
+    ),
+    Bad(
+        "lon-500",
+        "longitude 500",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates",
+        edit(start_at([500, 45])),
+    ),
+    Bad(
+        "lat-90-plus",
+        "latitude 90.0000001",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates",
+        edit(start_at([10, 90.0000001])),
+        says=("90.0000001",),
+    ),
+    Bad(
+        "swapped-lon-lat",
+        "end `[lat, lon]` swapped: `[46, 121]` puts it off the globe",
+        422,
+        "invalid-request",
+        f"{F}/1/geometry/coordinates",
+        edit(end_at([46.0, 121.0])),
+    ),
+    # ---- polygons
+    Bad(
+        "unclosed-ring",
+        "unclosed ring",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates/0",
+        edit(zone(polygon([*square(10.2, 45.2, 0.1)[:4], [10.25, 45.25]]))),
+    ),
+    Bad(
+        "three-position-ring",
+        "ring of 3 positions",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates/0",
+        edit(zone(polygon([[10.2, 45.2], [10.3, 45.2], [10.2, 45.2]]))),
+    ),
+    Bad(
+        "equal-vertices",
+        "all vertices equal",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates/0",
+        edit(zone(polygon([[10.2, 45.2]] * 5))),
+    ),
+    Bad(
+        "bow-tie",
+        "bow-tie (self-intersecting) polygon",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates",
+        edit(zone(polygon([[10.2, 45.2], [10.4, 45.4], [10.4, 45.2], [10.2, 45.4], [10.2, 45.2]]))),
+    ),
+    Bad(
+        "hole-outside",
+        "hole outside the shell",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates",
+        edit(zone(polygon(square(10.2, 45.2, 0.1), square(10.6, 45.6, 0.05)))),
+    ),
+    Bad(
+        "empty-polygon",
+        "Polygon with no rings",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates",
+        edit(zone(polygon())),
+    ),
+    Bad(
+        "unknown-geometry",
+        "geometry type `Circle`",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/type",
+        edit(zone({"type": "Circle", "coordinates": [10.5, 45.5], "radius": 1000})),
+    ),
+    Bad(
+        "nested-collection",
+        "nested GeometryCollection",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/type",
+        edit(
+            zone(
+                {
+                    "type": "GeometryCollection",
+                    "geometries": [{"type": "GeometryCollection", "geometries": []}],
+                }
+            )
+        ),
+    ),
+    Bad(
+        "wide-polygon",
+        "polygon spanning 200 deg of longitude, not cut",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates",
+        edit(
+            zone(
+                polygon(
+                    [[-100, 10], [0, 10], [100, 10], [100, 20], [0, 20], [-100, 20], [-100, 10]]
+                )
+            )
+        ),
+    ),
+    Bad(
+        "polygon-around-pole",
+        "polygon around the north pole",
+        422,
+        "invalid-request",
+        f"{F}/2/geometry/coordinates/0",
+        edit(zone(polygon([[0, 80], [90, 80], [180, 80], [-90, 80], [0, 80]]))),
+    ),
+    # ---- circles
+    Bad(
+        "zero-radius",
+        "zero radius",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/radius_m",
+        edit(set_at("mission", "features", 2, "properties", "radius_m", value=0)),
+    ),
+    Bad(
+        "negative-radius",
+        "negative radius",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/radius_m",
+        edit(set_at("mission", "features", 2, "properties", "radius_m", value=-5)),
+    ),
+    Bad(
+        "radius-over-earth",
+        "radius 7e7 m (larger than the Earth)",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/radius_m",
+        edit(set_at("mission", "features", 2, "properties", "radius_m", value=7e7)),
+    ),
+    Bad(
+        "radius-on-polygon",
+        "radius_m on a polygon zone",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/radius_m",
+        edit(zone(polygon(square(10.2, 45.2, 0.1)), radius_m=10)),
+    ),
+    # ---- start and end
+    Bad(
+        "missing-start",
+        "no start",
+        422,
+        "invalid-request",
+        F,
+        edit(delete_at("mission", "features", 0)),
+    ),
+    Bad(
+        "two-ends",
+        "two ends",
+        422,
+        "invalid-request",
+        F,
+        edit(append(feature({"type": "Point", "coordinates": [11.5, 46.0]}, role="end"))),
+    ),
+    Bad(
+        "start-equals-end",
+        "start equal to end",
+        422,
+        "invalid-request",
+        f"{F}/1/geometry/coordinates",
+        edit(end_at([10.0, 45.0])),
+    ),
+    Bad(
+        "start-in-zone",
+        "start inside a no-go zone",
+        422,
+        "invalid-request",
+        f"{F}/0",
+        edit(start_at([10.5, 45.5])),
+    ),
+    Bad(
+        "end-in-zone",
+        "end inside a no-go zone",
+        422,
+        "invalid-request",
+        f"{F}/1",
+        edit(end_at([10.5, 45.5])),
+    ),
+    Bad(
+        "approach-360",
+        "approach_azimuth_deg 360",
+        422,
+        "invalid-request",
+        f"{F}/1/properties/approach_azimuth_deg",
+        edit(set_at("mission", "features", 1, "properties", "approach_azimuth_deg", value=360)),
+    ),
+    Bad(
+        "duplicate-ids",
+        "two features with id `lake`",
+        422,
+        "invalid-request",
+        f"{F}/3/id",
+        edit(
+            append(
+                {
+                    **feature({"type": "Point", "coordinates": [10.1, 45.9]}, radius_m=5),
+                    "id": "lake",
+                }
+            )
+        ),
+    ),
+    # ---- feasibility (valid documents the planner rejects)
+    Bad(
+        "sealed-end",
+        "no-go zones sealing off the end (a moat)",
+        422,
+        "no-feasible-route",
+        F,
+        edit(append(MOAT)),
+        members={"constraint": "zones"},
+    ),
+    Bad(
+        "out-of-range",
+        "end beyond max_range_m",
+        422,
+        "no-feasible-route",
+        "/vehicle/max_range_m",
+        edit(set_at("vehicle", "max_range_m", value=1000)),
+        members={"constraint": "range"},
+    ),
+    Bad(
+        "aoi-in-zone",
+        "AOI inside a no-go zone: dropped, 200 with a warning naming it",
+        200,
+        "aoi-inside-nogo",
+        f"{F}/3",
+        edit(
+            append(
+                feature(
+                    {"type": "Point", "coordinates": [10.5, 45.5]},
+                    role="aoi",
+                    radius_m=1000,
+                    id="hidden",
+                )
+            )
+        ),
+    ),
+    # ---- vehicle, weights, options
+    Bad(
+        "negative-turn-radius",
+        "turn_radius_m -5",
+        422,
+        "invalid-request",
+        "/vehicle/turn_radius_m",
+        edit(set_at("vehicle", "turn_radius_m", value=-5)),
+    ),
+    Bad(
+        "zero-turn-limit",
+        "max_turn_deg 0",
+        422,
+        "invalid-request",
+        "/vehicle/max_turn_deg",
+        edit(set_at("vehicle", "max_turn_deg", value=0)),
+    ),
+    Bad(
+        "safety-low",
+        "safety_factor 1.2 (below 1.25)",
+        422,
+        "invalid-request",
+        "/vehicle/safety_factor",
+        edit(set_at("vehicle", "safety_factor", value=1.2)),
+    ),
+    Bad(
+        "safety-high",
+        "safety_factor 2.6 (above 2.5)",
+        422,
+        "invalid-request",
+        "/vehicle/safety_factor",
+        edit(set_at("vehicle", "safety_factor", value=2.6)),
+    ),
+    Bad(
+        "negative-weight",
+        "negative weight",
+        422,
+        "invalid-request",
+        "/weights/aoi",
+        edit(set_at("weights", value={"length": 1, "aoi": -0.5})),
+    ),
+    Bad(
+        "nan-string-weight",
+        'weight `"NaN"` (a string)',
+        422,
+        "invalid-request",
+        "/weights/length",
+        edit(set_at("weights", value={"length": "NaN"})),
+    ),
+    Bad(
+        "zero-weights",
+        "all weights zero",
+        422,
+        "invalid-request",
+        "/weights",
+        edit(set_at("weights", value={"length": 0, "aoi": 0, "waypoints": 0, "heading": 0})),
+    ),
+    Bad(
+        "routes-zero",
+        "routes 0",
+        422,
+        "invalid-request",
+        "/options/routes",
+        edit(set_at("options", "routes", value=0)),
+    ),
+    Bad(
+        "routes-billion",
+        "routes 10^9",
+        422,
+        "invalid-request",
+        "/options/routes",
+        edit(set_at("options", "routes", value=10**9)),
+    ),
+    Bad(
+        "routes-float",
+        "routes 2.5",
+        422,
+        "invalid-request",
+        "/options/routes",
+        edit(set_at("options", "routes", value=2.5)),
+    ),
+    Bad(
+        "odd-ring-points",
+        "points_per_ring 7 (odd)",
+        422,
+        "invalid-request",
+        "/options/points_per_ring",
+        edit(set_at("options", "points_per_ring", value=7)),
+    ),
+    Bad(
+        "max-nodes-over-limit",
+        "options.max_nodes above the server limit",
+        422,
+        "invalid-request",
+        "/options/max_nodes",
+        edit(set_at("options", "max_nodes", value=10**6)),
+    ),
+    Bad(
+        "unknown-option",
+        "`options.format` (a query parameter, not an option)",
+        422,
+        "invalid-request",
+        "/options/format",
+        edit(set_at("options", "format", value="gpx")),
+    ),
+    # ---- size limits
+    Bad(
+        "too-many-vertices",
+        "100,001 vertices (over max_vertices, under the body limit)",
+        422,
+        "invalid-request",
+        F,
+        many_vertices(100_001),
+    ),
+    Bad(
+        "ten-thousand-zones",
+        "10^4 zones (over max_features)",
+        422,
+        "invalid-request",
+        F,
+        many_zones(10_000),
+    ),
+    Bad(
+        "grid-over-max-nodes",
+        "a grid that would exceed max_nodes (10 m rings)",
+        422,
+        "compute-budget-exceeded",
+        "/options",
+        edit(set_at("options", value={"ring_spacing_m": 10, "points_per_ring": 200})),
+        members={"limit": "max_nodes"},
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    settings = Settings(workers=1, queue_length=4, plan_time_budget_s=30.0)
+    with TestClient(create_app(settings), raise_server_exceptions=False) as c:
+        yield c
+
+
+def send(client: TestClient, case: Bad) -> Any:
+    headers = {} if case.content_type is None else {"content-type": case.content_type}
+    url = case.path + case.query
+    if case.method == "GET":
+        return client.get(url)
+    content: Any = chunks_over_limit() if case.chunked else case.body()
+    return client.post(url, content=content, headers=headers)
+
+
+def test_catalogue_is_large_and_unique() -> None:
+    assert len(CATALOGUE) >= 40
+    assert len({c.name for c in CATALOGUE}) == len(CATALOGUE)
+
+
+@pytest.mark.parametrize("case", CATALOGUE, ids=[c.name for c in CATALOGUE])
+def test_bad_input(client: TestClient, case: Bad) -> None:
+    r = send(client, case)
+    assert r.status_code != 500, r.text[:1000]
+    assert r.status_code == case.status, r.text[:1000]
+    if case.status == 200:
+        plan = r.json()["plan"]
+        found = [w for w in plan["warnings"] if w["code"] == case.slug]
+        assert found, plan["warnings"]
+        assert found[0]["pointer"] == case.pointer
+        assert "hidden" in found[0]["detail"]
+        return
+    assert r.headers["content-type"].startswith("application/problem+json")
+    doc = r.json()
+    assert doc["type"] == PREFIX + case.slug, doc
+    assert doc["status"] == case.status
+    assert doc["title"] and doc["detail"]
+    assert doc["instance"] == f"urn:uuid:{r.headers['x-request-id']}"
+    first = doc["errors"][0]
+    assert first["pointer"] == case.pointer, doc["errors"]
+    assert first["detail"]
+    if case.parameter is not None:
+        assert first.get("parameter") == case.parameter, first
+    for key, value in case.members.items():
+        assert doc.get(key) == value, doc
+    for text in case.says:
+        assert text in first["detail"], first
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def render_markdown() -> str:
+    """docs/bad-inputs.md from :data:`CATALOGUE`."""
+    lines = [
+        "# Bad inputs",
+        "",
+        "Every bad request below is sent to `POST /v1/plans` (real worker pool, default limits:",
+        "`max_body_bytes` 2,000,000, `max_features` 2000, `max_vertices` 100,000, `max_routes` 20,",
+        "`max_nodes` 5000) by `tests/test_bad_inputs.py`, which fails when the answer differs",
+        "from this table. None is a 500. Errors are RFC 9457 `application/problem+json`;",
+        "*type* is the suffix after `urn:uav-mission-planner:problem:`; *pointer* is the RFC 6901",
+        'pointer of the first `errors` entry (`""` = the whole body, or a header / query',
+        "parameter named in *parameter*). The one 200 row is accepted with a warning in",
+        "`plan.warnings` (code and pointer shown).",
+        "",
+        "This file is generated from the table: `.venv/bin/python tests/test_bad_inputs.py`.",
+        "",
+        f"{len(CATALOGUE)} cases.",
+        "",
+        "| # | bad input | status | type | pointer | also |",
+        "|---|---|---|---|---|---|",
+    ]
+    for n, c in enumerate(CATALOGUE, 1):
+        also = []
+        if c.parameter:
+            also.append(f"parameter `{c.parameter}`")
+        if c.status == 200:
+            also.append("a warning, not a problem")
+        also += [f"`{k}`: `{json.dumps(v)}`" for k, v in c.members.items()]
+        pointer = c.pointer or '""'
+        lines.append(
+            f"| {n} | {_cell(c.what)} | {c.status} | `{c.slug}` | `{pointer}` "
+            f"| {_cell(', '.join(also))} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def test_doc_matches_catalogue() -> None:
+    assert DOC.read_text(encoding="utf-8") == render_markdown(), (
+        "docs/bad-inputs.md drifted: run .venv/bin/python tests/test_bad_inputs.py"
+    )
+
+
+if __name__ == "__main__":
+    DOC.write_text(render_markdown(), encoding="utf-8")
+    print(f"wrote {DOC} ({len(CATALOGUE)} cases)")
