@@ -39,6 +39,7 @@ from .errors import Deadline
 __all__ = [
     "COST_QUANTUM",
     "DEFAULT_MAX_LABELS",
+    "LABEL_BUDGET",
     "RouteCandidate",
     "SearchResult",
     "k_best_routes",
@@ -50,7 +51,10 @@ __all__ = [
 COST_QUANTUM: float = 1e-9
 
 #: Default upper bound of the labels kept per edge when widening (length limit, diversity).
-DEFAULT_MAX_LABELS: int = 64
+DEFAULT_MAX_LABELS: int = 32
+
+#: Widening never makes ``n_edges * labels`` exceed this (about 20 bytes per label).
+LABEL_BUDGET: int = 2**23
 
 _BIG = np.int64(2**62)  # key of "no label"; valid keys are below 2**61 in magnitude
 _SENT = np.int64(np.iinfo(np.int64).max)  # rank of "no label"
@@ -405,12 +409,14 @@ def _k_best_of_picked(key: IntArray, length: FloatArray, picked: IntArray, k: in
     ``key``/``length`` (m, k) are the incoming labels (rows sorted best first); ``picked``
     (k, o) the selected incoming edges, best first label first (-1 = none). The t-th picked
     edge can only contribute its first ``k - t`` labels (the earlier edges' best labels are
-    all at least as good). Order is (key, length); closed forms for k <= 3, a lexsort
-    otherwise. Returns ``m * k`` (a "no label" index) where fewer labels exist.
-    Complexity O(o k^2) (O(o k^2 log k) for k > 3).
+    all at least as good). Order is (key, length); closed forms for k <= 3,
+    otherwise a k-way merge by rank. Returns ``m * k`` (a "no label" index) where fewer
+    labels exist. Complexity O(o k^2) (plus O(m k log(m k)) for k > 3).
     """
     o = picked.shape[1]
     none = key.size
+    if k > 3:
+        return _merge_by_rank(key, length, picked, k)
     tri_t, tri_i = np.nonzero(np.add.outer(np.arange(k), np.arange(k)) < k)
     cand_edge = picked[tri_t]  # (c, o) with c = k (k + 1) / 2, in order (t, i)
     missing = cand_edge < 0
@@ -449,11 +455,29 @@ def _k_best_of_picked(key: IntArray, length: FloatArray, picked: IntArray, k: in
         y = np.where(take_bc, idx_bc, idx[a1])
         out[:, 2] = np.where(first, x, y)
         return out
-    row = np.repeat(np.arange(o), tri_t.size)
-    cand = idx.T.ravel()
-    order = np.lexsort((lx.T.ravel(), kx.T.ravel(), row))
-    res: IntArray = cand[order].reshape(o, tri_t.size)[:, :k]
-    return np.ascontiguousarray(res)
+    return out
+
+
+def _merge_by_rank(key: IntArray, length: FloatArray, picked: IntArray, k: int) -> IntArray:
+    """k-way merge of the picked edges' label lists by node-wide rank; k rounds over (o, k)."""
+    o = picked.shape[1]
+    none = key.size
+    out = np.empty((o, k), dtype=np.int64)
+    valid = np.flatnonzero(key.ravel() < _BIG)
+    order = np.lexsort((length.ravel()[valid], key.ravel()[valid]))
+    rank = np.full(none + 1, _SENT, dtype=np.int64)
+    rank[valid[order]] = np.arange(valid.size, dtype=np.int64)
+    edge = picked.T  # (o, k)
+    ptr = np.zeros((o, k), dtype=np.int64)
+    rows = np.arange(o)
+    for r in range(k):
+        head = np.where((edge >= 0) & (ptr < k), edge * k + np.minimum(ptr, k - 1), none)
+        head_rank = rank.take(head)
+        j = np.argmin(head_rank, axis=1)
+        chosen = head[rows, j]
+        out[:, r] = np.where(head_rank[rows, j] != _SENT, chosen, none)
+        ptr[rows, j] += 1
+    return out
 
 
 def _select_quadratic(
@@ -514,12 +538,25 @@ def _rank_first_labels(key: IntArray, length: FloatArray) -> IntArray:
     return rank
 
 
-def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) -> _Labels:
+def _run_dp(
+    p: _Prepared,
+    k: int,
+    select: _Selector,
+    deadline: Deadline | None,
+    *,
+    prune: tuple[FloatArray, float] | None = None,
+) -> _Labels:
     """Labels of every edge reachable from the source; one pass over the nodes.
 
     Per node v: the live incoming edges (those holding a label), the rank of each one's
     best label, the selector's K best feasible incoming edges per outgoing edge, and the
     K best labels among those edges' labels, extended by the outgoing edge.
+
+    ``prune = (lb_m, max_length_m)``: labels at v longer than ``max_length_m - lb_m[v]``
+    (``lb_m`` a lower bound of the remaining length) are dropped before selection. That
+    keeps only completable labels but is a heuristic: it no longer yields the exact K best
+    routes per edge (a dropped label's slot goes to a worse one, but a kept long label can
+    still crowd out a shorter one that only some continuations need).
     """
     n_edges = p.src.size
     lab = np.empty((n_edges, 2 * k), dtype=np.int64)
@@ -542,6 +579,8 @@ def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) 
             continue
         in_e = p.in_order[p.in_ptr[v] : p.in_ptr[v + 1]]
         rows = lab.take(in_e, axis=0)
+        if prune is not None:
+            rows = _drop_long_labels(rows, k, float(prune[1] - prune[0][v]))
         live = rows[:, 0] < _BIG
         if not live.all():
             in_e = in_e[live]
@@ -565,6 +604,36 @@ def _run_dp(p: _Prepared, k: int, select: _Selector, deadline: Deadline | None) 
         q = flat // k
         lp[o0:o1] = (in_e.take(q) - q) * k + flat
     return _Labels(packed=lab, pred=lp)
+
+
+def _drop_long_labels(rows: IntArray, k: int, max_length_m: float) -> IntArray:
+    """Invalidate labels longer than ``max_length_m`` and compact each row; O(m k)."""
+    too_long = rows[:, k:].view(np.float64) > max_length_m
+    if not too_long.any():
+        return rows
+    keys = np.where(too_long, _BIG, rows[:, :k])
+    order = np.argsort(too_long, axis=1, kind="stable")  # kept labels first, in order
+    out = rows.copy()
+    out[:, :k] = np.take_along_axis(keys, order, axis=1)
+    out[:, k:] = np.take_along_axis(rows[:, k:], order, axis=1)
+    return out
+
+
+def _remaining_length_bound(p: _Prepared) -> FloatArray:
+    """Shortest usable-edge distance (m) from every node to the target, turns ignored.
+
+    One pass over the nodes in reverse order; O(E).
+    """
+    lb = np.full(p.n_nodes, np.inf)
+    lb[p.target] = 0.0
+    for v in range(p.target - 1, p.source - 1, -1):
+        o0, o1 = int(p.out_ptr[v]), int(p.out_ptr[v + 1])
+        if o0 == o1:
+            continue
+        via = p.length[o0:o1] + lb[p.dst[o0:o1]]
+        via[~p.usable[o0:o1]] = np.inf
+        lb[v] = via.min()
+    return lb
 
 
 def _trace(p: _Prepared, lab: _Labels, edge: int, rank: int) -> RouteCandidate:
@@ -694,14 +763,33 @@ def _search(
         source=source,
         target=target,
     )
+    n_edges = max(int(p.src.size), 1)
+    cap = max(k, min(int(max_labels), LABEL_BUDGET // n_edges))
     labels = k
-    cap = max(int(max_labels), k)
     runs = 0
+    pruned = False
     while True:
         runs += 1
         lab = _run_dp(p, labels, select, deadline)
         stats: dict[str, float | int] = {}
         final = labels >= cap
+        if final and math.isfinite(max_length_m):
+            # the exact ranking needs more labels than allowed: best effort with labels
+            # that can still finish within the length limit
+            certified = _collect(
+                p,
+                lab,
+                k=k,
+                labels=labels,
+                max_length_m=max_length_m,
+                max_share=max_share,
+                final=False,
+                stats={},
+            )
+            if certified[2]:
+                pruned = True
+                lb = _remaining_length_bound(p)
+                lab = _run_dp(p, labels, select, deadline, prune=(lb, max_length_m))
         routes, exhaustive, need_more = _collect(
             p,
             lab,
@@ -712,9 +800,12 @@ def _search(
             final=final,
             stats=stats,
         )
+        if pruned:
+            exhaustive = False
         if not need_more or final:
             break
         labels = min(2 * labels, cap)
+    stats["pruned_by_length"] = int(pruned)
     stats["runs"] = runs
     stats["widenings"] = runs - 1
     stats["labels"] = int(np.count_nonzero(lab.key < _BIG))

@@ -186,7 +186,35 @@ def test_max_length_filters_and_widens(fn: Any) -> None:
     capped = run(fn, g, k=3, max_length_m=lmax, max_labels=3)
     assert not capped.exhaustive
     assert capped.labels_per_edge == 3
+    assert capped.stats["pruned_by_length"] == 1  # labels that cannot finish were dropped
     check_route_valid(g, capped, max_length_m=lmax)
+    assert capped.routes  # the pruned pass still finds feasible routes
+    for got, best in zip(capped.routes, expected, strict=False):  # never better than exact
+        assert got.cost >= best.cost - 1e-9
+
+
+def test_label_budget_caps_widening(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner_core.search as search
+
+    n = 9
+    src, dst = np.triu_indices(n, 1)
+    length = (dst - src).astype(np.float64) ** 2
+    g = {
+        "n_nodes": n,
+        "src": src,
+        "dst": dst,
+        "cost": -length,
+        "length_m": length,
+        "azimuth_departure_deg": np.zeros(src.size),
+        "azimuth_arrival_deg": np.zeros(src.size),
+        "max_turn_deg": 10.0,
+    }
+    free = run(k_best_routes, g, k=3, max_length_m=20.0)
+    assert free.exhaustive and free.labels_per_edge > 4
+    monkeypatch.setattr(search, "LABEL_BUDGET", 4 * src.size)
+    capped = run(k_best_routes, g, k=3, max_length_m=20.0)
+    assert capped.labels_per_edge == 4
+    assert not capped.exhaustive
 
 
 @pytest.mark.parametrize("fn", SEARCHES)
