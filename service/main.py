@@ -27,7 +27,8 @@ from .dependencies import ACCEPTED_MEDIA_TYPES
 from .logs import configure_logging, request_id_from_header, request_id_var
 from .metrics import Metrics
 from .pool import WorkerPool
-from .problems import PROBLEM_MEDIA_TYPE, Problem, ProblemError
+from .problems import PROBLEM_MEDIA_TYPE, PROBLEM_TYPES, Problem, ProblemError
+from .security import OPEN_PATHS, SECURITY_REQUIREMENT, SECURITY_SCHEMES, ApiKeyMiddleware
 from .settings import Settings
 
 __all__ = ["API_VERSION", "app", "build_openapi", "create_app", "problem_response"]
@@ -179,7 +180,36 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     plan_op["responses"]["200"]["content"] = {
         "application/geo+json": {"schema": _schema_ref("PlanResponse")}
     }
+    _add_security(doc)
     return doc
+
+
+def _add_security(doc: dict[str, Any]) -> None:
+    """API-key schemes, required on every operation but the probes, with 401/403 answers."""
+    doc["components"]["securitySchemes"] = copy.deepcopy(SECURITY_SCHEMES)
+    for path, path_item in doc["paths"].items():
+        for op in path_item.values():
+            if path in OPEN_PATHS:
+                op["security"] = []
+                continue
+            op["security"] = copy.deepcopy(SECURITY_REQUIREMENT)
+            responses = op.setdefault("responses", {})
+            for code, slug in (("401", "unauthorized"), ("403", "forbidden")):
+                kind = PROBLEM_TYPES[slug]
+                response: dict[str, Any] = {
+                    "description": f"- `{kind.uri}`: {kind.meaning} (only when the server "
+                    "has API keys configured)",
+                    "content": {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}},
+                }
+                if code == "401":
+                    response["headers"] = {
+                        "WWW-Authenticate": {
+                            "description": "Bearer challenge",
+                            "schema": {"type": "string"},
+                        }
+                    }
+                responses[code] = response
+            op["responses"] = dict(sorted(responses.items()))
 
 
 def _install_handlers(app: FastAPI) -> None:
@@ -281,13 +311,18 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
     _install_handlers(app)
+    # Outermost last: RequestContext (request id, access log) -> CORS (answers preflights,
+    # decorates every answer, 401s included) -> API keys -> the routes.
+    if settings.auth_enabled:
+        app.add_middleware(ApiKeyMiddleware, key_hashes=settings.api_key_sha256)
     if settings.cors_allow_origins:
         app.add_middleware(
             CORSMiddleware,
             allow_origins=settings.cors_allow_origins,
             allow_methods=["GET", "POST"],
-            allow_headers=["Content-Type", "X-Request-ID"],
-            expose_headers=["X-Request-ID", "Retry-After"],
+            allow_headers=["Content-Type", "X-Request-ID", "Authorization", "X-API-Key", "Accept"],
+            expose_headers=["X-Request-ID", "Retry-After", "Content-Disposition", "X-Problem-Type"],
+            max_age=600,
         )
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
 

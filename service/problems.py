@@ -68,6 +68,14 @@ _TYPES = [
         "Invalid UTF-8, a JSON syntax error, a duplicate key, NaN/Infinity, or a top-level "
         "value that is not an object.",
     ),
+    ProblemType(
+        "unauthorized",
+        "API key required",
+        401,
+        "API keys are configured and the request has none (or an Authorization header that "
+        "is not a bearer token); sent with WWW-Authenticate: Bearer.",
+    ),
+    ProblemType("forbidden", "API key not valid", 403, "The API key presented is not valid."),
     ProblemType("not-found", "Not found", 404, "No such path."),
     ProblemType("method-not-allowed", "Method not allowed", 405, "Wrong HTTP method."),
     ProblemType(

@@ -6,13 +6,17 @@ Every field is documented in ``docs/service.md``; e.g. ``UAV_PLANNER_WORKERS=2``
 
 from __future__ import annotations
 
+import json
 import os
-from typing import Literal
+import re
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 __all__ = ["DEFAULT_TASK", "Settings"]
+
+_SHA256_HEX = re.compile(r"[0-9a-f]{64}")
 
 #: The planning entry point the workers run: one code path with the CLI.
 DEFAULT_TASK = "service.planning:plan_rendered"
@@ -75,11 +79,45 @@ class Settings(BaseSettings):
     log_level: Literal["debug", "info", "warning", "error", "critical"] = "info"
     """Level of the JSON logs on stderr."""
 
-    cors_allow_origins: list[str] = Field(default_factory=list)
-    """Origins allowed by CORS (JSON list); empty = CORS off (the default)."""
+    cors_allow_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    """Origins allowed by CORS (JSON list or comma-separated); empty = CORS off (default)."""
+
+    api_key_sha256: Annotated[frozenset[str], NoDecode] = Field(default_factory=frozenset)
+    """SHA-256 hex digests of the accepted API keys (comma-separated); empty = no keys."""
 
     task: str = DEFAULT_TASK
     """Dotted path ``module:function`` the workers call; tests inject sleep/crash tasks."""
+
+    @field_validator("cors_allow_origins", mode="before")
+    @classmethod
+    def _origins(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                return json.loads(text)
+            return [part.strip() for part in text.split(",") if part.strip()]
+        return value
+
+    @field_validator("api_key_sha256", mode="before")
+    @classmethod
+    def _key_hashes(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            value = value.split(",")
+        if isinstance(value, list | tuple | set | frozenset):
+            hashes = frozenset(str(v).strip().lower() for v in value if str(v).strip())
+            bad = sorted(h for h in hashes if not _SHA256_HEX.fullmatch(h))
+            if bad:
+                raise ValueError(
+                    f"{len(bad)} entries are not SHA-256 hex digests (64 hex digits); "
+                    "list hashes of the keys, never the keys"
+                )
+            return hashes
+        return value
+
+    @property
+    def auth_enabled(self) -> bool:
+        """Whether API keys are required (any hash configured)."""
+        return bool(self.api_key_sha256)
 
     def limits_kwargs(self) -> dict[str, int]:
         """The ``RequestLimits`` fields (``service.validation``) as keyword arguments."""

@@ -12,76 +12,12 @@ import os
 import pathlib
 import signal
 import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
-from typing import Any
 
 import httpx
 import pytest
-
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-TESTS = ROOT / "tests"
-PREFIX = "urn:uav-mission-planner:problem:"
-JSON = {"content-type": "application/json"}
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
-class Server:
-    """A ``python -m service`` subprocess on 127.0.0.1 with the given settings."""
-
-    def __init__(self, log_path: pathlib.Path, **settings: Any) -> None:
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        env = {
-            **os.environ,
-            "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)]),
-            "UAV_PLANNER_TASK": "test_pool_tasks:scenario_task",
-            "UAV_PLANNER_LOG_LEVEL": "warning",
-        }
-        env.update({f"UAV_PLANNER_{k.upper()}": str(v) for k, v in settings.items()})
-        self.log_path = log_path
-        self._log = log_path.open("wb")
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "service", "--host", "127.0.0.1", "--port", str(self.port)],
-            cwd=ROOT,
-            env=env,
-            stdout=self._log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # its own process group, like a service manager's
-        )
-        self.wait_ready()
-
-    def wait_ready(self, timeout_s: float = 30.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
-            try:
-                if httpx.get(self.url + "/readyz", timeout=1.0).status_code == 200:
-                    return
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.05)
-        raise RuntimeError(f"server not ready: {self.log_path.read_text()[-2000:]}")
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(15)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
-        self._log.close()
-        return self.proc.returncode
+from _server import JSON, Server, problem_type
 
 
 @pytest.fixture(scope="module")
@@ -100,12 +36,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         yield srv
     finally:
         srv.stop()
-
-
-def problem_type(r: httpx.Response) -> str:
-    assert r.headers["content-type"].startswith("application/problem+json"), r.text
-    value: str = r.json()["type"]
-    return value.removeprefix(PREFIX)
 
 
 def test_plan_over_real_http(server: Server) -> None:

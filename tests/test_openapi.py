@@ -43,7 +43,7 @@ def test_stable_operation_ids(doc: dict[str, Any]) -> None:
 
 def test_every_plan_status_is_documented_with_the_problem_schema(doc: dict[str, Any]) -> None:
     responses = doc["paths"]["/v1/plans"]["post"]["responses"]
-    assert set(responses) == {"200", "400", "408", "413", "415", "422", "500", "503"}
+    assert set(responses) == {"200", "400", "401", "403", "408", "413", "415", "422", "500", "503"}
     for code, response in responses.items():
         if code == "200":
             assert response["content"] == {

@@ -1,0 +1,135 @@
+"""Optional API keys (pure ASGI middleware) and the OpenAPI security schemes.
+
+Off by default (local use). With ``UAV_PLANNER_API_KEY_SHA256="hex1,hex2"`` every path but
+``/healthz`` and ``/readyz`` -- including ``/metrics``, ``/openapi.json``, ``/docs`` and
+``/redoc`` -- needs ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``. The server keeps
+only SHA-256 hashes of the keys; the presented key is hashed and compared with *every*
+configured hash by :func:`hmac.compare_digest` (constant time, no early exit). A request
+without credentials is 401 ``unauthorized`` with ``WWW-Authenticate: Bearer``; a wrong key is
+403 ``forbidden``. Keys are never logged.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import logging
+from collections.abc import Awaitable, Callable, Iterable, MutableMapping
+from typing import Any
+
+from starlette.responses import Response
+
+from .logs import request_id_var
+from .problems import PROBLEM_MEDIA_TYPE, Problem
+
+__all__ = [
+    "OPEN_PATHS",
+    "SECURITY_REQUIREMENT",
+    "SECURITY_SCHEMES",
+    "ApiKeyMiddleware",
+    "hash_key",
+    "key_matches",
+]
+
+log = logging.getLogger("service.security")
+
+Scope = MutableMapping[str, Any]
+Message = MutableMapping[str, Any]
+Receive = Callable[[], Awaitable[Message]]
+Send = Callable[[Message], Awaitable[None]]
+ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+
+#: Paths that never need a key (probes of orchestrators and load balancers).
+OPEN_PATHS = frozenset({"/healthz", "/readyz"})
+
+REALM = "uav-mission-planner"
+
+#: ``components.securitySchemes`` of the OpenAPI document.
+SECURITY_SCHEMES: dict[str, Any] = {
+    "bearerAuth": {
+        "type": "http",
+        "scheme": "bearer",
+        "description": "API key as a bearer token: `Authorization: Bearer <key>`. Enforced "
+        "only when the server is configured with UAV_PLANNER_API_KEY_SHA256.",
+    },
+    "apiKeyAuth": {
+        "type": "apiKey",
+        "in": "header",
+        "name": "X-API-Key",
+        "description": "API key in a header: `X-API-Key: <key>` (alternative to bearerAuth).",
+    },
+}
+
+#: The ``security`` member of every protected operation: either scheme.
+SECURITY_REQUIREMENT: list[dict[str, list[str]]] = [{"bearerAuth": []}, {"apiKeyAuth": []}]
+
+
+def hash_key(key: str) -> str:
+    """The SHA-256 hex digest of ``key`` (what ``UAV_PLANNER_API_KEY_SHA256`` lists)."""
+    return hashlib.sha256(key.encode("utf-8")).hexdigest()
+
+
+def key_matches(key: bytes, hashes: Iterable[bytes]) -> bool:
+    """Whether SHA-256(``key``) is one of ``hashes`` (raw digests), in constant time."""
+    digest = hashlib.sha256(key).digest()
+    found = False
+    for h in hashes:  # every hash is compared: the time does not depend on which matched
+        found |= hmac.compare_digest(digest, h)
+    return found
+
+
+def _credentials(scope: Scope) -> tuple[bytes | None, bool]:
+    """``(key, had_authorization)`` from ``Authorization: Bearer`` or ``X-API-Key``."""
+    key: bytes | None = None
+    had_auth = False
+    for name, value in scope.get("headers", ()):
+        if name == b"authorization":
+            had_auth = True
+            scheme, _, token = value.strip().partition(b" ")
+            if scheme.lower() == b"bearer" and token.strip():
+                key = token.strip()
+        elif name == b"x-api-key" and value.strip() and key is None:
+            key = value.strip()
+    return key, had_auth
+
+
+def _answer(problem: Problem) -> Response:
+    rid = request_id_var.get()
+    return Response(
+        content=problem.body(instance=f"urn:uuid:{rid}" if rid else None),
+        status_code=problem.status,
+        media_type=PROBLEM_MEDIA_TYPE,
+        headers=problem.headers,
+    )
+
+
+class ApiKeyMiddleware:
+    """Refuse requests without a valid API key (except :data:`OPEN_PATHS`)."""
+
+    def __init__(self, app: ASGIApp, *, key_hashes: Iterable[str]) -> None:
+        self.app = app
+        self.hashes = tuple(bytes.fromhex(h) for h in sorted(key_hashes))
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope.get("path") in OPEN_PATHS:
+            await self.app(scope, receive, send)
+            return
+        key, had_auth = _credentials(scope)
+        if key is None:
+            why = (
+                "the Authorization header is not a bearer token; send "
+                "'Authorization: Bearer <key>' or 'X-API-Key: <key>'"
+                if had_auth
+                else "an API key is required: send 'Authorization: Bearer <key>' or "
+                "'X-API-Key: <key>'"
+            )
+            problem = Problem.at("unauthorized", why, parameter="Authorization")
+            problem.headers["WWW-Authenticate"] = f'Bearer realm="{REALM}"'
+            await _answer(problem)(scope, receive, send)
+            return
+        if not key_matches(key, self.hashes):
+            log.warning("request with a wrong API key refused")  # never the key itself
+            problem = Problem.at("forbidden", "the API key is not valid", parameter="Authorization")
+            await _answer(problem)(scope, receive, send)
+            return
+        await self.app(scope, receive, send)
