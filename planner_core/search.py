@@ -51,7 +51,7 @@ __all__ = [
 COST_QUANTUM: float = 1e-9
 
 #: Default upper bound of the labels kept per edge when widening (length limit, diversity).
-DEFAULT_MAX_LABELS: int = 32
+DEFAULT_MAX_LABELS: int = 16
 
 #: Widening never makes ``n_edges * labels`` exceed this (about 20 bytes per label).
 LABEL_BUDGET: int = 2**23
@@ -578,9 +578,10 @@ def _run_dp(
         if not usable.any():
             continue
         in_e = p.in_order[p.in_ptr[v] : p.in_ptr[v + 1]]
-        rows = lab.take(in_e, axis=0)
-        if prune is not None:
-            rows = _drop_long_labels(rows, k, float(prune[1] - prune[0][v]))
+        if prune is None:
+            rows = lab.take(in_e, axis=0)
+        else:
+            rows = _drop_long_labels(lab, lp, in_e, k, float(prune[1] - prune[0][v]))
         live = rows[:, 0] < _BIG
         if not live.all():
             in_e = in_e[live]
@@ -606,17 +607,31 @@ def _run_dp(
     return _Labels(packed=lab, pred=lp)
 
 
-def _drop_long_labels(rows: IntArray, k: int, max_length_m: float) -> IntArray:
-    """Invalidate labels longer than ``max_length_m`` and compact each row; O(m k)."""
-    too_long = rows[:, k:].view(np.float64) > max_length_m
+def _drop_long_labels(
+    lab: IntArray, pred: NDArray[np.signedinteger[Any]], in_e: IntArray, k: int, limit_m: float
+) -> IntArray:
+    """Invalidate the labels of edges ``in_e`` longer than ``limit_m`` and compact them.
+
+    The compacted labels (and their predecessor links) are written back, so label indices
+    stay consistent: only the labels of edges leaving ``dst(in_e)`` ever point at these
+    labels, and those are computed afterwards. Returns the compacted rows; O(m k).
+    """
+    rows = lab.take(in_e, axis=0)
+    too_long = rows[:, k:].view(np.float64) > limit_m
+    too_long &= rows[:, :k] < _BIG
     if not too_long.any():
         return rows
-    keys = np.where(too_long, _BIG, rows[:, :k])
-    order = np.argsort(too_long, axis=1, kind="stable")  # kept labels first, in order
-    out = rows.copy()
-    out[:, :k] = np.take_along_axis(keys, order, axis=1)
-    out[:, k:] = np.take_along_axis(rows[:, k:], order, axis=1)
-    return out
+    touched = np.flatnonzero(too_long.any(axis=1))
+    sub = rows[touched]
+    order = np.argsort(too_long[touched], axis=1, kind="stable")  # kept labels first
+    keys = np.where(too_long[touched], _BIG, sub[:, :k])
+    sub[:, :k] = np.take_along_axis(keys, order, axis=1)
+    sub[:, k:] = np.take_along_axis(sub[:, k:], order, axis=1)
+    rows[touched] = sub
+    edges = in_e[touched]
+    lab[edges] = sub
+    pred[edges] = np.take_along_axis(pred[edges], order, axis=1)
+    return rows
 
 
 def _remaining_length_bound(p: _Prepared) -> FloatArray:

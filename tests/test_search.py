@@ -209,10 +209,10 @@ def test_label_budget_caps_widening(monkeypatch: pytest.MonkeyPatch) -> None:
         "azimuth_arrival_deg": np.zeros(src.size),
         "max_turn_deg": 10.0,
     }
-    free = run(k_best_routes, g, k=3, max_length_m=20.0)
+    free = run(k_best_routes, g, k=3, max_length_m=20.0, max_labels=128)
     assert free.exhaustive and free.labels_per_edge > 4
     monkeypatch.setattr(search, "LABEL_BUDGET", 4 * src.size)
-    capped = run(k_best_routes, g, k=3, max_length_m=20.0)
+    capped = run(k_best_routes, g, k=3, max_length_m=20.0, max_labels=128)
     assert capped.labels_per_edge == 4
     assert not capped.exhaustive
 
@@ -377,3 +377,27 @@ def test_large_costs_keep_their_ranking() -> None:
     expected = k_best(g, k=5)
     result = run(k_best_routes, g, k=5)
     assert [tuple(r.edges.tolist()) for r in result.routes] == [p.edges for p in expected]
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 4), lmax=st.floats(60.0, 250.0))
+def test_best_effort_under_a_tight_label_cap_returns_true_feasible_routes(
+    seed: int, k: int, lmax: float
+) -> None:
+    """With too few labels to certify, routes are still real, feasible and never too good."""
+    rng = np.random.default_rng(seed)
+    g = random_dag(rng, n_nodes=9, density=0.9, planar=True, inf_fraction=0.0)
+    g["max_turn_deg"] = 120.0
+    g["cost"] = -g["length_m"] + rng.uniform(0.0, 1.0, g["src"].size)  # long is cheap
+    known = {p.edges: p for p in all_paths(g) if p.length <= lmax}
+    expected = k_best(g, k=k, max_length_m=lmax)
+    for fn in SEARCHES:
+        result = run(fn, g, k=k, max_length_m=lmax, max_labels=k)
+        check_route_valid(g, result, max_length_m=lmax)
+        for r, best in zip(result.routes, expected, strict=False):
+            p = known[tuple(r.edges.tolist())]
+            assert r.cost == pytest.approx(p.cost, abs=1e-9)
+            assert r.length_m == pytest.approx(p.length)
+            assert r.cost >= best.cost - 1e-9
+        if result.exhaustive:
+            assert_matches(result, expected, every=list(known.values()))
