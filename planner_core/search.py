@@ -143,6 +143,7 @@ class _Prepared:
     cost: FloatArray
     ekey: IntArray  # (quantised cost << shift) + 1, 0 where the edge is unusable
     quantum: float  # cost resolution actually used
+    shift: int  # low bits of a key holding the edge count
     usable: NDArray[np.bool_]
     length: FloatArray
     dep: FloatArray
@@ -225,6 +226,7 @@ def _prepare(
         cost=c,
         ekey=ekey,
         quantum=quantum,
+        shift=shift,
         usable=usable,
         length=ln,
         dep=dep,
@@ -738,6 +740,10 @@ def _collect(
     stats["rejected_length"] = rejected_length
     stats["rejected_share"] = rejected_share
     stats["exact_prefix"] = exact_prefix
+    if cand.size:  # cost up to which the ranking is certainly complete
+        stats["frontier_cost"] = float(
+            (f_key[cand[min(exact_prefix, cand.size) - 1]] >> p.shift) * p.quantum
+        )
     if len(accepted) == k:
         return accepted, examined <= exact_prefix, False
     if complete:
@@ -780,31 +786,33 @@ def _search(
     )
     n_edges = max(int(p.src.size), 1)
     cap = max(k, min(int(max_labels), LABEL_BUDGET // n_edges))
+    limited = math.isfinite(max_length_m)
     labels = k
     runs = 0
     pruned = False
+    best_effort: tuple[int, list[RouteCandidate]] | None = None  # (labels, routes), pruned
+    target_cost = math.inf  # k-th best-effort cost: what a certificate has to reach
+    frontier_before: float | None = None
+
+    def pruned_routes(n_labels: int) -> list[RouteCandidate]:
+        lb = _remaining_length_bound(p)
+        plab = _run_dp(p, n_labels, select, deadline, prune=(lb, max_length_m))
+        found, _, _ = _collect(
+            p,
+            plab,
+            k=k,
+            labels=n_labels,
+            max_length_m=max_length_m,
+            max_share=max_share,
+            final=True,
+            stats={},
+        )
+        return found
+
     while True:
         runs += 1
         lab = _run_dp(p, labels, select, deadline)
         stats: dict[str, float | int] = {}
-        final = labels >= cap
-        if final and math.isfinite(max_length_m):
-            # the exact ranking needs more labels than allowed: best effort with labels
-            # that can still finish within the length limit
-            certified = _collect(
-                p,
-                lab,
-                k=k,
-                labels=labels,
-                max_length_m=max_length_m,
-                max_share=max_share,
-                final=False,
-                stats={},
-            )
-            if certified[2]:
-                pruned = True
-                lb = _remaining_length_bound(p)
-                lab = _run_dp(p, labels, select, deadline, prune=(lb, max_length_m))
         routes, exhaustive, need_more = _collect(
             p,
             lab,
@@ -812,12 +820,44 @@ def _search(
             labels=labels,
             max_length_m=max_length_m,
             max_share=max_share,
-            final=final,
+            final=False,
             stats=stats,
         )
-        if pruned:
+        if not need_more:
+            break
+        give_up = labels >= cap
+        if limited:
+            if best_effort is None:  # cheap feasible answer first: labels that can finish
+                best_effort = (labels, pruned_routes(labels))
+                if len(best_effort[1]) == k:
+                    target_cost = best_effort[1][-1].cost
+            frontier = float(stats.get("frontier_cost", -math.inf))
+            if frontier_before is not None and math.isfinite(target_cost):
+                # futility: even if each remaining doubling advanced the certified frontier
+                # as much as the last one, it would not reach the best-effort cost
+                left = max(1, math.ceil(math.log2(cap / labels)))
+                if frontier + (frontier - frontier_before) * left < target_cost:
+                    give_up = True
+            frontier_before = frontier
+        if give_up:
             exhaustive = False
-        if not need_more or final:
+            if limited:
+                pruned = True
+                assert best_effort is not None
+                if best_effort[0] != labels:
+                    best_effort = (labels, pruned_routes(labels))
+                routes = best_effort[1]
+            else:
+                routes, _, _ = _collect(
+                    p,
+                    lab,
+                    k=k,
+                    labels=labels,
+                    max_length_m=max_length_m,
+                    max_share=max_share,
+                    final=True,
+                    stats=stats,
+                )
             break
         labels = min(2 * labels, cap)
     stats["pruned_by_length"] = int(pruned)
