@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from planner_core.paper import paper_routes
 from planner_core.search import SearchResult, k_best_routes, k_best_routes_quadratic
 
 __all__ = ["complete_dag", "main"]
@@ -95,6 +96,19 @@ def _case(n_nodes: int, *, k: int, repeat_exact: int, repeat_quadratic: int) -> 
     )
 
 
+def _paper(n_nodes: int, *, k: int, repeat: int) -> None:
+    kwargs = {**complete_dag(n_nodes), "k": k}
+    t_paper, c_paper, r_paper = _median_time(paper_routes, kwargs, repeat)
+    r_exact = k_best_routes(**kwargs)
+    print(
+        f"paper algorithm N={n_nodes} E={np.asarray(kwargs['src']).size} k={k}: median "
+        f"{t_paper:.3f} s wall / {c_paper:.3f} s cpu (n={repeat}), "
+        f"{r_paper.stats['reverse_passes']} reverse passes; best cost paper "
+        f"{r_paper.routes[0].cost:.6f} vs exact {r_exact.routes[0].cost:.6f}",
+        flush=True,
+    )
+
+
 def _profile(n_nodes: int, *, k: int) -> None:
     kwargs = {**complete_dag(n_nodes), "k": k}
     prof = cProfile.Profile()
@@ -111,6 +125,7 @@ def main() -> None:
     """Print the medians and ratios (no assertion: the machines are shared)."""
     _case(500, k=3, repeat_exact=5, repeat_quadratic=3)
     _case(2000, k=3, repeat_exact=3, repeat_quadratic=1)
+    _paper(450, k=3, repeat=3)  # about 100k edges
     _profile(2000, k=3)
 
 
