@@ -392,12 +392,16 @@ def _select_window(
         picked[t] = srt2.take(pos)
         if t == k - 1 or not good.any():
             break
-        lo_j, hi_j = i_lo.take(j), i_hi.take(j)
+        lo_j, hi_j = (lo, hi) if t == 0 else (i_lo.take(j), i_hi.take(j))
         pos = np.where(good, pos, lo_j)
         pos1 = np.minimum(pos + 1, hi_j)
         both = rmq(np.concatenate((lo_j, pos1)), np.concatenate((pos, hi_j)))
-        flat_min[j] = both[:o]
-        i_hi[j] = pos
+        if t == 0:
+            i_min[0] = both[:o]
+            i_hi[:o] = pos
+        else:
+            flat_min[j] = both[:o]
+            i_hi[j] = pos
         nxt = slice((t + 1) * o, (t + 2) * o)
         i_lo[nxt] = pos1
         i_hi[nxt] = hi_j
@@ -591,8 +595,8 @@ def _run_dp(
         m = in_e.size
         if m == 0:
             continue
-        f_key = rows[:, :k]
-        f_len = rows[:, k:].view(np.float64)
+        f_key = np.ascontiguousarray(rows[:, :k])
+        f_len = np.ascontiguousarray(rows[:, k:]).view(np.float64)
         r0 = _rank_first_labels(f_key[:, 0], f_len[:, 0])
         picked = select(p.arr.take(in_e), r0, p.dep[o0:o1], p.alpha, k, p.floor_log2)
         flat = _k_best_of_picked(f_key, f_len, picked, k)  # (o, K); m * K = none
