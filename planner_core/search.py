@@ -58,6 +58,7 @@ LABEL_BUDGET: int = 2**23
 
 _BIG = np.int64(2**62)  # key of "no label"; valid keys are below 2**61 in magnitude
 _SENT = np.int64(np.iinfo(np.int64).max)  # rank of "no label"
+_FUTILITY_MIN_LABELS = 2**17  # below this many labels, widening never stops early
 _BOUND_EPS_DEG = 1e-9  # arrivals this close to a window bound are checked with the formula
 
 IntArray = NDArray[np.int64]
@@ -836,7 +837,8 @@ def _search(
                 if len(best_effort[1]) == k:
                     target_cost = best_effort[1][-1].cost
             frontier = float(stats.get("frontier_cost", -math.inf))
-            if frontier_before is not None and math.isfinite(target_cost):
+            big = n_edges * labels >= _FUTILITY_MIN_LABELS  # small problems always widen
+            if big and frontier_before is not None and math.isfinite(target_cost):
                 # futility: even if each remaining doubling advanced the certified frontier
                 # as much as the last one, it would not reach the best-effort cost
                 left = max(1, math.ceil(math.log2(cap / labels)))
@@ -901,7 +903,14 @@ def k_best_routes(
     ``[dep - alpha, dep + alpha]`` wraps at 360 deg). Routes over ``max_length_m`` or
     violating ``max_share`` are skipped while walking the ranking; when that walk reaches
     the part of the ranking the ``K`` labels cannot certify, ``K`` is doubled (up to
-    ``max_labels``) and the pass repeated.
+    ``max_labels`` and :data:`LABEL_BUDGET` / E) and the pass repeated.
+
+    With a binding length limit a best-effort answer is computed first, from labels that
+    can still finish within the limit (a turn-free remaining-length bound prunes the rest);
+    on problems of at least 2**17 labels widening stops early when the certified cost
+    frontier, advancing as fast as in the last doubling, could not reach that answer's k-th
+    cost within the remaining doublings. Uncertified answers (best effort, or the
+    uncertified tail of the ranking for ``max_share``) come with ``exhaustive=False``.
 
     Ranking: lexicographic on (cost quantised to :data:`COST_QUANTUM` = 1e-9, number of
     edges, length), i.e. equal costs (to 1e-9) rank fewer waypoints first, then shorter.
