@@ -56,7 +56,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .errors import Deadline
 from .search import RouteCandidate, SearchResult, _prepare, _Prepared, turn_angle_deg
@@ -218,12 +218,12 @@ def _reverse(
 def _prepare_paper(
     *,
     n_nodes: int,
-    src: object,
-    dst: object,
-    cost: object,
-    length_m: object,
-    azimuth_departure_deg: object,
-    azimuth_arrival_deg: object,
+    src: ArrayLike,
+    dst: ArrayLike,
+    cost: ArrayLike,
+    length_m: ArrayLike,
+    azimuth_departure_deg: ArrayLike,
+    azimuth_arrival_deg: ArrayLike,
     max_turn_deg: float,
     k: int,
     source: int,
@@ -253,12 +253,12 @@ def _prepare_paper(
 def paper_labels(
     *,
     n_nodes: int,
-    src: object,
-    dst: object,
-    cost: object,
-    length_m: object,
-    azimuth_departure_deg: object,
-    azimuth_arrival_deg: object,
+    src: ArrayLike,
+    dst: ArrayLike,
+    cost: ArrayLike,
+    length_m: ArrayLike,
+    azimuth_departure_deg: ArrayLike,
+    azimuth_arrival_deg: ArrayLike,
     max_turn_deg: float,
     source: int = 0,
     target: int | None = None,
@@ -321,12 +321,12 @@ def _route_through(p: _Prepared, lab: PaperLabels, j: int) -> IntArray:
 def paper_routes(
     *,
     n_nodes: int,
-    src: object,
-    dst: object,
-    cost: object,
-    length_m: object,
-    azimuth_departure_deg: object,
-    azimuth_arrival_deg: object,
+    src: ArrayLike,
+    dst: ArrayLike,
+    cost: ArrayLike,
+    length_m: ArrayLike,
+    azimuth_departure_deg: ArrayLike,
+    azimuth_arrival_deg: ArrayLike,
     max_turn_deg: float,
     k: int,
     max_length_m: float = math.inf,
