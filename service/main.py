@@ -177,8 +177,33 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
             for code, response in op.get("responses", {}).items():
                 if code.isdigit() and int(code) >= 400:
                     response["content"] = {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}}
+    from .formats import MEDIA_TYPES
+
+    text = {"schema": {"type": "string"}}
     plan_op["responses"]["200"]["content"] = {
-        "application/geo+json": {"schema": _schema_ref("PlanResponse")}
+        MEDIA_TYPES["geojson"]: {"schema": _schema_ref("PlanResponse")},
+        MEDIA_TYPES["qgc-plan"]: {
+            "schema": {"type": "object", "description": "QGroundControl .plan document"}
+        },
+        **{MEDIA_TYPES[f]: copy.deepcopy(text) for f in ("gpx", "kml", "svg")},
+    }
+    plan_op["responses"]["200"]["headers"] = {
+        "Content-Disposition": {
+            "description": "attachment with a file name (formats other than geojson)",
+            "schema": {"type": "string"},
+        }
+    }
+    failed = plan_op["responses"]["422"]
+    failed["content"][MEDIA_TYPES["svg"]] = copy.deepcopy(text)
+    failed["description"] += (
+        "\n\nWith `format=svg`, a mission without a route is answered 422 with the picture "
+        "(image/svg+xml) and the problem type in X-Problem-Type."
+    )
+    failed["headers"] = {
+        "X-Problem-Type": {
+            "description": "the problem type URN of an svg failure picture",
+            "schema": {"type": "string"},
+        }
     }
     _add_security(doc)
     return doc

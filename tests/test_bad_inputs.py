@@ -794,6 +794,15 @@ CATALOGUE: list[Bad] = [
         many_zones(10_000),
     ),
     Bad(
+        "subnormal-turn-radius",
+        "turn_radius_m 1e-308 (the ring count overflows; found by schemathesis)",
+        422,
+        "compute-budget-exceeded",
+        "/options",
+        edit(set_at("vehicle", "turn_radius_m", value=1.1e-308)),
+        members={"limit": "max_nodes"},
+    ),
+    Bad(
         "grid-over-max-nodes",
         "a grid that would exceed max_nodes (10 m rings)",
         422,

@@ -44,15 +44,31 @@ def test_stable_operation_ids(doc: dict[str, Any]) -> None:
 def test_every_plan_status_is_documented_with_the_problem_schema(doc: dict[str, Any]) -> None:
     responses = doc["paths"]["/v1/plans"]["post"]["responses"]
     assert set(responses) == {"200", "400", "401", "403", "408", "413", "415", "422", "500", "503"}
+    problem_only = {
+        "application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}
+    }
     for code, response in responses.items():
         if code == "200":
-            assert response["content"] == {
-                "application/geo+json": {"schema": {"$ref": "#/components/schemas/PlanResponse"}}
+            content = response["content"]
+            assert content["application/geo+json"] == {
+                "schema": {"$ref": "#/components/schemas/PlanResponse"}
             }
+            # every rendering the server can send is documented (schemathesis found KML missing)
+            assert set(content) == {
+                "application/geo+json",
+                "application/json",
+                "application/gpx+xml",
+                "application/vnd.google-earth.kml+xml",
+                "image/svg+xml",
+            }
+        elif code == "422":  # problem+json, or the svg picture of a failed plan
+            assert response["content"] == {
+                **problem_only,
+                "image/svg+xml": {"schema": {"type": "string"}},
+            }
+            assert "X-Problem-Type" in response["headers"]
         else:
-            assert response["content"] == {
-                "application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}
-            }
+            assert response["content"] == problem_only
     assert "Retry-After" in responses["503"]["headers"]
     for slug in ("invalid-request", "no-feasible-route", "compute-budget-exceeded"):
         assert f"urn:uav-mission-planner:problem:{slug}" in responses["422"]["description"]

@@ -3,7 +3,8 @@
 Each is called in a worker as ``fn(doc, limits=..., time_budget_s=..., fmt=...)`` like
 ``service.planning.plan_rendered``; the request document says what to do, so one pool can
 serve every scenario: ``{"action": "echo" | "sleep" | "spin" | "crash" | "invalid" |
-"infeasible" | "budget" | "bug" | "memory", "seconds": float}``.
+"infeasible" | "budget" | "bug" | "memory" | "allocate" | "vmsize", "seconds": float,
+"megabytes": int}``.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from pathlib import Path
 from typing import Any
 
 from planner_core import (
@@ -78,5 +80,15 @@ def scenario_task(
         raise ZeroDivisionError("division by zero")
     elif action == "memory":
         raise MemoryError
+    elif action == "allocate":  # really allocate (and touch) `megabytes` MiB
+        block = bytearray(int(doc.get("megabytes", 64)) * 1024 * 1024)
+        block[:: 1 << 16] = b"x" * len(block[:: 1 << 16])
+        del block
+    elif action == "vmsize":  # report the worker's address-space size (MiB)
+        status = Path("/proc/self/status").read_text()
+        vm = next(
+            int(line.split()[1]) for line in status.splitlines() if line.startswith("VmSize:")
+        )
+        return _document(doc, vmsize_mb=vm // 1024)
     seen = dataclasses.asdict(limits) if dataclasses.is_dataclass(limits) else limits
     return _document(doc if isinstance(doc, dict) else {}, limits=seen)

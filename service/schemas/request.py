@@ -23,6 +23,7 @@ from typing import Annotated, Any, Literal
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -70,8 +71,17 @@ _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 #: A finite JSON number (integers accepted, booleans and strings rejected).
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
-#: A JSON integer (booleans and 3.0 rejected).
-Integer = Annotated[int, Strict()]
+
+
+def _integral(value: Any) -> Any:
+    """``3.0`` -> ``3``: JSON Schema counts a number with a zero fraction as an integer."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+#: A JSON integer (``3`` or ``3.0``, as JSON Schema says; booleans and ``2.5`` rejected).
+Integer = Annotated[int, Strict(), BeforeValidator(_integral)]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
     Annotated[str, Strict(), Field(min_length=1)] | Annotated[int, Strict()],
@@ -403,10 +413,23 @@ class VehicleModel(BaseModel):
     )
 
 
+#: JSON Schema of "not all weights zero": length defaults to 1, so only an explicit
+#: ``length: 0`` with every other weight absent or 0 is refused.
+_ALL_WEIGHTS_ZERO: dict[str, Any] = {
+    "required": ["length"],
+    "properties": {k: {"const": 0} for k in ("length", "aoi", "waypoints", "heading")},
+}
+
+
 class WeightsModel(BaseModel):
     """Objective weights of eq. 4 (each >= 0, not all zero)."""
 
-    model_config = _STRICT
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        json_schema_extra={"not": _ALL_WEIGHTS_ZERO},
+    )
     length: Number = Field(default=1.0, ge=0, description="W_L: weight of the length term.")
     aoi: Number = Field(default=0.0, ge=0, description="W_D: weight of the AOI value term.")
     waypoints: Number = Field(

@@ -1,0 +1,186 @@
+"""Faults and overload against a real ``python -m service`` (uvicorn) on loopback.
+
+Already covered in tests/test_api_uvicorn.py and not repeated here: SIGKILL of a busy and of
+an idle worker (503 worker-lost, replaced, next request succeeds), a client disconnecting
+mid-plan (its worker is killed and replaced, the slot frees), a stalled body (408), a group
+SIGTERM draining one plan. Here: a plan over its memory cap, a body trickled too slowly,
+SIGTERM under load (every accepted request answered, none reset), and a short overload run
+at 10x capacity (every answer 200, or 503 with Retry-After; no resets).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import pathlib
+import signal
+import socket
+import time
+from collections import Counter
+from collections.abc import Iterator
+
+import httpx
+import pytest
+from _server import Server, problem_type
+
+
+@pytest.fixture(scope="module")
+def capped(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    log = tmp_path_factory.mktemp("faults") / "capped.log"
+    probe = Server(log.with_suffix(".probe"), workers=1)
+    try:  # the address space a warm worker already has: the cap must sit above it
+        vm = httpx.post(probe.url + "/v1/plans", json={"action": "vmsize"}, timeout=20).json()
+        vmsize_mb = int(vm["plan"]["vmsize_mb"])
+    finally:
+        probe.stop()
+    srv = Server(
+        log,
+        workers=2,
+        queue_length=2,
+        worker_memory_mb=vmsize_mb + 256,
+        request_read_timeout_s=1.0,
+    )
+    srv.vmsize_mb = vmsize_mb  # type: ignore[attr-defined]
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+def test_plan_over_memory_cap_is_422_memory_and_pool_survives(capped: Server) -> None:
+    r = httpx.post(capped.url + "/v1/plans", json={"action": "allocate", "megabytes": 64})
+    assert r.status_code == 200, r.text  # under the cap
+    pid = r.json()["plan"]["worker_pid"]
+    r = httpx.post(
+        capped.url + "/v1/plans", json={"action": "allocate", "megabytes": 2048}, timeout=20
+    )
+    assert r.status_code == 422, r.text
+    assert problem_type(r) == "compute-budget-exceeded"
+    assert r.json()["limit"] == "memory"
+    # the MemoryError was raised inside the worker: it freed the block and keeps serving
+    ready = httpx.get(capped.url + "/readyz").json()
+    assert ready["workers_live"] == 2
+    pids = set()
+    for _ in range(4):
+        ok = httpx.post(capped.url + "/v1/plans", json={"echo": "after"}, timeout=20)
+        assert ok.status_code == 200
+        pids.add(ok.json()["plan"]["worker_pid"])
+    assert pid in pids  # not replaced: a capped allocation is an answer, not a crash
+
+
+def test_trickled_body_is_cut_off_with_408(capped: Server) -> None:
+    """Each byte arrives well within any per-read timeout, but the whole body never does."""
+    t0 = time.monotonic()
+    with socket.create_connection(("127.0.0.1", capped.port), timeout=10) as sock:
+        sock.sendall(
+            b"POST /v1/plans HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+            b"Content-Type: application/json\r\nContent-Length: 200\r\n\r\n"
+        )
+        sock.settimeout(0.15)
+        reply = b""
+        for _ in range(100):  # at most 100 bytes, one per 0.1 s: bounded
+            try:
+                sock.sendall(b" ")
+            except OSError:
+                break
+            try:
+                chunk = sock.recv(65536)
+            except TimeoutError:
+                continue
+            if not chunk:
+                break
+            reply += chunk
+            if b"\r\n\r\n" in reply:
+                break
+    elapsed = time.monotonic() - t0
+    assert b" 408 " in reply.split(b"\r\n", 1)[0], reply[:300]
+    assert b"application/problem+json" in reply
+    assert b"request-timeout" in reply
+    assert elapsed < 5.0  # read timeout 1 s, not the 100 bytes' 10 s
+
+
+async def _hammer(
+    url: str, *, clients: int, duration_s: float, body: dict[str, object]
+) -> tuple[Counter[str], list[httpx.Response]]:
+    """``clients`` closed loops for ``duration_s``; count answers and transport errors."""
+    counts: Counter[str] = Counter()
+    busy: list[httpx.Response] = []
+    deadline = time.monotonic() + duration_s
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30) as c:
+
+        async def loop() -> None:
+            for _ in range(1000):  # bounded in count as well as in time
+                if time.monotonic() >= deadline:
+                    return
+                try:
+                    r = await c.post("/v1/plans", json=body)
+                except httpx.HTTPError as exc:
+                    counts[type(exc).__name__] += 1
+                    continue
+                counts[str(r.status_code)] += 1
+                if r.status_code == 503:
+                    busy.append(r)
+                    await asyncio.sleep(0.05)
+
+        await asyncio.gather(*(loop() for _ in range(clients)))
+    return counts, busy
+
+
+def test_short_overload_at_ten_times_capacity_is_well_formed(tmp_path: pathlib.Path) -> None:
+    srv = Server(tmp_path / "overload.log", workers=2, queue_length=2, retry_after_s=1)
+    try:
+        capacity = 4
+        counts, busy = asyncio.run(
+            _hammer(
+                srv.url,
+                clients=10 * capacity,
+                duration_s=3.0,
+                body={"action": "sleep", "seconds": 0.15},
+            )
+        )
+        assert set(counts) <= {"200", "503"}, counts  # no 500, no reset, no timeout
+        assert counts["200"] >= 10 and counts["503"] >= 10, counts
+        for r in busy:
+            assert problem_type(r) == "overloaded"
+            assert r.headers["retry-after"] == "1"
+        assert httpx.get(srv.url + "/readyz").status_code == 200  # recovered at once
+    finally:
+        srv.stop()
+    assert "Traceback" not in srv.log_path.read_text()
+
+
+def test_sigterm_under_load_drains_and_resets_nothing(tmp_path: pathlib.Path) -> None:
+    srv = Server(tmp_path / "drain.log", workers=2, queue_length=4, plan_time_budget_s=10)
+
+    async def main() -> list[httpx.Response | BaseException]:
+        limits = httpx.Limits(max_connections=6, max_keepalive_connections=0)
+        async with httpx.AsyncClient(base_url=srv.url, limits=limits, timeout=30) as c:
+            reqs = [
+                asyncio.ensure_future(
+                    c.post("/v1/plans", json={"action": "sleep", "seconds": 0.6, "echo": i})
+                )
+                for i in range(6)  # 2 running + 4 queued: the whole capacity
+            ]
+            for _ in range(200):
+                ready = (await c.get("/readyz")).json() if not reqs[0].done() else {}
+                if ready.get("queue_depth", 0) + ready.get("workers_busy", 0) >= 6 or (
+                    ready.get("status") != "ready"
+                ):
+                    break
+                await asyncio.sleep(0.02)
+            os.killpg(srv.proc.pid, signal.SIGTERM)  # the whole group, as a service manager
+            return await asyncio.gather(*reqs, return_exceptions=True)
+
+    try:
+        answers = asyncio.run(main())
+        for i, r in enumerate(answers):
+            assert isinstance(r, httpx.Response), f"request {i} got {r!r}"
+            assert r.status_code == 200, r.text
+            assert r.json()["plan"]["echo"] == i
+        assert srv.proc.wait(20) in (0, -signal.SIGTERM)
+        with pytest.raises(httpx.ConnectError):  # and new connections are no longer taken
+            httpx.get(srv.url + "/healthz", timeout=2)
+    finally:
+        srv.stop()
+    assert "Traceback" not in srv.log_path.read_text()

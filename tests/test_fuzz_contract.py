@@ -1,0 +1,131 @@
+"""Contract fuzzing: schemathesis against the committed openapi/openapi.json, on the ASGI app.
+
+The app runs its lifespan (a real worker pool with the real planner) with API keys on, so the
+declared security is exercised too; every default check runs (not_a_server_error,
+status_code_conformance, content_type_conformance, response_headers_conformance,
+response_schema_conformance, negative_data_rejection, positive_data_acceptance,
+missing_required_header, unsupported_method, ignored_auth, ...). ``FUZZ_EXAMPLES`` bounds the
+generated examples per operation (default 25; ``make fuzz`` runs 2000).
+
+Positive data acceptance, honestly: a schema-valid request may still be a mission the planner
+rejects for reasons JSON Schema cannot express -- no route exists (422 ``no-feasible-route``),
+the graph is too large or the budget ran out (422 ``compute-budget-exceeded``), or a rule
+across fields or of geometry fails (422 ``invalid-request``: exactly one start and end, valid
+polygons, unique ids, start inside a zone, features within 2500 km of the mission centre).
+These 422s are documented on the operation, so the check accepts 422 -- but only through
+:func:`positive_422_is_semantic`, which fails a positive case whose 422 is anything else: an
+``invalid-request`` for a body that the request *model* itself rejects with a type, range,
+enum or member error means the published schema admits what the model refuses (schema
+drift), and is a failure; only the model's own cross-value rules (``value_error``: a ring's
+last position equals its first) are semantic.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+from collections import Counter
+from typing import Any
+
+import _report
+import schemathesis
+from hypothesis import HealthCheck, settings
+from pydantic import ValidationError
+from schemathesis.config import SchemathesisConfig
+
+from service.main import create_app
+from service.schemas.request import PlanRequest
+from service.security import hash_key
+from service.settings import Settings
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SPEC = ROOT / "openapi" / "openapi.json"
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "25"))
+KEY = "fuzz-key-3c1b9e"
+AUTH = {"Authorization": f"Bearer {KEY}"}
+SEMANTIC_422 = ("invalid-request", "no-feasible-route", "compute-budget-exceeded")
+
+CONFIG = SchemathesisConfig.from_str(
+    """
+[checks.positive_data_acceptance]
+expected-statuses = ["2xx", "401", "403", "422"]
+"""
+)
+
+app = create_app(
+    Settings(
+        workers=2,
+        queue_length=16,
+        plan_time_budget_s=3.0,
+        kill_grace_s=1.0,
+        api_key_sha256=hash_key(KEY),
+        log_level="warning",
+    )
+)
+schema = schemathesis.openapi.from_path(SPEC, config=CONFIG)
+schema.app = app
+
+#: Cases sent, by operation and by status, reported at the end of the module.
+SEEN: Counter[str] = Counter()
+
+
+def _summary() -> list[str]:
+    total = sum(v for k, v in SEEN.items() if k.startswith("op "))
+    if not total:
+        return []
+    lines = [f"{total} cases (FUZZ_EXAMPLES={EXAMPLES} generated examples per operation)"]
+    return lines + [f"  {k}: {v}" for k, v in sorted(SEEN.items())]
+
+
+_report.SECTIONS["schemathesis contract fuzzing"] = _summary
+
+
+def _json_body(case: Any) -> Any:
+    body = getattr(case, "body", None)
+    if isinstance(body, bytes | str):
+        try:
+            return json.loads(body)
+        except ValueError:
+            return None
+    return body
+
+
+@schemathesis.check
+def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
+    """A schema-valid plan request answered 422 must be a semantic refusal, not drift."""
+    meta = case.meta
+    if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
+        return None
+    if case.operation.path != "/v1/plans":
+        raise AssertionError(f"422 for a schema-valid {case.operation.label}")
+    problem = response.json()
+    slug = str(problem.get("type", "")).rsplit(":", 1)[-1]
+    assert slug in SEMANTIC_422, f"unexpected 422 problem {slug!r} for schema-valid data"
+    if slug == "invalid-request" and all(e.get("parameter") is None for e in problem["errors"]):
+        try:
+            PlanRequest.model_validate(_json_body(case))
+        except ValidationError as exc:
+            # value_error: a model rule JSON Schema cannot state (a ring's last position
+            # equals its first). Any other kind (type, range, enum, member) is drift.
+            drift = [e for e in exc.errors() if e["type"] != "value_error"]
+            if drift:
+                raise AssertionError(
+                    "the published schema admits a body the request model rejects:\n"
+                    f"{drift[:5]}\nproblem: {problem}"
+                ) from None
+    return None
+
+
+@schema.parametrize()
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=list(HealthCheck),
+    derandomize=EXAMPLES <= 100,  # the default run is reproducible; `make fuzz` explores
+)
+def test_contract(case: Any) -> None:
+    response = case.call(headers=AUTH)
+    SEEN[f"op {case.operation.label}"] += 1
+    SEEN[f"status {response.status_code}"] += 1
+    case.validate_response(response, headers=AUTH, additional_checks=[positive_422_is_semantic])
