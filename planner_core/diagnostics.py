@@ -170,8 +170,15 @@ def diagnose_infeasible(
         )
     checks["zones"] = "passes: an obstacle-free chain of legs joins start and end"
 
-    # Approach tolerance.
+    # Approach tolerance, judged on the mission's own graph: legs within tolerance that exist
+    # only from nodes outside the range ellipse do not make the approach feasible.
     if mission.approach_azimuth_deg is not None:
+        into0 = graph.dst == graph.n_nodes - 1
+        if not np.any(into0 & costs.feasible):
+            g, c, into, n_into = graph, costs, into0, int(np.count_nonzero(into0))
+            n_into_ok = 0
+            diagnostics["edges_into_end"] = n_into
+            diagnostics["edges_into_end_within_approach_tolerance"] = 0
         arrivals = g.azimuth_arrival_deg[into]
         deviation = angle_difference_deg(arrivals, mission.approach_azimuth_deg)
         best = int(np.argmin(deviation)) if deviation.size else -1

@@ -83,8 +83,11 @@ def test_end_beyond_max_range_in_a_straight_line() -> None:
 
 
 def test_approach_no_leg_can_meet() -> None:
-    # F is approached from the south-west by every node; ask for an arrival towards 250 deg.
-    mission = replace(BASE, approach_azimuth_deg=250.0, approach_tolerance_deg=10.0)
+    # F is approached from the south-west by every node of the semicircles; ask for an
+    # arrival towards 250 deg. The approach-line nodes (beyond F, to the east-north-east) lie
+    # outside a range ellipse this tight, so no leg into F can meet the tolerance.
+    tight = replace(BASE.vehicle, max_range_m=D_IF + 15_000.0)
+    mission = replace(BASE, vehicle=tight, approach_azimuth_deg=250.0, approach_tolerance_deg=10.0)
     err = diagnose(mission)
     assert err.constraint == "approach_tolerance"
     d = err.diagnostics
@@ -92,7 +95,7 @@ def test_approach_no_leg_can_meet() -> None:
     assert d["edges_into_end"] > 0
     assert d["closest_arrival_deviation_deg"] > 10.0
     # Independent: the deviation of the best leg into F, from the graph's arrays.
-    graph = build_graph(replace(mission, vehicle=replace(mission.vehicle, max_range_m=3 * D_IF)))
+    graph = build_graph(mission)
     into = graph.dst == graph.n_nodes - 1
     dev = np.abs((graph.azimuth_arrival_deg[into] - 250.0 + 180.0) % 360.0 - 180.0)
     assert d["closest_arrival_deviation_deg"] == pytest.approx(float(dev.min()), abs=1e-9)
