@@ -99,6 +99,13 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
         return None
     if case.operation.path != "/v1/plans":
         raise AssertionError(f"422 for a schema-valid {case.operation.label}")
+    ctype = response.headers.get("content-type", [""])
+    ctype = ctype[0] if isinstance(ctype, list) else str(ctype)
+    if ctype.startswith("image/svg+xml"):  # format=svg: the picture of a plan without route
+        kind = response.headers.get("x-problem-type", [""])
+        kind = kind[0] if isinstance(kind, list) else str(kind)
+        assert kind.endswith(":no-feasible-route"), f"svg 422 with X-Problem-Type {kind!r}"
+        return None
     problem = response.json()
     slug = str(problem.get("type", "")).rsplit(":", 1)[-1]
     assert slug in SEMANTIC_422, f"unexpected 422 problem {slug!r} for schema-valid data"
