@@ -92,6 +92,22 @@ def test_trickled_body_is_cut_off_with_408(capped: Server) -> None:
             reply += chunk
             if b"\r\n\r\n" in reply:
                 break
+        sock.settimeout(2.0)
+        head, _, rest = reply.partition(b"\r\n\r\n")
+        length = next(
+            (
+                int(h.split(b":")[1])
+                for h in head.split(b"\r\n")
+                if h.lower().startswith(b"content-length:")
+            ),
+            0,
+        )
+        while len(rest) < length:  # the problem body may come in a later segment
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            rest += chunk
+        reply = head + b"\r\n\r\n" + rest
     elapsed = time.monotonic() - t0
     assert b" 408 " in reply.split(b"\r\n", 1)[0], reply[:300]
     assert b"application/problem+json" in reply
