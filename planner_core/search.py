@@ -26,6 +26,7 @@ The key is additive, so the dynamic programme is exact for it. The reported
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _search_kernels as _kernels
 from .errors import Deadline
 
 __all__ = [
@@ -516,22 +518,13 @@ def _select_quadratic(
 
 @dataclass(frozen=True, eq=False)
 class _Labels:
-    packed: IntArray  # (E, 2K): route keys, then route lengths (m) as float64 bit patterns
+    key: IntArray  # (E, K) route key (quantised cost << shift) + n_edges; _BIG = no label
+    length: FloatArray  # (E, K) route length (m); garbage where the key is _BIG
     pred: NDArray[np.signedinteger[Any]]  # (E, K) previous label as edge * K + rank, -1 at source
 
-    @property
-    def key(self) -> IntArray:
-        """(E, K) route key (quantised cost << shift) + n_edges; ``_BIG`` = no label."""
-        k = self.pred.shape[1]
-        res: IntArray = self.packed[:, :k]
-        return res
 
-    @property
-    def length(self) -> FloatArray:
-        """(E, K) route length (m); garbage where the key is ``_BIG``."""
-        k = self.pred.shape[1]
-        res: FloatArray = self.packed[:, k:].view(np.float64)
-        return res
+#: (prepared problem, labels per edge K, deadline, prune) -> labels: one pass of the DP.
+_RunDP = Callable[[_Prepared, int, Deadline | None, tuple[FloatArray, float] | None], _Labels]
 
 
 def _rank_first_labels(key: IntArray, length: FloatArray) -> IntArray:
@@ -545,7 +538,7 @@ def _rank_first_labels(key: IntArray, length: FloatArray) -> IntArray:
     return rank
 
 
-def _run_dp(
+def _run_dp_numpy(
     p: _Prepared,
     k: int,
     select: _Selector,
@@ -553,7 +546,9 @@ def _run_dp(
     *,
     prune: tuple[FloatArray, float] | None = None,
 ) -> _Labels:
-    """Labels of every edge reachable from the source; one pass over the nodes.
+    """Labels of every edge reachable from the source; one pass over the nodes (numpy).
+
+    The reference implementation of :func:`_run_dp_kernel` (same labels, ties included).
 
     Per node v: the live incoming edges (those holding a label), the rank of each one's
     best label, the selector's K best feasible incoming edges per outgoing edge, and the
@@ -611,7 +606,89 @@ def _run_dp(
         out[:, k:] = (f_len.ravel().take(flat) + p.length[o0:o1, None]).view(np.int64)
         q = flat // k
         lp[o0:o1] = (in_e.take(q) - q) * k + flat
-    return _Labels(packed=lab, pred=lp)
+    return _Labels(key=lab[:, :k], length=lab[:, k:].view(np.float64), pred=lp)
+
+
+#: Nodes are handed to the compiled kernel in chunks of about this many label operations
+#: ((in + out degree) * K), so the deadline is checked every few milliseconds.
+_CHUNK_WORK = 2**18
+
+
+def _node_chunks(p: _Prepared, k: int) -> list[tuple[int, int]]:
+    """Consecutive node ranges ``[v0, v1)`` of about :data:`_CHUNK_WORK` work each; O(N)."""
+    first, stop = p.source + 1, p.target
+    if stop <= first:
+        return []
+    work = (np.diff(p.in_ptr)[first:stop] + np.diff(p.out_ptr)[first:stop] + 1) * k
+    cum = np.cumsum(work)
+    n_chunks = max(1, math.ceil(int(cum[-1]) / _CHUNK_WORK))
+    cuts = np.searchsorted(cum, np.arange(1, n_chunks) * (int(cum[-1]) / n_chunks))
+    bounds = np.unique(np.concatenate(([0], cuts, [stop - first]))) + first
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds.tolist())]
+
+
+def _run_dp_kernel(
+    p: _Prepared,
+    k: int,
+    deadline: Deadline | None,
+    prune: tuple[FloatArray, float] | None = None,
+) -> _Labels:
+    """:func:`_run_dp_numpy` with the sparse-table selector, compiled (same labels).
+
+    The per-node work runs in :func:`planner_core._search_kernels.dp_nodes`, called per
+    chunk of nodes; the deadline is checked before every chunk.
+    """
+    n_edges = p.src.size
+    key = np.full((n_edges, k), _BIG, dtype=np.int64)
+    length = np.zeros((n_edges, k), dtype=np.float64)
+    pred_dtype = np.int32 if n_edges * k < 2**31 else np.int64
+    pred = np.full((n_edges, k), -1, dtype=pred_dtype)
+    s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
+    key[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], _BIG)
+    length[s0:s1, 0] = p.length[s0:s1]
+    for v0, v1 in _node_chunks(p, k):
+        if deadline is not None:
+            deadline.check("search")
+        _kernels.dp_nodes(
+            v0,
+            v1,
+            k,
+            p.target,
+            p.dst,
+            p.ekey,
+            p.usable,
+            p.length,
+            p.dep,
+            p.arr,
+            p.alpha,
+            p.out_ptr,
+            p.in_order,
+            p.in_ptr,
+            p.floor_log2,
+            key,
+            length,
+            pred,
+            prune,
+        )
+    return _Labels(key=key, length=length, pred=pred)
+
+
+def _remaining_length_bound_kernel(p: _Prepared) -> FloatArray:
+    """:func:`_remaining_length_bound`, compiled; O(E)."""
+    return _kernels.remaining_length_bound(
+        p.n_nodes, p.source, p.target, p.dst, p.usable, p.length, p.out_ptr
+    )
+
+
+def _numpy_dp(select: _Selector) -> _RunDP:
+    """The numpy DP with the given selector as a :data:`_RunDP`."""
+
+    def run(
+        p: _Prepared, k: int, deadline: Deadline | None, prune: tuple[FloatArray, float] | None
+    ) -> _Labels:
+        return _run_dp_numpy(p, k, select, deadline, prune=prune)
+
+    return run
 
 
 def _drop_long_labels(
@@ -757,7 +834,8 @@ def _collect(
 
 
 def _search(
-    select: _Selector,
+    run_dp: _RunDP,
+    length_bound: Callable[[_Prepared], FloatArray],
     *,
     n_nodes: int,
     src: ArrayLike,
@@ -800,8 +878,8 @@ def _search(
     frontier_before: float | None = None
 
     def pruned_routes(n_labels: int) -> list[RouteCandidate]:
-        lb = _remaining_length_bound(p)
-        plab = _run_dp(p, n_labels, select, deadline, prune=(lb, max_length_m))
+        lb = length_bound(p)
+        plab = run_dp(p, n_labels, deadline, (lb, max_length_m))
         found, _, _ = _collect(
             p,
             plab,
@@ -816,7 +894,7 @@ def _search(
 
     while True:
         runs += 1
-        lab = _run_dp(p, labels, select, deadline)
+        lab = run_dp(p, labels, deadline, None)
         stats: dict[str, float | int] = {}
         routes, exhaustive, need_more = _collect(
             p,
@@ -955,7 +1033,8 @@ def k_best_routes(
         Ranked routes; empty when none is feasible.
     """
     return _search(
-        _select_window,
+        _run_dp_kernel,
+        _remaining_length_bound_kernel,
         n_nodes=n_nodes,
         src=src,
         dst=dst,
@@ -1034,7 +1113,8 @@ def k_best_routes_quadratic(
         Ranked routes; empty when none is feasible.
     """
     return _search(
-        _select_quadratic,
+        _numpy_dp(_select_quadratic),
+        _remaining_length_bound,
         n_nodes=n_nodes,
         src=src,
         dst=dst,

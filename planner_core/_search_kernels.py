@@ -1,0 +1,602 @@
+"""Compiled (numba) kernels of the exact search in :mod:`planner_core.search`.
+
+The kernels compute exactly what the numpy reference ``search._run_dp_numpy`` with the
+sparse-table selector computes (the same labels, lengths and predecessor links, ties
+included), with loops over edges compiled instead of ~150 numpy calls per node:
+
+- per node, the live incoming edges are ranked by their best label ``(key, length,
+  edge index)`` and sorted by arrival azimuth (the sorted array doubled for the wrap);
+- each outgoing edge's window ``[dep - alpha, dep + alpha]`` is found by binary search with
+  the same 1e-9 deg guard bands and exact-formula corrections as ``search._window_bounds``;
+- a sparse table of range minima over ``(rank << shift) | position`` answers "the K best
+  incoming edges in the window" by K rounds of minimum-and-split;
+- the K best labels among those edges are merged with the reference's tie rules (the closed
+  forms for K <= 3, the rank merge otherwise) and extended by the outgoing edge.
+
+Per node O((m + o K) log m + o K^2) for m incoming and o outgoing edges.
+
+Compilation: ``numba.njit(cache=True)``, so the machine code is cached on disk after the
+first compile (numba's cache directory must be writable: set ``NUMBA_CACHE_DIR``, e.g.
+``/tmp/numba-cache``, when the package directory is read-only); if no cache location is
+usable the kernels are compiled without a cache. Typed wrappers below are what the search
+calls, so mypy sees their signatures (numba itself is untyped).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BIG", "CACHED", "dp_nodes", "remaining_length_bound"]
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+BIG = 2**62  # key of "no label" (as search._BIG)
+_SENT = 2**63 - 1  # sparse-table value of "no incoming edge"
+_BOUND_EPS_DEG = 1e-9  # as search._BOUND_EPS_DEG
+
+CACHED = True  # whether the kernels are compiled with an on-disk cache
+
+
+def _jit(fn: Callable[..., Any]) -> Any:
+    """``numba.njit(cache=True)``, without the cache when numba finds no writable place."""
+    global CACHED
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        CACHED = False
+        return numba.njit(cache=False, nogil=True)(fn)
+
+
+# --------------------------------------------------------------------------------------------
+# scalar helpers (compiled and inlined into the kernels)
+
+
+def _turn_py(dep: float, arr: float) -> float:
+    """``|((dep - arr + 180) mod 360) - 180|`` with numpy's ``remainder`` semantics."""
+    x = (dep - arr) + 180.0
+    r = np.fmod(x, 360.0)
+    if r != 0.0:
+        if r < 0.0:
+            r += 360.0
+    else:
+        r = 0.0
+    return abs(r - 180.0)
+
+
+_turn = _jit(_turn_py)
+
+
+def _lower_bound_py(a: FloatArray, n: int, x: float) -> int:
+    """First index ``i < n`` with ``a[i] >= x`` (``n`` if none): ``searchsorted`` left."""
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+_lower_bound = _jit(_lower_bound_py)
+
+
+def _better_py(kx: int, lx: float, ky: int, ly: float) -> bool:
+    """The reference's ``better``: smaller key, or equal valid key and strictly shorter."""
+    return kx < ky or (kx == ky and kx != BIG and lx < ly)
+
+
+_better = _jit(_better_py)
+
+
+def _before_py(kx: int, lx: float, ex: int, ky: int, ly: float, ey: int) -> bool:
+    """Total order of labels ``(key, length, edge index)`` (label index breaks the rest)."""
+    if kx != ky:
+        return kx < ky
+    if lx != ly:
+        return lx < ly
+    return ex < ey
+
+
+_before = _jit(_before_py)
+
+
+# --------------------------------------------------------------------------------------------
+# the dynamic programme over a range of nodes
+
+
+def _drop_long_py(
+    key: IntArray,
+    lenl: FloatArray,
+    pred: Any,
+    e: int,
+    k: int,
+    limit: float,
+    tmp_i: IntArray,
+    kk: IntArray,
+    ll: FloatArray,
+    pp: IntArray,
+) -> None:
+    """Invalidate the labels of edge ``e`` longer than ``limit``; kept labels move first.
+
+    As ``search._drop_long_labels``: a stable partition (kept, then dropped), dropped keys
+    become ``BIG``, lengths and predecessor links move with their labels.
+    """
+    n_long = 0
+    for j in range(k):
+        if key[e, j] < BIG and lenl[e, j] > limit:
+            n_long += 1
+    if n_long == 0:
+        return
+    # tmp_i[0:k] = new order of the old slots (stable argsort of the too-long flags)
+    w = 0
+    for j in range(k):
+        if not (key[e, j] < BIG and lenl[e, j] > limit):
+            tmp_i[w] = j
+            w += 1
+    for j in range(k):
+        if key[e, j] < BIG and lenl[e, j] > limit:
+            tmp_i[w] = j
+            w += 1
+    ok = k - n_long
+    for j in range(k):
+        s = tmp_i[j]
+        kk[j] = key[e, s] if j < ok else BIG
+        ll[j] = lenl[e, s]
+        pp[j] = pred[e, s]
+    for j in range(k):
+        key[e, j] = kk[j]
+        lenl[e, j] = ll[j]
+        pred[e, j] = pp[j]
+
+
+_drop_long = _jit(_drop_long_py)
+
+
+def _dp_nodes_py(
+    v_begin: int,
+    v_end: int,
+    k: int,
+    target: int,
+    dst: IntArray,
+    ekey: IntArray,
+    usable: BoolArray,
+    length: FloatArray,
+    dep: FloatArray,
+    arr: FloatArray,
+    alpha: float,
+    out_ptr: IntArray,
+    in_order: IntArray,
+    in_ptr: IntArray,
+    floor_log2: IntArray,
+    key: IntArray,
+    lenl: FloatArray,
+    pred: Any,
+    prune: bool,
+    lb: FloatArray,
+    max_length_m: float,
+) -> None:
+    """Labels of the edges leaving nodes ``v_begin .. v_end - 1`` (in place)."""
+    # scratch sized by the largest in/out degree of the range
+    max_in = 1
+    max_out = 1
+    for v in range(v_begin, v_end):
+        max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
+        max_out = max(max_out, out_ptr[v + 1] - out_ptr[v])
+    n2_max = 2 * max_in
+    n_lev_max = 1
+    while (1 << n_lev_max) <= n2_max:
+        n_lev_max += 1
+    ie = np.empty(max_in, dtype=np.int64)  # live incoming edges
+    k0 = np.empty(max_in, dtype=np.int64)
+    l0 = np.empty(max_in, dtype=np.float64)
+    a_in = np.empty(max_in, dtype=np.float64)
+    rank = np.empty(max_in, dtype=np.int64)
+    dbl = np.empty(n2_max, dtype=np.float64)
+    a_s = np.empty(max_in, dtype=np.float64)
+    table = np.empty((n_lev_max, n2_max), dtype=np.int64)
+    q_lo = np.empty(max_out, dtype=np.int64)
+    q_hi = np.empty(max_out, dtype=np.int64)
+    i_lo = np.empty(k + 1, dtype=np.int64)
+    i_hi = np.empty(k + 1, dtype=np.int64)
+    i_min = np.empty(k + 1, dtype=np.int64)
+    picked = np.empty(k, dtype=np.int64)
+    c_e = np.empty(k, dtype=np.int64)  # chosen labels: edge, slot
+    c_s = np.empty(k, dtype=np.int64)
+    ptr = np.empty(k, dtype=np.int64)
+    tmp_i = np.empty(k, dtype=np.int64)
+    tmp_k = np.empty(k, dtype=np.int64)
+    tmp_l = np.empty(k, dtype=np.float64)
+    tmp_p = np.empty(k, dtype=np.int64)
+    eps = _BOUND_EPS_DEG
+    for v in range(v_begin, v_end):
+        o0 = out_ptr[v]
+        o1 = out_ptr[v + 1]
+        if o0 == o1:
+            continue
+        if dst[o1 - 1] > target:  # searchsorted(dst[o0:o1], target, "right")
+            lo_ = o0
+            hi_ = o1
+            while lo_ < hi_:
+                mid = (lo_ + hi_) >> 1
+                if dst[mid] <= target:
+                    lo_ = mid + 1
+                else:
+                    hi_ = mid
+            o1 = lo_
+        any_usable = False
+        for b in range(o0, o1):
+            if usable[b]:
+                any_usable = True
+                break
+        if not any_usable:
+            continue
+        i0 = in_ptr[v]
+        i1 = in_ptr[v + 1]
+        if prune:
+            limit = max_length_m - lb[v]
+            for t in range(i0, i1):
+                _drop_long(key, lenl, pred, in_order[t], k, limit, tmp_i, tmp_k, tmp_l, tmp_p)
+        m = 0
+        for t in range(i0, i1):
+            e = in_order[t]
+            if key[e, 0] < BIG:
+                ie[m] = e
+                k0[m] = key[e, 0]
+                l0[m] = lenl[e, 0]
+                a_in[m] = arr[e]
+                m += 1
+        if m == 0:
+            continue
+        # rank of each live edge's best label by (key, length, position): two stable sorts
+        by_len = np.argsort(l0[:m], kind="mergesort")
+        by_key = np.argsort(k0[:m][by_len], kind="mergesort")
+        for j in range(m):
+            rank[by_len[by_key[j]]] = j
+        srt = np.argsort(a_in[:m])
+        for j in range(m):
+            a_s[j] = a_in[srt[j]]
+        n2 = 2 * m
+        for j in range(m):
+            dbl[j] = a_s[j]
+            dbl[m + j] = a_s[j] + 360.0
+        # windows [lo, hi) in the doubled array, as search._window_bounds
+        span = 0
+        for b in range(o0, o1):
+            q = b - o0
+            if not usable[b]:
+                q_lo[q] = 0
+                q_hi[q] = 0
+                continue
+            if alpha >= 180.0:
+                lo = 0
+                hi = m
+            else:
+                d_b = dep[b]
+                centre = d_b if d_b >= 180.0 else d_b + 360.0
+                lo = _lower_bound(dbl, n2, centre - (alpha + eps))
+                hi = _lower_bound(dbl, n2, centre + (alpha + eps))
+                close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
+                    hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
+                )
+                if close:  # search._fix_bounds
+                    top = n2 - 1
+                    for _ in range(n2 + 2):
+                        x0 = min(max(lo - 1, 0), top) % m
+                        x1 = min(max(lo, 0), top) % m
+                        x2 = min(max(hi - 1, 0), top) % m
+                        x3 = min(max(hi, 0), top) % m
+                        ok0 = _turn(d_b, a_s[x0]) <= alpha
+                        ok1 = _turn(d_b, a_s[x1]) <= alpha
+                        ok2 = _turn(d_b, a_s[x2]) <= alpha
+                        ok3 = _turn(d_b, a_s[x3]) <= alpha
+                        grow_lo = lo > 0 and hi - lo < m and ok0
+                        shrink_lo = (not grow_lo) and lo < hi and not ok1
+                        grow_hi = hi <= top and hi - lo < m and ok3
+                        shrink_hi = (not grow_hi) and hi > lo and not ok2
+                        if not (grow_lo or shrink_lo or grow_hi or shrink_hi):
+                            break
+                        lo = lo - int(grow_lo) + int(shrink_lo)
+                        hi = hi + int(grow_hi) - int(shrink_hi)
+                        hi = min(max(hi, lo), lo + m)
+            q_lo[q] = lo
+            q_hi[q] = hi
+            span = max(span, hi - lo)
+        if span <= 0:
+            continue
+        # sparse table of (rank << shift) | position over the doubled array
+        shift = 0
+        while (1 << shift) <= n2:
+            shift += 1
+        mask = (1 << shift) - 1
+        n_lev = 1
+        while (1 << n_lev) <= span:
+            n_lev += 1
+        for j in range(n2):
+            table[0, j] = (rank[srt[j % m]] << shift) | j
+        for lev in range(1, n_lev):
+            half = 1 << (lev - 1)
+            w = n2 - (1 << lev) + 1
+            for j in range(w):
+                x = table[lev - 1, j]
+                y = table[lev - 1, j + half]
+                table[lev, j] = x if x < y else y
+        for b in range(o0, o1):
+            q = b - o0
+            lo = q_lo[q]
+            hi = q_hi[q]
+            if hi <= lo:
+                continue
+            # K best incoming edges of [lo, hi) by K rounds of minimum-and-split
+            n_int = 1
+            i_lo[0] = lo
+            i_hi[0] = hi
+            lev = floor_log2[hi - lo]
+            x = table[lev, lo]
+            y = table[lev, hi - (1 << lev)]
+            i_min[0] = x if x < y else y
+            n_pick = 0
+            for t in range(k):
+                best = 0
+                for s in range(1, n_int):
+                    if i_min[s] < i_min[best]:
+                        best = s
+                mv = i_min[best]
+                if mv == _SENT:
+                    break
+                pos = mv & mask
+                picked[n_pick] = ie[srt[pos % m]]
+                n_pick += 1
+                if t == k - 1:
+                    break
+                lo_j = i_lo[best]
+                hi_j = i_hi[best]
+                # left part replaces the interval, right part is appended
+                i_hi[best] = pos
+                i_min[best] = _rmq(table, floor_log2, lo_j, pos)
+                i_lo[n_int] = pos + 1
+                i_hi[n_int] = hi_j
+                i_min[n_int] = _rmq(table, floor_log2, pos + 1, hi_j)
+                n_int += 1
+            if n_pick == 0:
+                continue
+            n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
+            kb = ekey[b]
+            lnb = length[b]
+            for r in range(n_out):
+                e = c_e[r]
+                s = c_s[r]
+                key[b, r] = key[e, s] + kb
+                lenl[b, r] = lenl[e, s] + lnb
+                pred[b, r] = e * k + s
+
+
+def _rmq_py(table: IntArray, floor_log2: IntArray, lo: int, hi: int) -> int:
+    """Minimum of the doubled positions ``[lo, hi)`` (``_SENT`` if empty)."""
+    if hi <= lo:
+        return _SENT
+    lev = floor_log2[hi - lo]
+    x = table[lev, lo]
+    y = table[lev, hi - (1 << lev)]
+    return x if x < y else y  # type: ignore[no-any-return]
+
+
+_rmq = _jit(_rmq_py)
+
+
+def _merge_labels_py(
+    key: IntArray,
+    lenl: FloatArray,
+    picked: IntArray,
+    n_pick: int,
+    k: int,
+    c_e: IntArray,
+    c_s: IntArray,
+    ptr: IntArray,
+) -> int:
+    """The K best labels of the picked edges (best first) into ``c_e``/``c_s``; their count.
+
+    K <= 3: the closed forms of ``search._k_best_of_picked`` with their tie rules; K > 3:
+    the merge by node-wide rank ``(key, length, edge index, slot)`` of ``_merge_by_rank``.
+    Labels with key ``BIG`` end the list.
+    """
+    if k <= 3:
+        a = picked[0]
+        ka0 = key[a, 0]
+        if ka0 == BIG:
+            return 0
+        c_e[0] = a
+        c_s[0] = 0
+        if k == 1:
+            return 1
+        ka1 = key[a, 1]
+        la1 = lenl[a, 1]
+        if n_pick > 1:
+            bb = picked[1]
+            kb0 = key[bb, 0]
+            lb0 = lenl[bb, 0]
+        else:
+            bb = -1
+            kb0 = BIG
+            lb0 = 0.0
+        first = _better(ka1, la1, kb0, lb0)
+        if first:
+            e1, s1, k1 = a, 1, ka1
+        else:
+            e1, s1, k1 = bb, 0, kb0
+        if k1 == BIG:
+            return 1
+        c_e[1] = e1
+        c_s[1] = s1
+        if k == 2:
+            return 2
+        if first:  # the better of a2 and b0
+            ka2 = key[a, 2]
+            la2 = lenl[a, 2]
+            if _better(kb0, lb0, ka2, la2):
+                e2, s2, k2 = bb, 0, kb0
+            else:
+                e2, s2, k2 = a, 2, ka2
+        else:  # the best of a1, b1 and c0
+            kb1 = key[bb, 1]
+            lb1 = lenl[bb, 1]
+            if n_pick > 2:
+                cc = picked[2]
+                kc0 = key[cc, 0]
+                lc0 = lenl[cc, 0]
+            else:
+                cc = -1
+                kc0 = BIG
+                lc0 = 0.0
+            if _better(kc0, lc0, kb1, lb1):
+                e_bc, s_bc, k_bc, l_bc = cc, 0, kc0, lc0
+            else:
+                e_bc, s_bc, k_bc, l_bc = bb, 1, kb1, lb1
+            if _better(k_bc, l_bc, ka1, la1):
+                e2, s2, k2 = e_bc, s_bc, k_bc
+            else:
+                e2, s2, k2 = a, 1, ka1
+        if k2 == BIG:
+            return 2
+        c_e[2] = e2
+        c_s[2] = s2
+        return 3
+    for t in range(n_pick):
+        ptr[t] = 0
+    for r in range(k):
+        best = -1
+        bk = BIG
+        bl = 0.0
+        be = 0
+        for t in range(n_pick):
+            if ptr[t] >= k:
+                continue
+            e = picked[t]
+            kk = key[e, ptr[t]]
+            if kk == BIG:
+                continue
+            ll = lenl[e, ptr[t]]
+            if best < 0 or _before(kk, ll, e, bk, bl, be):
+                best = t
+                bk = kk
+                bl = ll
+                be = e
+        if best < 0:
+            return r
+        c_e[r] = be
+        c_s[r] = ptr[best]
+        ptr[best] += 1
+    return k
+
+
+_merge_labels = _jit(_merge_labels_py)
+_dp_nodes = _jit(_dp_nodes_py)
+
+
+def _remaining_length_bound_py(
+    source: int,
+    target: int,
+    dst: IntArray,
+    usable: BoolArray,
+    length: FloatArray,
+    out_ptr: IntArray,
+    lb: FloatArray,
+) -> None:
+    lb[target] = 0.0
+    for v in range(target - 1, source - 1, -1):
+        best = np.inf
+        for b in range(out_ptr[v], out_ptr[v + 1]):
+            if usable[b]:
+                via = length[b] + lb[dst[b]]
+                if via < best:
+                    best = via
+        if out_ptr[v + 1] > out_ptr[v]:
+            lb[v] = best
+
+
+_remaining_length_bound = _jit(_remaining_length_bound_py)
+
+
+# --------------------------------------------------------------------------------------------
+# typed wrappers
+
+
+def dp_nodes(
+    v_begin: int,
+    v_end: int,
+    k: int,
+    target: int,
+    dst: IntArray,
+    ekey: IntArray,
+    usable: BoolArray,
+    length: FloatArray,
+    dep: FloatArray,
+    arr: FloatArray,
+    alpha: float,
+    out_ptr: IntArray,
+    in_order: IntArray,
+    in_ptr: IntArray,
+    floor_log2: IntArray,
+    key: IntArray,
+    lenl: FloatArray,
+    pred: NDArray[np.signedinteger[Any]],
+    prune: tuple[FloatArray, float] | None,
+) -> None:
+    """Compute (in place) the labels of the edges leaving nodes ``v_begin .. v_end - 1``.
+
+    ``key``/``lenl``/``pred`` are the (E, K) label arrays (C-contiguous), the labels of the
+    edges into these nodes already final. ``prune = (lb_m, max_length_m)`` drops labels
+    that cannot finish within ``max_length_m`` first (see ``search._run_dp_numpy``).
+    """
+    if prune is None:
+        lb = np.zeros(1, dtype=np.float64)
+        limit = math.inf
+    else:
+        lb, limit = prune
+    _dp_nodes(
+        int(v_begin),
+        int(v_end),
+        int(k),
+        int(target),
+        dst,
+        ekey,
+        usable,
+        length,
+        dep,
+        arr,
+        float(alpha),
+        out_ptr,
+        in_order,
+        in_ptr,
+        floor_log2,
+        key,
+        lenl,
+        pred,
+        prune is not None,
+        lb,
+        float(limit),
+    )
+
+
+def remaining_length_bound(
+    n_nodes: int,
+    source: int,
+    target: int,
+    dst: IntArray,
+    usable: BoolArray,
+    length: FloatArray,
+    out_ptr: IntArray,
+) -> FloatArray:
+    """Shortest usable-edge distance (m) from every node to ``target``, turns ignored; O(E)."""
+    lb = np.full(n_nodes, np.inf)
+    _remaining_length_bound(int(source), int(target), dst, usable, length, out_ptr, lb)
+    return lb
