@@ -62,7 +62,7 @@ def _jit(fn: Callable[..., Any]) -> Any:
 def _turn_py(dep: float, arr: float) -> float:
     """``|((dep - arr + 180) mod 360) - 180|`` with numpy's ``remainder`` semantics."""
     x = (dep - arr) + 180.0
-    r = np.fmod(x, 360.0)
+    r: float = np.fmod(x, 360.0)
     if r != 0.0:
         if r < 0.0:
             r += 360.0
