@@ -19,10 +19,17 @@ from .diagnostics import diagnose_infeasible
 from .errors import Deadline
 from .graph import Graph, NodeKind, build_graph
 from .mission import Mission
-from .routes import Route, build_route
-from .search import SearchResult, k_best_routes
+from .routes import Route, build_route, shared_fraction
+from .search import RouteCandidate, SearchResult, k_best_routes
 
-__all__ = ["PlanResult", "plan"]
+__all__ = ["SAME_PATH_SHARE", "PlanResult", "plan"]
+
+#: A route sharing more than this fraction of its length with a better one flies the same
+#: path (it differs only by waypoints on straight legs): it is never reported twice.
+SAME_PATH_SHARE = 0.999
+
+#: Most candidates the distinct-route selection asks the search for (doubling from k).
+MAX_CANDIDATES = 64
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +44,9 @@ class PlanResult:
     routes : tuple of Route
         Ranked, best first (at least one).
     search : SearchResult
+        The last search run (the candidates the routes were chosen from).
+    exhaustive : bool
+        True when the routes are provably the best distinct feasible ones.
     timings_ms : dict of str to float
         Phase timings: ``zones``, ``nodes``, ``edges``, ``cost``, ``search``, ``routes``, ``total``.
     warnings : list of dict
@@ -48,6 +58,7 @@ class PlanResult:
     costs: EdgeCosts
     routes: tuple[Route, ...]
     search: SearchResult
+    exhaustive: bool
     timings_ms: dict[str, float]
     warnings: list[dict[str, str]] = field(default_factory=list)
 
@@ -63,7 +74,7 @@ class PlanResult:
             "max_waypoints": o.max_waypoints,
             "routes_requested": o.routes,
             "routes_found": len(self.routes),
-            "exhaustive": bool(self.search.exhaustive),
+            "exhaustive": self.exhaustive,
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
             "warnings": list(self.warnings),
         }
@@ -122,7 +133,28 @@ def _search(
 
         paper_result: SearchResult = paper_routes(**common)
         return paper_result
-    return k_best_routes(**common, max_share=mission.options.max_share)
+    return k_best_routes(**common)
+
+
+def _distinct(
+    candidates: tuple[RouteCandidate, ...], graph: Graph, *, k: int, max_share: float
+) -> list[RouteCandidate]:
+    """The first ``k`` candidates (in rank order) that differ enough from the ones before.
+
+    A candidate is kept when at most ``min(max_share, SAME_PATH_SHARE)`` of its length flies
+    along each better kept one (:func:`~.routes.shared_fraction`). O(c k) overlap tests.
+    """
+    limit = min(max_share, SAME_PATH_SHARE)
+    kept: list[RouteCandidate] = []
+    kept_xy: list[NDArray[np.float64]] = []
+    for cand in candidates:
+        xy = graph.xy[cand.nodes]
+        if all(shared_fraction(better, xy) <= limit for better in kept_xy):
+            kept.append(cand)
+            kept_xy.append(xy)
+            if len(kept) == k:
+                break
+    return kept
 
 
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
@@ -164,24 +196,34 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     if deadline is not None:
         deadline.check("cost")
 
+    # Ask for more candidates until k distinct routes are found or the candidates run out.
     t0 = time.perf_counter()
-    result = _search(
-        graph,
-        costs.total,
-        mission,
-        max_turn_deg=mission.vehicle.max_turn_deg,
-        k=mission.options.routes,
-        max_length_m=mission.vehicle.max_range_m,
-        deadline=deadline,
-    )
+    o = mission.options
+    n_candidates = o.routes
+    while True:
+        result = _search(
+            graph,
+            costs.total,
+            mission,
+            max_turn_deg=mission.vehicle.max_turn_deg,
+            k=n_candidates,
+            max_length_m=mission.vehicle.max_range_m,
+            deadline=deadline,
+        )
+        chosen = _distinct(result.routes, graph, k=o.routes, max_share=o.max_share)
+        ran_out = len(result.routes) < n_candidates
+        if len(chosen) == o.routes or ran_out or n_candidates >= MAX_CANDIDATES:
+            break
+        n_candidates = min(2 * n_candidates, MAX_CANDIDATES)
+    exhaustive = bool(result.exhaustive) and (len(chosen) == o.routes or ran_out)
     timings["search"] = _ms(t0)
-    if not result.routes:
+    if not chosen:
         raise diagnose_infeasible(mission, graph, costs, deadline=deadline)
 
     t0 = time.perf_counter()
     routes = tuple(
         build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
-        for i, c in enumerate(result.routes)
+        for i, c in enumerate(chosen)
     )
     timings["routes"] = _ms(t0)
     timings["total"] = _ms(t_total)
@@ -190,15 +232,33 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         {"code": code, "pointer": pointer, "detail": detail}
         for code, pointer, detail in graph.warnings
     ]
-    o = mission.options
     if len(routes) < o.routes:
         warnings.append(
             {
                 "code": "fewer-routes",
                 "pointer": "/options/routes",
-                "detail": f"options.routes asked for {o.routes} routes; only {len(routes)} "
-                + ("exist" if result.exhaustive else "were found within the label bound")
+                "detail": f"options.routes asked for {o.routes} distinct routes; only "
+                f"{len(routes)} "
+                + ("exist" if exhaustive else "were found within the search bounds")
                 + " under the constraints",
+            }
+        )
+    if not exhaustive:
+        if o.algorithm == "paper":
+            why = "the paper's multiple-route procedure does not certify its ranking"
+        elif result.stats.get("pruned_by_length"):
+            why = (
+                "with vehicle.max_range_m binding, the search could not certify that no "
+                "better feasible route exists within its label bound"
+            )
+        else:
+            why = "the search reached its label or candidate bound before certifying it"
+        warnings.append(
+            {
+                "code": "best-effort-ranking",
+                "pointer": "/options/algorithm" if o.algorithm == "paper" else "",
+                "detail": f"the ranking is best effort: every route meets every constraint, "
+                f"but {why} (plan.exhaustive is false)",
             }
         )
     for r in routes:
@@ -218,6 +278,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         costs=costs,
         routes=routes,
         search=result,
+        exhaustive=exhaustive,
         timings_ms=timings,
         warnings=warnings,
     )

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from .cost import TERM_NAMES, angle_difference_deg
@@ -22,7 +23,10 @@ if TYPE_CHECKING:
     from .mission import Mission
     from .search import RouteCandidate
 
-__all__ = ["Route", "build_route"]
+__all__ = ["SAME_PATH_TOLERANCE_M", "Route", "build_route", "shared_fraction"]
+
+#: Two legs closer than this (m, in the planning plane) fly the same path.
+SAME_PATH_TOLERANCE_M = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +103,37 @@ class Route:
                 "min_clearance_m": self.min_clearance_m,
             },
         }
+
+
+def shared_fraction(
+    better_xy: NDArray[np.float64],
+    route_xy: NDArray[np.float64],
+    *,
+    tolerance_m: float = SAME_PATH_TOLERANCE_M,
+) -> float:
+    """Fraction of a route's length that flies along a better route.
+
+    Geometric, not by graph edges: a route that differs from a better one only by extra
+    waypoints on the same straight legs shares all of its length with it.
+
+    Parameters
+    ----------
+    better_xy, route_xy : ndarray, shape (n, 2)
+        Waypoints of the two routes in the planning plane (m); legs are straight there.
+    tolerance_m : float
+        Distance (m) within which the route counts as on the better one.
+
+    Returns
+    -------
+    float
+        In [0, 1]. Complexity O((n + m) log(n + m)) (a buffer and an intersection).
+    """
+    line = shapely.linestrings(route_xy)
+    total = float(shapely.length(line))
+    if total <= 0.0:
+        return 1.0
+    corridor = shapely.buffer(shapely.linestrings(better_xy), tolerance_m)
+    return min(float(shapely.length(shapely.intersection(line, corridor))) / total, 1.0)
 
 
 def turn_angles_deg(graph: Graph, edges: NDArray[np.int64]) -> NDArray[np.float64]:

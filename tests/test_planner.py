@@ -186,3 +186,50 @@ def test_approach_line_nodes_let_routes_arrive_on_the_desired_azimuth() -> None:
     before = route.lonlat[-2]
     az_from_end = GEOD.inv(m.end[0], m.end[1], before[0], before[1])[0] % 360.0
     assert az_from_end == pytest.approx(310.0, abs=1e-6)
+
+
+def test_shared_fraction_is_geometric() -> None:
+    from planner_core.routes import shared_fraction
+
+    a = np.array([[0.0, 0.0], [10_000.0, 0.0], [20_000.0, 5_000.0]])
+    with_collinear_waypoint = np.array(
+        [[0.0, 0.0], [4_000.0, 0.0], [10_000.0, 0.0], [20_000.0, 5_000.0]]
+    )
+    assert shared_fraction(a, with_collinear_waypoint) == pytest.approx(1.0)
+    apart = np.array([[0.0, 1_000.0], [20_000.0, 6_000.0]])
+    assert shared_fraction(a, apart) == pytest.approx(0.0)
+    # first half along a, then away: 10 km of 10 km + 10 km
+    half = np.array([[0.0, 0.0], [10_000.0, 0.0], [10_000.0, 10_000.0]])
+    assert shared_fraction(a, half) == pytest.approx(0.5, abs=1e-3)
+
+
+def _sampled_share(better: np.ndarray, route: np.ndarray, tol: float = 10.0) -> float:
+    """Independent oracle: share of evenly spaced samples of ``route`` within tol of ``better``."""
+    line = shapely.LineString(route)
+    samples = shapely.line_interpolate_point(line, np.linspace(0, line.length, 2001))
+    return float(np.mean(shapely.distance(samples, shapely.LineString(better)) <= tol))
+
+
+@pytest.mark.parametrize("max_share", [1.0, 0.7])
+def test_returned_routes_are_distinct_paths(max_share: float) -> None:
+    m = small_mission(
+        weights=Weights(length=0.0, aoi=1.0),
+        options=Options(routes=4, points_per_ring=6, max_share=max_share),
+    )
+    result = plan(m)
+    xy = [result.graph.xy[r.nodes] for r in result.routes]
+    limit = min(max_share, 0.999)
+    for i in range(len(xy)):
+        for j in range(i):
+            assert _sampled_share(xy[j], xy[i]) <= limit + 0.01, (i, j)
+    check_route_constraints(result, m)
+
+
+def test_equal_cost_collinear_duplicates_are_reported_once() -> None:
+    # With W_L = 0 and W_N = 0 a route and the same path with an extra waypoint on a straight
+    # leg cost the same; the planner reports the path once.
+    m = small_mission(weights=Weights(length=0.0, aoi=1.0), options=Options(routes=3))
+    routes = plan(m).routes
+    for i, r in enumerate(routes):
+        for better in routes[:i]:
+            assert _sampled_share(better.lonlat, r.lonlat, tol=1e-4) < 0.999
