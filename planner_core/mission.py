@@ -101,8 +101,9 @@ class Options:
     max_waypoints : int
         N_max, normalisation of the waypoint term.
     max_share : float
-        0 < s <= 1: a returned route shares at most this fraction of its length with any
-        better-ranked returned route.
+        0 < s <= 1: a returned route flies at most this fraction of its length along any
+        better-ranked returned route (geometrically); a route flying the same path as a
+        better one is never returned, whatever the value.
     max_nodes : int
         Guard against absurd grids; more nodes is a :class:`ComputeBudgetExceededError`.
     densify_m : float or None

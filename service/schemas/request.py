@@ -477,7 +477,10 @@ class OptionsModel(BaseModel):
         default=1.0,
         gt=0,
         le=1,
-        description="Largest fraction of its length a route may share with a better one.",
+        description="Largest fraction of its length a route may fly along any better-ranked "
+        "returned route (0 < s <= 1, measured geometrically). Whatever the value, a route that "
+        "flies the same path as a better one (it differs only by waypoints on straight legs) "
+        "is not reported twice.",
     )
     max_nodes: Integer = Field(
         default=5000, ge=2, description="Largest graph accepted (capped by the server limit)."
