@@ -8,10 +8,11 @@ FeatureCollection the service and the CLI hand out (see ``docs/architecture.md``
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from .cost import CostModel, EdgeCosts
@@ -19,8 +20,8 @@ from .diagnostics import diagnose_infeasible
 from .errors import Deadline
 from .graph import Graph, NodeKind, build_graph
 from .mission import Mission
-from .routes import Route, build_route, shared_fraction
-from .search import RouteCandidate, SearchResult, k_best_routes
+from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction
+from .search import COST_QUANTUM, RouteCandidate, SearchResult, k_best_routes
 
 __all__ = ["SAME_PATH_SHARE", "PlanResult", "plan"]
 
@@ -29,7 +30,7 @@ __all__ = ["SAME_PATH_SHARE", "PlanResult", "plan"]
 SAME_PATH_SHARE = 0.999
 
 #: Most candidates the distinct-route selection asks the search for (doubling from k).
-MAX_CANDIDATES = 64
+MAX_CANDIDATES = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,25 +137,113 @@ def _search(
     return k_best_routes(**common)
 
 
+def _same_corridor_m(mission: Mission) -> float:
+    """Distance (m) within which two routes fly the same corridor: a tenth of a turn radius."""
+    return max(SAME_PATH_TOLERANCE_M, 0.1 * mission.vehicle.turn_radius_m)
+
+
 def _distinct(
-    candidates: tuple[RouteCandidate, ...], graph: Graph, *, k: int, max_share: float
+    candidates: tuple[RouteCandidate, ...] | list[RouteCandidate],
+    graph: Graph,
+    *,
+    k: int,
+    max_share: float,
+    tolerance_m: float,
+    kept: list[RouteCandidate] | None = None,
 ) -> list[RouteCandidate]:
-    """The first ``k`` candidates (in rank order) that differ enough from the ones before.
+    """Extend ``kept`` with candidates (in rank order) that differ enough from the ones kept.
 
     A candidate is kept when at most ``min(max_share, SAME_PATH_SHARE)`` of its length flies
-    along each better kept one (:func:`~.routes.shared_fraction`). O(c k) overlap tests.
+    within ``tolerance_m`` of each kept one (:func:`~.routes.shared_fraction`). Stops at
+    ``k``. O(c k) overlap tests.
     """
     limit = min(max_share, SAME_PATH_SHARE)
-    kept: list[RouteCandidate] = []
-    kept_xy: list[NDArray[np.float64]] = []
+    out: list[RouteCandidate] = list(kept or [])
+    out_xy = [graph.xy[c.nodes] for c in out]
     for cand in candidates:
+        if len(out) == k:
+            break
         xy = graph.xy[cand.nodes]
-        if all(shared_fraction(better, xy) <= limit for better in kept_xy):
-            kept.append(cand)
-            kept_xy.append(xy)
-            if len(kept) == k:
-                break
-    return kept
+        if all(shared_fraction(b, xy, tolerance_m=tolerance_m) <= limit for b in out_xy):
+            out.append(cand)
+            out_xy.append(xy)
+    return out
+
+
+def _corridor_edges(
+    graph: Graph, routes: list[RouteCandidate], *, tolerance_m: float
+) -> NDArray[np.bool_]:
+    """Edges lying within ``tolerance_m`` of any of ``routes`` (ends and middle). O(E)."""
+    lines = shapely.multilinestrings([shapely.LineString(graph.xy[r.nodes]) for r in routes])
+    corridor = shapely.buffer(lines, tolerance_m)
+    shapely.prepare(corridor)
+    near_node = shapely.contains_xy(corridor, graph.xy[:, 0], graph.xy[:, 1])
+    mid = 0.5 * (graph.xy[graph.src] + graph.xy[graph.dst])
+    near_mid = shapely.contains_xy(corridor, mid[:, 0], mid[:, 1])
+    return np.asarray(near_node[graph.src] & near_node[graph.dst] & near_mid, dtype=bool)
+
+
+def _select_routes(
+    graph: Graph, costs: EdgeCosts, mission: Mission, *, deadline: Deadline | None
+) -> tuple[list[RouteCandidate], SearchResult, bool]:
+    """The k best distinct routes: ``(routes, last search, exhaustive)``.
+
+    First the exact enumeration in cost order, asking the search for more candidates
+    (doubling up to :data:`MAX_CANDIDATES`) until k distinct ones are found or they run out.
+    When near-identical variants flood the candidates (e.g. weights that make length and
+    waypoints free), alternatives are sought by penalising the legs along the routes already
+    chosen (the penalty method of alternative-route planners); such a result is ranked by true
+    cost but is not certified (``exhaustive`` False).
+    """
+    o = mission.options
+    tol = _same_corridor_m(mission)
+
+    def search(cost: NDArray[np.float64], k: int) -> SearchResult:
+        return _search(
+            graph,
+            cost,
+            mission,
+            max_turn_deg=mission.vehicle.max_turn_deg,
+            k=k,
+            max_length_m=mission.vehicle.max_range_m,
+            deadline=deadline,
+        )
+
+    n_candidates = o.routes
+    while True:
+        result = search(costs.total, n_candidates)
+        chosen = _distinct(result.routes, graph, k=o.routes, max_share=o.max_share, tolerance_m=tol)
+        ran_out = len(result.routes) < n_candidates
+        if len(chosen) == o.routes or ran_out or n_candidates >= MAX_CANDIDATES:
+            break
+        n_candidates = min(2 * n_candidates, MAX_CANDIDATES)
+    exhaustive = bool(result.exhaustive) and (len(chosen) == o.routes or ran_out)
+    if not chosen or len(chosen) == o.routes or ran_out:
+        return chosen, result, exhaustive
+
+    finite = costs.total[np.isfinite(costs.total)]
+    penalty = float(np.ptp(finite)) + 1.0 if finite.size else 1.0
+    for _ in range(2 * o.routes):
+        along = _corridor_edges(graph, chosen, tolerance_m=tol)
+        penalised = np.where(along, costs.total + penalty, costs.total)
+        # true costs of the alternatives, from the unpenalised edge costs
+        alternatives = [
+            replace(c, cost=float(np.sum(costs.total[c.edges])))
+            for c in search(penalised, o.routes).routes
+        ]
+        before = len(chosen)
+        chosen = _distinct(
+            alternatives,
+            graph,
+            k=before + 1,
+            max_share=o.max_share,
+            tolerance_m=tol,
+            kept=chosen,
+        )
+        if len(chosen) == before or len(chosen) == o.routes:
+            break
+    chosen.sort(key=lambda c: (round(c.cost / COST_QUANTUM), c.edges.shape[0], c.length_m))
+    return chosen, result, False
 
 
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
@@ -196,26 +285,9 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     if deadline is not None:
         deadline.check("cost")
 
-    # Ask for more candidates until k distinct routes are found or the candidates run out.
     t0 = time.perf_counter()
     o = mission.options
-    n_candidates = o.routes
-    while True:
-        result = _search(
-            graph,
-            costs.total,
-            mission,
-            max_turn_deg=mission.vehicle.max_turn_deg,
-            k=n_candidates,
-            max_length_m=mission.vehicle.max_range_m,
-            deadline=deadline,
-        )
-        chosen = _distinct(result.routes, graph, k=o.routes, max_share=o.max_share)
-        ran_out = len(result.routes) < n_candidates
-        if len(chosen) == o.routes or ran_out or n_candidates >= MAX_CANDIDATES:
-            break
-        n_candidates = min(2 * n_candidates, MAX_CANDIDATES)
-    exhaustive = bool(result.exhaustive) and (len(chosen) == o.routes or ran_out)
+    chosen, result, exhaustive = _select_routes(graph, costs, mission, deadline=deadline)
     timings["search"] = _ms(t0)
     if not chosen:
         raise diagnose_infeasible(mission, graph, costs, deadline=deadline)

@@ -25,7 +25,8 @@ if TYPE_CHECKING:
 
 __all__ = ["SAME_PATH_TOLERANCE_M", "Route", "build_route", "shared_fraction"]
 
-#: Two legs closer than this (m, in the planning plane) fly the same path.
+#: Two legs closer than this (m, in the planning plane) fly the same path; the planner widens
+#: it to a tenth of the turn radius for the corridor test of alternatives.
 SAME_PATH_TOLERANCE_M = 10.0
 
 

@@ -37,6 +37,10 @@ __all__ = ["SETTINGS", "Setting", "main", "render_docs", "update_readme"]
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "examples" / "paper_scenario.json"
 
+#: The figures ask for visibly different alternatives, as the paper's figures show them:
+#: a route may fly at most this fraction of its length along a better one.
+FIGURE_MAX_SHARE = 0.7
+
 
 @dataclass(frozen=True, slots=True)
 class Setting:
@@ -76,6 +80,7 @@ def _request(setting: Setting | None, *, include_graph: bool = False) -> dict[st
     if setting is not None:
         w_l, w_d, w_n, w_h = setting.weights
         doc["weights"] = {"length": w_l, "aoi": w_d, "waypoints": w_n, "heading": w_h}
+        doc.setdefault("options", {})["max_share"] = FIGURE_MAX_SHARE
         if setting.approach_azimuth_deg is not None:
             for feature in doc["mission"]["features"]:
                 if feature["properties"].get("role") == "end":
@@ -147,9 +152,12 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
         f"(8 no-go zones, 20 AOIs, turn limit {scenario.vehicle.max_turn_deg:g} deg, "
         f"turn radius {scenario.vehicle.turn_radius_m / 1000:g} km, "
         f"max range {scenario.vehicle.max_range_m / 1000:g} km), with the exact "
-        "turn-constrained k-best search. Costs are eq. 4 normalised by the weight sum, so",
-        "they compare within a setting, not across settings. Waypoints count intermediate",
-        "turn points (start and end excluded).",
+        "turn-constrained k-best search and `options.max_share` "
+        f"{FIGURE_MAX_SHARE:g} (each alternative flies at most {FIGURE_MAX_SHARE:.0%} of its",
+        "length along a better one; with the default 1, the alternatives of figures 3 and 4",
+        "differ from the best route only by a corner). Costs are eq. 4 normalised by the weight",
+        "sum, so they compare within a setting, not across settings. Waypoints count",
+        "intermediate turn points (start and end excluded).",
         "",
         "![Figure 2](paper-fig2.svg)",
         "",

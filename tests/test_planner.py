@@ -233,3 +233,22 @@ def test_equal_cost_collinear_duplicates_are_reported_once() -> None:
     for i, r in enumerate(routes):
         for better in routes[:i]:
             assert _sampled_share(better.lonlat, r.lonlat, tol=1e-4) < 0.999
+
+
+def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> None:
+    # W = 0/1/0/0 on the paper scenario: length and waypoints are free, so thousands of
+    # equal-cost variants of the best route exist; max_share 0.7 still yields 3 alternatives.
+    from service.validation import parse_request
+
+    doc = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
+    doc["options"] = {**doc.get("options", {}), "max_share": 0.7, "routes": 3}
+    mission = parse_request(doc)
+    result = plan(mission)
+    assert len(result.routes) == 3
+    check_route_constraints(result, mission)
+    corridor = 0.1 * mission.vehicle.turn_radius_m
+    xy = [result.graph.xy[r.nodes] for r in result.routes]
+    for i in range(3):
+        for j in range(i):
+            assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.7 + 0.01
+    assert result.to_document()["plan"]["exhaustive"] is False
