@@ -121,10 +121,15 @@ def check_range(mission: Mission) -> float:
 
 
 def ring_count(distance_m: float, spacing_m: float) -> int:
-    """Number of rings ``n`` with ``n * spacing_m <= distance_m`` (1e-9 relative slack). O(1)."""
+    """Number of rings ``n`` with ``n * spacing_m <= distance_m`` (1e-9 relative slack). O(1).
+
+    Saturates at ``2**62`` (a 1e-308 m spacing overflows the ratio to infinity), so that the
+    node guard, not an integer conversion, refuses absurd grids.
+    """
     if distance_m <= 0:
         return 0
-    return math.floor(distance_m / spacing_m * (1.0 + 1e-9))
+    ratio = distance_m / spacing_m * (1.0 + 1e-9)
+    return math.floor(ratio) if ratio < 2.0**62 else 2**62
 
 
 def regular_grid(

@@ -6,17 +6,15 @@ into a plan, so validation, limits, rendering and the response shape cannot drif
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from planner_core.errors import ComputeBudgetExceededError, Deadline, InfeasibleMissionError
-from planner_core.mission import Mission
+from planner_core.errors import Deadline, InfeasibleMissionError
 
 from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
 
-__all__ = ["PlanOutput", "guard_grid", "plan_document", "plan_rendered"]
+__all__ = ["PlanOutput", "plan_document", "plan_rendered"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,38 +35,6 @@ class PlanOutput:
     rendered: Rendered
     plan: dict[str, Any] = field(default_factory=dict)
     error: InfeasibleMissionError | None = None
-
-
-def guard_grid(mission: Mission) -> None:
-    """Refuse a ring grid far beyond ``options.max_nodes`` before the planner sizes it.
-
-    Every ring holds at least ``points_per_ring`` (>= 2) nodes, so more rings than
-    ``max_nodes`` can never fit; checking here also keeps absurd spacings (a 1e-308 m turn
-    radius: the ring count overflows to infinity) from reaching integer conversion in the
-    core. A start-end distance beyond ``max_range_m`` is left to the planner (``range``).
-
-    Raises
-    ------
-    planner_core.ComputeBudgetExceededError
-        ``limit="max_nodes"``.
-    """
-    from pyproj import Geod
-
-    o, v = mission.options, mission.vehicle
-    spacing = o.ring_spacing_m if o.ring_spacing_m is not None else v.turn_radius_m
-    d = float(Geod(ellps="WGS84").inv(*mission.start, *mission.end)[2])
-    if d > v.max_range_m or d <= 0:
-        return
-    with_slack = d / spacing * (1.0 + 1e-9)
-    if math.isfinite(with_slack) and with_slack * o.points_per_ring <= o.max_nodes:
-        return
-    fit_rings = max(o.max_nodes // max(o.points_per_ring, 1) - 1, 1)
-    raise ComputeBudgetExceededError(
-        "max_nodes",
-        f"the grid would have more than {o.max_nodes} nodes (rings every {spacing:.3g} m over "
-        f"{d / 1000:.1f} km, {o.points_per_ring} points per ring), more than options.max_nodes "
-        f"= {o.max_nodes}; raise options.ring_spacing_m to at least {math.ceil(d / fit_rings)} m",
-    )
 
 
 def plan_rendered(
@@ -102,7 +68,6 @@ def plan_rendered(
     """
     deadline = Deadline.after(time_budget_s)
     mission = parse_request(doc, limits=limits)
-    guard_grid(mission)
     from planner_core.graph import build_graph
     from planner_core.planner import plan  # lazy: keeps this module light to import
 
@@ -136,5 +101,4 @@ def plan_document(
 
     deadline = Deadline.after(time_budget_s)
     mission = parse_request(doc, limits=limits)
-    guard_grid(mission)
     return document(plan(mission, deadline=deadline))

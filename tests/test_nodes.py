@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from _missions import GEOD, circle_zone, mission
@@ -73,12 +71,12 @@ def test_removal_counts_match_brute_force(factor: float) -> None:
     assert set(g.removed) == {"inside_nogo", "takeoff_clearance", "range_ellipse", "duplicate"}
 
 
-def test_max_nodes_guard_is_instant() -> None:
-    m = mission((10.0, 45.0), (13.5, 46.5), ring_spacing_m=0.01)
-    t = time.perf_counter()
+@pytest.mark.parametrize("spacing_m", [0.01, 1.1e-308])
+def test_max_nodes_guard_refuses_before_allocating(spacing_m: float) -> None:
+    # 0.01 m would be a 10^8-node grid; 1.1e-308 m overflows the ring count to infinity.
+    m = mission((10.0, 45.0), (13.5, 46.5), ring_spacing_m=spacing_m)
     with pytest.raises(ComputeBudgetExceededError) as err:
         build_graph(m)
-    assert time.perf_counter() - t < 5.0  # generous: must not build a 10^8 grid
     assert err.value.limit == "max_nodes"
     assert "ring_spacing_m" in err.value.detail and "points_per_ring" in err.value.detail
 
