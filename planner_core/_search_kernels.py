@@ -32,7 +32,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BIG", "CACHED", "dp_nodes", "remaining_length_bound"]
+__all__ = ["BIG", "CACHED", "arrival_order", "dp_nodes", "remaining_length_bound"]
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -45,14 +45,19 @@ _BOUND_EPS_DEG = 1e-9  # as search._BOUND_EPS_DEG
 CACHED = True  # whether the kernels are compiled with an on-disk cache
 
 
-def _jit(fn: Callable[..., Any]) -> Any:
-    """``numba.njit(cache=True)``, without the cache when numba finds no writable place."""
+def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
+    """``numba.njit(cache=True)``, without the cache when numba finds no writable place.
+
+    ``inline=True`` inlines the helper into its callers at numba IR level, so array
+    arguments cost no reference counting per call.
+    """
     global CACHED
+    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, **opts)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         CACHED = False
-        return numba.njit(cache=False, nogil=True)(fn)
+        return numba.njit(cache=False, **opts)(fn)
 
 
 # --------------------------------------------------------------------------------------------
@@ -71,23 +76,92 @@ def _turn_py(dep: float, arr: float) -> float:
     return abs(r - 180.0)
 
 
-_turn = _jit(_turn_py)
+_turn = _jit(_turn_py, inline=True)
 
 
 def _lower_bound_py(a: FloatArray, n: int, x: float) -> int:
-    """First index ``i < n`` with ``a[i] >= x`` (``n`` if none): ``searchsorted`` left."""
-    lo = 0
-    hi = n
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if a[mid] < x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
+    """First index ``i < n`` with ``a[i] >= x`` (``n`` if none): ``searchsorted`` left.
+
+    Branch-free halving (the comparison feeds a conditional move).
+    """
+    if n == 0:
+        return 0
+    base = 0
+    while n > 1:
+        half = n >> 1
+        if a[base + half - 1] < x:
+            base += half
+        n -= half
+    return base + 1 if a[base] < x else base
 
 
-_lower_bound = _jit(_lower_bound_py)
+_lower_bound = _jit(_lower_bound_py, inline=True)
+
+
+def _label_less_py(k0: IntArray, l0: FloatArray, ie: IntArray, i: int, j: int) -> bool:
+    """Whether label ``i`` ranks before label ``j`` by ``(key, length, edge index)``."""
+    if k0[i] != k0[j]:
+        return bool(k0[i] < k0[j])
+    if l0[i] != l0[j]:
+        return bool(l0[i] < l0[j])
+    return bool(ie[i] < ie[j])
+
+
+_label_less = _jit(_label_less_py, inline=True)
+
+
+def _rank_labels_py(
+    k0: IntArray, l0: FloatArray, ie: IntArray, m: int, rank: IntArray, a: IntArray, b: IntArray
+) -> None:
+    """``rank[i]`` = rank of ``(k0[i], l0[i], ie[i])`` among the first ``m``; a merge sort.
+
+    ``a`` and ``b`` are scratch of at least ``m`` entries. O(m log m), no allocation.
+    """
+    run = 16
+    for i in range(m):
+        a[i] = i
+    for s0 in range(0, m, run):  # insertion sort of blocks of ``run``
+        s1 = min(s0 + run, m)
+        for i in range(s0 + 1, s1):
+            x = a[i]
+            j = i - 1
+            while j >= s0 and _label_less(k0, l0, ie, x, a[j]):
+                a[j + 1] = a[j]
+                j -= 1
+            a[j + 1] = x
+    width = run
+    src = a
+    dst = b
+    while width < m:
+        for lo in range(0, m, 2 * width):
+            mid = min(lo + width, m)
+            hi = min(lo + 2 * width, m)
+            i = lo
+            j = mid
+            w = lo
+            while i < mid and j < hi:
+                if _label_less(k0, l0, ie, src[j], src[i]):
+                    dst[w] = src[j]
+                    j += 1
+                else:
+                    dst[w] = src[i]
+                    i += 1
+                w += 1
+            while i < mid:
+                dst[w] = src[i]
+                i += 1
+                w += 1
+            while j < hi:
+                dst[w] = src[j]
+                j += 1
+                w += 1
+        src, dst = dst, src
+        width *= 2
+    for i in range(m):
+        rank[src[i]] = i
+
+
+_rank_labels = _jit(_rank_labels_py, inline=True)
 
 
 def _better_py(kx: int, lx: float, ky: int, ly: float) -> bool:
@@ -95,7 +169,7 @@ def _better_py(kx: int, lx: float, ky: int, ly: float) -> bool:
     return kx < ky or (kx == ky and kx != BIG and lx < ly)
 
 
-_better = _jit(_better_py)
+_better = _jit(_better_py, inline=True)
 
 
 def _before_py(kx: int, lx: float, ex: int, ky: int, ly: float, ey: int) -> bool:
@@ -107,7 +181,7 @@ def _before_py(kx: int, lx: float, ex: int, ky: int, ly: float, ey: int) -> bool
     return ex < ey
 
 
-_before = _jit(_before_py)
+_before = _jit(_before_py, inline=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -159,7 +233,7 @@ def _drop_long_py(
         pred[e, j] = pp[j]
 
 
-_drop_long = _jit(_drop_long_py)
+_drop_long = _jit(_drop_long_py, inline=True)
 
 
 def _dp_nodes_py(
@@ -175,7 +249,7 @@ def _dp_nodes_py(
     arr: FloatArray,
     alpha: float,
     out_ptr: IntArray,
-    in_order: IntArray,
+    in_by_arr: IntArray,
     in_ptr: IntArray,
     floor_log2: IntArray,
     key: IntArray,
@@ -197,12 +271,14 @@ def _dp_nodes_py(
     while (1 << n_lev_max) <= n2_max:
         n_lev_max += 1
     ie = np.empty(max_in, dtype=np.int64)  # live incoming edges
+    by_rank = np.empty(max_in, dtype=np.int64)
     k0 = np.empty(max_in, dtype=np.int64)
     l0 = np.empty(max_in, dtype=np.float64)
-    a_in = np.empty(max_in, dtype=np.float64)
-    rank = np.empty(max_in, dtype=np.int64)
-    dbl = np.empty(n2_max, dtype=np.float64)
     a_s = np.empty(max_in, dtype=np.float64)
+    rank = np.empty(max_in, dtype=np.int64)
+    sort_a = np.empty(max_in, dtype=np.int64)
+    sort_b = np.empty(max_in, dtype=np.int64)
+    dbl = np.empty(n2_max, dtype=np.float64)
     table = np.empty((n_lev_max, n2_max), dtype=np.int64)
     q_lo = np.empty(max_out, dtype=np.int64)
     q_hi = np.empty(max_out, dtype=np.int64)
@@ -245,26 +321,21 @@ def _dp_nodes_py(
         if prune:
             limit = max_length_m - lb[v]
             for t in range(i0, i1):
-                _drop_long(key, lenl, pred, in_order[t], k, limit, tmp_i, tmp_k, tmp_l, tmp_p)
+                _drop_long(key, lenl, pred, in_by_arr[t], k, limit, tmp_i, tmp_k, tmp_l, tmp_p)
+        # live incoming edges, already sorted by arrival azimuth
         m = 0
         for t in range(i0, i1):
-            e = in_order[t]
+            e = in_by_arr[t]
             if key[e, 0] < BIG:
                 ie[m] = e
                 k0[m] = key[e, 0]
                 l0[m] = lenl[e, 0]
-                a_in[m] = arr[e]
+                a_s[m] = arr[e]
                 m += 1
         if m == 0:
             continue
-        # rank of each live edge's best label by (key, length, position): two stable sorts
-        by_len = np.argsort(l0[:m], kind="mergesort")
-        by_key = np.argsort(k0[:m][by_len], kind="mergesort")
-        for j in range(m):
-            rank[by_len[by_key[j]]] = j
-        srt = np.argsort(a_in[:m])
-        for j in range(m):
-            a_s[j] = a_in[srt[j]]
+        # rank of each live edge's best label by (key, length, edge index)
+        _rank_labels(k0, l0, ie, m, rank, sort_a, sort_b)
         n2 = 2 * m
         for j in range(m):
             dbl[j] = a_s[j]
@@ -321,52 +392,36 @@ def _dp_nodes_py(
         n_lev = 1
         while (1 << n_lev) <= span:
             n_lev += 1
-        for j in range(n2):
-            table[0, j] = (rank[srt[j % m]] << shift) | j
-        for lev in range(1, n_lev):
-            half = 1 << (lev - 1)
-            w = n2 - (1 << lev) + 1
-            for j in range(w):
-                x = table[lev - 1, j]
-                y = table[lev - 1, j + half]
-                table[lev, j] = x if x < y else y
+        for j in range(m):
+            by_rank[rank[j]] = j
+        built = False
+        scan_cap = 4 * k + 8
         for b in range(o0, o1):
             q = b - o0
             lo = q_lo[q]
             hi = q_hi[q]
             if hi <= lo:
                 continue
-            # K best incoming edges of [lo, hi) by K rounds of minimum-and-split
-            n_int = 1
-            i_lo[0] = lo
-            i_hi[0] = hi
-            lev = floor_log2[hi - lo]
-            x = table[lev, lo]
-            y = table[lev, hi - (1 << lev)]
-            i_min[0] = x if x < y else y
             n_pick = 0
-            for t in range(k):
-                best = 0
-                for s in range(1, n_int):
-                    if i_min[s] < i_min[best]:
-                        best = s
-                mv = i_min[best]
-                if mv == _SENT:
-                    break
-                pos = mv & mask
-                picked[n_pick] = ie[srt[pos % m]]
-                n_pick += 1
-                if t == k - 1:
-                    break
-                lo_j = i_lo[best]
-                hi_j = i_hi[best]
-                # left part replaces the interval, right part is appended
-                i_hi[best] = pos
-                i_min[best] = _rmq(table, floor_log2, lo_j, pos)
-                i_lo[n_int] = pos + 1
-                i_hi[n_int] = hi_j
-                i_min[n_int] = _rmq(table, floor_log2, pos + 1, hi_j)
-                n_int += 1
+            done = False
+            if hi - lo <= m:
+                # the best ranks first: usually the window holds most of them
+                n_scan = min(m, scan_cap)
+                for r in range(n_scan):
+                    j = by_rank[r]
+                    if (lo <= j < hi) or (lo <= j + m < hi):
+                        picked[n_pick] = ie[j]
+                        n_pick += 1
+                        if n_pick == k:
+                            break
+                done = n_pick == k or n_scan == m
+            if not done:
+                if not built:
+                    _build_table(table, rank, m, shift, n_lev)
+                    built = True
+                n_pick = _k_best_in_range(
+                    table, floor_log2, lo, hi, k, mask, m, ie, picked, i_lo, i_hi, i_min
+                )
             if n_pick == 0:
                 continue
             n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
@@ -380,6 +435,71 @@ def _dp_nodes_py(
                 pred[b, r] = e * k + s
 
 
+def _build_table_py(table: IntArray, rank: IntArray, m: int, shift: int, n_lev: int) -> None:
+    """Sparse table of ``(rank << shift) | position`` over the doubled array, ``n_lev`` rows."""
+    n2 = 2 * m
+    for j in range(n2):
+        table[0, j] = (rank[j % m] << shift) | j
+    for lev in range(1, n_lev):
+        half = 1 << (lev - 1)
+        w = n2 - (1 << lev) + 1
+        for j in range(w):
+            x = table[lev - 1, j]
+            y = table[lev - 1, j + half]
+            table[lev, j] = x if x < y else y
+
+
+_build_table = _jit(_build_table_py, inline=True)
+
+
+def _k_best_in_range_py(
+    table: IntArray,
+    floor_log2: IntArray,
+    lo: int,
+    hi: int,
+    k: int,
+    mask: int,
+    m: int,
+    ie: IntArray,
+    picked: IntArray,
+    i_lo: IntArray,
+    i_hi: IntArray,
+    i_min: IntArray,
+) -> int:
+    """The K best incoming edges of doubled positions ``[lo, hi)`` into ``picked``.
+
+    K rounds of range-minimum-and-split, as ``search._select_window``; returns the count.
+    """
+    n_int = 1
+    i_lo[0] = lo
+    i_hi[0] = hi
+    i_min[0] = _rmq(table, floor_log2, lo, hi)
+    n_pick = 0
+    for t in range(k):
+        best = 0
+        for s in range(1, n_int):
+            if i_min[s] < i_min[best]:
+                best = s
+        mv = i_min[best]
+        if mv == _SENT:
+            break
+        pos = mv & mask
+        picked[n_pick] = ie[pos % m]
+        n_pick += 1
+        if t == k - 1:
+            break
+        lo_j = i_lo[best]
+        hi_j = i_hi[best]
+        # the left part replaces the interval, the right part is appended
+        i_hi[best] = pos
+        i_min[best] = _rmq(table, floor_log2, lo_j, pos)
+        i_lo[n_int] = pos + 1
+        i_hi[n_int] = hi_j
+        i_min[n_int] = _rmq(table, floor_log2, pos + 1, hi_j)
+        n_int += 1
+    return n_pick
+
+
 def _rmq_py(table: IntArray, floor_log2: IntArray, lo: int, hi: int) -> int:
     """Minimum of the doubled positions ``[lo, hi)`` (``_SENT`` if empty)."""
     if hi <= lo:
@@ -390,7 +510,8 @@ def _rmq_py(table: IntArray, floor_log2: IntArray, lo: int, hi: int) -> int:
     return x if x < y else y  # type: ignore[no-any-return]
 
 
-_rmq = _jit(_rmq_py)
+_rmq = _jit(_rmq_py, inline=True)
+_k_best_in_range = _jit(_k_best_in_range_py, inline=True)
 
 
 def _merge_labels_py(
@@ -498,7 +619,24 @@ def _merge_labels_py(
     return k
 
 
-_merge_labels = _jit(_merge_labels_py)
+_merge_labels = _jit(_merge_labels_py, inline=True)
+
+
+def _arrival_order_py(in_order: IntArray, in_ptr: IntArray, arr: FloatArray) -> IntArray:
+    """``in_order`` with each node's incoming edges sorted by arrival azimuth."""
+    out = in_order.copy()
+    for v in range(in_ptr.size - 1):
+        i0 = in_ptr[v]
+        i1 = in_ptr[v + 1]
+        if i1 - i0 > 1:
+            seg = in_order[i0:i1]
+            order = np.argsort(arr[seg])
+            for j in range(i1 - i0):
+                out[i0 + j] = seg[order[j]]
+    return out
+
+
+_arrival_order = _jit(_arrival_order_py)
 _dp_nodes = _jit(_dp_nodes_py)
 
 
@@ -543,7 +681,7 @@ def dp_nodes(
     arr: FloatArray,
     alpha: float,
     out_ptr: IntArray,
-    in_order: IntArray,
+    in_by_arr: IntArray,
     in_ptr: IntArray,
     floor_log2: IntArray,
     key: IntArray,
@@ -553,9 +691,11 @@ def dp_nodes(
 ) -> None:
     """Compute (in place) the labels of the edges leaving nodes ``v_begin .. v_end - 1``.
 
-    ``key``/``lenl``/``pred`` are the (E, K) label arrays (C-contiguous), the labels of the
-    edges into these nodes already final. ``prune = (lb_m, max_length_m)`` drops labels
-    that cannot finish within ``max_length_m`` first (see ``search._run_dp_numpy``).
+    ``in_by_arr`` is ``in_order`` with every node's incoming edges sorted by arrival
+    azimuth (:func:`arrival_order`). ``key``/``lenl``/``pred`` are the (E, K) label arrays
+    (C-contiguous), the labels of the edges into these nodes already final.
+    ``prune = (lb_m, max_length_m)`` drops labels that cannot finish within
+    ``max_length_m`` first (see ``search._run_dp_numpy``).
     """
     if prune is None:
         lb = np.zeros(1, dtype=np.float64)
@@ -575,7 +715,7 @@ def dp_nodes(
         arr,
         float(alpha),
         out_ptr,
-        in_order,
+        in_by_arr,
         in_ptr,
         floor_log2,
         key,
@@ -585,6 +725,12 @@ def dp_nodes(
         lb,
         float(limit),
     )
+
+
+def arrival_order(in_order: IntArray, in_ptr: IntArray, arr: FloatArray) -> IntArray:
+    """``in_order`` with each node's incoming edges sorted by arrival azimuth; O(E log E)."""
+    out: IntArray = _arrival_order(in_order, in_ptr, arr)
+    return out
 
 
 def remaining_length_bound(

@@ -158,6 +158,7 @@ class _Prepared:
     in_order: IntArray  # edge indices grouped by dst
     in_ptr: IntArray  # edges into v: in_order[in_ptr[v]:in_ptr[v + 1]]
     floor_log2: IntArray  # floor(log2(i)) for i >= 1, -1 for i = 0
+    cache: dict[str, Any] = field(default_factory=dict)  # derived arrays, computed once
 
 
 def _prepare(
@@ -646,6 +647,9 @@ def _run_dp_kernel(
     s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
     key[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], _BIG)
     length[s0:s1, 0] = p.length[s0:s1]
+    in_by_arr = p.cache.get("in_by_arr")
+    if in_by_arr is None:
+        in_by_arr = p.cache["in_by_arr"] = _kernels.arrival_order(p.in_order, p.in_ptr, p.arr)
     for v0, v1 in _node_chunks(p, k):
         if deadline is not None:
             deadline.check("search")
@@ -662,7 +666,7 @@ def _run_dp_kernel(
             p.arr,
             p.alpha,
             p.out_ptr,
-            p.in_order,
+            in_by_arr,
             p.in_ptr,
             p.floor_log2,
             key,
