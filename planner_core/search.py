@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -47,6 +48,7 @@ __all__ = [
     "k_best_routes",
     "k_best_routes_quadratic",
     "turn_angle_deg",
+    "warm_up",
 ]
 
 #: Absolute cost resolution of the ranking: edge costs are rounded to multiples of this.
@@ -1135,3 +1137,40 @@ def k_best_routes_quadratic(
         max_labels=max_labels,
         deadline=deadline,
     )
+
+
+def warm_up() -> float:
+    """Compile the search kernels (or load them from numba's disk cache) on a tiny graph.
+
+    Call once at process start (the planner workers do) so that no request pays for the
+    compilation (several seconds; about 0.1 s to load from the cache, see
+    :mod:`planner_core._search_kernels` for ``NUMBA_CACHE_DIR``). Never raises: on failure
+    the first search compiles instead.
+
+    Returns
+    -------
+    float
+        Seconds spent (``nan`` if the warm-up failed).
+    """
+    t0 = time.perf_counter()
+    try:
+        p = _prepare(
+            n_nodes=4,
+            src=[0, 0, 1, 1, 2],
+            dst=[1, 2, 2, 3, 3],
+            cost=[0.5, 1.0, 0.25, 1.0, 0.5],
+            length_m=[1.0, 2.0, 1.0, 3.0, 1.0],
+            azimuth_departure_deg=[0.0, 10.0, 350.0, 20.0, 0.0],
+            azimuth_arrival_deg=[0.0, 10.0, 350.0, 20.0, 0.0],
+            max_turn_deg=30.0,
+            k=2,
+            max_share=1.0,
+            source=0,
+            target=None,
+        )
+        lb = _remaining_length_bound_kernel(p)
+        _run_dp_kernel(p, 2, None)
+        _run_dp_kernel(p, 4, None, (lb, 4.0))
+    except Exception:  # pragma: no cover - a broken numba install: compile on first use
+        return math.nan
+    return time.perf_counter() - t0
