@@ -286,6 +286,11 @@ def _dp_nodes_py(
     i_hi = np.empty(k + 1, dtype=np.int64)
     i_min = np.empty(k + 1, dtype=np.int64)
     picked = np.empty(k, dtype=np.int64)
+    last_picked = np.empty(k, dtype=np.int64)
+    top_e = np.empty(k, dtype=np.int64)
+    top_s = np.empty(k, dtype=np.int64)
+    last_e = np.empty(k, dtype=np.int64)
+    last_s = np.empty(k, dtype=np.int64)
     c_e = np.empty(k, dtype=np.int64)  # chosen labels: edge, slot
     c_s = np.empty(k, dtype=np.int64)
     ptr = np.empty(k, dtype=np.int64)
@@ -396,6 +401,10 @@ def _dp_nodes_py(
             by_rank[rank[j]] = j
         built = False
         scan_cap = 4 * k + 8
+        top_n = -1  # merge cache of the best-ranks prefix (count, or -1 = none yet)
+        top_pick = 0
+        last_pick = -1  # merge cache of the previous selection
+        last_n = 0
         for b in range(o0, o1):
             q = b - o0
             lo = q_lo[q]
@@ -404,17 +413,22 @@ def _dp_nodes_py(
                 continue
             n_pick = 0
             done = False
+            prefix = False  # picked = the node's best ranks 0 .. n_pick - 1
             if hi - lo <= m:
                 # the best ranks first: usually the window holds most of them
                 n_scan = min(m, scan_cap)
+                n_seen = 0
                 for r in range(n_scan):
                     j = by_rank[r]
-                    if (lo <= j < hi) or (lo <= j + m < hi):
-                        picked[n_pick] = ie[j]
-                        n_pick += 1
-                        if n_pick == k:
-                            break
+                    jj = j + m
+                    inside = ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi))
+                    picked[n_pick] = ie[j]  # kept only when inside (branch-free)
+                    n_pick += int(inside)
+                    n_seen = r + 1
+                    if n_pick == k:
+                        break
                 done = n_pick == k or n_scan == m
+                prefix = done and n_seen == n_pick
             if not done:
                 if not built:
                     _build_table(table, rank, m, shift, n_lev)
@@ -424,7 +438,40 @@ def _dp_nodes_py(
                 )
             if n_pick == 0:
                 continue
-            n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
+            # the merge depends on the picked edges only: reuse it for the best-ranks prefix
+            # (the common case) and for a repeat of the previous selection
+            if prefix and top_n >= 0 and top_pick == n_pick:
+                n_out = top_n
+                for r in range(n_out):
+                    c_e[r] = top_e[r]
+                    c_s[r] = top_s[r]
+            else:
+                same = last_pick == n_pick
+                if same:
+                    for t in range(n_pick):
+                        if last_picked[t] != picked[t]:
+                            same = False
+                            break
+                if same:
+                    n_out = last_n
+                    for r in range(n_out):
+                        c_e[r] = last_e[r]
+                        c_s[r] = last_s[r]
+                else:
+                    n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
+                    last_pick = n_pick
+                    last_n = n_out
+                    for t in range(n_pick):
+                        last_picked[t] = picked[t]
+                    for r in range(n_out):
+                        last_e[r] = c_e[r]
+                        last_s[r] = c_s[r]
+                if prefix:
+                    top_pick = n_pick
+                    top_n = n_out
+                    for r in range(n_out):
+                        top_e[r] = c_e[r]
+                        top_s[r] = c_s[r]
             kb = ekey[b]
             lnb = length[b]
             for r in range(n_out):
