@@ -5,21 +5,22 @@ F->I extended, ``max_range_m`` from F); I comes first and F last. Every node is 
 for connection to every node after it; a leg is kept unless it crosses the *interior* of the
 merged expanded no-go zones (touching the boundary is allowed).
 
-Feasibility is vectorized (no Python loop over edges), in stages:
+Feasibility runs in stages (no Python loop over edges):
 
-1. per node and merged part (:func:`_part_wedges`, O(N * V)): the angular wedge the part
-   subtends from the node (when the node is clearly outside its convex hull), the node's
-   distance to the part and to its farthest vertex;
-2. per block of source rows, on the whole block of forward pairs (float32, wide margins):
-   a leg is clear of a part when its direction is outside the source's wedge or it is
-   shorter than the source's distance to the part, and surely blocked when it is strictly
-   inside the wedge and longer than the farthest vertex (it then crosses the hull, hence
-   the part's connected interior);
-3. the few (leg, part) pairs left undecided: the same certificates from the target node,
-   then, for legs from or to a vertex node of the part, a proper crossing of a boundary
-   segment at that vertex, and finally the segment test of every part segment
-   (:func:`_part_crossings`: the side of every part vertex relative to the leg's line,
-   then orientation tests of the straddling segments).
+1. per node and merged part (:func:`_part_wedges`, numpy, O(N * V)): the angular wedge the
+   part subtends from the node (when the node is clearly outside its convex hull), the
+   node's distance to the part and to its farthest vertex;
+2. per forward pair and part, in a compiled loop (:func:`feasible_rows`, numba, float64):
+   a leg is clear of a part when its direction is outside the source's (then the
+   target's) wedge or it is shorter than that node's distance to the part, and surely
+   blocked when it is strictly inside a wedge and longer than the farthest vertex (it then
+   crosses the hull, hence the part's connected interior); a pair's remaining parts are
+   skipped once it is blocked;
+3. in the same loop, the few (leg, part) pairs left undecided: for legs from or to a vertex
+   node of the part, a proper crossing of a boundary segment at that vertex, then the
+   segment test of every part segment (the side of every part vertex relative to the
+   leg's line, then orientation tests of the straddling segments), with the orientations
+   and tolerances of the numpy reference :func:`_part_crossings`.
 
 A leg properly crossing a boundary segment (all four orientations clear of a 1 um
 tolerance) is infeasible. A leg with no crossing and no near contact lies entirely
@@ -27,13 +28,19 @@ outside, because its endpoints are outside (nodes inside were removed, start/end
 are errors). The rare legs with a near contact (through a vertex, along the boundary,
 endpoint on it) are decided exactly by GEOS (interior/interior ``relate``). Every
 certificate's margin is far above its rounding error, so the result equals the plain
-segment test of every leg (:func:`feasible_pairs_reference`).
+segment test of every leg (:func:`feasible_pairs_reference`, numpy and GEOS only; the
+tests compare the two).
 """
 
 from __future__ import annotations
 
+import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
+import numba
 import numpy as np
 import shapely
 from numpy.typing import NDArray
@@ -51,6 +58,7 @@ __all__ = [
     "feasible_pairs_reference",
     "reference_point",
     "sort_order",
+    "warm_up",
 ]
 
 #: Distance (m, plane) below which a vertex counts as touching a leg (exact test follows).
@@ -59,7 +67,7 @@ CONTACT_TOLERANCE_M = 1e-6
 #: Candidate pairs per chunk of the reference test (bounds temporary memory).
 _CHUNK_PAIRS = 1 << 15
 
-#: Pair-matrix elements (source rows x target columns) per block of :func:`feasible_pairs`.
+#: Forward pairs per call of the compiled certificate kernel in :func:`feasible_pairs`.
 _BLOCK_ELEMS = 1 << 15
 
 #: Angular margin (rad) of the wedge certificates, far above their rounding error.
@@ -68,10 +76,6 @@ _WEDGE_EPS = 1e-8
 #: Relative and absolute (m) margins of the distance certificates.
 _DIST_REL = 1e-9
 _DIST_ABS_M = 1e-6
-
-#: The angular and relative squared-distance margins of the float32 first stage.
-_WEDGE_EPS_F32 = 1e-5
-_DIST_REL_F32 = 1e-5
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,36 +213,6 @@ def _part_crossings(
     return blocked, contact
 
 
-def _proper_crossings(
-    p: NDArray[np.float64],
-    d: NDArray[np.float64],
-    tol: NDArray[np.float64],
-    seg: NDArray[np.int64],
-    zones: ExpandedZones,
-) -> NDArray[np.bool_]:
-    """True where leg ``p -> p + d`` properly crosses boundary segment ``seg`` (1-D arrays).
-
-    The criterion of :func:`_part_crossings`: all four orientations clear of their
-    tolerances and of opposite signs in pairs. Complexity O(legs).
-    """
-    a = zones.seg_a[seg]
-    e = zones.seg_b[seg] - a
-    apx = a[:, 0] - p[:, 0]
-    apy = a[:, 1] - p[:, 1]
-    o1 = d[:, 0] * apy - d[:, 1] * apx
-    o2 = o1 + d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0]
-    m12 = ((o1 > tol).astype(np.int8) - (o1 < -tol).astype(np.int8)) * (
-        (o2 > tol).astype(np.int8) - (o2 < -tol).astype(np.int8)
-    )
-    o3 = e[:, 1] * apx - e[:, 0] * apy
-    o4 = o3 + e[:, 0] * d[:, 1] - e[:, 1] * d[:, 0]
-    etol = np.hypot(e[:, 0], e[:, 1]) * CONTACT_TOLERANCE_M
-    m34 = ((o3 > etol).astype(np.int8) - (o3 < -etol).astype(np.int8)) * (
-        (o4 > etol).astype(np.int8) - (o4 < -etol).astype(np.int8)
-    )
-    return (m12 < 0) & (m34 < 0)
-
-
 def _blocked_in_chunk(
     p: NDArray[np.float64], q: NDArray[np.float64], zones: ExpandedZones
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -315,28 +289,21 @@ def feasible_pairs_reference(
 
 @dataclass(frozen=True, eq=False)
 class _Wedges:
-    """Per-(part, node) certificates for legs leaving a node; arrays of shape (P, N).
+    """Per-(node, part) certificates for legs leaving or reaching a node.
 
-    ``a``/``b``: unit vectors towards the clockwise-most and counter-clockwise-most vertex
-    of the part seen from the node (zero when the node is not clearly outside the part's
-    convex hull). ``near2``: legs with squared length below it cannot reach the part.
-    ``far2``: legs strictly inside the wedge with squared length above it cross the part's
-    interior. ``delta``: absolute rounding allowance (m) of a leg's cross products.
-    ``own_part``, ``own_in``, ``own_out``, shape (N,): for a vertex node, its part and the
-    boundary segments ending and starting at its vertex (else -1); a leg properly crossing
-    one of them is blocked.
+    ``cert``, shape (N, P, 6), holds ``ax, ay, bx, by, near2, far2``: ``a``/``b`` are unit
+    vectors towards the clockwise-most and counter-clockwise-most vertex of the part seen
+    from the node (zero when the node is not clearly outside the part's convex hull);
+    legs with squared length below ``near2`` cannot reach the part; legs strictly inside
+    the wedge with squared length above ``far2`` cross the part's interior. ``delta``:
+    absolute rounding allowance (m) of a leg's cross products. ``own``, shape (N, 3): for a
+    vertex node, its part and the boundary segments ending and starting at its vertex (else
+    -1); a leg properly crossing one of them is blocked.
     """
 
-    ax: NDArray[np.float64]
-    ay: NDArray[np.float64]
-    bx: NDArray[np.float64]
-    by: NDArray[np.float64]
-    near2: NDArray[np.float64]
-    far2: NDArray[np.float64]
+    cert: NDArray[np.float64]
     delta: float
-    own_part: NDArray[np.int64]
-    own_in: NDArray[np.int64]
-    own_out: NDArray[np.int64]
+    own: NDArray[np.int64]
 
 
 def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
@@ -427,7 +394,211 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     own_in[hit] = seg_in[vid]
     own_out[hit] = seg_out[vid]
     own_part[hit] = vpart[vid]
-    return _Wedges(ax, ay, bx, by, near2, far2, delta, own_part, own_in, own_out)
+    cert = np.ascontiguousarray(np.stack([ax, ay, bx, by, near2, far2], axis=-1).transpose(1, 0, 2))
+    own = np.ascontiguousarray(np.column_stack([own_part, own_in, own_out]))
+    return _Wedges(cert, delta, own)
+
+
+def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
+    """``numba.njit(cache=True, nogil=True)``, uncached when numba finds no writable place."""
+    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
+    try:
+        return numba.njit(cache=True, **opts)(fn)
+    except RuntimeError:  # pragma: no cover - "cannot cache function ...: no locator"
+        return numba.njit(cache=False, **opts)(fn)
+
+
+def _sign_py(v: float, tol: float) -> int:  # pragma: no cover - compiled (inlined)
+    return 1 if v > tol else (-1 if v < -tol else 0)
+
+
+_sign = _jit(_sign_py, inline=True)
+
+
+def _feasible_rows_py(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    cert: NDArray[np.float64],
+    delta: float,
+    own: NDArray[np.int64],
+    ring_xy: NDArray[np.float64],
+    pv: NDArray[np.int64],
+    ps: NDArray[np.int64],
+    seg_v0: NDArray[np.int64],
+    seg_v1: NDArray[np.int64],
+    seg_a: NDArray[np.float64],
+    seg_b: NDArray[np.float64],
+    r0: int,
+    out_src: NDArray[np.int64],
+    out_dst: NDArray[np.int64],
+    out_contact: NDArray[np.bool_],
+) -> tuple[int, int]:  # pragma: no cover - compiled; see feasible_rows
+    n = xs.shape[0]
+    n_parts = cert.shape[1]
+    cap = out_src.shape[0]
+    side = np.empty(ring_xy.shape[0], dtype=np.int64)
+    n_out = 0
+    i = r0
+    while i < n - 1:
+        if n_out > 0 and n_out + (n - 1 - i) > cap:
+            break
+        px = xs[i]
+        py = ys[i]
+        for j in range(i + 1, n):
+            d0 = xs[j] - px
+            d1 = ys[j] - py
+            r2 = d0 * d0 + d1 * d1
+            tol = math.sqrt(r2) * _WEDGE_EPS + delta
+            blocked = False
+            contact = False
+            for k in range(n_parts):
+                # stage 1: the source's certificates
+                c1 = cert[i, k, 0] * d1 - cert[i, k, 1] * d0
+                c2 = d0 * cert[i, k, 3] - d1 * cert[i, k, 2]
+                mn = min(c1, c2)
+                if mn < -tol or r2 < cert[i, k, 4]:
+                    continue
+                if mn > tol and r2 > cert[i, k, 5]:
+                    blocked = True
+                    break
+                # stage 2: the target's certificates (the leg seen backwards)
+                m1 = cert[j, k, 1] * d0 - cert[j, k, 0] * d1
+                m2 = cert[j, k, 2] * d1 - cert[j, k, 3] * d0
+                mn = min(m1, m2)
+                if mn > tol and r2 > cert[j, k, 5]:
+                    blocked = True
+                    break
+                if mn < -tol or r2 < cert[j, k, 4]:
+                    continue
+                lt = math.hypot(d0, d1) * CONTACT_TOLERANCE_M
+                # a leg from / to a vertex node of this part properly crossing a boundary
+                # segment at that vertex (the criterion of _part_crossings)
+                for node in (i, j):
+                    if own[node, 0] != k:
+                        continue
+                    for c in (1, 2):
+                        sg = own[node, c]
+                        ax = seg_a[sg, 0]
+                        ay = seg_a[sg, 1]
+                        e0 = seg_b[sg, 0] - ax
+                        e1 = seg_b[sg, 1] - ay
+                        apx = ax - px
+                        apy = ay - py
+                        o1 = d0 * apy - d1 * apx
+                        o2 = o1 + d0 * e1 - d1 * e0
+                        o3 = e1 * apx - e0 * apy
+                        o4 = o3 + e0 * d1 - e1 * d0
+                        etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
+                        if _sign(o1, lt) * _sign(o2, lt) < 0 and (
+                            _sign(o3, etol) * _sign(o4, etol) < 0
+                        ):
+                            blocked = True
+                if blocked:
+                    break
+                # stage 3: the segment test against every segment of the part
+                v0 = pv[k]
+                for v in range(v0, pv[k + 1]):
+                    ov = d0 * (ring_xy[v, 1] - py) - d1 * (ring_xy[v, 0] - px)
+                    side[v] = _sign(ov, lt)
+                for sg in range(ps[k], ps[k + 1]):
+                    m12 = side[v0 + seg_v0[sg]] * side[v0 + seg_v1[sg]]
+                    if m12 > 0:
+                        continue
+                    ax = seg_a[sg, 0]
+                    ay = seg_a[sg, 1]
+                    e0 = seg_b[sg, 0] - ax
+                    e1 = seg_b[sg, 1] - ay
+                    apx = px - ax
+                    apy = py - ay
+                    o3 = e0 * apy - e1 * apx
+                    o4 = o3 + e0 * d1 - e1 * d0
+                    etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
+                    m34 = _sign(o3, etol) * _sign(o4, etol)
+                    if m12 < 0 and m34 < 0:
+                        blocked = True
+                        break
+                    if m34 <= 0:
+                        contact = True
+                if blocked:
+                    break
+            if blocked:
+                continue
+            out_src[n_out] = i
+            out_dst[n_out] = j
+            out_contact[n_out] = contact
+            n_out += 1
+        i += 1
+    return i, n_out
+
+
+_feasible_rows_kernel = _jit(_feasible_rows_py)
+
+
+def feasible_rows(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    w: _Wedges,
+    zones: ExpandedZones,
+    r0: int,
+    out_src: NDArray[np.int64],
+    out_dst: NDArray[np.int64],
+    out_contact: NDArray[np.bool_],
+) -> tuple[int, int]:
+    """Forward pairs from row ``r0`` not crossing the zones (compiled), whole rows at a time.
+
+    For each pair ``(i, j)`` in ``(i, j)`` order and each merged part: the certificates of
+    node ``i`` then node ``j`` (:class:`_Wedges`; clear or blocked), then for the (pair,
+    part) left undecided the proper crossing of a segment at an endpoint's own vertex and
+    the segment test of :func:`_part_crossings` (same orientations, same tolerances).
+    Pairs not blocked are written to the ``out_*`` buffers (``out_contact``: a near
+    contact, to be decided exactly) while they have room for a whole row (at least one row:
+    they must hold ``N - 1`` pairs).
+
+    Returns
+    -------
+    next_row, n_pairs : int
+
+    Notes
+    -----
+    O(pairs * P + u * V_part) for u undecided (pair, part); ``numba.njit(cache=True)``.
+    """
+    r, m = _feasible_rows_kernel(
+        xs,
+        ys,
+        w.cert,
+        w.delta,
+        w.own,
+        zones.ring_xy,
+        zones.part_vertex_offsets,
+        zones.part_segment_offsets,
+        zones.seg_v0,
+        zones.seg_v1,
+        zones.seg_a,
+        zones.seg_b,
+        r0,
+        out_src,
+        out_dst,
+        out_contact,
+    )
+    return int(r), int(m)
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's disk cache) the certificate kernel; seconds spent.
+
+    Call once at process start so that no request pays for the compilation. Never raises
+    (``nan`` on failure: the first graph then compiles it).
+    """
+    t0 = time.perf_counter()
+    try:
+        sq = shapely.Polygon([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])
+        from .zones import ZoneGeometry, assemble_zones
+
+        zones = assemble_zones([ZoneGeometry("w", "/w", sq, sq, 0.0, 0.0, 0.0)])
+        feasible_pairs(np.array([[-1.0, 0.5], [2.0, 0.5], [0.5, 2.0]]), zones)
+    except Exception:  # pragma: no cover - a broken numba install: compile on first use
+        return math.nan
+    return time.perf_counter() - t0
 
 
 def feasible_pairs(
@@ -454,13 +625,14 @@ def feasible_pairs(
 
     Notes
     -----
-    The pair matrix is processed in blocks of source rows (all later nodes as columns).
-    Per merged part, the certificates of :func:`_part_wedges` decide most (leg, part)
-    pairs with a few array operations: clear (outside the wedge or shorter than the
-    distance to the part) or blocked (inside the wedge and longer than the farthest
-    vertex). Only the undecided ones get the segment test :func:`_part_crossings`, and legs
-    left with a near contact the exact GEOS test. Complexity O(N^2 * P) array work plus
-    O(u * V) for the u undecided (leg, part) pairs; memory O(block).
+    The pair matrix is processed in blocks of whole source rows by the compiled
+    :func:`feasible_rows`: per merged part, the certificates of :func:`_part_wedges`
+    decide most (leg, part) pairs (clear: outside the wedge or shorter than the distance
+    to the part; blocked: inside the wedge and longer than the farthest vertex); only the
+    undecided ones get the segment test, and legs left with a near contact the exact GEOS
+    test. Complexity O(N * V) array work, O(N^2 * P) compiled work plus O(u * V) for the u
+    undecided (leg, part) pairs; memory O(block). The first call compiles the kernel (or
+    loads it from numba's cache): see :func:`warm_up`.
     """
     n = xy.shape[0]
     candidates = n * (n - 1) // 2
@@ -476,134 +648,25 @@ def feasible_pairs(
     w = _part_wedges(xy, zones)
     xs = np.ascontiguousarray(xy[:, 0])
     ys = np.ascontiguousarray(xy[:, 1])
-    n_parts = int(zones.part_bounds.shape[0])
-    groups = [range(g, min(g + 8, n_parts)) for g in range(0, n_parts, 8)]
+    cap = max(_BLOCK_ELEMS, n - 1)
+    out_src = np.empty(cap, dtype=np.int64)
+    out_dst = np.empty(cap, dtype=np.int64)
+    out_contact = np.empty(cap, dtype=np.bool_)
     srcs: list[NDArray[np.int64]] = []
     dsts: list[NDArray[np.int64]] = []
-    codes: list[list[NDArray[np.uint8]]] = [[] for _ in groups]
-    # stage 1 runs in float32 (half the memory traffic): its margins are widened to
-    # _WEDGE_EPS_F32 and _DIST_REL_F32, far above float32 rounding (< 1e-6 relative)
-    ax32, ay32, bx32, by32 = (v.astype(np.float32) for v in (w.ax, w.ay, w.bx, w.by))
-    near2_32 = (w.near2 * (1.0 - _DIST_REL_F32)).astype(np.float32)
-    far2_32 = (w.far2 * (1.0 + _DIST_REL_F32)).astype(np.float32)
-    # stage 1, per block of source rows: the source node's certificates for every part;
-    # keeps the pairs not surely blocked, with a bit per part still undecided
+    contacts: list[NDArray[np.bool_]] = []
     r0 = 0
     while r0 < n - 1:
         if deadline is not None:
             deadline.check("edges")
-        c0 = r0 + 1
-        cols = n - c0
-        r1 = min(n - 1, r0 + max(1, _BLOCK_ELEMS // cols))
-        rows = r1 - r0
-        f32 = np.float32
-        dx = np.empty((rows, cols), dtype=f32)
-        dy = np.empty((rows, cols), dtype=f32)
-        np.subtract(xs[None, c0:], xs[r0:r1, None], out=dx, casting="same_kind")
-        np.subtract(ys[None, c0:], ys[r0:r1, None], out=dy, casting="same_kind")
-        r2 = dx * dx
-        r2 += dy * dy
-        tol = np.sqrt(r2)
-        tol *= f32(_WEDGE_EPS_F32)
-        tol += f32(w.delta)
-        ntol = -tol
-        blocked = np.zeros((rows, cols), dtype=bool)
-        c1 = np.empty((rows, cols), dtype=f32)
-        c2 = np.empty((rows, cols), dtype=f32)
-        tmp = np.empty((rows, cols), dtype=f32)
-        clear = np.empty((rows, cols), dtype=bool)
-        hit = np.empty((rows, cols), dtype=bool)
-        flag = np.empty((rows, cols), dtype=np.uint8)
-        block_codes: list[NDArray[np.uint8]] = []
-        for group in groups:
-            code = np.zeros((rows, cols), dtype=np.uint8)
-            for bit, k in enumerate(group):
-                np.multiply(dy, ax32[k, r0:r1, None], out=c1)
-                np.multiply(dx, ay32[k, r0:r1, None], out=tmp)
-                c1 -= tmp
-                np.multiply(dx, by32[k, r0:r1, None], out=c2)
-                np.multiply(dy, bx32[k, r0:r1, None], out=tmp)
-                c2 -= tmp
-                np.minimum(c1, c2, out=c1)
-                np.less(c1, ntol, out=clear)
-                clear |= r2 < near2_32[k, r0:r1, None]
-                np.greater(c1, tol, out=hit)
-                hit &= r2 > far2_32[k, r0:r1, None]
-                blocked |= hit
-                clear |= hit
-                np.logical_not(clear, out=clear)
-                np.left_shift(clear.view(np.uint8), bit, out=flag)
-                code |= flag
-            block_codes.append(code)
-        # column ci is node c0 + ci: a forward pair needs ci >= ri
-        np.logical_not(blocked, out=blocked)
-        f = min(rows, cols)
-        blocked[:, :f] &= np.triu(np.ones((rows, f), dtype=bool))
-        flat = np.flatnonzero(blocked)
-        ri, ci = np.divmod(flat, cols)
-        srcs.append(ri + r0)
-        dsts.append(ci + c0)
-        for g, code in enumerate(block_codes):
-            codes[g].append(code.ravel()[flat])
-        r0 = r1
-    src = np.concatenate(srcs).astype(np.int64, copy=False)
-    dst = np.concatenate(dsts).astype(np.int64, copy=False)
+        r0, m = feasible_rows(xs, ys, w, zones, r0, out_src, out_dst, out_contact)
+        srcs.append(out_src[:m].copy())
+        dsts.append(out_dst[:m].copy())
+        contacts.append(out_contact[:m].copy())
+    src = np.concatenate(srcs)
+    dst = np.concatenate(dsts)
+    contact = np.concatenate(contacts)
     blocked = np.zeros(src.shape[0], dtype=bool)
-    contact = np.zeros(src.shape[0], dtype=bool)
-    for group, group_codes in zip(groups, codes, strict=True):
-        code = np.concatenate(group_codes)
-        undecided = np.flatnonzero(code)
-        item_code = code[undecided]
-        for bit, k in enumerate(group):
-            if deadline is not None:
-                deadline.check("edges")
-            sel = undecided[(item_code & (1 << bit)) != 0]
-            sel = sel[~blocked[sel]]
-            if sel.shape[0] == 0:
-                continue
-            s, t = src[sel], dst[sel]
-            ex = xs[t] - xs[s]
-            ey = ys[t] - ys[s]
-            er2 = ex * ex + ey * ey
-            etol = np.sqrt(er2) * _WEDGE_EPS + w.delta
-            # stage 2: the target node's certificates (the leg seen backwards)
-            m1 = w.ay[k, t] * ex - w.ax[k, t] * ey
-            m2 = w.bx[k, t] * ey - w.by[k, t] * ex
-            mn = np.minimum(m1, m2)
-            t_hit = (mn > etol) & (er2 > w.far2[k, t])
-            blocked[sel[t_hit]] = True
-            todo = np.flatnonzero(~((mn < -etol) | (er2 < w.near2[k, t]) | t_hit))
-            if todo.shape[0] == 0:
-                continue
-            sel, s, t = sel[todo], s[todo], t[todo]
-            p = np.column_stack([xs[s], ys[s]])
-            d = np.column_stack([ex[todo], ey[todo]])
-            lt = np.sqrt(er2[todo]) * CONTACT_TOLERANCE_M
-            # a leg from / to a vertex node of this part crossing a segment at the vertex
-            own = np.zeros(sel.shape[0], dtype=bool)
-            at_s = np.flatnonzero(w.own_part[s] == k)
-            at_t = np.flatnonzero(w.own_part[t] == k)
-            if at_s.shape[0] or at_t.shape[0]:
-                at = np.concatenate([at_s, at_s, at_t, at_t])
-                segs = np.concatenate(
-                    [
-                        w.own_in[s[at_s]],
-                        w.own_out[s[at_s]],
-                        w.own_in[t[at_t]],
-                        w.own_out[t[at_t]],
-                    ]
-                )
-                own[at[_proper_crossings(p[at], d[at], lt[at], segs, zones)]] = True
-            if own.any():
-                blocked[sel[own]] = True
-                keep = ~own
-                sel, p, d, lt = sel[keep], p[keep], d[keep], lt[keep]
-                if sel.shape[0] == 0:
-                    continue
-            # stage 3: the segment test of the (leg, part) pairs still undecided
-            bl, co = _part_crossings(p, d, lt, zones, k)
-            blocked[sel[bl]] = True
-            contact[sel[co]] = True
     exact = 0
     unsure = np.flatnonzero(contact & ~blocked)
     if unsure.shape[0]:

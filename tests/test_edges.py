@@ -260,3 +260,22 @@ def test_fast_feasibility_near_tangent_legs(offset: float) -> None:
     assert np.array_equal(src, rs) and np.array_equal(dst, rd)
     os_, od = _oracle_feasible(allpts, zones)
     assert np.array_equal(src, os_) and np.array_equal(dst, od)
+
+
+def test_compiled_feasibility_matches_reference_on_dense_example() -> None:
+    # the compiled certificate / segment-test loop against the numpy + GEOS reference on
+    # the dense example's geometry (every second node: ~1000 nodes, ~480k pairs)
+    g = build_graph(load_example("dense_scenario.json"))
+    xy = g.xy[::2]
+    src, dst, cand, _ = feasible_pairs(xy, g.zones)
+    rs, rd, rcand, _ = feasible_pairs_reference(xy, g.zones)
+    assert cand == rcand
+    assert np.array_equal(src, rs) and np.array_equal(dst, rd)
+
+
+def test_warm_up_compiles_the_kernel() -> None:
+    import math
+
+    from planner_core.edges import warm_up
+
+    assert math.isfinite(warm_up())
