@@ -98,6 +98,39 @@ def _lower_bound_py(a: FloatArray, n: int, x: float) -> int:
 _lower_bound = _jit(_lower_bound_py, inline=True)
 
 
+def _bucket_py(x: float, base: float, scale: float, n_buckets: int) -> int:
+    """Monotone bucket of ``x`` in ``0 .. n_buckets - 1`` (the window-bound index)."""
+    t = (x - base) * scale
+    if not t > 0.0:
+        return 0
+    if t >= n_buckets - 1:
+        return n_buckets - 1
+    return int(t)
+
+
+_bucket = _jit(_bucket_py, inline=True)
+
+
+def _lower_bound_from_py(a: FloatArray, start: int, n: int, x: float) -> int:
+    """``searchsorted(a[:n], x)`` knowing that every ``a[i]`` with ``i < start`` is ``< x``.
+
+    A few linear steps from ``start`` (the bucket index puts it next to the answer), then
+    binary search of the rest.
+    """
+    i = start
+    stop = min(n, start + 8)
+    while i < stop:
+        if a[i] >= x:
+            return i
+        i += 1
+    if i >= n:
+        return n
+    return i + _lower_bound(a[i:], n - i, x)  # type: ignore[no-any-return]
+
+
+_lower_bound_from = _jit(_lower_bound_from_py, inline=True)
+
+
 def _label_less_py(k0: IntArray, l0: FloatArray, ie: IntArray, i: int, j: int) -> bool:
     """Whether label ``i`` ranks before label ``j`` by ``(key, length, edge index)``."""
     if k0[i] != k0[j]:
@@ -279,6 +312,7 @@ def _dp_nodes_py(
     sort_a = np.empty(max_in, dtype=np.int64)
     sort_b = np.empty(max_in, dtype=np.int64)
     dbl = np.empty(n2_max, dtype=np.float64)
+    bstart = np.empty(n2_max + 1, dtype=np.int64)
     table = np.empty((n_lev_max, n2_max), dtype=np.int64)
     q_lo = np.empty(max_out, dtype=np.int64)
     q_hi = np.empty(max_out, dtype=np.int64)
@@ -345,6 +379,20 @@ def _dp_nodes_py(
         for j in range(m):
             dbl[j] = a_s[j]
             dbl[m + j] = a_s[j] + 360.0
+        # bucket index of the doubled array: bstart[c] = first i with bucket(dbl[i]) >= c
+        n_buckets = n2
+        base = dbl[0]
+        extent = dbl[n2 - 1] - base
+        scale = n_buckets / extent if extent > 0.0 else 0.0
+        c = 0
+        for i in range(n2):
+            bi = _bucket(dbl[i], base, scale, n_buckets)
+            while c <= bi:
+                bstart[c] = i
+                c += 1
+        while c <= n_buckets:
+            bstart[c] = n2
+            c += 1
         # windows [lo, hi) in the doubled array, as search._window_bounds
         span = 0
         for b in range(o0, o1):
@@ -359,8 +407,14 @@ def _dp_nodes_py(
             else:
                 d_b = dep[b]
                 centre = d_b if d_b >= 180.0 else d_b + 360.0
-                lo = _lower_bound(dbl, n2, centre - (alpha + eps))
-                hi = _lower_bound(dbl, n2, centre + (alpha + eps))
+                x_lo = centre - (alpha + eps)
+                x_hi = centre + (alpha + eps)
+                lo = _lower_bound_from(
+                    dbl, bstart[_bucket(x_lo, base, scale, n_buckets)], n2, x_lo
+                )
+                hi = _lower_bound_from(
+                    dbl, bstart[_bucket(x_hi, base, scale, n_buckets)], n2, x_hi
+                )
                 close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
                     hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
                 )
