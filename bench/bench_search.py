@@ -1,13 +1,15 @@
-"""Search benchmark: exact k-best (sparse table) vs the |in| x |out| reference.
+"""Search benchmark: exact k-best (compiled kernel) vs the numpy and |in| x |out| references.
 
 Synthetic complete forward DAGs: nodes at random points of a 300 km square, sorted by
 distance from the square's south-west corner (node 0 = start, last = end), an edge for every
 pair ``i < j``, planar azimuths, and an eq. 4 style cost mixing normalised length, AOI
 rewards (10 % of the nodes, value U(0, 1)) and a per-waypoint constant, max turn 60 deg.
 
-Prints median wall times (``time.perf_counter``) and process CPU times after one warm-up
-run, the quadratic/exact ratio and the load average (the machine is shared), then a
-cProfile summary of one exact run. Run with ``python -m bench search`` (about a minute).
+Prints the kernels' warm-up time (compile, or load from numba's cache), median wall times
+(``time.perf_counter``) and process CPU times after one warm-up run, the numpy/exact and
+quadratic/exact ratios (the numpy sparse-table DP is the pre-kernel implementation) and the
+load average (the machine is shared), then a cProfile summary of one exact run. Run with
+``python -m bench search`` (about a minute).
 """
 
 from __future__ import annotations
@@ -23,8 +25,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from planner_core import search
 from planner_core.paper import paper_routes
-from planner_core.search import SearchResult, k_best_routes, k_best_routes_quadratic
+from planner_core.search import SearchResult, k_best_routes, k_best_routes_quadratic, warm_up
 
 __all__ = ["complete_dag", "main"]
 
@@ -61,6 +64,18 @@ def complete_dag(n_nodes: int, *, seed: int = 0) -> dict[str, object]:
     }
 
 
+def _k_best_routes_numpy(**kwargs: object) -> SearchResult:
+    """The search with the numpy sparse-table DP (the reference of the compiled kernel)."""
+    args: dict[str, object] = {"max_length_m": float("inf"), "max_share": 1.0, "source": 0}
+    args.update({"target": None, "max_labels": search.DEFAULT_MAX_LABELS, "deadline": None})
+    args.update(kwargs)
+    return search._search(
+        search._numpy_dp(search._select_window),
+        search._remaining_length_bound,
+        **args,  # type: ignore[arg-type]
+    )
+
+
 def _median_time(
     fn: Callable[..., SearchResult], kwargs: dict[str, object], repeat: int
 ) -> tuple[float, float, SearchResult]:
@@ -83,15 +98,19 @@ def _case(n_nodes: int, *, k: int, repeat_exact: int, repeat_quadratic: int) -> 
     n_edges = int(np.asarray(graph["src"]).size)
     k_best_routes(**kwargs)  # warm-up: first-touch page faults of the label arrays
     t_exact, c_exact, r_exact = _median_time(k_best_routes, kwargs, repeat_exact)
+    t_np, c_np, r_np = _median_time(_k_best_routes_numpy, kwargs, repeat_quadratic)
     t_quad, c_quad, r_quad = _median_time(k_best_routes_quadratic, kwargs, repeat_quadratic)
-    same = [r.edges.tolist() for r in r_exact.routes] == [r.edges.tolist() for r in r_quad.routes]
+    edges = [r.edges.tolist() for r in r_exact.routes]
+    same = edges == [r.edges.tolist() for r in r_quad.routes]
+    same_np = edges == [r.edges.tolist() for r in r_np.routes]
     costs = ", ".join(f"{r.cost:.6f}" for r in r_exact.routes)
     print(
         f"N={n_nodes} E={n_edges} k={k}: exact median {t_exact:.3f} s wall / {c_exact:.3f} s "
-        f"cpu (n={repeat_exact}); quadratic median {t_quad:.3f} s wall / {c_quad:.3f} s cpu "
-        f"(n={repeat_quadratic}); ratio quadratic/exact {t_quad / t_exact:.1f}x; "
-        f"same routes: {same}; costs [{costs}]; exhaustive {r_exact.exhaustive}; "
-        f"load average {os.getloadavg()[0]:.2f}",
+        f"cpu (n={repeat_exact}); numpy sparse table median {t_np:.3f} s wall / {c_np:.3f} s "
+        f"cpu; quadratic median {t_quad:.3f} s wall / {c_quad:.3f} s cpu "
+        f"(n={repeat_quadratic}); ratio numpy/exact {t_np / t_exact:.1f}x, quadratic/exact "
+        f"{t_quad / t_exact:.1f}x; same routes: numpy {same_np}, quadratic {same}; costs "
+        f"[{costs}]; exhaustive {r_exact.exhaustive}; load average {os.getloadavg()[0]:.2f}",
         flush=True,
     )
 
@@ -123,6 +142,7 @@ def _profile(n_nodes: int, *, k: int) -> None:
 
 def main() -> None:
     """Print the medians and ratios (no assertion: the machines are shared)."""
+    print(f"kernel warm-up (compile or cache load): {warm_up():.3f} s", flush=True)
     _case(500, k=3, repeat_exact=5, repeat_quadratic=3)
     _case(2000, k=3, repeat_exact=3, repeat_quadratic=1)
     _paper(450, k=3, repeat=3)  # about 100k edges
