@@ -7,7 +7,7 @@ merged expanded no-go zones (touching the boundary is allowed).
 
 Feasibility runs in stages (no Python loop over edges):
 
-1. per node and merged part (:func:`_part_wedges`, numpy, O(N * V)): the angular wedge the
+1. per node and merged part (:func:`_part_wedges`, compiled, O(N * V)): the angular wedge the
    part subtends from the node (when the node is clearly outside its convex hull), the
    node's distance to the part and to its farthest vertex;
 2. per forward pair and part, in a compiled loop (:func:`feasible_rows`, numba, float64):
@@ -76,6 +76,15 @@ _WEDGE_EPS = 1e-8
 #: Relative and absolute (m) margins of the distance certificates.
 _DIST_REL = 1e-9
 _DIST_ABS_M = 1e-6
+
+
+def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
+    """``numba.njit(cache=True, nogil=True)``, uncached when numba finds no writable place."""
+    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
+    try:
+        return numba.njit(cache=True, **opts)(fn)
+    except RuntimeError:  # pragma: no cover - "cannot cache function ...: no locator"
+        return numba.njit(cache=False, **opts)(fn)
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,26 +315,14 @@ class _Wedges:
     own: NDArray[np.int64]
 
 
-def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
-    """Angular wedge, nearest and farthest distance of every merged part from every node.
-
-    A node sees part ``k`` (its vertices, hence its convex hull) within the wedge between
-    two tangent directions; when that wedge is narrower than a half-turn (by a margin) the
-    node is outside the hull. Then a leg whose direction is outside the wedge misses the
-    part, and a leg strictly inside the wedge that ends beyond the farthest vertex crosses
-    the whole hull and so the part's (connected) interior: the line has part vertices
-    strictly on both sides. A leg shorter than the node's distance to the part's boundary
-    misses it (nodes in the interior get no distance certificate). Margins
-    (:data:`_WEDGE_EPS`, :data:`_DIST_REL`, :data:`_DIST_ABS_M`, a guard distance to the
-    vertices) dominate the rounding errors. Complexity O(N * V).
-    """
+def _wedge_cert_numpy(xy: NDArray[np.float64], zones: ExpandedZones) -> NDArray[np.float64]:
+    """``_Wedges.cert`` by numpy array operations: the reference of the compiled kernel."""
     n = xy.shape[0]
     n_parts = int(zones.part_bounds.shape[0])
     shape = (n_parts, n)
     ax, ay, bx, by = (np.zeros(shape) for _ in range(4))
     scale = max(float(np.max(np.abs(xy))), float(np.max(np.abs(zones.ring_xy))), 1.0)
     guard = 0.25 + 1e-6 * scale
-    delta = 16.0 * float(np.spacing(scale))
     inside = zones.contains_xy(xy)
     px = xy[:, 0:1]
     py = xy[:, 1:2]
@@ -375,6 +372,132 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     np.maximum(near, 0.0, out=near)
     near[inside] = 0.0
     near2 = np.ascontiguousarray((near * near).T)
+    return np.ascontiguousarray(np.stack([ax, ay, bx, by, near2, far2], axis=-1).transpose(1, 0, 2))
+
+
+def _wedge_py(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    inside: NDArray[np.bool_],
+    verts: NDArray[np.float64],
+    centre: NDArray[np.float64],
+    pv: NDArray[np.int64],
+    ps: NDArray[np.int64],
+    seg_a: NDArray[np.float64],
+    seg_b: NDArray[np.float64],
+    guard: float,
+    cert: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled; the formulas of _wedge_cert_numpy
+    n = xs.shape[0]
+    n_parts = centre.shape[0]
+    for i in range(n):
+        px = xs[i]
+        py = ys[i]
+        for k in range(n_parts):
+            ux = centre[k, 0] - px
+            uy = centre[k, 1] - py
+            lo = -1
+            hi = -1
+            rlo = 0.0
+            rhi = 0.0
+            dmin = math.inf
+            dmax = -math.inf
+            for v in range(pv[k], pv[k + 1]):
+                dvx = verts[v, 0] - px
+                dvy = verts[v, 1] - py
+                d = math.sqrt(dvx * dvx + dvy * dvy)
+                dmin = min(dmin, d)
+                dmax = max(dmax, d)
+                rel = math.atan2(ux * dvy - uy * dvx, ux * dvx + uy * dvy)
+                if lo < 0 or rel < rlo:
+                    lo = v
+                    rlo = rel
+                if hi < 0 or rel > rhi:
+                    hi = v
+                    rhi = rel
+            c = cert[i, k]
+            if rhi - rlo < math.pi - 1e-6 and dmin >= guard:
+                lx = verts[lo, 0] - px
+                ly = verts[lo, 1] - py
+                hx = verts[hi, 0] - px
+                hy = verts[hi, 1] - py
+                dl = 1.0 / max(math.sqrt(lx * lx + ly * ly), guard)
+                dh = 1.0 / max(math.sqrt(hx * hx + hy * hy), guard)
+                c[0] = lx * dl
+                c[1] = ly * dl
+                c[2] = hx * dh
+                c[3] = hy * dh
+                far = dmax * (1.0 + _DIST_REL) + _DIST_ABS_M
+                c[5] = far * far
+            else:
+                c[0] = 0.0
+                c[1] = 0.0
+                c[2] = 0.0
+                c[3] = 0.0
+                c[5] = math.inf
+            # least distance to the part's boundary segments
+            near = 0.0
+            if not inside[i]:
+                dseg = math.inf
+                for sg in range(ps[k], ps[k + 1]):
+                    ax = seg_a[sg, 0]
+                    ay = seg_a[sg, 1]
+                    e0 = seg_b[sg, 0] - ax
+                    e1 = seg_b[sg, 1] - ay
+                    apx = px - ax
+                    apy = py - ay
+                    ee = max(e0 * e0 + e1 * e1, 1e-300)
+                    t = min(max((apx * e0 + apy * e1) / ee, 0.0), 1.0)
+                    qx = apx - t * e0
+                    qy = apy - t * e1
+                    dseg = min(dseg, math.sqrt(qx * qx + qy * qy))
+                near = max(dseg * (1.0 - _DIST_REL) - _DIST_ABS_M, 0.0)
+            c[4] = near * near
+
+
+_wedge_kernel = _jit(_wedge_py)
+
+
+def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
+    """Angular wedge, nearest and farthest distance of every merged part from every node.
+
+    A node sees part ``k`` (its vertices, hence its convex hull) within the wedge between
+    two tangent directions; when that wedge is narrower than a half-turn (by a margin) the
+    node is outside the hull. Then a leg whose direction is outside the wedge misses the
+    part, and a leg strictly inside the wedge that ends beyond the farthest vertex crosses
+    the whole hull and so the part's (connected) interior: the line has part vertices
+    strictly on both sides. A leg shorter than the node's distance to the part's boundary
+    misses it (nodes in the interior get no distance certificate). Margins
+    (:data:`_WEDGE_EPS`, :data:`_DIST_REL`, :data:`_DIST_ABS_M`, a guard distance to the
+    vertices) dominate the rounding errors. The per-(node, part) loops are compiled
+    (:func:`_wedge_cert_numpy` is the numpy reference, compared in the tests). Complexity
+    O(N * V).
+    """
+    n = xy.shape[0]
+    n_parts = int(zones.part_bounds.shape[0])
+    scale = max(float(np.max(np.abs(xy))), float(np.max(np.abs(zones.ring_xy))), 1.0)
+    guard = 0.25 + 1e-6 * scale
+    delta = 16.0 * float(np.spacing(scale))
+    inside = zones.contains_xy(xy)
+    pv = zones.part_vertex_offsets
+    ps = zones.part_segment_offsets
+    verts = zones.ring_xy
+    vpart = np.repeat(np.arange(n_parts), np.diff(pv))
+    centre = np.ascontiguousarray(np.add.reduceat(verts, pv[:-1], axis=0) / np.diff(pv)[:, None])
+    cert = np.empty((n, n_parts, 6))
+    _wedge_kernel(
+        np.ascontiguousarray(xy[:, 0]),
+        np.ascontiguousarray(xy[:, 1]),
+        inside,
+        verts,
+        centre,
+        pv,
+        ps,
+        zones.seg_a,
+        zones.seg_b,
+        guard,
+        cert,
+    )
     # vertex nodes (exactly a zones.vertex_xy point): the two boundary segments at the vertex
     own_in = np.full(n, -1, dtype=np.int64)
     own_out = np.full(n, -1, dtype=np.int64)
@@ -394,18 +517,8 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     own_in[hit] = seg_in[vid]
     own_out[hit] = seg_out[vid]
     own_part[hit] = vpart[vid]
-    cert = np.ascontiguousarray(np.stack([ax, ay, bx, by, near2, far2], axis=-1).transpose(1, 0, 2))
     own = np.ascontiguousarray(np.column_stack([own_part, own_in, own_out]))
     return _Wedges(cert, delta, own)
-
-
-def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
-    """``numba.njit(cache=True, nogil=True)``, uncached when numba finds no writable place."""
-    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
-    try:
-        return numba.njit(cache=True, **opts)(fn)
-    except RuntimeError:  # pragma: no cover - "cannot cache function ...: no locator"
-        return numba.njit(cache=False, **opts)(fn)
 
 
 def _sign_py(v: float, tol: float) -> int:  # pragma: no cover - compiled (inlined)
