@@ -197,6 +197,31 @@ def _rank_labels_py(
 _rank_labels = _jit(_rank_labels_py, inline=True)
 
 
+def _top_labels_py(
+    k0: IntArray, l0: FloatArray, ie: IntArray, m: int, t_max: int, top: IntArray
+) -> int:
+    """The ``min(m, t_max)`` best of the first ``m`` labels, best first, into ``top``.
+
+    Order ``(k0, l0, ie)`` as :func:`_rank_labels`; bounded insertion, O(m + inserts t_max).
+    Returns the count.
+    """
+    n = 0
+    for i in range(m):
+        if n == t_max and not _label_less(k0, l0, ie, i, top[n - 1]):
+            continue
+        j = n - 1 if n < t_max else n - 2
+        while j >= 0 and _label_less(k0, l0, ie, i, top[j]):
+            top[j + 1] = top[j]
+            j -= 1
+        top[j + 1] = i
+        if n < t_max:
+            n += 1
+    return n
+
+
+_top_labels = _jit(_top_labels_py, inline=True)
+
+
 def _better_py(kx: int, lx: float, ky: int, ly: float) -> bool:
     """The reference's ``better``: smaller key, or equal valid key and strictly shorter."""
     return kx < ky or (kx == ky and kx != BIG and lx < ly)
@@ -333,6 +358,7 @@ def _dp_nodes_py(
     tmp_l = np.empty(k, dtype=np.float64)
     tmp_p = np.empty(k, dtype=np.int64)
     eps = _BOUND_EPS_DEG
+    scan_cap = 4 * k + 8  # rank-order scan length before the sparse table takes over
     for v in range(v_begin, v_end):
         o0 = out_ptr[v]
         o1 = out_ptr[v + 1]
@@ -373,8 +399,9 @@ def _dp_nodes_py(
                 m += 1
         if m == 0:
             continue
-        # rank of each live edge's best label by (key, length, edge index)
-        _rank_labels(k0, l0, ie, m, rank, sort_a, sort_b)
+        # the best few live edges by their best label (key, length, edge index); the full
+        # ranking only when a window needs the sparse table
+        n_top = _top_labels(k0, l0, ie, m, scan_cap, by_rank)
         n2 = 2 * m
         for j in range(m):
             dbl[j] = a_s[j]
@@ -409,12 +436,8 @@ def _dp_nodes_py(
                 centre = d_b if d_b >= 180.0 else d_b + 360.0
                 x_lo = centre - (alpha + eps)
                 x_hi = centre + (alpha + eps)
-                lo = _lower_bound_from(
-                    dbl, bstart[_bucket(x_lo, base, scale, n_buckets)], n2, x_lo
-                )
-                hi = _lower_bound_from(
-                    dbl, bstart[_bucket(x_hi, base, scale, n_buckets)], n2, x_hi
-                )
+                lo = _lower_bound_from(dbl, bstart[_bucket(x_lo, base, scale, n_buckets)], n2, x_lo)
+                hi = _lower_bound_from(dbl, bstart[_bucket(x_hi, base, scale, n_buckets)], n2, x_hi)
                 close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
                     hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
                 )
@@ -451,10 +474,7 @@ def _dp_nodes_py(
         n_lev = 1
         while (1 << n_lev) <= span:
             n_lev += 1
-        for j in range(m):
-            by_rank[rank[j]] = j
         built = False
-        scan_cap = 4 * k + 8
         top_n = -1  # merge cache of the best-ranks prefix (count, or -1 = none yet)
         top_pick = 0
         last_pick = -1  # merge cache of the previous selection
@@ -470,7 +490,7 @@ def _dp_nodes_py(
             prefix = False  # picked = the node's best ranks 0 .. n_pick - 1
             if hi - lo <= m:
                 # the best ranks first: usually the window holds most of them
-                n_scan = min(m, scan_cap)
+                n_scan = n_top
                 n_seen = 0
                 for r in range(n_scan):
                     j = by_rank[r]
@@ -485,6 +505,7 @@ def _dp_nodes_py(
                 prefix = done and n_seen == n_pick
             if not done:
                 if not built:
+                    _rank_labels(k0, l0, ie, m, rank, sort_a, sort_b)
                     _build_table(table, rank, m, shift, n_lev)
                     built = True
                 n_pick = _k_best_in_range(
@@ -724,16 +745,46 @@ _merge_labels = _jit(_merge_labels_py, inline=True)
 
 
 def _arrival_order_py(in_order: IntArray, in_ptr: IntArray, arr: FloatArray) -> IntArray:
-    """``in_order`` with each node's incoming edges sorted by arrival azimuth."""
+    """``in_order`` with each node's incoming edges sorted by arrival azimuth.
+
+    Per node a counting sort into ``n`` buckets of 360 / n deg, then an insertion sort of
+    the nearly sorted result: O(n) for azimuths in [0, 360), correct for any values.
+    """
     out = in_order.copy()
-    for v in range(in_ptr.size - 1):
+    n_nodes = in_ptr.size - 1
+    max_in = 1
+    for v in range(n_nodes):
+        max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
+    count = np.zeros(max_in + 1, dtype=np.int64)
+    bucket = np.empty(max_in, dtype=np.int64)
+    for v in range(n_nodes):
         i0 = in_ptr[v]
         i1 = in_ptr[v + 1]
-        if i1 - i0 > 1:
-            seg = in_order[i0:i1]
-            order = np.argsort(arr[seg])
-            for j in range(i1 - i0):
-                out[i0 + j] = seg[order[j]]
+        n = i1 - i0
+        if n <= 1:
+            continue
+        if n > 16:
+            scale = n / 360.0
+            count[: n + 1] = 0
+            for j in range(n):
+                t = arr[in_order[i0 + j]] * scale
+                b = 0 if not t > 0.0 else (n - 1 if t >= n - 1 else int(t))
+                bucket[j] = b
+                count[b + 1] += 1
+            for b in range(n):
+                count[b + 1] += count[b]
+            for j in range(n):
+                b = bucket[j]
+                out[i0 + count[b]] = in_order[i0 + j]
+                count[b] += 1
+        for i in range(i0 + 1, i1):  # insertion sort (nearly sorted after the buckets)
+            x = out[i]
+            ax = arr[x]
+            j = i - 1
+            while j >= i0 and arr[out[j]] > ax:
+                out[j + 1] = out[j]
+                j -= 1
+            out[j + 1] = x
     return out
 
 

@@ -12,8 +12,12 @@ The incoming edges are sorted by arrival azimuth and doubled (shifted by 360 deg
 window is one contiguous index range; a sparse table of range minima over the edges' best
 label ranks answers "the ``K`` best incoming edges in the window" by ``K`` rounds of
 range-minimum-and-split, and the ``K`` best labels of the window are among the ``K`` labels
-of those ``K`` edges. Everything inside a node is vectorized with numpy; Python loops run
-over nodes and over the ``K`` ranks only, never over edges.
+of those ``K`` edges. :func:`k_best_routes` runs this per-node propagation in a compiled
+numba kernel (:mod:`planner_core._search_kernels`, called per chunk of nodes so the deadline
+is checked between chunks; :func:`warm_up` compiles it at process start). The numpy version
+(:func:`_run_dp_numpy`, vectorized inside a node, Python loops over nodes and the ``K``
+ranks only) is kept as the reference the kernel is tested against, and runs
+:func:`k_best_routes_quadratic`.
 
 Ranking is lexicographic on ``(cost, number of edges, length)``. Edge costs are quantised to
 integer multiples of :data:`COST_QUANTUM` (1e-9) before ranking so route costs add up
@@ -1031,7 +1035,8 @@ def k_best_routes(
     max_labels : int, optional
         Upper bound of the labels per edge when widening for the length limit or diversity.
     deadline : Deadline, optional
-        Checked once per node (phase ``"search"``).
+        Checked between chunks of nodes (a few milliseconds of work each; phase
+        ``"search"``).
 
     Returns
     -------
