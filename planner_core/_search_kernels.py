@@ -358,7 +358,7 @@ def _dp_nodes_py(
     tmp_l = np.empty(k, dtype=np.float64)
     tmp_p = np.empty(k, dtype=np.int64)
     eps = _BOUND_EPS_DEG
-    scan_cap = 4 * k + 8  # rank-order scan length before the sparse table takes over
+    scan_cap = 8 * k + 16  # rank-order scan length before the sparse table takes over
     for v in range(v_begin, v_end):
         o0 = out_ptr[v]
         o1 = out_ptr[v + 1]
