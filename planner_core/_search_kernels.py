@@ -720,7 +720,10 @@ def _merge_labels_py(
         bk = BIG
         bl = 0.0
         be = 0
-        for t in range(n_pick):
+        # the best remaining label lies in one of the first r + 1 picked edges: each of
+        # edges 0 .. t - 1 ranks its first label before edge t's, so if edge t held it, all
+        # of them would already have given a label (t > r labels chosen)
+        for t in range(min(n_pick, r + 1)):
             if ptr[t] >= k:
                 continue
             e = picked[t]
