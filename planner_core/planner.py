@@ -134,7 +134,10 @@ def _search(
 
         paper_result: SearchResult = paper_routes(**common)
         return paper_result
-    return k_best_routes(**common)
+    # No label widening inside the search beyond the candidates asked for: the planner widens
+    # by asking for more candidates. With the range limit binding, the search's own doubling
+    # rarely certifies anything at mission scale and costs two passes a doubling.
+    return k_best_routes(**common, max_labels=k)
 
 
 def _same_corridor_m(mission: Mission) -> float:
