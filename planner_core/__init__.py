@@ -23,7 +23,7 @@ from .mission import (
     Vehicle,
     Weights,
 )
-from .planner import PlanResult, plan
+from .planner import PlanResult, plan, warm_up
 from .routes import Route
 from .search import RouteCandidate, SearchResult, k_best_routes
 from .zones import ExpandedZones
@@ -55,4 +55,5 @@ __all__ = [
     "build_graph",
     "k_best_routes",
     "plan",
+    "warm_up",
 ]

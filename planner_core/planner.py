@@ -23,7 +23,7 @@ from .mission import Mission
 from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction
 from .search import COST_QUANTUM, RouteCandidate, SearchResult, k_best_routes
 
-__all__ = ["SAME_PATH_SHARE", "PlanResult", "plan"]
+__all__ = ["SAME_PATH_SHARE", "PlanResult", "plan", "warm_up"]
 
 #: A route sharing more than this fraction of its length with a better one flies the same
 #: path (it differs only by waypoints on straight legs): it is never reported twice.
@@ -99,6 +99,20 @@ class PlanResult:
         if "graph" in self.mission.options.include:
             doc["graph"] = self.graph_member()
         return doc
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) every compiled kernel; seconds spent.
+
+    The edge-feasibility and search kernels; call once at process start so that no plan pays
+    for compilation (several seconds cold, about 0.2 s from the cache). Never raises.
+    """
+    from . import edges, search
+
+    t0 = time.perf_counter()
+    edges.warm_up()
+    search.warm_up()
+    return time.perf_counter() - t0
 
 
 def _ms(t0: float) -> float:

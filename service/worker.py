@@ -196,7 +196,7 @@ def worker_main(
     for name in PRELOAD_MODULES:
         with contextlib.suppress(ImportError):
             importlib.import_module(name)
-    importlib.import_module("planner_core.search").warm_up()  # compiled kernels, no raise
+    importlib.import_module("planner_core").warm_up()  # compiled kernels; never raises
     fn = resolve_task(task_path)
     built_limits = _build_limits(limits)
     _cap_memory(memory_mb)
