@@ -32,6 +32,19 @@ def load_example(name: str) -> Mission:
     return validation.parse_request(doc)  # type: ignore[no-any-return]
 
 
+def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
+    """Closed lon/lat ring of a square of half-side ``half_deg`` degrees around (lon, lat)."""
+    return np.array(
+        [
+            [lon - half_deg, lat - half_deg],
+            [lon + half_deg, lat - half_deg],
+            [lon + half_deg, lat + half_deg],
+            [lon - half_deg, lat + half_deg],
+            [lon - half_deg, lat - half_deg],
+        ]
+    )
+
+
 def ring(points: list[tuple[float, float]]) -> np.ndarray:
     arr = np.asarray(points, dtype=np.float64)
     return np.vstack([arr, arr[:1]])

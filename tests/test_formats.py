@@ -20,6 +20,7 @@ import numpy as np
 import pyproj
 import pytest
 import shapely
+from _missions import square
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -41,18 +42,6 @@ GEOD = pyproj.Geod(ellps="WGS84")
 GPX = "{http://www.topografix.com/GPX/1/1}"
 KML = "{http://www.opengis.net/kml/2.2}"
 SVG = "{http://www.w3.org/2000/svg}"
-
-
-def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
-    return np.array(
-        [
-            [lon - half_deg, lat - half_deg],
-            [lon + half_deg, lat - half_deg],
-            [lon + half_deg, lat + half_deg],
-            [lon - half_deg, lat + half_deg],
-            [lon - half_deg, lat - half_deg],
-        ]
-    )
 
 
 START, END = (10.0, 45.0), (11.0, 45.3)

@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pyproj
 import pytest
+from _missions import square
 
 from planner_core import InfeasibleMissionError, Mission, NoGoZone, Options, Vehicle, Weights
 from planner_core.cost import CostModel
@@ -25,18 +26,6 @@ GEOD = pyproj.Geod(ellps="WGS84")
 SVG = "{http://www.w3.org/2000/svg}"
 START, END = (10.0, 45.0), (11.0, 45.3)
 D_IF = float(GEOD.inv(*START, *END)[2])
-
-
-def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
-    return np.array(
-        [
-            [lon - half_deg, lat - half_deg],
-            [lon + half_deg, lat - half_deg],
-            [lon + half_deg, lat + half_deg],
-            [lon - half_deg, lat + half_deg],
-            [lon - half_deg, lat - half_deg],
-        ]
-    )
 
 
 BASE = Mission(

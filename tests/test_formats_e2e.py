@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _missions import square
 
 from planner_core import (
     AreaOfInterest,
@@ -25,18 +26,6 @@ from service.formats import FORMATS, render, render_failure
 GPX = "{http://www.topografix.com/GPX/1/1}"
 KML = "{http://www.opengis.net/kml/2.2}"
 SVG = "{http://www.w3.org/2000/svg}"
-
-
-def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
-    return np.array(
-        [
-            [lon - half_deg, lat - half_deg],
-            [lon + half_deg, lat - half_deg],
-            [lon + half_deg, lat + half_deg],
-            [lon - half_deg, lat + half_deg],
-            [lon - half_deg, lat - half_deg],
-        ]
-    )
 
 
 MISSION = Mission(

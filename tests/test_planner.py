@@ -11,6 +11,7 @@ import numpy as np
 import pyproj
 import pytest
 import shapely
+from _missions import square
 
 from planner_core import (
     AreaOfInterest,
@@ -25,18 +26,6 @@ from planner_core.planner import plan
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GEOD = pyproj.Geod(ellps="WGS84")
-
-
-def square(lon: float, lat: float, half_deg: float) -> np.ndarray:
-    return np.array(
-        [
-            [lon - half_deg, lat - half_deg],
-            [lon + half_deg, lat - half_deg],
-            [lon + half_deg, lat + half_deg],
-            [lon - half_deg, lat + half_deg],
-            [lon - half_deg, lat - half_deg],
-        ]
-    )
 
 
 def small_mission(**over: object) -> Mission:
