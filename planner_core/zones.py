@@ -202,24 +202,39 @@ class ExpandedZones:
 
 
 def _circumscribed(
-    frame: LocalFrame, lon: float, lat: float, radius_m: float, n: int
-) -> shapely.Polygon:
-    """Plane polygon that contains the true geodesic circle (radius ``radius_m``). O(n)."""
+    frame: LocalFrame, lon: float, lat: float, radii_m: list[float], n: int
+) -> list[shapely.Polygon]:
+    """Plane polygons containing the true geodesic circles of ``radii_m`` around one centre.
+
+    All radii share one geodesic and one projection call per step. O(len(radii) n).
+    """
     az = np.arange(n, dtype=np.float64) * (360.0 / n)
-    # dense sample of the true circle, pushed out by the sagitta between samples
+    # dense sample of each true circle, pushed out by the sagitta between samples
     m = 16 * n
     az_s = np.arange(m, dtype=np.float64) * (360.0 / m)
-    r_s = radius_m * (1.0 + 0.5 * (math.pi / m) ** 2) + 1e-3
-    slon, slat = geodesic_forward(lon, lat, az_s, r_s)
+    r = np.asarray(radii_m, dtype=np.float64)
+    r_s = np.repeat(r * (1.0 + 0.5 * (math.pi / m) ** 2) + 1e-3, m)
+    slon, slat = geodesic_forward(lon, lat, np.tile(az_s, r.size), r_s)
     sx, sy = frame.to_xy(slon, slat)
-    factor = 1.0 / math.cos(math.pi / n)
+    factor = np.full(r.size, 1.0 / math.cos(math.pi / n))
+    polys: list[shapely.Polygon | None] = [None] * r.size
     for _ in range(60):
-        vlon, vlat = geodesic_forward(lon, lat, az, radius_m * factor + 1.0)
+        todo = [i for i, p in enumerate(polys) if p is None]
+        if not todo:
+            return [p for p in polys if p is not None]
+        dist = np.repeat(r[todo] * factor[todo] + 1.0, n)
+        vlon, vlat = geodesic_forward(lon, lat, np.tile(az, len(todo)), dist)
         vx, vy = frame.to_xy(vlon, vlat)
-        poly = shapely.Polygon(np.column_stack([vx, vy]))
-        if bool(np.all(shapely.contains_xy(poly, sx, sy))):
-            return poly
-        factor *= 1.002
+        for j, i in enumerate(todo):
+            poly = shapely.Polygon(
+                np.column_stack([vx[j * n : (j + 1) * n], vy[j * n : (j + 1) * n]])
+            )
+            if bool(
+                np.all(shapely.contains_xy(poly, sx[i * m : (i + 1) * m], sy[i * m : (i + 1) * m]))
+            ):
+                polys[i] = poly
+            else:
+                factor[i] *= 1.002
     raise AssertionError("circumscribed polygon did not converge")  # pragma: no cover
 
 
@@ -229,17 +244,26 @@ def _zone_vertices_lonlat(zone: NoGoZone) -> NDArray[np.float64]:
 
 
 def _zone_polygon(
-    zone: NoGoZone, frame: LocalFrame
+    zone: NoGoZone, frame: LocalFrame, xy: NDArray[np.float64] | None = None
 ) -> tuple[shapely.Geometry, NDArray[np.float64]]:
-    """Plane geometry of a polygon zone and its lon/lat vertices."""
+    """Plane geometry of a polygon zone and its lon/lat vertices.
+
+    ``xy`` are the zone's vertices already projected (in :func:`_zone_vertices_lonlat`
+    order); without it each ring is projected and checked here, naming the zone on failure.
+    """
     polys = []
     what = f"no-go zone {zone.id!r}"
+    at = 0
     for k, rings in enumerate(zone.polygons):
         xy_rings = []
         for ring in rings:
             ll = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
-            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer=zone.pointer, what=what)
-            xy_rings.append(np.column_stack([x, y]))
+            if xy is None:
+                x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer=zone.pointer, what=what)
+                xy_rings.append(np.column_stack([x, y]))
+            else:
+                xy_rings.append(xy[at : at + ll.shape[0]])
+            at += ll.shape[0]
         if not xy_rings or xy_rings[0].shape[0] < 4:
             raise MissionValidationError(
                 [FieldError(zone.pointer, f"{what} polygon {k} needs at least 3 distinct vertices")]
@@ -395,6 +419,25 @@ def expand_zones(
     slon, slat = mission.start
     geoms: list[ZoneGeometry] = []
     max_r = 0.0
+    # All polygon vertices projected, checked and measured from I in one call each; on a
+    # failure the zones are projected one by one so that the error names the zone.
+    polygon_zones = [z for z in mission.nogo_zones if z.circle is None]
+    vertex_ll = [_zone_vertices_lonlat(z) for z in polygon_zones]
+    zone_xy: dict[int, NDArray[np.float64]] = {}
+    zone_dist: dict[int, NDArray[np.float64]] = {}
+    if vertex_ll:
+        all_ll = np.concatenate(vertex_ll)
+        try:
+            ax, ay = frame.check_lonlat(all_ll[:, 0], all_ll[:, 1], pointer="", what="no-go zone")
+        except MissionValidationError:
+            pass  # projected per zone below, for the zone's pointer
+        else:
+            _, _, all_d = geodesic_inverse(slon, slat, all_ll[:, 0], all_ll[:, 1])
+            bounds = np.cumsum([0] + [ll.shape[0] for ll in vertex_ll])
+            all_xy = np.column_stack([ax, ay])
+            for z, a, b in zip(polygon_zones, bounds[:-1], bounds[1:], strict=True):
+                zone_xy[id(z)] = all_xy[a:b]
+                zone_dist[id(z)] = all_d[a:b]
     for zone in mission.nogo_zones:
         what = f"no-go zone {zone.id!r}"
         if zone.circle is not None:
@@ -407,12 +450,13 @@ def expand_zones(
             _, _, d_centre = geodesic_inverse(slon, slat, clon, clat)
             farthest = float(d_centre[0]) + radius
             clearance = rate * farthest
-            original = _circumscribed(frame, clon, clat, radius, circle_vertices)
-            expanded = (
-                _circumscribed(frame, clon, clat, radius + clearance, circle_vertices)
-                if clearance > 0
-                else original
-            )
+            if clearance > 0:
+                original, expanded = _circumscribed(
+                    frame, clon, clat, [radius, radius + clearance], circle_vertices
+                )
+            else:
+                (original,) = _circumscribed(frame, clon, clat, [radius], circle_vertices)
+                expanded = original
             # the plane buffer equivalent is not used for circles; report the true clearance
             buffer_m = clearance * frame.scale_bound(float(np.hypot(cx[0], cy[0])) + radius)
             geoms.append(
@@ -428,8 +472,10 @@ def expand_zones(
                 )
             )
         else:
-            original, ll = _zone_polygon(zone, frame)
-            _, _, dist = geodesic_inverse(slon, slat, ll[:, 0], ll[:, 1])
+            original, ll = _zone_polygon(zone, frame, zone_xy.get(id(zone)))
+            dist = zone_dist.get(id(zone))
+            if dist is None:
+                _, _, dist = geodesic_inverse(slon, slat, ll[:, 0], ll[:, 1])
             farthest = float(np.max(dist))
             clearance = rate * farthest
             xy = shapely.get_coordinates(original)
