@@ -215,3 +215,13 @@ def test_min_distance_to_original_is_a_lower_bound() -> None:
     est = zones.min_distance_to_original_m(xy)
     assert 0 < est <= 15000.0 + 1e-6
     assert est > 15000.0 * 0.99
+
+
+def test_zone_beyond_the_local_plane_is_named() -> None:
+    near = polygon_zone("near", [(10.4, 45.1), (10.6, 45.1), (10.6, 45.3)])
+    far = polygon_zone("far", [(60.0, 10.0), (61.0, 10.0), (61.0, 11.0)])
+    m = mission((10.0, 45.0), (11.0, 45.5), zones=(near, far))
+    with pytest.raises(MissionValidationError) as err:
+        build_graph(m)
+    assert err.value.errors[0].pointer == "/zones/far"
+    assert "'far'" in err.value.errors[0].detail
