@@ -13,6 +13,7 @@ clearance estimates safe.
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ __all__ = [
     "GEOD",
     "MAX_FRAME_RADIUS_M",
     "PARALLEL_MIN_PAIRS",
+    "THREADS_ENV",
     "LocalFrame",
     "geodesic_forward",
     "geodesic_inverse",
@@ -38,6 +40,10 @@ GEOD = pyproj.Geod(ellps="WGS84")
 
 #: Inverse problems from which :func:`geodesic_inverse` uses two threads.
 PARALLEL_MIN_PAIRS = 8192
+
+#: Environment variable capping the planner's threads (``1``: never split a batch). A pool
+#: of planner processes, one per core, sets it to 1: the pool is the parallelism there.
+THREADS_ENV = "PLANNER_CORE_THREADS"
 
 #: Farthest distance (m) from the frame centre at which features are accepted.
 MAX_FRAME_RADIUS_M = 2_500_000.0
@@ -61,11 +67,11 @@ def _inv_in_place(
     """``GEOD.inv`` writing (az12, az21, s12) into ``lon1``, ``lat1``, ``lon2``.
 
     Arrays of at least :data:`PARALLEL_MIN_PAIRS` are split in two halves solved
-    concurrently (``Geod.inv`` releases the GIL); each half is written in place, so the
-    result is identical to one call.
+    concurrently (``Geod.inv`` releases the GIL), unless :data:`THREADS_ENV` is ``1``; each
+    half is written in place, so the result is identical to one call.
     """
     n = lon1.shape[0]
-    if n < PARALLEL_MIN_PAIRS:
+    if n < PARALLEL_MIN_PAIRS or os.environ.get(THREADS_ENV, "2").strip() == "1":
         GEOD.inv(lon1, lat1, lon2, lat2, inplace=True)
         return
     h = n // 2

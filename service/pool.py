@@ -54,8 +54,9 @@ __all__ = [
 
 log = logging.getLogger("service.pool")
 
-# One BLAS/OpenMP thread per worker: the pool is the parallelism (set before the fork server).
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+# One BLAS/OpenMP/planner thread per worker: the pool is the parallelism (set before the fork
+# server).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "PLANNER_CORE_THREADS"):
     os.environ.setdefault(_var, "1")
 
 

@@ -85,8 +85,13 @@ def test_check_lonlat_rejects_far_points_with_pointer() -> None:
         frame.check_lonlat(float("nan"), 45.0, pointer="/p", what="thing")
 
 
-def test_inverse_two_thread_split_is_identical_and_leaves_inputs() -> None:
-    from planner_core.geodesy import PARALLEL_MIN_PAIRS
+@pytest.mark.parametrize("threads", ["2", "1"])
+def test_inverse_two_thread_split_is_identical_and_leaves_inputs(
+    threads: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from planner_core.geodesy import PARALLEL_MIN_PAIRS, THREADS_ENV
+
+    monkeypatch.setenv(THREADS_ENV, threads)  # the worker pool sets 1; both paths identical
 
     rng = np.random.default_rng(7)
     n = 2 * PARALLEL_MIN_PAIRS + 3
