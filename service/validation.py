@@ -746,6 +746,24 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
             ),
         )
 
+    with_bbox = (["/mission/bbox"] if getattr(model.mission, "bbox", None) is not None else []) + [
+        f"/mission/features/{i}" + sub
+        for i, f in enumerate(model.mission.features)
+        for sub, obj in (("/bbox", f), ("/geometry/bbox", f.geometry))
+        if getattr(obj, "bbox", None) is not None
+    ]
+    if with_bbox:
+        warnings.append(
+            (
+                "bbox-ignored",
+                with_bbox[0],
+                f"{len(with_bbox)} bbox member(s) ({pointer_to_path(with_bbox[0])}"
+                + (", ..." if len(with_bbox) > 1 else "")
+                + ") were not used: a bbox is informational (RFC 7946 section 5); the "
+                "planner uses the geometries",
+            )
+        )
+
     v, w = model.vehicle, model.weights
     return Mission(
         start=start,

@@ -744,6 +744,14 @@ def test_altitude_dropped_with_warning_naming_features() -> None:
     assert "mission.features[0]" in detail and "mission.features[2]" in detail
 
 
+def test_bbox_is_ignored_with_a_warning() -> None:
+    doc = base_doc()
+    geom(doc, 2)["bbox"] = [0.0, 0.0, 1.0, 1.0]  # informational, and here even wrong
+    (code, pointer, detail), *_ = parse_request(doc).warnings
+    assert code == "bbox-ignored" and pointer == "/mission/features/2/geometry/bbox"
+    assert "mission.features[2].geometry.bbox" in detail
+
+
 def test_tolerance_without_azimuth_warns() -> None:
     doc = base_doc()
     props(doc, 1)["approach_tolerance_deg"] = 30
