@@ -374,6 +374,28 @@ def generate_nodes(
         keep[cand[loser]] = False
         removed["duplicate"] = int(loser.shape[0])
 
+    # an AOI or manual waypoint that did not survive is named, not only counted
+    for node in np.nonzero(~keep[1 : 1 + n_a + n_w])[0].tolist():
+        node += 1
+        if inside[node]:
+            why = "it lies inside an expanded no-go zone (within the zone's clearance)"
+        elif takeoff[node]:
+            why = "it is closer to the start than vehicle.takeoff_clearance_m"
+        elif ellipse[node]:
+            why = (
+                "it lies outside the range ellipse: start -> it -> end is longer than "
+                "vehicle.max_range_m"
+            )
+        else:
+            why = f"it is within {DUPLICATE_M:g} m of another node and was merged into it"
+        if node <= n_a:
+            item: AreaOfInterest | ManualWaypoint = mission.aois[int(aoi_index[node])]
+            code, kind = "aoi-removed", "AOI"
+        else:
+            item = mission.waypoints[int(wp_index[node])]
+            code, kind = "waypoint-removed", "waypoint"
+        warnings.append((code, item.pointer, f"{kind} {item.id!r} was not used: {why}"))
+
     idx = np.nonzero(keep)[0]
     _, _, d_centre = geodesic_inverse(frame.lon0_deg, frame.lat0_deg, lon[idx], lat[idx])
     if d_centre.size and float(np.max(d_centre)) > MAX_FRAME_RADIUS_M:

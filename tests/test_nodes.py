@@ -119,3 +119,20 @@ def test_far_aoi_and_waypoint_errors_name_the_feature() -> None:
     with pytest.raises(MissionValidationError) as err:
         build_graph(mission(START, END, waypoints=(wp_ok, wp_far)))
     assert err.value.errors[0].pointer == "/mission/features/5"
+
+
+def test_unused_aois_and_waypoints_are_named_in_warnings() -> None:
+    start, end = (10.0, 45.0), (11.0, 45.0)
+    aois = (
+        AreaOfInterest("near-start", "/f/2", 10.01, 45.0, 500.0, 0.5),  # ~0.8 km < 5 km clearance
+        AreaOfInterest("far-away", "/f/3", 10.5, 47.0, 500.0, 0.5),  # far outside the ellipse
+        AreaOfInterest("kept", "/f/4", 10.5, 45.05, 500.0, 0.5),
+    )
+    wps = (ManualWaypoint("twin", "/f/5", 10.5, 45.05),)  # same place as the AOI 'kept'
+    g = build_graph(mission(start, end, aois=aois, waypoints=wps))
+    by_pointer = {p: (c, d) for c, p, d in g.warnings}
+    assert by_pointer["/f/2"][0] == "aoi-removed" and "takeoff_clearance_m" in by_pointer["/f/2"][1]
+    assert by_pointer["/f/3"][0] == "aoi-removed" and "range ellipse" in by_pointer["/f/3"][1]
+    assert by_pointer["/f/5"][0] == "waypoint-removed" and "merged" in by_pointer["/f/5"][1]
+    assert "/f/4" not in by_pointer
+    assert int(np.count_nonzero(g.aoi_index >= 0)) == 1
