@@ -21,7 +21,13 @@ from .errors import Deadline
 from .graph import Graph, NodeKind, build_graph
 from .mission import Mission
 from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction
-from .search import COST_QUANTUM, RouteCandidate, SearchResult, k_best_routes
+from .search import (
+    COST_QUANTUM,
+    DEFAULT_MAX_LABELS,
+    RouteCandidate,
+    SearchResult,
+    k_best_routes,
+)
 
 __all__ = ["SAME_PATH_SHARE", "PlanResult", "plan", "warm_up"]
 
@@ -128,8 +134,12 @@ def _search(
     k: int,
     max_length_m: float,
     deadline: Deadline | None,
+    max_labels: int | None = None,
 ) -> SearchResult:
-    """Run the search the mission asks for on the given edge costs."""
+    """Run the search the mission asks for on the given edge costs.
+
+    ``max_labels`` bounds the exact search's label widening; ``None`` means ``k``.
+    """
     common: dict[str, Any] = {
         "n_nodes": graph.n_nodes,
         "src": graph.src,
@@ -151,7 +161,7 @@ def _search(
     # No label widening inside the search beyond the candidates asked for: the planner widens
     # by asking for more candidates. With the range limit binding, the search's own doubling
     # rarely certifies anything at mission scale and costs two passes a doubling.
-    return k_best_routes(**common, max_labels=k)
+    return k_best_routes(**common, max_labels=k if max_labels is None else max_labels)
 
 
 def _same_corridor_m(mission: Mission) -> float:
@@ -215,7 +225,7 @@ def _select_routes(
     o = mission.options
     tol = _same_corridor_m(mission)
 
-    def search(cost: NDArray[np.float64], k: int) -> SearchResult:
+    def search(cost: NDArray[np.float64], k: int, max_labels: int | None = None) -> SearchResult:
         return _search(
             graph,
             cost,
@@ -224,11 +234,25 @@ def _select_routes(
             k=k,
             max_length_m=mission.vehicle.max_range_m,
             deadline=deadline,
+            max_labels=max_labels,
         )
 
     n_candidates = o.routes
     while True:
         result = search(costs.total, n_candidates)
+        if not result.routes and not result.exhaustive:
+            # the best-effort labels all failed: widen before concluding that none exists,
+            # then fall back to the shortest routes (ranked by length the range pruning is
+            # exact), re-costed, so that a feasible route is never reported as missing
+            result = search(costs.total, n_candidates, DEFAULT_MAX_LABELS)
+            if not result.routes:
+                by_length = np.where(np.isfinite(costs.total), graph.length_m, np.inf)
+                shortest = search(by_length, n_candidates, DEFAULT_MAX_LABELS)
+                routes = [
+                    replace(c, cost=float(np.sum(costs.total[c.edges]))) for c in shortest.routes
+                ]
+                routes.sort(key=lambda c: (round(c.cost / COST_QUANTUM), c.edges.shape[0]))
+                result = replace(shortest, routes=tuple(routes), exhaustive=False)
         chosen = _distinct(result.routes, graph, k=o.routes, max_share=o.max_share, tolerance_m=tol)
         ran_out = len(result.routes) < n_candidates
         if len(chosen) == o.routes or ran_out or n_candidates >= MAX_CANDIDATES:

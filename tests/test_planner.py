@@ -241,3 +241,26 @@ def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> 
         for j in range(i):
             assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.7 + 0.01
     assert result.to_document()["plan"]["exhaustive"] is False
+
+
+def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPatch) -> None:
+    # If the best-effort labels of the ranking search all fail (possible with a binding
+    # range), the planner widens and finally falls back to the shortest feasible routes.
+    import planner_core.planner as planner_module
+    from planner_core.search import SearchResult
+
+    real = planner_module.k_best_routes
+    calls = {"n": 0}
+
+    def flaky(**kw: object) -> SearchResult:
+        calls["n"] += 1
+        if calls["n"] <= 2:  # the ranking search and its widened retry come back empty
+            return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats={})
+        return real(**kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner_module, "k_best_routes", flaky)
+    m = small_mission()
+    result = plan(m)
+    assert result.routes and result.exhaustive is False
+    check_route_constraints(result, m)
+    assert calls["n"] >= 3
