@@ -60,7 +60,9 @@ class Route:
     approach_azimuth_deg : float
         Geodesic direction of travel on arrival at the end (deg).
     min_clearance_m : float or None
-        Least geodesic distance from the route to any original no-go zone; ``None`` without zones.
+        Least geodesic distance from the route to any original no-go zone, as a conservative
+        lower bound (see :meth:`~.zones.ExpandedZones.min_distance_to_original_m`); ``None``
+        without zones.
     """
 
     rank: int

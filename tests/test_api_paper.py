@@ -153,3 +153,17 @@ def test_failed_svg_plan_is_422_with_the_picture(client: TestClient) -> None:
     r = client.post("/v1/plans", json=request)
     assert r.status_code == 422
     assert r.json()["type"] == "urn:uav-mission-planner:problem:no-feasible-route"
+
+
+def test_antimeridian_response_matches_the_documented_schema() -> None:
+    from service.planning import plan_document
+
+    doc = json.loads(json.dumps(SMALL))
+    feats = doc["mission"]["features"]
+    feats[0]["geometry"]["coordinates"] = [179.7, 0.0]
+    feats[1]["geometry"]["coordinates"] = [-179.8, 0.2]
+    feats[2]["geometry"]["coordinates"] = [179.95, 0.1]
+    response = plan_document(doc)
+    geometries = {f["geometry"]["type"] for f in response["features"]}
+    assert "MultiLineString" in geometries
+    PlanResponse.model_validate(response)

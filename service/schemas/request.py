@@ -451,7 +451,10 @@ class OptionsModel(BaseModel):
 
     model_config = _STRICT
     routes: Integer = Field(
-        default=3, ge=1, description="k: ranked routes wanted (1..server limit, default 20)."
+        default=3,
+        ge=1,
+        description="k: ranked routes wanted (default 3; at most the server limit "
+        "UAV_PLANNER_MAX_ROUTES, default 20).",
     )
     ring_spacing_m: Number | None = Field(
         default=None, gt=0, description="Spacing of the regular rings (m); default turn_radius_m."
@@ -478,9 +481,10 @@ class OptionsModel(BaseModel):
         gt=0,
         le=1,
         description="Largest fraction of its length a route may fly along any better-ranked "
-        "returned route (0 < s <= 1, measured geometrically). Whatever the value, a route that "
-        "flies the same path as a better one (it differs only by waypoints on straight legs) "
-        "is not reported twice.",
+        "returned route (0 < s <= 1), measured geometrically: the part of the route within "
+        "a corridor of a tenth of the turn radius (at least 10 m) around the better route. "
+        "Whatever the value, a route sharing more than 99.9 % of its length that way (the same "
+        "path, e.g. with extra waypoints on straight legs) is not reported twice.",
     )
     max_nodes: Integer = Field(
         default=5000, ge=2, description="Largest graph accepted (capped by the server limit)."

@@ -53,16 +53,28 @@ class RouteProperties(BaseModel):
         default=None, description="Direction of travel on arrival (deg clockwise from north)."
     )
     min_clearance_m: float | None = Field(
-        default=None, description="Smallest distance to an original no-go zone (m)."
+        default=None,
+        description="Least distance from the route to any original no-go zone (m): a "
+        "conservative lower bound (plane distance over the projection's scale bound; circles "
+        "as their circumscribed 32-gon). Null without zones.",
+    )
+    waypoint_indices: list[int] | None = Field(
+        default=None,
+        description="Index of each waypoint (start first, end last) in the geometry's "
+        "coordinates (for a MultiLineString, of its parts' coordinates concatenated).",
     )
 
 
 class RouteGeometry(BaseModel):
-    """The route as a lon/lat LineString (geodesic legs, optionally densified)."""
+    """The route in lon/lat: a LineString, or a MultiLineString cut at the antimeridian."""
 
     model_config = _OPEN
-    type: Literal["LineString"] = "LineString"
-    coordinates: list[list[float]] = Field(description="[lon, lat] positions (deg).")
+    type: Literal["LineString", "MultiLineString"] = "LineString"
+    coordinates: list[list[float]] | list[list[list[float]]] = Field(
+        description="[lon, lat] positions (deg) of the waypoints and, with options.densify_m, "
+        "of points along the geodesic legs; a MultiLineString (route crossing lon +-180, "
+        "RFC 7946 3.1.9) has one position list per part."
+    )
 
 
 class RouteFeature(BaseModel):
