@@ -781,7 +781,7 @@ def feasible_pairs(
     contact = np.concatenate(contacts)
     blocked = np.zeros(src.shape[0], dtype=bool)
     exact = 0
-    unsure = np.flatnonzero(contact & ~blocked)
+    unsure = np.flatnonzero(contact)
     if unsure.shape[0]:
         exact = int(unsure.shape[0])
         a = xy[src[unsure]]

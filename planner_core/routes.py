@@ -168,7 +168,9 @@ def build_route(
     aoi_ids = tuple(
         mission.aois[int(graph.aoi_index[v])].id for v in nodes[1:-1] if graph.aoi_index[v] >= 0
     )
-    clearance = graph.zones.min_clearance_m(graph.xy[nodes]) if mission.nogo_zones else None
+    clearance = (
+        graph.zones.min_distance_to_original_m(graph.xy[nodes]) if mission.nogo_zones else None
+    )
     return Route(
         rank=rank,
         nodes=nodes,

@@ -196,10 +196,6 @@ class ExpandedZones:
         k = max(self.scale_bound, LocalFrame.scale_bound(np.hypot(pts[:, 0], pts[:, 1])))
         return plane / k
 
-    def min_clearance_m(self, xy_polyline: NDArray[np.float64]) -> float:
-        """Alias of :meth:`min_distance_to_original_m` (a route's ``min_clearance_m``)."""
-        return self.min_distance_to_original_m(xy_polyline)
-
 
 def _circumscribed(
     frame: LocalFrame, lon: float, lat: float, radii_m: list[float], n: int
