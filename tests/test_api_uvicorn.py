@@ -214,3 +214,27 @@ def test_graceful_shutdown_drains_in_flight_plan_even_when_group_is_signalled(
         assert "Traceback" not in srv.log_path.read_text()
     finally:
         srv.stop()
+
+
+def test_paper_scenario_over_real_http(tmp_path: pathlib.Path) -> None:
+    """The real planner behind a real server: the paper-scale example, and a picture of it."""
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "paper_scenario.json"
+    srv = Server(tmp_path / "server.log", workers=1, task="service.planning:plan_rendered")
+    try:
+        r = httpx.post(
+            srv.url + "/v1/plans", content=example.read_bytes(), headers=JSON, timeout=60
+        )
+        assert r.status_code == 200, r.text[:500]
+        assert r.headers["content-type"] == "application/geo+json"
+        doc = r.json()
+        assert [f["properties"]["rank"] for f in doc["features"]] == [1, 2, 3]
+        assert doc["plan"]["node_count"] > 0 and doc["plan"]["timings_ms"]["total"] > 0
+        svg = httpx.post(
+            srv.url + "/v1/plans?format=svg",
+            content=example.read_bytes(),
+            headers=JSON,
+            timeout=60,
+        )
+        assert svg.status_code == 200 and svg.content.startswith(b"<?xml")
+    finally:
+        srv.stop()
