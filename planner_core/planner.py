@@ -20,7 +20,7 @@ from .diagnostics import diagnose_infeasible
 from .errors import Deadline
 from .graph import Graph, NodeKind, build_graph
 from .mission import Mission
-from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction
+from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction, short_legs
 from .search import (
     COST_QUANTUM,
     DEFAULT_MAX_LABELS,
@@ -383,6 +383,19 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
                     "detail": f"route {r.rank} has {r.waypoint_count} waypoints, more than "
                     f"options.max_waypoints {o.max_waypoints} (N_max normalizes the waypoint "
                     "term; it is not a hard limit)",
+                }
+            )
+        short = short_legs(r, turn_radius_m=mission.vehicle.turn_radius_m)
+        if short.size:
+            warnings.append(
+                {
+                    "code": "leg-shorter-than-turns",
+                    "pointer": "/vehicle/turn_radius_m",
+                    "detail": f"route {r.rank}: {short.size} leg(s) (first: leg "
+                    f"{int(short[0]) + 1}) are shorter than the turns at their ends need "
+                    "with vehicle.turn_radius_m "
+                    f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
+                    "path cuts those corners",
                 }
             )
     return PlanResult(

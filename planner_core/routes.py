@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from .mission import Mission
     from .search import RouteCandidate
 
-__all__ = ["SAME_PATH_TOLERANCE_M", "Route", "build_route", "shared_fraction"]
+__all__ = ["SAME_PATH_TOLERANCE_M", "Route", "build_route", "shared_fraction", "short_legs"]
 
 #: Two legs closer than this (m, in the planning plane) fly the same path; the planner widens
 #: it to a tenth of the turn radius for the corridor test of alternatives.
@@ -137,6 +137,26 @@ def shared_fraction(
         return 1.0
     corridor = shapely.buffer(shapely.linestrings(better_xy), tolerance_m)
     return min(float(shapely.length(shapely.intersection(line, corridor))) / total, 1.0)
+
+
+def short_legs(route: Route, *, turn_radius_m: float) -> NDArray[np.int64]:
+    """Indices of the legs too short for the turns at their ends.
+
+    A turn of angle t flown on a circle of radius R starts R tan(t / 2) before its waypoint
+    and ends as far after it; a leg needs the sum of that of its two ends (the start and the
+    end have no turn). Geodesic leg lengths from the route's waypoints. O(n).
+    """
+    n = int(route.lonlat.shape[0]) - 1
+    if n < 2:
+        return np.zeros(0, dtype=np.int64)
+    from .geodesy import geodesic_inverse
+
+    ll = route.lonlat
+    _, _, legs = geodesic_inverse(ll[:-1, 0], ll[:-1, 1], ll[1:, 0], ll[1:, 1])
+    run_in = np.zeros(n + 1)
+    run_in[1:-1] = turn_radius_m * np.tan(np.radians(np.minimum(route.turn_angles_deg, 179.0)) / 2)
+    need = run_in[:-1] + run_in[1:]
+    return np.flatnonzero(np.asarray(legs) + 1e-6 < need).astype(np.int64)
 
 
 def turn_angles_deg(graph: Graph, edges: NDArray[np.int64]) -> NDArray[np.float64]:

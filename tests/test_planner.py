@@ -264,3 +264,30 @@ def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPa
     assert result.routes and result.exhaustive is False
     check_route_constraints(result, m)
     assert calls["n"] >= 3
+
+
+def test_short_legs_are_those_shorter_than_their_turns_need() -> None:
+    from planner_core.routes import Route, short_legs
+
+    ll = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.02], [1.0, 0.02]])
+    az1, az2, legs = GEOD.inv(ll[:-1, 0], ll[:-1, 1], ll[1:, 0], ll[1:, 1])
+    turns = np.abs((np.asarray(az1)[1:] - (np.asarray(az2)[:-1] + 180.0) + 180.0) % 360.0 - 180.0)
+    route = Route(
+        rank=1,
+        nodes=np.arange(4),
+        edges=np.arange(3),
+        lonlat=ll,
+        cost=0.0,
+        cost_terms={},
+        length_m=float(np.sum(legs)),
+        flight_time_s=0.0,
+        turn_angles_deg=turns,
+        aois_visited=(),
+        approach_azimuth_deg=90.0,
+        min_clearance_m=None,
+    )
+    r = 5_000.0  # two 90-degree turns need 5 km each side; the middle leg is 2.2 km
+    need = [r * np.tan(np.radians(turns[0]) / 2), 0.0]
+    assert legs[1] < 2 * r and legs[0] > need[0] and legs[2] > need[0]
+    assert short_legs(route, turn_radius_m=r).tolist() == [1]
+    assert short_legs(route, turn_radius_m=500.0).tolist() == []
