@@ -287,24 +287,17 @@ def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
     return [shapely.orient_polygons(p) for p in parts]  # exterior CCW, holes CW
 
 
-@dataclass(frozen=True)
-class _Boundary:
-    seg_a: NDArray[np.float64]
-    seg_b: NDArray[np.float64]
-    chain_offsets: NDArray[np.int64]
-    chain_bounds: NDArray[np.float64]
-    chain_part: NDArray[np.int64]
-    part_bounds: NDArray[np.float64]
-    ring_xy: NDArray[np.float64]
-    part_vertex_offsets: NDArray[np.int64]
-    part_segment_offsets: NDArray[np.int64]
-    seg_v0: NDArray[np.int64]
-    seg_v1: NDArray[np.int64]
-    vertex_xy: NDArray[np.float64]
-
-
-def _boundary_arrays(parts: list[shapely.Polygon], vertex_offset_m: float) -> _Boundary:
-    """Segments (by part, in chains), boxes, ring vertices and offset vertex nodes. O(S)."""
+def _with_boundary(
+    geoms: tuple[ZoneGeometry, ...],
+    merged: shapely.Geometry,
+    original_union: shapely.Geometry,
+    parts: list[shapely.Polygon],
+    *,
+    scale_bound: float,
+    vertex_offset_m: float,
+) -> ExpandedZones:
+    """The zones with their boundary arrays: segments (by part, in chains), boxes, ring
+    vertices and offset vertex nodes of the oriented ``parts`` of ``merged``. O(S)."""
     seg_a: list[NDArray[np.float64]] = []
     seg_b: list[NDArray[np.float64]] = []
     offsets = [0]
@@ -357,7 +350,10 @@ def _boundary_arrays(parts: list[shapely.Polygon], vertex_offset_m: float) -> _B
         ps_off.append(ps_off[-1] + n_seg)
     z2 = np.zeros((0, 2))
     zi = np.zeros(0, dtype=np.int64)
-    return _Boundary(
+    return ExpandedZones(
+        zones=geoms,
+        merged=merged,
+        original_union=original_union,
         seg_a=np.concatenate(seg_a) if seg_a else z2,
         seg_b=np.concatenate(seg_b) if seg_b else z2,
         chain_offsets=np.asarray(offsets, dtype=np.int64),
@@ -370,6 +366,7 @@ def _boundary_arrays(parts: list[shapely.Polygon], vertex_offset_m: float) -> _B
         seg_v0=np.concatenate(v0s) if v0s else zi,
         seg_v1=np.concatenate(v1s) if v1s else zi,
         vertex_xy=np.concatenate(verts) if verts else z2,
+        scale_bound=scale_bound,
     )
 
 
@@ -492,13 +489,7 @@ def expand_zones(
         max_r = max(max_r, float(np.max(np.hypot(env[[0, 2, 0, 2]], env[[1, 1, 3, 3]]))))
     if not geoms:
         empty = shapely.GeometryCollection()
-        z2 = np.zeros((0, 2))
-        zi = np.zeros(0, dtype=np.int64)
-        one = np.zeros(1, dtype=np.int64)
-        z4 = np.zeros((0, 4))
-        return ExpandedZones(
-            (), empty, empty, z2, z2, one, z4, zi, z4, z2, one, one, zi, zi, z2, 1.0
-        )
+        return _with_boundary((), empty, empty, [], scale_bound=1.0, vertex_offset_m=0.0)
     return assemble_zones(
         geoms, scale_bound=frame.scale_bound(max_r), vertex_offset_m=vertex_offset_m
     )
@@ -519,25 +510,14 @@ def assemble_zones(
     merged = shapely.union_all([g.expanded for g in geoms])
     original_union = shapely.union_all([g.original for g in geoms])
     parts = _oriented_parts(merged)
-    bd = _boundary_arrays(parts, vertex_offset_m)
     merged = shapely.MultiPolygon(parts) if len(parts) != 1 else parts[0]
     shapely.prepare(merged)
     shapely.prepare(original_union)
-    return ExpandedZones(
+    return _with_boundary(
         geoms,
         merged,
         original_union,
-        bd.seg_a,
-        bd.seg_b,
-        bd.chain_offsets,
-        bd.chain_bounds,
-        bd.chain_part,
-        bd.part_bounds,
-        bd.ring_xy,
-        bd.part_vertex_offsets,
-        bd.part_segment_offsets,
-        bd.seg_v0,
-        bd.seg_v1,
-        bd.vertex_xy,
-        scale_bound,
+        parts,
+        scale_bound=scale_bound,
+        vertex_offset_m=vertex_offset_m,
     )
