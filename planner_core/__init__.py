@@ -13,7 +13,7 @@ from .errors import (
     PlannerError,
 )
 from .geodesy import LocalFrame
-from .graph import Graph, NodeKind, build_graph
+from .graph import Graph, build_graph
 from .mission import (
     AreaOfInterest,
     ManualWaypoint,
@@ -23,6 +23,7 @@ from .mission import (
     Vehicle,
     Weights,
 )
+from .nodes import NodeKind
 from .planner import PlanResult, plan, warm_up
 from .routes import Route
 from .search import RouteCandidate, SearchResult, k_best_routes

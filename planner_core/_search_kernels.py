@@ -25,14 +25,14 @@ calls, so mypy sees their signatures (numba itself is untyped).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BIG", "CACHED", "arrival_order", "dp_nodes", "remaining_length_bound"]
+from ._numba import jit as _jit
+
+__all__ = ["arrival_order", "dp_nodes", "remaining_length_bound"]
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -41,24 +41,6 @@ BoolArray = NDArray[np.bool_]
 BIG = 2**62  # key of "no label" (as search._BIG)
 _SENT = 2**63 - 1  # sparse-table value of "no incoming edge"
 _BOUND_EPS_DEG = 1e-9  # as search._BOUND_EPS_DEG
-
-CACHED = True  # whether the kernels are compiled with an on-disk cache
-
-
-def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
-    """``numba.njit(cache=True)``, without the cache when numba finds no writable place.
-
-    ``inline=True`` inlines the helper into its callers at numba IR level, so array
-    arguments cost no reference counting per call.
-    """
-    global CACHED
-    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
-    try:
-        return numba.njit(cache=True, **opts)(fn)
-    except RuntimeError:  # "cannot cache function ...: no locator available"
-        CACHED = False
-        return numba.njit(cache=False, **opts)(fn)
-
 
 # --------------------------------------------------------------------------------------------
 # scalar helpers (compiled and inlined into the kernels)

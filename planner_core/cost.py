@@ -22,21 +22,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from .geodesy import angle_difference_deg
+
 if TYPE_CHECKING:
     from .graph import Graph
     from .mission import Mission
 
-__all__ = ["TERM_NAMES", "CostModel", "EdgeCosts", "angle_difference_deg"]
+__all__ = ["TERM_NAMES", "CostModel", "EdgeCosts"]
 
 #: Names of the four terms, in the column order of :attr:`EdgeCosts.terms`.
 TERM_NAMES: tuple[str, str, str, str] = ("length", "aoi", "waypoints", "heading")
-
-
-def angle_difference_deg(
-    a: NDArray[np.float64], b: float | NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Smallest absolute difference between azimuths, in [0, 180] degrees. O(n)."""
-    return np.abs((np.asarray(a, dtype=np.float64) - b + 180.0) % 360.0 - 180.0)
 
 
 @dataclass(frozen=True, slots=True)

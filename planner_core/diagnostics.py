@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cost import CostModel, EdgeCosts, angle_difference_deg
-from .errors import Deadline, InfeasibleMissionError, PlannerError
-from .geodesy import geodesic_inverse
+from .cost import CostModel, EdgeCosts
+from .errors import Deadline, FieldPath, InfeasibleMissionError, PlannerError
+from .geodesy import angle_difference_deg, geodesic_inverse
 from .graph import Graph, build_graph
 from .mission import Mission
 from .search import SearchResult, k_best_routes
@@ -44,6 +44,14 @@ __all__ = ["diagnose_infeasible"]
 
 #: Range used when rebuilding the graph without the range ellipse, as a multiple of |IF|.
 RELAXED_RANGE_FACTOR = 3.0
+
+#: The mission field each blocking constraint names (a ``FieldPath``).
+CONSTRAINT_FIELDS: dict[str, FieldPath] = {
+    "range": ("vehicle", "max_range_m"),
+    "turn_limit": ("vehicle", "max_turn_deg"),
+    "zones": ("nogo_zones",),
+    "approach_tolerance": ("approach_tolerance_deg",),
+}
 
 
 def _found(
@@ -123,7 +131,9 @@ def diagnose_infeasible(
             "range",
             f"the end is {_km(d_if)} from the start in a straight line, more than "
             f"vehicle.max_range_m {_km(v.max_range_m)}",
+            field=CONSTRAINT_FIELDS["range"],
             diagnostics=diagnostics,
+            graph=graph,
         )
 
     # Range relaxation: rebuild without the ellipse when it removed nodes.
@@ -166,7 +176,9 @@ def diagnose_infeasible(
             f"no-go zones seal off the end: no obstacle-free chain of legs joins start and end "
             f"({n_into} legs reach the end but none is reachable from the start; "
             f"{g.n_nodes} nodes, {g.n_edges} legs after expanding the zones)",
+            field=CONSTRAINT_FIELDS["zones"],
             diagnostics=diagnostics,
+            graph=graph,
         )
     checks["zones"] = "passes: an obstacle-free chain of legs joins start and end"
 
@@ -207,7 +219,13 @@ def diagnose_infeasible(
                 "can be reached from the start without crossing a zone"
             )
             checks["approach_tolerance"] = f"blocks: {why}"
-            return InfeasibleMissionError("approach_tolerance", why, diagnostics=diagnostics)
+            return InfeasibleMissionError(
+                "approach_tolerance",
+                why,
+                field=CONSTRAINT_FIELDS["approach_tolerance"],
+                diagnostics=diagnostics,
+                graph=graph,
+            )
         checks["approach_tolerance"] = (
             f"passes: {n_into_ok} of {n_into} legs into the end within tolerance"
         )
@@ -231,7 +249,9 @@ def diagnose_infeasible(
             f"every obstacle-free route needs a turn sharper than vehicle.max_turn_deg "
             f"{v.max_turn_deg:g} deg; the gentlest one needs about {hi:.1f} deg "
             "(raise max_turn_deg, or add manual waypoints to smooth the turns)",
+            field=CONSTRAINT_FIELDS["turn_limit"],
             diagnostics=diagnostics,
+            graph=graph,
         )
     checks["turn_limit"] = f"passes: routes within max_turn_deg {v.max_turn_deg:g} exist"
 
@@ -259,5 +279,7 @@ def diagnose_infeasible(
         + f" "
         f"is {_km(length)}, more than vehicle.max_range_m {_km(v.max_range_m)} "
         f"(straight line {_km(d_if)}{ellipse})",
+        field=CONSTRAINT_FIELDS["range"],
         diagnostics=diagnostics,
+        graph=graph,
     )

@@ -36,15 +36,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-import numba
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from ._numba import jit as _jit
 from .errors import Deadline
 from .geodesy import geodesic_forward, geodesic_inverse
 from .zones import ExpandedZones
@@ -76,15 +74,6 @@ _WEDGE_EPS = 1e-8
 #: Relative and absolute (m) margins of the distance certificates.
 _DIST_REL = 1e-9
 _DIST_ABS_M = 1e-6
-
-
-def _jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:
-    """``numba.njit(cache=True, nogil=True)``, uncached when numba finds no writable place."""
-    opts: dict[str, Any] = {"nogil": True, "inline": "always"} if inline else {"nogil": True}
-    try:
-        return numba.njit(cache=True, **opts)(fn)
-    except RuntimeError:  # pragma: no cover - "cannot cache function ...: no locator"
-        return numba.njit(cache=False, **opts)(fn)
 
 
 @dataclass(frozen=True, eq=False)
@@ -707,7 +696,7 @@ def warm_up() -> float:
         sq = shapely.Polygon([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])
         from .zones import ZoneGeometry, assemble_zones
 
-        zones = assemble_zones([ZoneGeometry("w", "/w", sq, sq, 0.0, 0.0, 0.0)])
+        zones = assemble_zones([ZoneGeometry("w", (), sq, sq, 0.0)])
         feasible_pairs(np.array([[-1.0, 0.5], [2.0, 0.5], [0.5, 2.0]]), zones)
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan

@@ -4,7 +4,7 @@ Every error the core raises on purpose derives from :class:`PlannerError`. The s
 each class to one RFC 9457 problem type in a single place; the CLI maps them to exit codes.
 
 - :class:`MissionValidationError` -- the mission is malformed or contradicts itself
-  (HTTP 422, CLI exit 2). Carries a list of :class:`FieldError` with JSON pointers.
+  (HTTP 422, CLI exit 2). Carries a list of :class:`FieldError`, each naming its field.
 - :class:`InfeasibleMissionError` -- the mission is valid but no route satisfies the hard
   constraints (HTTP 422 with its own problem type, CLI exit 3). Names the blocking constraint.
 - :class:`ComputeBudgetExceededError` -- the problem is too large for the configured limits
@@ -14,18 +14,26 @@ each class to one RFC 9457 problem type in a single place; the CLI maps them to 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 __all__ = [
     "ComputeBudgetExceededError",
     "Deadline",
     "FieldError",
+    "FieldPath",
     "InfeasibleMissionError",
     "MissionValidationError",
+    "PlanWarning",
     "PlannerError",
-    "pointer_to_path",
 ]
+
+
+#: Where a request value lives: the keys and list indices leading to it from the top of the
+#: request document, which mirror the :class:`~planner_core.mission.Mission` fields, e.g.
+#: ``("options", "ring_spacing_m")`` or ``("mission", "features", 3)``; ``()`` is the whole
+#: request. The service renders it as an RFC 6901 JSON pointer.
+FieldPath = tuple[str | int, ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,30 +42,35 @@ class FieldError:
 
     Parameters
     ----------
-    pointer : str
-        RFC 6901 JSON pointer into the request document, e.g.
-        ``/mission/features/3/properties/radius_m``. ``""`` is the whole document.
+    field : tuple of str or int
+        Path of the offending value (:data:`FieldPath`), e.g.
+        ``("mission", "features", 3, "properties", "radius_m")``.
     detail : str
         Human-readable sentence naming the field, e.g.
         ``mission.features[3].properties.radius_m must be > 0``.
     """
 
-    pointer: str
+    field: FieldPath
     detail: str
 
 
-def pointer_to_path(pointer: str) -> str:
-    """Render a JSON pointer as a dotted path (``/a/3/b`` -> ``a[3].b``).
+@dataclass(frozen=True, slots=True)
+class PlanWarning:
+    """Something the user should know about an accepted plan.
 
-    Complexity O(len(pointer)).
+    Parameters
+    ----------
+    code : str
+        Machine-readable code, e.g. ``"aoi-inside-nogo"``.
+    field : tuple of str or int
+        Path of the value the warning is about (:data:`FieldPath`); ``()`` for the plan.
+    detail : str
+        Human-readable sentence with the numbers.
     """
-    if not pointer:
-        return "request"
-    out = ""
-    for raw in pointer.lstrip("/").split("/"):
-        part = raw.replace("~1", "/").replace("~0", "~")
-        out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
-    return out
+
+    code: str
+    field: FieldPath
+    detail: str
 
 
 class PlannerError(Exception):
@@ -77,7 +90,7 @@ class MissionValidationError(PlannerError):
     Parameters
     ----------
     errors : iterable of FieldError
-        At least one entry; each names the offending field by JSON pointer.
+        At least one entry; each names the offending field.
     """
 
     code = "invalid-request"
@@ -85,15 +98,15 @@ class MissionValidationError(PlannerError):
     def __init__(self, errors: Iterable[FieldError]) -> None:
         self.errors: list[FieldError] = list(errors)
         if not self.errors:
-            self.errors = [FieldError("", "request is invalid")]
+            self.errors = [FieldError((), "request is invalid")]
         first = self.errors[0].detail
         more = len(self.errors) - 1
         super().__init__(first if not more else f"{first} (and {more} more)")
 
     @classmethod
-    def single(cls, pointer: str, detail: str) -> MissionValidationError:
-        """One error at ``pointer``."""
-        return cls([FieldError(pointer, detail)])
+    def single(cls, field: FieldPath, detail: str) -> MissionValidationError:
+        """One error at ``field``."""
+        return cls([FieldError(field, detail)])
 
 
 class InfeasibleMissionError(PlannerError):
@@ -106,18 +119,32 @@ class InfeasibleMissionError(PlannerError):
         ``"zones"`` (no-go zones seal off the end) or ``"max_length"``.
     detail : str
         A sentence with numbers, e.g. ``straight-line distance 312 km exceeds max_range_m 300 km``.
+    field : tuple of str or int, optional
+        The request value the constraint comes from (:data:`FieldPath`), e.g.
+        ``("vehicle", "max_range_m")``.
     diagnostics : mapping, optional
         Machine-readable figures backing the sentence (JSON-serialisable).
+    graph : Graph, optional
+        The planning graph the diagnosis searched, so that a picture of the failed plan
+        need not build it again.
     """
 
     code = "no-feasible-route"
 
     def __init__(
-        self, constraint: str, detail: str, *, diagnostics: Mapping[str, Any] | None = None
+        self,
+        constraint: str,
+        detail: str,
+        *,
+        field: FieldPath = (),
+        diagnostics: Mapping[str, Any] | None = None,
+        graph: Any = None,
     ) -> None:
         super().__init__(detail)
         self.constraint = constraint
+        self.field = field
         self.diagnostics: dict[str, Any] = dict(diagnostics or {})
+        self.graph = graph
 
 
 class ComputeBudgetExceededError(PlannerError):
@@ -129,13 +156,16 @@ class ComputeBudgetExceededError(PlannerError):
         Which limit: ``"max_nodes"``, ``"time_budget_s"``, ``"memory"``.
     detail : str
         What was exceeded and how to shrink the problem.
+    field : tuple of str or int, optional
+        The request value to change (:data:`FieldPath`), e.g. ``("options",)``.
     """
 
     code = "compute-budget-exceeded"
 
-    def __init__(self, limit: str, detail: str) -> None:
+    def __init__(self, limit: str, detail: str, *, field: FieldPath = ()) -> None:
         super().__init__(detail)
         self.limit = limit
+        self.field = field
 
 
 @dataclass(slots=True)
@@ -152,7 +182,6 @@ class Deadline:
 
     at: float | None = None
     budget_s: float | None = None
-    phase: str = field(default="")
 
     @classmethod
     def after(cls, budget_s: float | None) -> Deadline:

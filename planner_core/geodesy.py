@@ -22,7 +22,7 @@ import numpy as np
 import pyproj
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import FieldError, MissionValidationError
+from .errors import FieldError, FieldPath, MissionValidationError
 
 __all__ = [
     "GEOD",
@@ -30,6 +30,7 @@ __all__ = [
     "PARALLEL_MIN_PAIRS",
     "THREADS_ENV",
     "LocalFrame",
+    "angle_difference_deg",
     "geodesic_forward",
     "geodesic_inverse",
     "geodesic_midpoint",
@@ -168,6 +169,27 @@ def geodesic_forward(
     return np.asarray(lon2, dtype=np.float64), np.asarray(lat2, dtype=np.float64)
 
 
+def angle_difference_deg(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """Smallest absolute difference between azimuths, ``|((a - b + 180) mod 360) - 180|``.
+
+    The one angle formula of the planner: the turn between an arriving leg (azimuth ``b``)
+    and the departing one (``a``), and an arrival's deviation from a desired heading.
+
+    Parameters
+    ----------
+    a, b : array_like
+        Azimuths (deg); broadcast against each other.
+
+    Returns
+    -------
+    ndarray of float64
+        Differences in [0, 180] (deg). Complexity O(size).
+    """
+    diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    out: NDArray[np.float64] = np.abs(np.remainder(diff + 180.0, 360.0) - 180.0)
+    return out
+
+
 def geodesic_midpoint(lon1: float, lat1: float, lon2: float, lat2: float) -> tuple[float, float]:
     """Point halfway along the geodesic between two points (antimeridian-safe). O(1)."""
     dep, _, dist = geodesic_inverse(lon1, lat1, lon2, lat2)
@@ -263,7 +285,7 @@ class LocalFrame:
         lon: ArrayLike,
         lat: ArrayLike,
         *,
-        pointer: str,
+        field: FieldPath,
         what: str,
         max_radius_m: float = MAX_FRAME_RADIUS_M,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -273,8 +295,8 @@ class LocalFrame:
         ----------
         lon, lat : array_like
             Coordinates (deg).
-        pointer : str
-            JSON pointer of the feature, for the error.
+        field : tuple of str or int
+            Path of the feature (``FieldPath``), for the error.
         what : str
             Name of the feature in the message (e.g. ``"no-go zone 'nogo-3'"``).
         max_radius_m : float
@@ -297,18 +319,16 @@ class LocalFrame:
         """
         lo, la = np.broadcast_arrays(_arr(lon), _arr(lat))
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(la))):
-            raise MissionValidationError(
-                [FieldError(pointer, f"{what} has non-finite coordinates")]
-            )
+            raise MissionValidationError([FieldError(field, f"{what} has non-finite coordinates")])
         if np.any(np.abs(la) > 90.0):
-            raise MissionValidationError([FieldError(pointer, f"{what} has a latitude beyond 90")])
+            raise MissionValidationError([FieldError(field, f"{what} has a latitude beyond 90")])
         _, _, dist = geodesic_inverse(self.lon0_deg, self.lat0_deg, lo, la)
         far = float(np.max(dist)) if dist.size else 0.0
         if far > max_radius_m:
             raise MissionValidationError(
                 [
                     FieldError(
-                        pointer,
+                        field,
                         f"{what} lies {far / 1000:.0f} km from the mission centre "
                         f"({self.lon0_deg:.4f}, {self.lat0_deg:.4f}); the planner's local plane "
                         f"accepts features within {max_radius_m / 1000:.0f} km",
@@ -318,6 +338,6 @@ class LocalFrame:
         x, y = self.to_xy(lo, la)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             raise MissionValidationError(
-                [FieldError(pointer, f"{what} cannot be projected to the mission's local plane")]
+                [FieldError(field, f"{what} cannot be projected to the mission's local plane")]
             )
         return x, y

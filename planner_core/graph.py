@@ -8,7 +8,6 @@ is a DAG whose topological order is the node index.
 
 from __future__ import annotations
 
-import enum
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -16,30 +15,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import Deadline
+from .edges import build_edges, sort_order
+from .errors import Deadline, PlanWarning
+from .geodesy import LocalFrame
+from .nodes import check_range, generate_nodes
+from .zones import ExpandedZones, expand_zones
 
 if TYPE_CHECKING:
-    from .geodesy import LocalFrame
     from .mission import Mission
-    from .zones import ExpandedZones
 
-__all__ = ["Graph", "NodeKind", "build_graph"]
-
-
-class NodeKind(enum.IntEnum):
-    """What a node is (the ``kinds`` array holds these values)."""
-
-    START = 0
-    END = 1
-    REGULAR = 2
-    NOGO_VERTEX = 3
-    AOI = 4
-    WAYPOINT = 5
-
-    @property
-    def label(self) -> str:
-        """Lower-case name used in responses (``"nogo_vertex"``)."""
-        return self.name.lower()
+__all__ = ["Graph", "build_graph"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,7 +62,7 @@ class Graph:
         Forward pairs considered before the no-go test.
     timings_ms : dict of str to float
         Phase timings of the build (``zones``, ``nodes``, ``edges``).
-    warnings : tuple of (code, pointer, detail)
+    warnings : tuple of PlanWarning
         ``Mission.warnings`` followed by the build's own (``aoi-inside-nogo``,
         ``waypoint-inside-nogo``).
     generated_nodes : int
@@ -99,7 +84,7 @@ class Graph:
     zones: ExpandedZones
     candidate_edges: int = 0
     timings_ms: dict[str, float] = field(default_factory=dict)
-    warnings: tuple[tuple[str, str, str], ...] = ()
+    warnings: tuple[PlanWarning, ...] = ()
     generated_nodes: int = 0
 
     @property
@@ -145,11 +130,6 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
     few legs the wedge certificates leave undecided, and one inverse geodesic per feasible
     edge (split over two threads for large graphs).
     """
-    from .edges import build_edges, sort_order
-    from .geodesy import LocalFrame
-    from .nodes import check_range, generate_nodes
-    from .zones import expand_zones
-
     dl = deadline if deadline is not None else Deadline()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

@@ -5,8 +5,9 @@ from the JSON request document (``service.validation``); library users may build
 directly. Coordinates are ``(lon, lat)`` degrees on WGS84; lengths in metres, speeds in
 metres per second, angles in degrees.
 
-Every object that came from a request feature keeps the JSON ``pointer`` of that feature
-(e.g. ``/mission/features/3``) so that errors and warnings can name it.
+Every object that came from a request feature keeps the ``field`` path of that feature
+(e.g. ``("mission", "features", 3)``, a :data:`~planner_core.errors.FieldPath`) so that
+errors and warnings can name it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .errors import FieldPath, PlanWarning
 
 __all__ = [
     "AreaOfInterest",
@@ -138,8 +141,8 @@ class NoGoZone:
     ----------
     id : str
         Name used in results and errors (the feature id, else ``"nogo-<index>"``).
-    pointer : str
-        JSON pointer of the feature in the request.
+    field : tuple of str or int
+        Path of the feature in the request (``FieldPath``).
     polygons : tuple of tuple of ndarray
         Each polygon is ``(shell, hole, hole, ...)``; every ring an ``(n, 2)`` array of
         ``(lon, lat)`` degrees, closed (first == last), either winding.
@@ -148,7 +151,7 @@ class NoGoZone:
     """
 
     id: str
-    pointer: str
+    field: FieldPath
     polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
     circle: tuple[float, float, float] | None = None
 
@@ -161,7 +164,7 @@ class AreaOfInterest:
     """
 
     id: str
-    pointer: str
+    field: FieldPath
     lon: float
     lat: float
     radius_m: float
@@ -173,7 +176,7 @@ class ManualWaypoint:
     """A manual node inserted by the user."""
 
     id: str
-    pointer: str
+    field: FieldPath
     lon: float
     lat: float
 
@@ -195,9 +198,9 @@ class Mission:
         delta-psi_max; edges into F deviating more are infeasible when an azimuth is given.
     nogo_zones, aois, waypoints : tuple
         The features of each role, in request order.
-    start_pointer, end_pointer : str
-        JSON pointers of the start and end features.
-    warnings : tuple of (code, pointer, detail)
+    start_field, end_field : tuple of str or int
+        Paths of the start and end features in the request (``FieldPath``).
+    warnings : tuple of PlanWarning
         Warnings raised while reading the request (carried into the response).
     """
 
@@ -211,6 +214,6 @@ class Mission:
     nogo_zones: tuple[NoGoZone, ...] = ()
     aois: tuple[AreaOfInterest, ...] = ()
     waypoints: tuple[ManualWaypoint, ...] = ()
-    start_pointer: str = ""
-    end_pointer: str = ""
-    warnings: tuple[tuple[str, str, str], ...] = ()
+    start_field: FieldPath = ()
+    end_field: FieldPath = ()
+    warnings: tuple[PlanWarning, ...] = ()

@@ -18,6 +18,7 @@ the first reason that applies, in this order:
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,17 +30,19 @@ from numpy.typing import NDArray
 from .errors import (
     ComputeBudgetExceededError,
     FieldError,
+    FieldPath,
     InfeasibleMissionError,
     MissionValidationError,
+    PlanWarning,
 )
 from .geodesy import MAX_FRAME_RADIUS_M, LocalFrame, geodesic_forward, geodesic_inverse
-from .graph import NodeKind
 from .mission import AreaOfInterest, ManualWaypoint, Mission
 from .zones import ExpandedZones
 
 __all__ = [
     "DUPLICATE_M",
     "REMOVAL_REASONS",
+    "NodeKind",
     "NodeSet",
     "check_range",
     "generate_nodes",
@@ -47,6 +50,23 @@ __all__ = [
     "ring_bearings_deg",
     "ring_count",
 ]
+
+
+class NodeKind(enum.IntEnum):
+    """What a node is (the ``kinds`` array holds these values)."""
+
+    START = 0
+    END = 1
+    REGULAR = 2
+    NOGO_VERTEX = 3
+    AOI = 4
+    WAYPOINT = 5
+
+    @property
+    def label(self) -> str:
+        """Lower-case name used in responses (``"nogo_vertex"``)."""
+        return self.name.lower()
+
 
 #: Nodes closer than this (m, plane) are merged.
 DUPLICATE_M = 1.0
@@ -81,7 +101,7 @@ class NodeSet:
         Geodesic distance of each node from I and from F (m).
     removed : dict of str to int
         Removal counts by reason (all four keys present).
-    warnings : tuple of (code, pointer, detail)
+    warnings : tuple of PlanWarning
         ``aoi-inside-nogo`` / ``waypoint-inside-nogo`` warnings.
     generated : int
         Candidate nodes before removal.
@@ -95,7 +115,7 @@ class NodeSet:
     dist_start_m: NDArray[np.float64]
     dist_end_m: NDArray[np.float64]
     removed: dict[str, int]
-    warnings: tuple[tuple[str, str, str], ...]
+    warnings: tuple[PlanWarning, ...]
     generated: int
 
 
@@ -115,6 +135,7 @@ def check_range(mission: Mission) -> float:
             "range",
             f"straight-line distance {dist / 1000:.3f} km from start to end exceeds "
             f"vehicle.max_range_m {l_max / 1000:.3f} km",
+            field=("vehicle", "max_range_m"),
             diagnostics={"distance_m": dist, "max_range_m": l_max},
         )
     return dist
@@ -190,14 +211,16 @@ def ring_bearings_deg(
 def _spacing(mission: Mission) -> float:
     opt = mission.options
     s = mission.vehicle.turn_radius_m if opt.ring_spacing_m is None else opt.ring_spacing_m
-    pointer = (
-        "/options/ring_spacing_m" if opt.ring_spacing_m is not None else "/vehicle/turn_radius_m"
+    where: FieldPath = (
+        ("options", "ring_spacing_m")
+        if opt.ring_spacing_m is not None
+        else ("vehicle", "turn_radius_m")
     )
     if not (math.isfinite(s) and s > 0):
-        raise MissionValidationError([FieldError(pointer, f"ring spacing must be > 0, got {s}")])
+        raise MissionValidationError([FieldError(where, f"ring spacing must be > 0, got {s}")])
     if opt.points_per_ring < 1:
         raise MissionValidationError(
-            [FieldError("/options/points_per_ring", "options.points_per_ring must be >= 1")]
+            [FieldError(("options", "points_per_ring"), "options.points_per_ring must be >= 1")]
         )
     return float(s)
 
@@ -253,27 +276,28 @@ def generate_nodes(
             f"at {spacing:g} m spacing over {d_if / 1000:.1f} km, plus {fixed} start/end/AOI/"
             f"waypoint/no-go vertex nodes), more than options.max_nodes = {opt.max_nodes}; "
             f"{hint} or lower options.points_per_ring",
+            field=("options",),
         )
 
     # start / end must be clear of the expanded zones
-    for lonlat, pointer, name in (
-        (mission.start, mission.start_pointer, "start"),
-        (mission.end, mission.end_pointer, "end"),
+    for lonlat, where, name in (
+        (mission.start, mission.start_field, "start"),
+        (mission.end, mission.end_field, "end"),
     ):
-        x, y = frame.check_lonlat(lonlat[0], lonlat[1], pointer=pointer, what=name)
+        x, y = frame.check_lonlat(lonlat[0], lonlat[1], field=where, what=name)
         zone = zones.expanded_zone_at(float(x[0]), float(y[0]))
         if zone is not None:
             raise MissionValidationError(
                 [
                     FieldError(
-                        pointer,
+                        where,
                         f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
                         f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m",
                     )
                 ]
             )
 
-    warnings: list[tuple[str, str, str]] = []
+    warnings: list[PlanWarning] = []
     removed = dict.fromkeys(REMOVAL_REASONS, 0)
 
     # AOIs and waypoints: drop (with a warning) those whose centre is in an original zone
@@ -283,11 +307,11 @@ def generate_nodes(
         if not items:
             return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
         ll = np.array([(it.lon, it.lat) for it in items], dtype=np.float64)
-        try:  # all at once; on failure item by item, for the failing item's pointer
-            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer="", what=kind)
+        try:  # all at once; on failure item by item, for the failing item's field
+            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], field=(), what=kind)
         except MissionValidationError:
             for i, it in enumerate(items):
-                frame.check_lonlat(ll[i, 0], ll[i, 1], pointer=it.pointer, what=f"{kind} {it.id!r}")
+                frame.check_lonlat(ll[i, 0], ll[i, 1], field=it.field, what=f"{kind} {it.id!r}")
             raise
         xy = np.column_stack([x, y])
         zi = zones.original_zone_index(ll, xy)
@@ -297,9 +321,9 @@ def generate_nodes(
             zone = zones.zones[int(zi[bad])]
             code = "aoi-inside-nogo" if kind == "AOI" else "waypoint-inside-nogo"
             warnings.append(
-                (
+                PlanWarning(
                     code,
-                    it.pointer,
+                    it.field,
                     f"{kind} {it.id!r} lies inside no-go zone {zone.id!r} and was dropped",
                 )
             )
@@ -394,7 +418,7 @@ def generate_nodes(
         else:
             item = mission.waypoints[int(wp_index[node])]
             code, kind = "waypoint-removed", "waypoint"
-        warnings.append((code, item.pointer, f"{kind} {item.id!r} was not used: {why}"))
+        warnings.append(PlanWarning(code, item.field, f"{kind} {item.id!r} was not used: {why}"))
 
     idx = np.nonzero(keep)[0]
     _, _, d_centre = geodesic_inverse(frame.lon0_deg, frame.lat0_deg, lon[idx], lat[idx])
@@ -402,7 +426,7 @@ def generate_nodes(
         raise MissionValidationError(
             [
                 FieldError(
-                    "/vehicle/max_range_m",
+                    ("vehicle", "max_range_m"),
                     f"nodes within vehicle.max_range_m lie up to {np.max(d_centre) / 1000:.0f} km "
                     f"from the mission centre; the local plane accepts "
                     f"{MAX_FRAME_RADIUS_M / 1000:.0f} km: lower max_range_m or split the mission",

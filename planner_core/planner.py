@@ -1,8 +1,8 @@
-"""The planning pipeline and its response document.
+"""The planning pipeline.
 
-:func:`plan` runs mission -> graph (geodesy, zones, nodes, edges) -> cost -> search -> routes
-and returns a :class:`PlanResult`; :meth:`PlanResult.to_document` renders the GeoJSON
-FeatureCollection the service and the CLI hand out (see ``docs/architecture.md``).
+:func:`plan` runs mission -> graph (geodesy, zones, nodes, edges) -> cost -> search ->
+alternatives -> routes and returns a :class:`PlanResult`, pure data; the service renders it
+(``service/formats``).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 
 from .cost import CostModel, EdgeCosts
 from .diagnostics import diagnose_infeasible
-from .errors import Deadline
-from .graph import Graph, NodeKind, build_graph
+from .errors import Deadline, PlanWarning
+from .graph import Graph, build_graph
 from .mission import Mission
 from .routes import SAME_PATH_TOLERANCE_M, Route, build_route, shared_fraction, short_legs
 from .search import (
@@ -56,8 +56,7 @@ class PlanResult:
         True when the routes are provably the best distinct feasible ones.
     timings_ms : dict of str to float
         Phase timings: ``zones``, ``nodes``, ``edges``, ``cost``, ``search``, ``routes``, ``total``.
-    warnings : list of dict
-        ``{"code", "pointer", "detail"}`` entries.
+    warnings : list of PlanWarning
     """
 
     mission: Mission
@@ -67,44 +66,7 @@ class PlanResult:
     search: SearchResult
     exhaustive: bool
     timings_ms: dict[str, float]
-    warnings: list[dict[str, str]] = field(default_factory=list)
-
-    def plan_member(self) -> dict[str, Any]:
-        """The ``plan`` member: algorithm, counts, exhaustiveness, timings, warnings."""
-        g, o = self.graph, self.mission.options
-        return {
-            "algorithm": o.algorithm,
-            "node_count": g.n_nodes,
-            "edge_count": g.n_edges,
-            "candidate_edge_count": g.candidate_edges,
-            "nodes_removed": dict(g.removed),
-            "max_waypoints": o.max_waypoints,
-            "routes_requested": o.routes,
-            "routes_found": len(self.routes),
-            "exhaustive": self.exhaustive,
-            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
-            "warnings": list(self.warnings),
-        }
-
-    def graph_member(self) -> dict[str, Any]:
-        """The ``graph`` member: nodes ``[lon, lat]``, kinds and edges in sorted order."""
-        g = self.graph
-        return {
-            "nodes": g.lonlat.tolist(),
-            "kinds": [NodeKind(int(k)).label for k in g.kinds],
-            "edges": np.column_stack([g.src, g.dst]).tolist(),
-        }
-
-    def to_document(self) -> dict[str, Any]:
-        """The response document: a GeoJSON FeatureCollection with ``plan`` (and ``graph``)."""
-        doc: dict[str, Any] = {
-            "type": "FeatureCollection",
-            "features": [r.to_feature() for r in self.routes],
-            "plan": self.plan_member(),
-        }
-        if "graph" in self.mission.options.include:
-            doc["graph"] = self.graph_member()
-        return doc
+    warnings: list[PlanWarning] = field(default_factory=list)
 
 
 def warm_up() -> float:
@@ -341,20 +303,17 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     timings["routes"] = _ms(t0)
     timings["total"] = _ms(t_total)
 
-    warnings = [
-        {"code": code, "pointer": pointer, "detail": detail}
-        for code, pointer, detail in graph.warnings
-    ]
+    warnings = list(graph.warnings)
     if len(routes) < o.routes:
         warnings.append(
-            {
-                "code": "fewer-routes",
-                "pointer": "/options/routes",
-                "detail": f"options.routes asked for {o.routes} distinct routes; only "
+            PlanWarning(
+                "fewer-routes",
+                ("options", "routes"),
+                f"options.routes asked for {o.routes} distinct routes; only "
                 f"{len(routes)} "
                 + ("exist" if exhaustive else "were found within the search bounds")
                 + " under the constraints",
-            }
+            )
         )
     if not exhaustive:
         if o.algorithm == "paper":
@@ -367,36 +326,36 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         else:
             why = "the search reached its label or candidate bound before certifying it"
         warnings.append(
-            {
-                "code": "best-effort-ranking",
-                "pointer": "/options/algorithm" if o.algorithm == "paper" else "",
-                "detail": f"the ranking is best effort: every route meets every constraint, "
+            PlanWarning(
+                "best-effort-ranking",
+                ("options", "algorithm") if o.algorithm == "paper" else (),
+                f"the ranking is best effort: every route meets every constraint, "
                 f"but {why} (plan.exhaustive is false)",
-            }
+            )
         )
     for r in routes:
         if r.waypoint_count > o.max_waypoints:
             warnings.append(
-                {
-                    "code": "max-waypoints-exceeded",
-                    "pointer": "/options/max_waypoints",
-                    "detail": f"route {r.rank} has {r.waypoint_count} waypoints, more than "
+                PlanWarning(
+                    "max-waypoints-exceeded",
+                    ("options", "max_waypoints"),
+                    f"route {r.rank} has {r.waypoint_count} waypoints, more than "
                     f"options.max_waypoints {o.max_waypoints} (N_max normalizes the waypoint "
                     "term; it is not a hard limit)",
-                }
+                )
             )
         short = short_legs(r, turn_radius_m=mission.vehicle.turn_radius_m)
         if short.size:
             warnings.append(
-                {
-                    "code": "leg-shorter-than-turns",
-                    "pointer": "/vehicle/turn_radius_m",
-                    "detail": f"route {r.rank}: {short.size} leg(s) (first: leg "
+                PlanWarning(
+                    "leg-shorter-than-turns",
+                    ("vehicle", "turn_radius_m"),
+                    f"route {r.rank}: {short.size} leg(s) (first: leg "
                     f"{int(short[0]) + 1}) are shorter than the turns at their ends need "
                     "with vehicle.turn_radius_m "
                     f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
                     "path cuts those corners",
-                }
+                )
             )
     return PlanResult(
         mission=mission,

@@ -9,13 +9,14 @@ the least clearance from the original no-go zones.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from .cost import TERM_NAMES, angle_difference_deg
+from .cost import TERM_NAMES
+from .geodesy import angle_difference_deg
 
 if TYPE_CHECKING:
     from .cost import EdgeCosts
@@ -82,30 +83,6 @@ class Route:
     def waypoint_count(self) -> int:
         """Number of intermediate waypoints (start and end excluded)."""
         return max(int(self.nodes.shape[0]) - 2, 0)
-
-    def to_feature(self) -> dict[str, Any]:
-        """The route as a GeoJSON Feature (LineString through the waypoints)."""
-        return {
-            "type": "Feature",
-            "id": f"route-{self.rank}",
-            "geometry": {
-                "type": "LineString",
-                "coordinates": [[float(lon), float(lat)] for lon, lat in self.lonlat],
-            },
-            "properties": {
-                "role": "route",
-                "rank": self.rank,
-                "cost": self.cost,
-                "cost_terms": dict(self.cost_terms),
-                "length_m": self.length_m,
-                "flight_time_s": self.flight_time_s,
-                "waypoint_count": self.waypoint_count,
-                "turn_angles_deg": [float(a) for a in self.turn_angles_deg],
-                "aois_visited": list(self.aois_visited),
-                "approach_azimuth_deg": self.approach_azimuth_deg,
-                "min_clearance_m": self.min_clearance_m,
-            },
-        }
 
 
 def shared_fraction(

@@ -34,7 +34,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from .errors import FieldError, MissionValidationError
+from .errors import FieldError, FieldPath, MissionValidationError
 from .geodesy import LocalFrame, geodesic_forward, geodesic_inverse
 from .mission import Mission, NoGoZone
 
@@ -50,29 +50,25 @@ class ZoneGeometry:
 
     Attributes
     ----------
-    id, pointer : str
-        Zone id and JSON pointer of its feature.
+    id : str
+        Zone id.
+    field : tuple of str or int
+        Path of its feature (``FieldPath``).
     original : shapely geometry
         The zone in the plane (m); a circle is its circumscribed polygon.
     expanded : shapely geometry
         The zone expanded by its clearance (m).
     clearance_m : float
         True (geodesic) clearance guaranteed between ``original`` and the expanded boundary.
-    buffer_m : float
-        Plane buffer distance used (``clearance_m`` times the scale bound).
-    farthest_m : float
-        ``d_i``: geodesic distance from the start to the farthest vertex (m).
     circle : tuple of (lon, lat, radius_m) or None
         The true circle, for circle zones.
     """
 
     id: str
-    pointer: str
+    field: FieldPath
     original: shapely.Geometry
     expanded: shapely.Geometry
     clearance_m: float
-    buffer_m: float
-    farthest_m: float
     circle: tuple[float, float, float] | None = None
 
 
@@ -255,14 +251,14 @@ def _zone_polygon(
         for ring in rings:
             ll = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
             if xy is None:
-                x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], pointer=zone.pointer, what=what)
+                x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], field=zone.field, what=what)
                 xy_rings.append(np.column_stack([x, y]))
             else:
                 xy_rings.append(xy[at : at + ll.shape[0]])
             at += ll.shape[0]
         if not xy_rings or xy_rings[0].shape[0] < 4:
             raise MissionValidationError(
-                [FieldError(zone.pointer, f"{what} polygon {k} needs at least 3 distinct vertices")]
+                [FieldError(zone.field, f"{what} polygon {k} needs at least 3 distinct vertices")]
             )
         poly = shapely.Polygon(xy_rings[0], xy_rings[1:])
         if not shapely.is_valid(poly):
@@ -270,7 +266,7 @@ def _zone_polygon(
             raise MissionValidationError(
                 [
                     FieldError(
-                        zone.pointer,
+                        zone.field,
                         f"{what} polygon {k} is not valid with geodesic edges ({reason})",
                     )
                 ]
@@ -401,7 +397,7 @@ def expand_zones(
     ------
     MissionValidationError
         A zone is too far from the mission centre, not projectable, or an invalid polygon;
-        the error names the zone's feature pointer.
+        the error names the zone's feature.
 
     Notes
     -----
@@ -421,9 +417,9 @@ def expand_zones(
     if vertex_ll:
         all_ll = np.concatenate(vertex_ll)
         try:
-            ax, ay = frame.check_lonlat(all_ll[:, 0], all_ll[:, 1], pointer="", what="no-go zone")
+            ax, ay = frame.check_lonlat(all_ll[:, 0], all_ll[:, 1], field=(), what="no-go zone")
         except MissionValidationError:
-            pass  # projected per zone below, for the zone's pointer
+            pass  # projected per zone below, for the zone's field
         else:
             _, _, all_d = geodesic_inverse(slon, slat, all_ll[:, 0], all_ll[:, 1])
             bounds = np.cumsum([0] + [ll.shape[0] for ll in vertex_ll])
@@ -437,9 +433,9 @@ def expand_zones(
             clon, clat, radius = zone.circle
             if not (math.isfinite(radius) and radius > 0):
                 raise MissionValidationError(
-                    [FieldError(zone.pointer, f"{what} radius_m must be > 0")]
+                    [FieldError(zone.field, f"{what} radius_m must be > 0")]
                 )
-            cx, cy = frame.check_lonlat(clon, clat, pointer=zone.pointer, what=what)
+            frame.check_lonlat(clon, clat, field=zone.field, what=what)
             _, _, d_centre = geodesic_inverse(slon, slat, clon, clat)
             farthest = float(d_centre[0]) + radius
             clearance = rate * farthest
@@ -450,17 +446,13 @@ def expand_zones(
             else:
                 (original,) = _circumscribed(frame, clon, clat, [radius], circle_vertices)
                 expanded = original
-            # the plane buffer equivalent is not used for circles; report the true clearance
-            buffer_m = clearance * frame.scale_bound(float(np.hypot(cx[0], cy[0])) + radius)
             geoms.append(
                 ZoneGeometry(
                     zone.id,
-                    zone.pointer,
+                    zone.field,
                     original,
                     expanded,
                     clearance,
-                    buffer_m,
-                    farthest,
                     circle=(clon, clat, radius),
                 )
             )
@@ -480,11 +472,7 @@ def expand_zones(
                 if buffer_m > 0
                 else original
             )
-            geoms.append(
-                ZoneGeometry(
-                    zone.id, zone.pointer, original, expanded, clearance, buffer_m, farthest
-                )
-            )
+            geoms.append(ZoneGeometry(zone.id, zone.field, original, expanded, clearance))
         env = np.asarray(shapely.bounds(geoms[-1].expanded), dtype=np.float64)
         max_r = max(max_r, float(np.max(np.hypot(env[[0, 2, 0, 2]], env[[1, 1, 3, 3]]))))
     if not geoms:

@@ -34,6 +34,7 @@ from planner_core.errors import (
 )
 
 from .formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, Rendered
+from .pointers import to_pointer
 from .schemas.request import paper_example
 from .validation import RequestBodyError, load_json_strict, parse_request
 
@@ -74,7 +75,7 @@ def _read_request(source: str) -> object:
 
 def _print_errors(errors: Sequence[FieldError], stream: IO[str]) -> None:
     for err in errors:
-        print(f"{err.pointer or '(request)'}: {err.detail}", file=stream)
+        print(f"{to_pointer(err.field) or '(request)'}: {err.detail}", file=stream)
 
 
 def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
@@ -82,7 +83,7 @@ def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
         if isinstance(item, dict):
             code, pointer, detail = item.get("code"), item.get("pointer"), item.get("detail")
         else:
-            code, pointer, detail = item
+            code, pointer, detail = item.code, to_pointer(item.field), item.detail
         print(f"warning [{code}] {pointer or '(request)'}: {detail}", file=stream)
 
 

@@ -12,6 +12,7 @@ from typing import Any
 from planner_core.errors import Deadline, InfeasibleMissionError
 
 from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
+from .formats.geojson import plan_member
 from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
 
 __all__ = ["PlanOutput", "plan_document", "plan_rendered"]
@@ -68,7 +69,6 @@ def plan_rendered(
     """
     deadline = Deadline.after(time_budget_s)
     mission = parse_request(doc, limits=limits)
-    from planner_core.graph import build_graph
     from planner_core.planner import plan  # lazy: keeps this module light to import
 
     try:
@@ -76,12 +76,9 @@ def plan_rendered(
     except InfeasibleMissionError as exc:
         if fmt != "svg":
             raise
-        try:
-            graph = build_graph(mission, deadline=deadline)
-        except InfeasibleMissionError:
-            graph = None  # e.g. the end beyond range: draw the mission alone
-        return PlanOutput(render_failure(mission, graph, exc, fmt=fmt), error=exc)
-    return PlanOutput(render(result, fmt=fmt), result.plan_member())
+        # the diagnosed graph; none when the end is beyond range: the mission alone is drawn
+        return PlanOutput(render_failure(mission, exc.graph, exc, fmt=fmt), error=exc)
+    return PlanOutput(render(result, fmt=fmt), plan_member(result))
 
 
 def plan_document(

@@ -24,7 +24,9 @@ from planner_core import (
     MissionValidationError,
     PlannerError,
 )
+from planner_core.errors import FieldPath
 
+from .pointers import to_pointer
 from .pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
 
 __all__ = [
@@ -34,7 +36,6 @@ __all__ = [
     "Problem",
     "ProblemError",
     "ProblemType",
-    "infeasible_pointer",
     "problem_for_exception",
     "problem_type_uri",
 ]
@@ -230,43 +231,20 @@ class ProblemError(Exception):
 
 
 def _field_errors(exc: MissionValidationError) -> list[dict[str, str]]:
-    return [{"pointer": e.pointer, "detail": e.detail} for e in exc.errors]
+    return [{"pointer": to_pointer(e.field), "detail": e.detail} for e in exc.errors]
 
 
-#: The request field that a blocking constraint of ``no-feasible-route`` names.
-INFEASIBLE_POINTERS = {
-    "range": "/vehicle/max_range_m",
-    "max_length": "/vehicle/max_range_m",
-    "turn_limit": "/vehicle/max_turn_deg",
-    "zones": "/mission/features",
-    "approach_tolerance": "/mission/features",
-}
-
-
-def _end_index(doc: object) -> int | None:
-    """Index of the (first) feature with role ``end`` in a raw request document."""
+def _end_field(doc: object) -> FieldPath:
+    """Path of the (first) feature with role ``end`` in a raw request document."""
     mission = doc.get("mission") if isinstance(doc, dict) else None
     features = mission.get("features") if isinstance(mission, dict) else None
     if not isinstance(features, list):
-        return None
+        return ()
     for i, feature in enumerate(features):
         props = feature.get("properties") if isinstance(feature, dict) else None
         if isinstance(props, dict) and props.get("role") == "end":
-            return i
-    return None
-
-
-def infeasible_pointer(constraint: str, doc: object = None) -> str:
-    """The pointer a ``no-feasible-route`` problem names for ``constraint``.
-
-    With the request document, ``approach_tolerance`` names the end feature's
-    ``approach_tolerance_deg``.
-    """
-    if constraint == "approach_tolerance":
-        end = _end_index(doc)
-        if end is not None:
-            return f"/mission/features/{end}/properties/approach_tolerance_deg"
-    return INFEASIBLE_POINTERS.get(constraint, "")
+            return ("mission", "features", i)
+    return ()
 
 
 def problem_for_exception(
@@ -284,15 +262,14 @@ def problem_for_exception(
         return Problem(
             "no-feasible-route",
             exc.detail,
-            [{"pointer": infeasible_pointer(exc.constraint, doc), "detail": exc.detail}],
+            [{"pointer": to_pointer(exc.field, end_field=_end_field(doc)), "detail": exc.detail}],
             {"constraint": exc.constraint, "diagnostics": dict(exc.diagnostics)},
         )
     if isinstance(exc, ComputeBudgetExceededError):
-        pointer = "/options" if exc.limit == "max_nodes" else ""
         return Problem(
             "compute-budget-exceeded",
             exc.detail,
-            [{"pointer": pointer, "detail": exc.detail}],
+            [{"pointer": to_pointer(exc.field), "detail": exc.detail}],
             {"limit": exc.limit},
         )
     if isinstance(exc, PoolFullError):

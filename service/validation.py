@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ValidationError
 from pyproj import Geod
 
-from planner_core.errors import FieldError, MissionValidationError, pointer_to_path
+from planner_core.errors import FieldError, MissionValidationError, PlanWarning
 from planner_core.mission import (
     AreaOfInterest,
     ManualWaypoint,
@@ -38,7 +38,18 @@ from planner_core.mission import (
     Weights,
 )
 
+from .pointers import dotted, from_pointer
 from .schemas import request as rq
+
+
+def pointer_to_path(pointer: str) -> str:
+    """A JSON pointer as a dotted path (``/a/3/b`` -> ``a[3].b``)."""
+    return dotted(from_pointer(pointer))
+
+
+def _field_error(pointer: str, detail: str) -> FieldError:
+    return FieldError(from_pointer(pointer), detail)
+
 
 __all__ = [
     "DEFAULT_LIMITS",
@@ -423,7 +434,7 @@ def _convert(exc: ValidationError, doc: object) -> list[FieldError]:
     for ptr, (_, msg, _) in found.items():
         if any(ptr.startswith(g + "/") and not ptr.endswith("/type") for g in bad_types):
             continue
-        out.append(FieldError(ptr, msg))
+        out.append(_field_error(ptr, msg))
     return out
 
 
@@ -453,7 +464,7 @@ def _check_size(doc: object, limits: RequestLimits) -> list[FieldError]:
         return []
     if len(features) > limits.max_features:
         return [
-            FieldError(
+            _field_error(
                 "/mission/features",
                 f"mission.features has {len(features)} features; the limit is "
                 f"{limits.max_features}",
@@ -462,7 +473,7 @@ def _check_size(doc: object, limits: RequestLimits) -> list[FieldError]:
     total = sum(_count_positions(f.get("geometry")) for f in features if isinstance(f, dict))
     if total > limits.max_vertices:
         return [
-            FieldError(
+            _field_error(
                 "/mission/features",
                 f"mission.features have {total} positions in total; the limit is "
                 f"{limits.max_vertices} (simplify the no-go polygons)",
@@ -512,7 +523,7 @@ def _check_polygon(rings: list[NDArray[np.float64]], base: list[str | int]) -> l
     for r, ring in enumerate(rings):
         if np.all(ring == ring[0]):
             ptr = _pointer([*base, r])
-            errors.append(FieldError(ptr, f"{pointer_to_path(ptr)}: all vertices are equal"))
+            errors.append(_field_error(ptr, f"{pointer_to_path(ptr)}: all vertices are equal"))
     if errors:
         return errors
     ref = float(rings[0][0, 0])
@@ -522,7 +533,7 @@ def _check_polygon(rings: list[NDArray[np.float64]], base: list[str | int]) -> l
             pole = "north" if float(np.mean(ring[:, 1])) > 0 else "south"
             ptr = _pointer([*base, r])
             errors.append(
-                FieldError(
+                _field_error(
                     ptr,
                     f"{pointer_to_path(ptr)} encircles the {pole} pole; polygons containing a "
                     "pole are not supported",
@@ -533,7 +544,7 @@ def _check_polygon(rings: list[NDArray[np.float64]], base: list[str | int]) -> l
     span = float(unwrapped[0][:, 0].max() - unwrapped[0][:, 0].min())
     if span > 180.0:
         return [
-            FieldError(
+            _field_error(
                 _pointer(base),
                 f"{where} spans {span:.6g} deg of longitude; a zone may span at most 180 deg "
                 "(split it into several features)",
@@ -543,10 +554,12 @@ def _check_polygon(rings: list[NDArray[np.float64]], base: list[str | int]) -> l
     reason = shapely.is_valid_reason(polygon)
     if reason != "Valid Geometry":
         return [
-            FieldError(_pointer(base), f"{where} is not a valid polygon: {_pretty_reason(reason)}")
+            _field_error(
+                _pointer(base), f"{where} is not a valid polygon: {_pretty_reason(reason)}"
+            )
         ]
     if polygon.area <= 0.0:
-        return [FieldError(_pointer(base), f"{where} is not a valid polygon: it has zero area")]
+        return [_field_error(_pointer(base), f"{where} is not a valid polygon: it has zero area")]
     return errors
 
 
@@ -576,7 +589,7 @@ def _feature_id(feature: Any, base: list[str | int]) -> tuple[str | None, str, F
         return (
             None,
             ptr,
-            FieldError(
+            _field_error(
                 ptr,
                 f"{pointer_to_path(ptr)} {pid!r} contradicts the Feature id {fid!r}; "
                 "give one id or the same in both",
@@ -641,7 +654,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
             first = pointer_to_path(seen_ids[ident])
             how = "" if explicit is not None else " (the default id of this feature)"
             errors.append(
-                FieldError(
+                _field_error(
                     id_ptr,
                     f"{pointer_to_path(id_ptr)}: id {ident!r}{how} is already used by {first}; "
                     "ids must be unique",
@@ -656,7 +669,11 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
             ends.append((i, feature))
         elif isinstance(feature, rq.NogoCircleFeature):
             lon, lat = feature.geometry.coordinates[:2]
-            zones.append(NoGoZone(ident, pointer, circle=(lon, lat, feature.properties.radius_m)))
+            zones.append(
+                NoGoZone(
+                    ident, from_pointer(pointer), circle=(lon, lat, feature.properties.radius_m)
+                )
+            )
         elif isinstance(feature, rq.NogoPolygonFeature):
             geometry = feature.geometry
             if isinstance(geometry, rq.PolygonGeometry):
@@ -672,21 +689,23 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
                 problems = _check_polygon(arrays, ptr_parts)
                 errors.extend(problems)
                 polygons.append(tuple(arrays))
-            zones.append(NoGoZone(ident, pointer, polygons=tuple(polygons)))
+            zones.append(NoGoZone(ident, from_pointer(pointer), polygons=tuple(polygons)))
         elif isinstance(feature, rq.AoiFeature):
             lon, lat = feature.geometry.coordinates[:2]
             props = feature.properties
-            aois.append(AreaOfInterest(ident, pointer, lon, lat, props.radius_m, props.value))
+            aois.append(
+                AreaOfInterest(ident, from_pointer(pointer), lon, lat, props.radius_m, props.value)
+            )
         elif isinstance(feature, rq.WaypointFeature):
             lon, lat = feature.geometry.coordinates[:2]
-            waypoints.append(ManualWaypoint(ident, pointer, lon, lat))
+            waypoints.append(ManualWaypoint(ident, from_pointer(pointer), lon, lat))
 
     for role, found in (("start", starts), ("end", ends)):
         if len(found) != 1:
             where = ", ".join(f"mission.features[{i}]" for i, _ in found)
             got = f"found {len(found)} ({where})" if found else "found none"
             errors.append(
-                FieldError(
+                _field_error(
                     "/mission/features",
                     f"mission.features must contain exactly one feature with role {role!r}; {got}",
                 )
@@ -707,7 +726,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
         _, _, dist = _GEOD.inv(start[0], start[1], end[0], end[1])
         if dist < _SAME_POINT_M:
             errors.append(
-                FieldError(
+                _field_error(
                     f"{end_ptr}/geometry/coordinates",
                     f"mission.features[{ei}].geometry.coordinates: the end is the same point "
                     f"as the start (mission.features[{si}]); they must differ",
@@ -784,9 +803,9 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
         nogo_zones=tuple(zones),
         aois=tuple(aois),
         waypoints=tuple(waypoints),
-        start_pointer=start_ptr,
-        end_pointer=end_ptr,
-        warnings=tuple(warnings),
+        start_field=from_pointer(start_ptr),
+        end_field=from_pointer(end_ptr),
+        warnings=tuple(PlanWarning(c, from_pointer(p), d) for c, p, d in warnings),
     )
 
 
@@ -795,7 +814,7 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
     errors: list[FieldError] = []
     if o.routes > limits.max_routes:
         errors.append(
-            FieldError(
+            _field_error(
                 "/options/routes",
                 f"options.routes must be <= {limits.max_routes} (the server limit), got {o.routes}",
             )
@@ -804,7 +823,7 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
     if "max_nodes" in o.model_fields_set:
         if max_nodes > limits.max_nodes:
             errors.append(
-                FieldError(
+                _field_error(
                     "/options/max_nodes",
                     f"options.max_nodes must be <= {limits.max_nodes} (the server limit), "
                     f"got {max_nodes}",
@@ -814,7 +833,7 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
         max_nodes = min(max_nodes, limits.max_nodes)
     if o.route_rank > o.routes:
         errors.append(
-            FieldError(
+            _field_error(
                 "/options/route_rank",
                 f"options.route_rank must be <= options.routes ({o.routes}), got {o.route_rank}",
             )

@@ -96,17 +96,23 @@ def error_record(exc: BaseException) -> dict[str, Any] | None:
     if isinstance(exc, MissionValidationError):
         return {
             "class": "MissionValidationError",
-            "errors": [[e.pointer, e.detail] for e in exc.errors],
+            "errors": [[list(e.field), e.detail] for e in exc.errors],
         }
     if isinstance(exc, InfeasibleMissionError):
         return {
             "class": "InfeasibleMissionError",
             "constraint": exc.constraint,
             "detail": exc.detail,
+            "field": list(exc.field),
             "diagnostics": _json_safe(exc.diagnostics),
         }
     if isinstance(exc, ComputeBudgetExceededError):
-        return {"class": "ComputeBudgetExceededError", "limit": exc.limit, "detail": exc.detail}
+        return {
+            "class": "ComputeBudgetExceededError",
+            "limit": exc.limit,
+            "detail": exc.detail,
+            "field": list(exc.field),
+        }
     if isinstance(exc, MemoryError):
         return {
             "class": "ComputeBudgetExceededError",
@@ -123,15 +129,18 @@ def rebuild_error(record: Mapping[str, Any]) -> PlannerError:
     """Inverse of :func:`error_record`: the exception with its fields, in the parent."""
     cls = record.get("class")
     if cls == "MissionValidationError":
-        return MissionValidationError(FieldError(str(p), str(d)) for p, d in record["errors"])
+        return MissionValidationError(FieldError(tuple(p), str(d)) for p, d in record["errors"])
     if cls == "InfeasibleMissionError":
         return InfeasibleMissionError(
             str(record["constraint"]),
             str(record["detail"]),
+            field=tuple(record.get("field") or ()),
             diagnostics=record.get("diagnostics") or {},
         )
     if cls == "ComputeBudgetExceededError":
-        return ComputeBudgetExceededError(str(record["limit"]), str(record["detail"]))
+        return ComputeBudgetExceededError(
+            str(record["limit"]), str(record["detail"]), field=tuple(record.get("field") or ())
+        )
     return PlannerError(str(record.get("detail", "planner error")))
 
 

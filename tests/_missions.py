@@ -89,8 +89,8 @@ def mission(
         nogo_zones=zones,
         aois=aois,
         waypoints=waypoints,
-        start_pointer="/mission/features/0",
-        end_pointer="/mission/features/1",
+        start_field=("mission", "features", 0),
+        end_field=("mission", "features", 1),
     )
 
 

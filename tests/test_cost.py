@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner_core.cost import CostModel, angle_difference_deg
+from planner_core.cost import CostModel
+from planner_core.geodesy import angle_difference_deg
 
 LENGTHS = np.array([1000.0, 2500.0, 4000.0])
 AOI = np.array([0.0, 0.8, 0.0])

@@ -56,13 +56,13 @@ def fake_result(
 ) -> Any:
     """A PlanResult look-alike: mission, graph arrays, three routes, ``to_document``."""
     aois = (
-        AreaOfInterest("aoi-1", "/mission/features/3", 10.4, 45.3, 3000.0, 0.9),
-        AreaOfInterest("aoi-2", "/mission/features/4", 10.7, 45.05, 3000.0, 0.6),
+        AreaOfInterest("aoi-1", ("mission", "features", 3), 10.4, 45.3, 3000.0, 0.9),
+        AreaOfInterest("aoi-2", ("mission", "features", 4), 10.7, 45.05, 3000.0, 0.6),
     )
     holed = (square(10.5, 45.15, 0.05), square(10.5, 45.15, 0.02)[::-1])
     zones = (
-        NoGoZone("block", "/mission/features/2", polygons=(holed,)),
-        NoGoZone("disc", "/mission/features/5", circle=(10.75, 45.25, 5000.0)),
+        NoGoZone("block", ("mission", "features", 2), polygons=(holed,)),
+        NoGoZone("disc", ("mission", "features", 5), circle=(10.75, 45.25, 5000.0)),
     )
     mission = Mission(
         start=START,
@@ -356,7 +356,7 @@ def test_qgc_route_rank_selects_and_rejects() -> None:
     assert len(items) == len(result.routes[2].lonlat)
     with pytest.raises(MissionValidationError) as info:
         render(fake_result(options=Options(route_rank=4)), fmt="qgc-plan")
-    assert info.value.errors[0].pointer == "/options/route_rank"
+    assert info.value.errors[0].field == ("options", "route_rank")
     assert "options.route_rank" in info.value.errors[0].detail
 
 

@@ -34,10 +34,10 @@ BASE = Mission(
     vehicle=Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05),
     weights=Weights(length=1.0, aoi=1.0),
     options=Options(routes=3, points_per_ring=4),
-    start_pointer="/mission/features/0",
-    end_pointer="/mission/features/1",
+    start_field=("mission", "features", 0),
+    end_field=("mission", "features", 1),
 )
-BLOCK = NoGoZone("block", "/mission/features/2", polygons=((square(10.5, 45.15, 0.08),),))
+BLOCK = NoGoZone("block", ("mission", "features", 2), polygons=((square(10.5, 45.15, 0.08),),))
 
 
 def diagnose(mission: Mission) -> InfeasibleMissionError:
@@ -110,7 +110,7 @@ def test_turn_limit_so_tight_no_route_exists() -> None:
 def test_zones_seal_off_the_end() -> None:
     moat = NoGoZone(
         "moat",
-        "/mission/features/2",
+        ("mission", "features", 2),
         polygons=((square(11.0, 45.3, 0.3), square(11.0, 45.3, 0.15)[::-1]),),
     )
     mission = replace(BASE, nogo_zones=(moat,))

@@ -73,16 +73,16 @@ def test_midpoint_across_antimeridian() -> None:
 
 def test_check_lonlat_rejects_far_points_with_pointer() -> None:
     frame = LocalFrame(10.0, 45.0)
-    x, y = frame.check_lonlat(11.0, 45.0, pointer="/p", what="thing")
+    x, y = frame.check_lonlat(11.0, 45.0, field=("p",), what="thing")
     assert np.isfinite(x).all() and np.isfinite(y).all()
     with pytest.raises(MissionValidationError) as err:
         frame.check_lonlat(
-            [11.0, 60.0], [45.0, 10.0], pointer="/mission/features/4", what="no-go zone 'z'"
+            [11.0, 60.0], [45.0, 10.0], field=("mission", "features", 4), what="no-go zone 'z'"
         )
-    assert err.value.errors[0].pointer == "/mission/features/4"
+    assert err.value.errors[0].field == ("mission", "features", 4)
     assert "'z'" in err.value.errors[0].detail
     with pytest.raises(MissionValidationError):
-        frame.check_lonlat(float("nan"), 45.0, pointer="/p", what="thing")
+        frame.check_lonlat(float("nan"), 45.0, field=("p",), what="thing")
 
 
 @pytest.mark.parametrize("threads", ["2", "1"])

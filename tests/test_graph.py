@@ -15,7 +15,8 @@ from _missions import (
 )
 
 from planner_core.errors import ComputeBudgetExceededError, Deadline
-from planner_core.graph import NodeKind, build_graph
+from planner_core.graph import build_graph
+from planner_core.nodes import NodeKind
 
 
 def _check_graph(g, sample: int = 1500) -> None:  # type: ignore[no-untyped-def]

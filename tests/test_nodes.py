@@ -7,8 +7,9 @@ import pytest
 from _missions import GEOD, circle_zone, mission
 
 from planner_core.errors import ComputeBudgetExceededError, InfeasibleMissionError
-from planner_core.graph import NodeKind, build_graph
+from planner_core.graph import build_graph
 from planner_core.mission import AreaOfInterest, ManualWaypoint
+from planner_core.nodes import NodeKind
 
 START, END = (10.0, 45.0), (11.2, 45.9)
 
@@ -91,10 +92,13 @@ def test_range_error() -> None:
 
 def test_duplicates_keep_most_specific_and_indices() -> None:
     aois = (
-        AreaOfInterest("a0", "/f/2", 10.5, 45.5, 1000.0, 0.4),
-        AreaOfInterest("a1", "/f/3", 10.7, 45.3, 1000.0, 0.6),
+        AreaOfInterest("a0", ("f", 2), 10.5, 45.5, 1000.0, 0.4),
+        AreaOfInterest("a1", ("f", 3), 10.7, 45.3, 1000.0, 0.6),
     )
-    wps = (ManualWaypoint("w0", "/f/4", 10.5, 45.500001), ManualWaypoint("w1", "/f/5", 10.9, 45.6))
+    wps = (
+        ManualWaypoint("w0", ("f", 4), 10.5, 45.500001),
+        ManualWaypoint("w1", ("f", 5), 10.9, 45.6),
+    )
     g = build_graph(mission(START, END, aois=aois, waypoints=wps))
     assert g.removed["duplicate"] >= 1
     assert sorted(g.aoi_index[g.aoi_index >= 0].tolist()) == [0, 1]
@@ -108,31 +112,31 @@ def test_duplicates_keep_most_specific_and_indices() -> None:
 def test_far_aoi_and_waypoint_errors_name_the_feature() -> None:
     from planner_core.errors import MissionValidationError
 
-    near = AreaOfInterest("a-ok", "/mission/features/2", 10.5, 45.5, 1000.0)
-    far = AreaOfInterest("a-far", "/mission/features/3", 60.0, 10.0, 1000.0)
+    near = AreaOfInterest("a-ok", ("mission", "features", 2), 10.5, 45.5, 1000.0)
+    far = AreaOfInterest("a-far", ("mission", "features", 3), 60.0, 10.0, 1000.0)
     with pytest.raises(MissionValidationError) as err:
         build_graph(mission(START, END, aois=(near, far)))
-    assert err.value.errors[0].pointer == "/mission/features/3"
+    assert err.value.errors[0].field == ("mission", "features", 3)
     assert "a-far" in err.value.errors[0].detail
-    wp_far = ManualWaypoint("w-far", "/mission/features/5", -100.0, 40.0)
-    wp_ok = ManualWaypoint("w-ok", "/mission/features/4", 10.6, 45.6)
+    wp_far = ManualWaypoint("w-far", ("mission", "features", 5), -100.0, 40.0)
+    wp_ok = ManualWaypoint("w-ok", ("mission", "features", 4), 10.6, 45.6)
     with pytest.raises(MissionValidationError) as err:
         build_graph(mission(START, END, waypoints=(wp_ok, wp_far)))
-    assert err.value.errors[0].pointer == "/mission/features/5"
+    assert err.value.errors[0].field == ("mission", "features", 5)
 
 
 def test_unused_aois_and_waypoints_are_named_in_warnings() -> None:
     start, end = (10.0, 45.0), (11.0, 45.0)
     aois = (
-        AreaOfInterest("near-start", "/f/2", 10.01, 45.0, 500.0, 0.5),  # ~0.8 km < 5 km clearance
-        AreaOfInterest("far-away", "/f/3", 10.5, 47.0, 500.0, 0.5),  # far outside the ellipse
-        AreaOfInterest("kept", "/f/4", 10.5, 45.05, 500.0, 0.5),
+        AreaOfInterest("near-start", ("f", 2), 10.01, 45.0, 500.0, 0.5),  # ~0.8 km < 5 km clearance
+        AreaOfInterest("far-away", ("f", 3), 10.5, 47.0, 500.0, 0.5),  # far outside the ellipse
+        AreaOfInterest("kept", ("f", 4), 10.5, 45.05, 500.0, 0.5),
     )
-    wps = (ManualWaypoint("twin", "/f/5", 10.5, 45.05),)  # same place as the AOI 'kept'
+    wps = (ManualWaypoint("twin", ("f", 5), 10.5, 45.05),)  # same place as the AOI 'kept'
     g = build_graph(mission(start, end, aois=aois, waypoints=wps))
-    by_pointer = {p: (c, d) for c, p, d in g.warnings}
-    assert by_pointer["/f/2"][0] == "aoi-removed" and "takeoff_clearance_m" in by_pointer["/f/2"][1]
-    assert by_pointer["/f/3"][0] == "aoi-removed" and "range ellipse" in by_pointer["/f/3"][1]
-    assert by_pointer["/f/5"][0] == "waypoint-removed" and "merged" in by_pointer["/f/5"][1]
-    assert "/f/4" not in by_pointer
+    by_field = {w.field: (w.code, w.detail) for w in g.warnings}
+    assert by_field["f", 2][0] == "aoi-removed" and "takeoff_clearance_m" in by_field["f", 2][1]
+    assert by_field["f", 3][0] == "aoi-removed" and "range ellipse" in by_field["f", 3][1]
+    assert by_field["f", 5][0] == "waypoint-removed" and "merged" in by_field["f", 5][1]
+    assert ("f", 4) not in by_field
     assert int(np.count_nonzero(g.aoi_index >= 0)) == 1

@@ -42,14 +42,14 @@ def small_mission(**over: object) -> Mission:
         "weights": Weights(length=1.0, aoi=1.0),
         "options": Options(routes=3, points_per_ring=4),
         "nogo_zones": (
-            NoGoZone("block", "/mission/features/2", polygons=((square(10.5, 45.15, 0.05),),)),
+            NoGoZone("block", ("mission", "features", 2), polygons=((square(10.5, 45.15, 0.05),),)),
         ),
         "aois": (
-            AreaOfInterest("aoi-1", "/mission/features/3", 10.4, 45.3, 3000.0, 0.9),
-            AreaOfInterest("aoi-2", "/mission/features/4", 10.7, 45.05, 3000.0, 0.6),
+            AreaOfInterest("aoi-1", ("mission", "features", 3), 10.4, 45.3, 3000.0, 0.9),
+            AreaOfInterest("aoi-2", ("mission", "features", 4), 10.7, 45.05, 3000.0, 0.6),
         ),
-        "start_pointer": "/mission/features/0",
-        "end_pointer": "/mission/features/1",
+        "start_field": ("mission", "features", 0),
+        "end_field": ("mission", "features", 1),
     }
     kw.update(over)
     return Mission(**kw)  # type: ignore[arg-type]

@@ -78,7 +78,7 @@ def missions(draw: st.DrawFn) -> Generated:
         centre = near_line()
         size = draw(st.floats(1_000, 0.2 * d))
         if draw(st.booleans()):
-            zones.append(NoGoZone(f"c{z}", f"/z/{z}", circle=(*centre, size)))
+            zones.append(NoGoZone(f"c{z}", ("z", z), circle=(*centre, size)))
         else:
             n = draw(st.integers(3, 7))
             turn0 = draw(st.floats(0, 360))
@@ -87,9 +87,9 @@ def missions(draw: st.DrawFn) -> Generated:
                 for k in range(n)
             ]
             shell = np.array([*pts, pts[0]], dtype=np.float64)
-            zones.append(NoGoZone(f"p{z}", f"/z/{z}", polygons=((shell,),)))
+            zones.append(NoGoZone(f"p{z}", ("z", z), polygons=((shell,),)))
     aois = tuple(
-        AreaOfInterest(f"a{k}", f"/a/{k}", *near_line(), draw(st.floats(500, 5000)))
+        AreaOfInterest(f"a{k}", ("a", k), *near_line(), draw(st.floats(500, 5000)))
         for k in range(draw(st.integers(0, 2)))
     )
     weights = [draw(st.sampled_from([0.0, 0.5, 1.0, 3.0])) for _ in range(4)]
@@ -121,8 +121,8 @@ def missions(draw: st.DrawFn) -> Generated:
         approach_tolerance_deg=draw(st.floats(10, 180)) if azimuth is not None else 90.0,
         nogo_zones=tuple(zones),
         aois=aois,
-        start_pointer="/start",
-        end_pointer="/end",
+        start_field=("start",),
+        end_field=("end",),
     )
     return Generated(mission, d)
 
@@ -205,7 +205,7 @@ def test_plan_succeeds_with_checked_routes_or_fails_as_documented(gen: Generated
                 "max_length",
             }
         if isinstance(exc, MissionValidationError):
-            assert exc.errors and all(e.pointer for e in exc.errors)
+            assert exc.errors and all(e.field for e in exc.errors)
         return
     check_route_constraints(result)
 

@@ -182,17 +182,17 @@ def test_start_or_end_inside_expanded_zone_is_an_error(which: str) -> None:
     with pytest.raises(MissionValidationError) as err:
         build_graph(m)
     fe = err.value.errors[0]
-    assert fe.pointer == (m.start_pointer if which == "start" else m.end_pointer)
+    assert fe.field == (m.start_field if which == "start" else m.end_field)
     assert "blocker" in fe.detail
 
 
 def test_aoi_and_waypoint_inside_original_zone_are_dropped_with_warning() -> None:
     zone = circle_zone("z", 11.5, 45.7, 10000.0)
     aois = (
-        AreaOfInterest("in", "/mission/features/3", 11.5, 45.72, 1000.0, 0.5),
-        AreaOfInterest("out", "/mission/features/4", 12.3, 46.0, 1000.0, 0.9),
+        AreaOfInterest("in", ("mission", "features", 3), 11.5, 45.72, 1000.0, 0.5),
+        AreaOfInterest("out", ("mission", "features", 4), 12.3, 46.0, 1000.0, 0.9),
     )
-    wps = (ManualWaypoint("w", "/mission/features/5", 11.52, 45.7),)
+    wps = (ManualWaypoint("w", ("mission", "features", 5), 11.52, 45.7),)
     g = build_graph(mission(START, END, zones=(zone,), aois=aois, waypoints=wps))
     codes = {(c, p) for c, p, _ in g.warnings}
     assert ("aoi-inside-nogo", "/mission/features/3") in codes
@@ -223,5 +223,5 @@ def test_zone_beyond_the_local_plane_is_named() -> None:
     m = mission((10.0, 45.0), (11.0, 45.5), zones=(near, far))
     with pytest.raises(MissionValidationError) as err:
         build_graph(m)
-    assert err.value.errors[0].pointer == "/zones/far"
+    assert err.value.errors[0].field == ("zones", "far")
     assert "'far'" in err.value.errors[0].detail

@@ -36,7 +36,7 @@ def selected_route(result: PlanResult) -> Route:
     rank = int(result.mission.options.route_rank)
     if not 1 <= rank <= len(result.routes):
         raise MissionValidationError.single(
-            "/options/route_rank",
+            ("options", "route_rank"),
             f"options.route_rank {rank} is beyond the {len(result.routes)} route"
             f"{'s' if len(result.routes) != 1 else ''} found (use 1..{len(result.routes)})",
         )

@@ -1,6 +1,8 @@
-"""``geojson``: the response document, routes densified and cut at the antimeridian.
+"""``geojson``: the response document (docs/architecture.md), built from a ``PlanResult``.
 
-The document is :meth:`PlanResult.to_document` with each route geometry replaced:
+One Feature a route with its cost terms and checks, the ``plan`` member (counts, timings,
+warnings with JSON pointers) and, with ``options.include: ["graph"]``, the ``graph`` member.
+Route geometries:
 
 - with ``options.densify_m`` set, vertices are added along every geodesic leg so that the
   LineString drawn straight in lon/lat (as RFC 7946 defines it) stays within ``densify_m``
@@ -19,12 +21,26 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner_core.nodes import NodeKind
+
+from ..pointers import to_pointer
 from ._geo import cut_antimeridian, densify_route
 
 if TYPE_CHECKING:
+    from planner_core.errors import PlanWarning
+    from planner_core.mission import Mission
     from planner_core.planner import PlanResult
+    from planner_core.routes import Route
 
-__all__ = ["document", "render_geojson", "route_geometry"]
+__all__ = [
+    "document",
+    "graph_member",
+    "plan_member",
+    "render_geojson",
+    "route_feature",
+    "route_geometry",
+    "warning_entry",
+]
 
 
 def route_geometry(
@@ -56,20 +72,79 @@ def route_geometry(
     return {"type": "MultiLineString", "coordinates": parts}, indices
 
 
+def route_feature(route: Route, *, densify_m: float | None) -> dict[str, Any]:
+    """One route as a GeoJSON Feature with its cost terms and checks. O(output size)."""
+    geometry, indices = route_geometry(
+        np.asarray(route.lonlat, dtype=np.float64), densify_m=densify_m
+    )
+    return {
+        "type": "Feature",
+        "id": f"route-{route.rank}",
+        "geometry": geometry,
+        "properties": {
+            "role": "route",
+            "rank": route.rank,
+            "cost": route.cost,
+            "cost_terms": dict(route.cost_terms),
+            "length_m": route.length_m,
+            "flight_time_s": route.flight_time_s,
+            "waypoint_count": route.waypoint_count,
+            "turn_angles_deg": [float(a) for a in route.turn_angles_deg],
+            "aois_visited": list(route.aois_visited),
+            "approach_azimuth_deg": route.approach_azimuth_deg,
+            "min_clearance_m": route.min_clearance_m,
+            "waypoint_indices": indices,
+        },
+    }
+
+
+def warning_entry(warning: PlanWarning, mission: Mission) -> dict[str, str]:
+    """A warning as the response gives it: ``{"code", "pointer", "detail"}``."""
+    return {
+        "code": warning.code,
+        "pointer": to_pointer(warning.field, end_field=mission.end_field),
+        "detail": warning.detail,
+    }
+
+
+def plan_member(result: PlanResult) -> dict[str, Any]:
+    """The ``plan`` member: algorithm, counts, exhaustiveness, timings, warnings."""
+    g, o = result.graph, result.mission.options
+    return {
+        "algorithm": o.algorithm,
+        "node_count": g.n_nodes,
+        "edge_count": g.n_edges,
+        "candidate_edge_count": g.candidate_edges,
+        "nodes_removed": dict(g.removed),
+        "max_waypoints": o.max_waypoints,
+        "routes_requested": o.routes,
+        "routes_found": len(result.routes),
+        "exhaustive": result.exhaustive,
+        "timings_ms": {k: round(v, 3) for k, v in result.timings_ms.items()},
+        "warnings": [warning_entry(w, result.mission) for w in result.warnings],
+    }
+
+
+def graph_member(result: PlanResult) -> dict[str, Any]:
+    """The ``graph`` member: nodes ``[lon, lat]``, kinds and edges in sorted order."""
+    g = result.graph
+    return {
+        "nodes": g.lonlat.tolist(),
+        "kinds": [NodeKind(int(k)).label for k in g.kinds],
+        "edges": np.column_stack([g.src, g.dst]).tolist(),
+    }
+
+
 def document(result: PlanResult) -> dict[str, Any]:
-    """The response document with rendered route geometries. O(output size)."""
-    doc = result.to_document()
+    """The response document: a FeatureCollection with ``plan`` (and ``graph``). O(output)."""
     densify_m = result.mission.options.densify_m
-    by_id = {f"route-{r.rank}": r for r in result.routes}
-    for feature in doc["features"]:
-        route = by_id.get(str(feature.get("id")))
-        if route is None:
-            continue
-        geometry, indices = route_geometry(
-            np.asarray(route.lonlat, dtype=np.float64), densify_m=densify_m
-        )
-        feature["geometry"] = geometry
-        feature["properties"]["waypoint_indices"] = indices
+    doc: dict[str, Any] = {
+        "type": "FeatureCollection",
+        "features": [route_feature(r, densify_m=densify_m) for r in result.routes],
+        "plan": plan_member(result),
+    }
+    if "graph" in result.mission.options.include:
+        doc["graph"] = graph_member(result)
     return doc
 
 

@@ -51,7 +51,7 @@ PANEL_W = 380.0
 FOOTER_H = 64.0
 GRATICULE_PAD = 22.0
 
-# Node kinds (planner_core.graph.NodeKind values) and how they are drawn.
+# Node kinds (planner_core.nodes.NodeKind values) and how they are drawn.
 _NODE_STYLE = {
     2: ("#1f77b4", 1.7, "regular node"),
     3: ("#00bcd4", 2.0, "expanded-zone vertex"),
