@@ -31,6 +31,7 @@ __all__ = [
     "THREADS_ENV",
     "LocalFrame",
     "angle_difference_deg",
+    "wrap_longitude_deg",
     "geodesic_forward",
     "geodesic_inverse",
     "geodesic_midpoint",
@@ -188,6 +189,11 @@ def angle_difference_deg(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
     out: NDArray[np.float64] = np.abs(np.remainder(diff + 180.0, 360.0) - 180.0)
     return out
+
+
+def wrap_longitude_deg(lon_deg: float) -> float:
+    """A longitude (deg) brought into [-180, 180). O(1)."""
+    return (lon_deg + 180.0) % 360.0 - 180.0
 
 
 def geodesic_midpoint(lon1: float, lat1: float, lon2: float, lat2: float) -> tuple[float, float]:

@@ -14,11 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pyproj
 from numpy.typing import NDArray
 
+from planner_core.geodesy import GEOD, wrap_longitude_deg
+
 __all__ = [
-    "GEOD",
     "DensifiedLine",
     "cut_antimeridian",
     "densify_route",
@@ -27,7 +27,6 @@ __all__ = [
     "range_ellipse",
 ]
 
-GEOD = pyproj.Geod(ellps="WGS84")
 
 #: Sub-segment fractions where the lon/lat chord is compared with the geodesic.
 _PROBES = np.array([0.25, 0.5, 0.75])
@@ -172,10 +171,6 @@ def densify_route(lonlat: NDArray[np.float64], *, densify_m: float | None) -> De
     )
 
 
-def _wrap(lon: float) -> float:
-    return (lon + 180.0) % 360.0 - 180.0
-
-
 def cut_antimeridian(
     line: DensifiedLine, waypoints: NDArray[np.float64]
 ) -> tuple[list[list[list[float]]], list[int]]:
@@ -234,7 +229,7 @@ def cut_antimeridian(
             parts[-1].append([180.0 if east else -180.0, lat_cross])
             parts.append([[-180.0 if east else 180.0, lat_cross]])
             n_flat += 2
-        parts[-1].append([_wrap(float(lon[i])), float(line.lonlat[i, 1])])
+        parts[-1].append([wrap_longitude_deg(float(lon[i])), float(line.lonlat[i, 1])])
         if is_waypoint[i]:
             flat_index.append(n_flat)
         n_flat += 1

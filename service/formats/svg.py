@@ -29,8 +29,10 @@ import pyproj
 import shapely
 from numpy.typing import NDArray
 
+from planner_core.geodesy import GEOD
+
 from ._common import expanded_zone_polygons, weights_text
-from ._geo import GEOD, geodesic_circle, geodesic_ring, range_ellipse
+from ._geo import geodesic_circle, geodesic_ring, range_ellipse
 from .palette import route_colour
 
 if TYPE_CHECKING:
