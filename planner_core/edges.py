@@ -90,8 +90,6 @@ class EdgeSet:
         Direction of travel leaving ``src`` and arriving at ``dst`` (deg, [0, 360)).
     candidate_edges : int
         ``N (N - 1) / 2`` forward pairs considered.
-    exact_checks : int
-        Legs decided by the exact GEOS fallback (near contacts).
     """
 
     src: NDArray[np.int64]
@@ -100,7 +98,6 @@ class EdgeSet:
     azimuth_departure_deg: NDArray[np.float64]
     azimuth_arrival_deg: NDArray[np.float64]
     candidate_edges: int
-    exact_checks: int = 0
 
 
 def reference_point(
@@ -304,66 +301,6 @@ class _Wedges:
     own: NDArray[np.int64]
 
 
-def _wedge_cert_numpy(xy: NDArray[np.float64], zones: ExpandedZones) -> NDArray[np.float64]:
-    """``_Wedges.cert`` by numpy array operations: the reference of the compiled kernel."""
-    n = xy.shape[0]
-    n_parts = int(zones.part_bounds.shape[0])
-    shape = (n_parts, n)
-    ax, ay, bx, by = (np.zeros(shape) for _ in range(4))
-    scale = max(float(np.max(np.abs(xy))), float(np.max(np.abs(zones.ring_xy))), 1.0)
-    guard = 0.25 + 1e-6 * scale
-    inside = zones.contains_xy(xy)
-    px = xy[:, 0:1]
-    py = xy[:, 1:2]
-    rows = np.arange(n)
-    pv = zones.part_vertex_offsets
-    ps = zones.part_segment_offsets
-    verts = zones.ring_xy
-    vpart = np.repeat(np.arange(n_parts), np.diff(pv))
-    # all vertices at once: offsets, distances, directions relative to each part's centre
-    dvx = verts[None, :, 0] - px
-    dvy = verts[None, :, 1] - py
-    dist = np.sqrt(dvx * dvx + dvy * dvy)
-    centre = np.add.reduceat(verts, pv[:-1], axis=0) / np.diff(pv)[:, None]
-    # direction of each vertex relative to that of its part's centre, in [-pi, pi]
-    ux = (centre[None, :, 0] - px)[:, vpart]
-    uy = (centre[None, :, 1] - py)[:, vpart]
-    rel = np.arctan2(ux * dvy - uy * dvx, ux * dvx + uy * dvy)
-    dist_min = np.minimum.reduceat(dist, pv[:-1], axis=1)
-    far = np.maximum.reduceat(dist, pv[:-1], axis=1) * (1.0 + _DIST_REL) + _DIST_ABS_M
-    far2 = np.full(shape, np.inf)
-    for k in range(n_parts):
-        v0, v1 = int(pv[k]), int(pv[k + 1])
-        rk = rel[:, v0:v1]
-        lo = np.argmin(rk, axis=1) + v0
-        hi = np.argmax(rk, axis=1) + v0
-        ok = (rel[rows, hi] - rel[rows, lo] < np.pi - 1e-6) & (dist_min[:, k] >= guard)
-        okf = ok.astype(np.float64)
-        dl = okf / np.maximum(dist[rows, lo], guard)  # zero: no wedge
-        dh = okf / np.maximum(dist[rows, hi], guard)
-        ax[k] = dvx[rows, lo] * dl
-        ay[k] = dvy[rows, lo] * dl
-        bx[k] = dvx[rows, hi] * dh
-        by[k] = dvy[rows, hi] * dh
-        far2[k, ok] = far[ok, k] ** 2
-    # distance to every boundary segment, least per part
-    a = zones.seg_a
-    e = zones.seg_b - a
-    apx = px - a[None, :, 0]
-    apy = py - a[None, :, 1]
-    ee = np.maximum(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1], 1e-300)
-    t = (apx * e[None, :, 0] + apy * e[None, :, 1]) / ee
-    np.clip(t, 0.0, 1.0, out=t)
-    qx = apx - t * e[None, :, 0]
-    qy = apy - t * e[None, :, 1]
-    dseg = np.sqrt(qx * qx + qy * qy)
-    near = np.minimum.reduceat(dseg, ps[:-1], axis=1) * (1.0 - _DIST_REL) - _DIST_ABS_M
-    np.maximum(near, 0.0, out=near)
-    near[inside] = 0.0
-    near2 = np.ascontiguousarray((near * near).T)
-    return np.ascontiguousarray(np.stack([ax, ay, bx, by, near2, far2], axis=-1).transpose(1, 0, 2))
-
-
 def _wedge_py(
     xs: NDArray[np.float64],
     ys: NDArray[np.float64],
@@ -376,7 +313,7 @@ def _wedge_py(
     seg_b: NDArray[np.float64],
     guard: float,
     cert: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled; the formulas of _wedge_cert_numpy
+) -> None:  # pragma: no cover - compiled
     n = xs.shape[0]
     n_parts = centre.shape[0]
     for i in range(n):
@@ -459,7 +396,7 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     misses it (nodes in the interior get no distance certificate). Margins
     (:data:`_WEDGE_EPS`, :data:`_DIST_REL`, :data:`_DIST_ABS_M`, a guard distance to the
     vertices) dominate the rounding errors. The per-(node, part) loops are compiled
-    (:func:`_wedge_cert_numpy` is the numpy reference, compared in the tests). Complexity
+    Complexity
     O(N * V).
     """
     n = xy.shape[0]
@@ -806,7 +743,7 @@ def build_edges(
     Complexity: :func:`feasible_pairs` plus one inverse geodesic per feasible edge
     (about 0.6 us each on one core; :func:`~.geodesy.geodesic_inverse` uses two threads).
     """
-    src, dst, candidates, exact = feasible_pairs(xy, zones, deadline=deadline)
+    src, dst, candidates, _ = feasible_pairs(xy, zones, deadline=deadline)
     if deadline is not None:
         deadline.check("edges")
     lon = np.ascontiguousarray(lonlat[:, 0], dtype=np.float64)
@@ -814,4 +751,4 @@ def build_edges(
     dep, arr, length = geodesic_inverse(lon.take(src), lat.take(src), lon.take(dst), lat.take(dst))
     if src.shape[0] == 0:
         dep, arr, length = (np.zeros(0),) * 3
-    return EdgeSet(src, dst, length, dep, arr, candidates, exact)
+    return EdgeSet(src, dst, length, dep, arr, candidates)

@@ -31,10 +31,10 @@ __all__ = [
     "THREADS_ENV",
     "LocalFrame",
     "angle_difference_deg",
-    "wrap_longitude_deg",
     "geodesic_forward",
     "geodesic_inverse",
     "geodesic_midpoint",
+    "wrap_longitude_deg",
 ]
 
 #: The WGS84 ellipsoid's geodesic solver (Karney's algorithms, vectorized).
@@ -256,18 +256,6 @@ class LocalFrame:
         lon, lat = self._tr.transform(_arr(x), _arr(y), errcheck=False, direction="INVERSE")
         return np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)
 
-    def xy_of(self, lonlat: ArrayLike) -> NDArray[np.float64]:
-        """Project an ``(n, 2)`` array of ``(lon, lat)`` to an ``(n, 2)`` array of ``(x, y)``."""
-        pts = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
-        x, y = self.to_xy(pts[:, 0], pts[:, 1])
-        return np.column_stack([x, y])
-
-    def lonlat_of(self, xy: ArrayLike) -> NDArray[np.float64]:
-        """Unproject an ``(n, 2)`` array of ``(x, y)`` to ``(lon, lat)``."""
-        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        lon, lat = self.to_lonlat(pts[:, 0], pts[:, 1])
-        return np.column_stack([lon, lat])
-
     @staticmethod
     def scale_bound(radius_m: float | NDArray[np.float64]) -> float:
         """Upper bound of the scale factor anywhere within plane radius ``radius_m`` (m).
@@ -278,13 +266,6 @@ class LocalFrame:
         """
         r = float(np.max(np.abs(np.asarray(radius_m, dtype=np.float64))))
         return 1.0 + (r / _SCALE_RADIUS_M) ** 2
-
-    def scale_bound_xy(self, xy: ArrayLike) -> float:
-        """:meth:`scale_bound` over the plane radius of the farthest of ``xy`` (n, 2). O(n)."""
-        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        if pts.size == 0:
-            return 1.0
-        return self.scale_bound(np.hypot(pts[:, 0], pts[:, 1]))
 
     def check_lonlat(
         self,

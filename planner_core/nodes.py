@@ -97,8 +97,6 @@ class NodeSet:
         :class:`~.graph.NodeKind` values.
     aoi_index, waypoint_index : ndarray of int64
         Index into ``Mission.aois`` / ``Mission.waypoints``, else -1.
-    dist_start_m, dist_end_m : ndarray
-        Geodesic distance of each node from I and from F (m).
     removed : dict of str to int
         Removal counts by reason (all four keys present).
     warnings : tuple of PlanWarning
@@ -112,8 +110,6 @@ class NodeSet:
     kinds: NDArray[np.int8]
     aoi_index: NDArray[np.int64]
     waypoint_index: NDArray[np.int64]
-    dist_start_m: NDArray[np.float64]
-    dist_end_m: NDArray[np.float64]
     removed: dict[str, int]
     warnings: tuple[PlanWarning, ...]
     generated: int
@@ -439,8 +435,6 @@ def generate_nodes(
         kinds=kinds[idx],
         aoi_index=aoi_index[idx],
         waypoint_index=wp_index[idx],
-        dist_start_m=d_start[idx],
-        dist_end_m=d_end[idx],
         removed=removed,
         warnings=tuple(warnings),
         generated=m,

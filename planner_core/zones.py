@@ -20,9 +20,8 @@ farthest boundary point, ``d(I, centre) + radius``). The expanded boundary keeps
   circle (triangle inequality).
 
 Overlapping expanded zones merge (shapely union). The merged boundary is kept as arrays of
-segments grouped in short chains with bounding boxes, for the vectorized leg tests in
-:mod:`.edges`; its vertices, moved 0.5 m outward along the bisector, are the paper's
-"expanded no-go nodes".
+segments grouped by part, for the vectorized leg tests in :mod:`.edges`; its vertices, moved
+0.5 m outward along the bisector, are the paper's "expanded no-go nodes".
 """
 
 from __future__ import annotations
@@ -39,9 +38,6 @@ from .geodesy import LocalFrame, geodesic_forward, geodesic_inverse
 from .mission import Mission, NoGoZone
 
 __all__ = ["ExpandedZones", "ZoneGeometry", "assemble_zones", "expand_zones"]
-
-#: Boundary segments per chain (one bounding box each) in :class:`ExpandedZones`.
-CHAIN_SEGMENTS = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,13 +82,7 @@ class ExpandedZones:
         Union of the original zones.
     seg_a, seg_b : ndarray, shape (S, 2)
         Start and end of every boundary segment of ``merged`` (exteriors and holes), grouped
-        by chain.
-    chain_offsets : ndarray of int64, shape (C + 1,)
-        Segments of chain ``c`` are ``seg_a[chain_offsets[c]:chain_offsets[c + 1]]``.
-    chain_bounds : ndarray, shape (C, 4)
-        ``(xmin, ymin, xmax, ymax)`` of each chain.
-    chain_part : ndarray of int64, shape (C,)
-        Index of the merged part (polygon) each chain belongs to.
+        by part.
     part_bounds : ndarray, shape (P, 4)
         Bounding box of each merged part.
     ring_xy : ndarray, shape (V, 2)
@@ -114,9 +104,6 @@ class ExpandedZones:
     original_union: shapely.Geometry
     seg_a: NDArray[np.float64]
     seg_b: NDArray[np.float64]
-    chain_offsets: NDArray[np.int64]
-    chain_bounds: NDArray[np.float64]
-    chain_part: NDArray[np.int64]
     part_bounds: NDArray[np.float64]
     ring_xy: NDArray[np.float64]
     part_vertex_offsets: NDArray[np.int64]
@@ -292,20 +279,17 @@ def _with_boundary(
     scale_bound: float,
     vertex_offset_m: float,
 ) -> ExpandedZones:
-    """The zones with their boundary arrays: segments (by part, in chains), boxes, ring
-    vertices and offset vertex nodes of the oriented ``parts`` of ``merged``. O(S)."""
+    """The zones with their boundary arrays: segments (by part), boxes, ring vertices and
+    offset vertex nodes of the oriented ``parts`` of ``merged``. O(S)."""
     seg_a: list[NDArray[np.float64]] = []
     seg_b: list[NDArray[np.float64]] = []
-    offsets = [0]
-    bounds: list[NDArray[np.float64]] = []
-    chain_part: list[int] = []
     verts: list[NDArray[np.float64]] = []
     ring_v: list[NDArray[np.float64]] = []
     v0s: list[NDArray[np.int64]] = []
     v1s: list[NDArray[np.int64]] = []
     pv_off = [0]
     ps_off = [0]
-    for pi, part in enumerate(parts):
+    for part in parts:
         local = 0
         n_seg = 0
         for ring in [part.exterior, *part.interiors]:
@@ -334,14 +318,8 @@ def _with_boundary(
             bis[degenerate] = n_in[degenerate]
             norm[degenerate] = 1.0
             verts.append(v + vertex_offset_m * bis / norm[:, None])
-            for s in range(0, m, CHAIN_SEGMENTS):
-                ca, cb = a[s : s + CHAIN_SEGMENTS], b[s : s + CHAIN_SEGMENTS]
-                seg_a.append(ca)
-                seg_b.append(cb)
-                offsets.append(offsets[-1] + ca.shape[0])
-                both = np.concatenate([ca, cb])
-                bounds.append(np.concatenate([both.min(axis=0), both.max(axis=0)]))
-                chain_part.append(pi)
+            seg_a.append(a)
+            seg_b.append(b)
         pv_off.append(pv_off[-1] + local)
         ps_off.append(ps_off[-1] + n_seg)
     z2 = np.zeros((0, 2))
@@ -352,9 +330,6 @@ def _with_boundary(
         original_union=original_union,
         seg_a=np.concatenate(seg_a) if seg_a else z2,
         seg_b=np.concatenate(seg_b) if seg_b else z2,
-        chain_offsets=np.asarray(offsets, dtype=np.int64),
-        chain_bounds=np.array(bounds, dtype=np.float64).reshape(-1, 4),
-        chain_part=np.asarray(chain_part, dtype=np.int64),
         part_bounds=np.array([p.bounds for p in parts], dtype=np.float64).reshape(-1, 4),
         ring_xy=np.concatenate(ring_v) if ring_v else z2,
         part_vertex_offsets=np.asarray(pv_off, dtype=np.int64),

@@ -53,11 +53,11 @@ def ring(points: list[tuple[float, float]]) -> np.ndarray:
 def polygon_zone(
     zid: str, shell: list[tuple[float, float]], *holes: list[tuple[float, float]]
 ) -> NoGoZone:
-    return NoGoZone(zid, f"/zones/{zid}", polygons=((ring(shell), *(ring(h) for h in holes)),))
+    return NoGoZone(zid, ("zones", zid), polygons=((ring(shell), *(ring(h) for h in holes)),))
 
 
 def circle_zone(zid: str, lon: float, lat: float, radius_m: float) -> NoGoZone:
-    return NoGoZone(zid, f"/zones/{zid}", circle=(lon, lat, radius_m))
+    return NoGoZone(zid, ("zones", zid), circle=(lon, lat, radius_m))
 
 
 def mission(

@@ -26,7 +26,7 @@ from planner_core.zones import ZoneGeometry, assemble_zones
 
 
 def _plane_zones(*polys: shapely.Polygon):  # type: ignore[no-untyped-def]
-    geoms = [ZoneGeometry(f"p{i}", f"/p/{i}", p, p, 0.0, 0.0, 0.0) for i, p in enumerate(polys)]
+    geoms = [ZoneGeometry(f"p{i}", ("p", i), p, p, 0.0) for i, p in enumerate(polys)]
     return assemble_zones(geoms)
 
 
@@ -279,25 +279,3 @@ def test_warm_up_compiles_the_kernel() -> None:
     from planner_core.edges import warm_up
 
     assert math.isfinite(warm_up())
-
-
-@pytest.mark.parametrize("scene", ["paper", "grid", "star"])
-def test_compiled_wedges_equal_numpy_reference(scene: str) -> None:
-    from planner_core.edges import _part_wedges, _wedge_cert_numpy
-
-    if scene == "paper":
-        g = build_graph(load_example("paper_scenario.json"))
-        pts, zones = g.xy, g.zones
-    elif scene == "grid":
-        pts, zones = _grid_scene(3, (1_234_567.0, -987_654.0))
-    else:
-        pts, zones = _star_scene(4)
-    cert = _part_wedges(pts, zones).cert
-    ref = _wedge_cert_numpy(pts, zones)
-    assert cert.shape == ref.shape == (len(pts), zones.part_bounds.shape[0], 6)
-    # same formulas in the same order; libm's atan2 may differ from numpy's in the last
-    # bit, which can pick the other of two (nearly) collinear extreme vertices
-    fin = np.isfinite(ref)
-    assert np.array_equal(np.isfinite(cert), fin)
-    assert np.allclose(cert[..., :4], ref[..., :4], rtol=0.0, atol=1e-12)  # unit vectors
-    assert np.allclose(cert[..., 4:][fin[..., 4:]], ref[..., 4:][fin[..., 4:]], rtol=1e-12)

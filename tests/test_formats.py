@@ -54,7 +54,7 @@ SEQUENCES = ([0, 1, 4, 5], [0, 2, 3, 5], [0, 3, 5])
 def fake_result(
     *, options: Options | None = None, approach: float | None = 120.0, **mission_over: Any
 ) -> Any:
-    """A PlanResult look-alike: mission, graph arrays, three routes, ``to_document``."""
+    """A PlanResult look-alike: mission, graph arrays, three routes, timings and warnings."""
     aois = (
         AreaOfInterest("aoi-1", ("mission", "features", 3), 10.4, 45.3, 3000.0, 0.9),
         AreaOfInterest("aoi-2", ("mission", "features", 4), 10.7, 45.05, 3000.0, 0.6),
@@ -84,6 +84,7 @@ def fake_result(
         frame=None,
         n_nodes=6,
         n_edges=9,
+        candidate_edges=15,
         removed={"inside_nogo": 1},
     )
     routes = []
@@ -108,15 +109,13 @@ def fake_result(
             )
         )
 
-    def to_document() -> dict[str, Any]:
-        return {
-            "type": "FeatureCollection",
-            "features": [r.to_feature() for r in routes],
-            "plan": {"routes_found": len(routes)},
-        }
-
     return SimpleNamespace(
-        mission=mission, graph=graph, routes=tuple(routes), to_document=to_document
+        mission=mission,
+        graph=graph,
+        routes=tuple(routes),
+        exhaustive=True,
+        timings_ms={"total": 1.0},
+        warnings=[],
     )
 
 
@@ -278,7 +277,7 @@ def test_antimeridian_route_is_a_multilinestring_cut_on_the_geodesic() -> None:
 def test_geojson_document_has_waypoint_indices_and_densified_geometry() -> None:
     result = fake_result(options=Options(densify_m=50.0))
     doc = json.loads(render(result, fmt="geojson").body)
-    assert doc["type"] == "FeatureCollection" and doc["plan"] == {"routes_found": 3}
+    assert doc["type"] == "FeatureCollection" and doc["plan"]["routes_found"] == 3
     for feature, route in zip(doc["features"], result.routes, strict=True):
         coords = np.array(feature["geometry"]["coordinates"])
         idx = feature["properties"]["waypoint_indices"]

@@ -23,6 +23,7 @@ from planner_core import (
     Weights,
 )
 from planner_core.planner import plan
+from service.formats.geojson import document
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GEOD = pyproj.Geod(ellps="WGS84")
@@ -100,7 +101,7 @@ def test_small_mission_routes_pass_every_constraint() -> None:
     result = plan(m)
     assert 1 <= len(result.routes) <= 3
     check_route_constraints(result, m)
-    doc = result.to_document()
+    doc = document(result)
     json.dumps(doc, allow_nan=False)
     assert doc["type"] == "FeatureCollection"
     assert doc["plan"]["routes_found"] == len(result.routes)
@@ -109,7 +110,7 @@ def test_small_mission_routes_pass_every_constraint() -> None:
 
 def test_graph_member_is_in_sorted_order() -> None:
     m = small_mission(options=Options(routes=2, points_per_ring=4, include=frozenset({"graph"})))
-    doc = plan(m).to_document()
+    doc = document(plan(m))
     g = doc["graph"]
     assert g["kinds"][0] == "start" and g["kinds"][-1] == "end"
     assert g["nodes"][0] == pytest.approx(list(m.start))
@@ -240,7 +241,7 @@ def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> 
     for i in range(3):
         for j in range(i):
             assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.7 + 0.01
-    assert result.to_document()["plan"]["exhaustive"] is False
+    assert document(result)["plan"]["exhaustive"] is False
 
 
 def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -194,10 +194,10 @@ def test_aoi_and_waypoint_inside_original_zone_are_dropped_with_warning() -> Non
     )
     wps = (ManualWaypoint("w", ("mission", "features", 5), 11.52, 45.7),)
     g = build_graph(mission(START, END, zones=(zone,), aois=aois, waypoints=wps))
-    codes = {(c, p) for c, p, _ in g.warnings}
-    assert ("aoi-inside-nogo", "/mission/features/3") in codes
-    assert ("waypoint-inside-nogo", "/mission/features/5") in codes
-    assert all("'z'" in d for _, _, d in g.warnings)
+    codes = {(w.code, w.field) for w in g.warnings}
+    assert ("aoi-inside-nogo", ("mission", "features", 3)) in codes
+    assert ("waypoint-inside-nogo", ("mission", "features", 5)) in codes
+    assert all("'z'" in w.detail for w in g.warnings)
     kept = g.aoi_index[g.aoi_index >= 0]
     assert kept.tolist() == [1]
     node = g.lonlat[g.aoi_index == 1][0]
