@@ -27,7 +27,7 @@ Pure: numpy and the planner's own modules, no web imports.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -86,6 +86,35 @@ def _costs(mission: Mission, graph: Graph) -> EdgeCosts:
     return CostModel.from_mission(mission).edge_costs(graph, aoi_values)
 
 
+@dataclass(slots=True)
+class _Diagnosis:
+    """The state the checks share: the mission's graph, the (possibly range-relaxed) graph
+    they search, and the figures and sentences gathered so far."""
+
+    mission: Mission
+    graph: Graph
+    costs: EdgeCosts
+    g: Graph  # the graph searched: ``graph``, or rebuilt without the range ellipse
+    c: EdgeCosts
+    d_if: float
+    relaxed: bool
+    deadline: Deadline | None
+    diagnostics: dict[str, Any]
+    checks: dict[str, str]
+
+    def error(self, constraint: str, detail: str) -> InfeasibleMissionError:
+        return InfeasibleMissionError(
+            constraint,
+            detail,
+            field=CONSTRAINT_FIELDS[constraint],
+            diagnostics=self.diagnostics,
+            graph=self.graph,
+        )
+
+    def found(self, cost: NDArray[np.float64], *, turn: float) -> bool:
+        return bool(_found(self.g, cost, turn=turn, length=math.inf, deadline=self.deadline).routes)
+
+
 def diagnose_infeasible(
     mission: Mission, graph: Graph, costs: EdgeCosts, *, deadline: Deadline | None = None
 ) -> InfeasibleMissionError:
@@ -95,7 +124,7 @@ def diagnose_infeasible(
     ----------
     mission : Mission
     graph : Graph
-        The graph the failed search ran on.
+        The graph the failed search ran on (carried by the returned error).
     costs : EdgeCosts
         Its edge costs (``feasible`` marks legs into F within the approach tolerance).
     deadline : Deadline, optional
@@ -115,7 +144,6 @@ def diagnose_infeasible(
         mission.start[0], mission.start[1], mission.end[0], mission.end[1]
     )
     d_if = float(np.asarray(d_if_arr).reshape(-1)[0])
-    checks: dict[str, str] = {}
     diagnostics: dict[str, Any] = {
         "straight_line_m": d_if,
         "max_range_m": v.max_range_m,
@@ -123,163 +151,173 @@ def diagnose_infeasible(
         "node_count": graph.n_nodes,
         "edge_count": graph.n_edges,
         "nodes_removed": dict(graph.removed),
-        "checks": checks,
+        "checks": {},
     }
+    d = _Diagnosis(
+        mission,
+        graph,
+        costs,
+        graph,
+        costs,
+        d_if,
+        False,
+        deadline,
+        diagnostics,
+        diagnostics["checks"],
+    )
     if d_if > v.max_range_m:
-        checks["range"] = f"blocks: straight line {_km(d_if)} > max_range_m {_km(v.max_range_m)}"
-        return InfeasibleMissionError(
+        d.checks["range"] = f"blocks: straight line {_km(d_if)} > max_range_m {_km(v.max_range_m)}"
+        return d.error(
             "range",
             f"the end is {_km(d_if)} from the start in a straight line, more than "
             f"vehicle.max_range_m {_km(v.max_range_m)}",
-            field=CONSTRAINT_FIELDS["range"],
-            diagnostics=diagnostics,
-            graph=graph,
         )
+    _relax_range(d)
+    for check in (_zones_block, _approach_blocks, _turn_limit_blocks):
+        err = check(d)
+        if err is not None:
+            return err
+    return _range_blocks(d)
 
-    # Range relaxation: rebuild without the ellipse when it removed nodes.
-    work_mission, work_graph, work_costs = mission, graph, costs
-    relaxed = False
-    removed_by_ellipse = int(graph.removed.get("range_ellipse", 0))
-    if removed_by_ellipse > 0:
+
+def _relax_range(d: _Diagnosis) -> None:
+    """Search a graph rebuilt without the range ellipse when the ellipse removed nodes."""
+    v = d.mission.vehicle
+    removed = int(d.graph.removed.get("range_ellipse", 0))
+    if removed > 0:
         wide = replace(
-            mission,
-            vehicle=replace(v, max_range_m=max(v.max_range_m, RELAXED_RANGE_FACTOR * d_if)),
+            d.mission,
+            vehicle=replace(v, max_range_m=max(v.max_range_m, RELAXED_RANGE_FACTOR * d.d_if)),
         )
         try:
-            g2 = build_graph(wide, deadline=deadline)
+            g2 = build_graph(wide, deadline=d.deadline)
         except PlannerError:
             g2 = None
         if g2 is not None:
-            work_mission, work_graph, work_costs = wide, g2, _costs(wide, g2)
-            relaxed = True
+            d.g, d.c, d.relaxed = g2, _costs(wide, g2), True
+            d.diagnostics["relaxed_range_m"] = wide.vehicle.max_range_m
+            d.diagnostics["relaxed_node_count"] = g2.n_nodes
+    into = d.g.dst == d.g.n_nodes - 1
+    d.diagnostics["edges_into_end"] = int(np.count_nonzero(into))
+    d.diagnostics["edges_into_end_within_approach_tolerance"] = int(
+        np.count_nonzero(into & d.c.feasible)
+    )
 
-    g, c = work_graph, work_costs
-    target = g.n_nodes - 1
-    into = g.dst == target
-    n_into = int(np.count_nonzero(into))
-    n_into_ok = int(np.count_nonzero(into & c.feasible))
-    diagnostics["edges_into_end"] = n_into
-    diagnostics["edges_into_end_within_approach_tolerance"] = n_into_ok
-    if relaxed:
-        diagnostics["relaxed_range_m"] = work_mission.vehicle.max_range_m
-        diagnostics["relaxed_node_count"] = g.n_nodes
-    by_length = np.where(np.isfinite(c.total), g.length_m, np.inf)
 
-    # Zones: connectivity alone.
-    if not _found(g, g.length_m, turn=180.0, length=math.inf, deadline=deadline).routes:
-        checks["zones"] = (
-            f"blocks: no obstacle-free chain of legs from start to end ({n_into} legs reach "
-            "the end, none of them reachable from the start)"
-        )
-        return InfeasibleMissionError(
-            "zones",
-            f"no-go zones seal off the end: no obstacle-free chain of legs joins start and end "
-            f"({n_into} legs reach the end but none is reachable from the start; "
-            f"{g.n_nodes} nodes, {g.n_edges} legs after expanding the zones)",
-            field=CONSTRAINT_FIELDS["zones"],
-            diagnostics=diagnostics,
-            graph=graph,
-        )
-    checks["zones"] = "passes: an obstacle-free chain of legs joins start and end"
+def _zones_block(d: _Diagnosis) -> InfeasibleMissionError | None:
+    """Zones: connectivity alone."""
+    if d.found(d.g.length_m, turn=180.0):
+        d.checks["zones"] = "passes: an obstacle-free chain of legs joins start and end"
+        return None
+    n_into = d.diagnostics["edges_into_end"]
+    d.checks["zones"] = (
+        f"blocks: no obstacle-free chain of legs from start to end ({n_into} legs reach "
+        "the end, none of them reachable from the start)"
+    )
+    return d.error(
+        "zones",
+        f"no-go zones seal off the end: no obstacle-free chain of legs joins start and end "
+        f"({n_into} legs reach the end but none is reachable from the start; "
+        f"{d.g.n_nodes} nodes, {d.g.n_edges} legs after expanding the zones)",
+    )
 
-    # Approach tolerance, judged on the mission's own graph: legs within tolerance that exist
-    # only from nodes outside the range ellipse do not make the approach feasible.
-    if mission.approach_azimuth_deg is not None:
-        into0 = graph.dst == graph.n_nodes - 1
-        if not np.any(into0 & costs.feasible):
-            g, c, into, n_into = graph, costs, into0, int(np.count_nonzero(into0))
-            n_into_ok = 0
-            diagnostics["edges_into_end"] = n_into
-            diagnostics["edges_into_end_within_approach_tolerance"] = 0
-        arrivals = g.azimuth_arrival_deg[into]
-        deviation = angle_difference_deg(arrivals, mission.approach_azimuth_deg)
-        best = int(np.argmin(deviation)) if deviation.size else -1
-        if best >= 0:
-            diagnostics["closest_arrival_azimuth_deg"] = float(arrivals[best])
-            diagnostics["closest_arrival_deviation_deg"] = float(deviation[best])
-        reachable = n_into_ok > 0 and bool(
-            _found(g, c.total, turn=180.0, length=math.inf, deadline=deadline).routes
-        )
-        if not reachable:
-            closest = (
-                f"; the closest leg into the end arrives at {float(arrivals[best]):.1f} deg, "
-                f"{float(deviation[best]):.1f} deg off"
-                if best >= 0
-                else ""
-            )
-            why = (
-                f"no leg reaches the end within approach_tolerance_deg "
-                f"{mission.approach_tolerance_deg:g} of approach_azimuth_deg "
-                f"{mission.approach_azimuth_deg:g} ({n_into} legs reach the end, "
-                f"{n_into_ok} within tolerance{closest})"
-                if n_into_ok == 0
-                else f"{n_into_ok} of the {n_into} legs into the end are within "
-                f"approach_tolerance_deg {mission.approach_tolerance_deg:g} of "
-                f"approach_azimuth_deg {mission.approach_azimuth_deg:g}, but none of them "
-                "can be reached from the start without crossing a zone"
-            )
-            checks["approach_tolerance"] = f"blocks: {why}"
-            return InfeasibleMissionError(
-                "approach_tolerance",
-                why,
-                field=CONSTRAINT_FIELDS["approach_tolerance"],
-                diagnostics=diagnostics,
-                graph=graph,
-            )
-        checks["approach_tolerance"] = (
+
+def _approach_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
+    """Approach tolerance, judged on the mission's own graph: legs within tolerance that
+    exist only from nodes outside the range ellipse do not make the approach feasible."""
+    m = d.mission
+    if m.approach_azimuth_deg is None:
+        d.checks["approach_tolerance"] = "passes: no approach azimuth requested"
+        return None
+    into0 = d.graph.dst == d.graph.n_nodes - 1
+    if not np.any(into0 & d.costs.feasible):
+        d.g, d.c = d.graph, d.costs
+        d.diagnostics["edges_into_end"] = int(np.count_nonzero(into0))
+        d.diagnostics["edges_into_end_within_approach_tolerance"] = 0
+    n_into = d.diagnostics["edges_into_end"]
+    n_into_ok = d.diagnostics["edges_into_end_within_approach_tolerance"]
+    arrivals = d.g.azimuth_arrival_deg[d.g.dst == d.g.n_nodes - 1]
+    deviation = angle_difference_deg(arrivals, m.approach_azimuth_deg)
+    best = int(np.argmin(deviation)) if deviation.size else -1
+    if best >= 0:
+        d.diagnostics["closest_arrival_azimuth_deg"] = float(arrivals[best])
+        d.diagnostics["closest_arrival_deviation_deg"] = float(deviation[best])
+    if n_into_ok > 0 and d.found(d.c.total, turn=180.0):
+        d.checks["approach_tolerance"] = (
             f"passes: {n_into_ok} of {n_into} legs into the end within tolerance"
         )
+        return None
+    limits = (
+        f"approach_tolerance_deg {m.approach_tolerance_deg:g} of approach_azimuth_deg "
+        f"{m.approach_azimuth_deg:g}"
+    )
+    if n_into_ok == 0:
+        closest = (
+            f"; the closest leg into the end arrives at {float(arrivals[best]):.1f} deg, "
+            f"{float(deviation[best]):.1f} deg off"
+            if best >= 0
+            else ""
+        )
+        why = (
+            f"no leg reaches the end within {limits} ({n_into} legs reach the end, "
+            f"{n_into_ok} within tolerance{closest})"
+        )
     else:
-        checks["approach_tolerance"] = "passes: no approach azimuth requested"
-
-    # Turn limit (with the approach tolerance, without the length limit).
-    if not _found(g, by_length, turn=v.max_turn_deg, length=math.inf, deadline=deadline).routes:
-        lo, hi = v.max_turn_deg, 180.0
-        while hi - lo > 0.5:
-            mid = 0.5 * (lo + hi)
-            ok = _found(g, by_length, turn=mid, length=math.inf, deadline=deadline).routes
-            lo, hi = (lo, mid) if ok else (mid, hi)
-        diagnostics["min_turn_limit_needed_deg"] = hi
-        checks["turn_limit"] = (
-            f"blocks: the gentlest obstacle-free route turns up to about {hi:.1f} deg "
-            f"> max_turn_deg {v.max_turn_deg:g}"
+        why = (
+            f"{n_into_ok} of the {n_into} legs into the end are within {limits}, but none "
+            "of them can be reached from the start without crossing a zone"
         )
-        return InfeasibleMissionError(
-            "turn_limit",
-            f"every obstacle-free route needs a turn sharper than vehicle.max_turn_deg "
-            f"{v.max_turn_deg:g} deg; the gentlest one needs about {hi:.1f} deg "
-            "(raise max_turn_deg, or add manual waypoints to smooth the turns)",
-            field=CONSTRAINT_FIELDS["turn_limit"],
-            diagnostics=diagnostics,
-            graph=graph,
-        )
-    checks["turn_limit"] = f"passes: routes within max_turn_deg {v.max_turn_deg:g} exist"
+    d.checks["approach_tolerance"] = f"blocks: {why}"
+    return d.error("approach_tolerance", why)
 
-    # Range: the shortest route meeting every other constraint.
-    shortest = _found(g, by_length, turn=v.max_turn_deg, length=math.inf, deadline=deadline)
+
+def _turn_limit_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
+    """Turn limit (with the approach tolerance, without the length limit); the smallest
+    limit that admits a route by bisection to 0.5 deg."""
+    v = d.mission.vehicle
+    by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
+    if d.found(by_length, turn=v.max_turn_deg):
+        d.checks["turn_limit"] = f"passes: routes within max_turn_deg {v.max_turn_deg:g} exist"
+        return None
+    lo, hi = v.max_turn_deg, 180.0
+    while hi - lo > 0.5:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if d.found(by_length, turn=mid) else (mid, hi)
+    d.diagnostics["min_turn_limit_needed_deg"] = hi
+    d.checks["turn_limit"] = (
+        f"blocks: the gentlest obstacle-free route turns up to about {hi:.1f} deg "
+        f"> max_turn_deg {v.max_turn_deg:g}"
+    )
+    return d.error(
+        "turn_limit",
+        f"every obstacle-free route needs a turn sharper than vehicle.max_turn_deg "
+        f"{v.max_turn_deg:g} deg; the gentlest one needs about {hi:.1f} deg "
+        "(raise max_turn_deg, or add manual waypoints to smooth the turns)",
+    )
+
+
+def _range_blocks(d: _Diagnosis) -> InfeasibleMissionError:
+    """Range: the shortest route meeting every other constraint is too long."""
+    v = d.mission.vehicle
+    by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
+    shortest = _found(d.g, by_length, turn=v.max_turn_deg, length=math.inf, deadline=d.deadline)
     length = float(shortest.routes[0].length_m)
-    diagnostics["shortest_feasible_length_m"] = length
-    checks["range"] = (
+    d.diagnostics["shortest_feasible_length_m"] = length
+    d.checks["range"] = (
         f"blocks: shortest route meeting the other constraints {_km(length)} > "
         f"max_range_m {_km(v.max_range_m)}"
     )
+    removed = int(d.graph.removed.get("range_ellipse", 0))
     ellipse = (
-        f"; the range ellipse removed {removed_by_ellipse} nodes that such a detour needs"
-        if relaxed
-        else ""
+        f"; the range ellipse removed {removed} nodes that such a detour needs" if d.relaxed else ""
     )
-    return InfeasibleMissionError(
+    also = (
+        ", respects the turn limit and meets the approach tolerance"
+        if d.mission.approach_azimuth_deg is not None
+        else " and respects the turn limit"
+    )
+    return d.error(
         "range",
-        "the shortest route that avoids the zones"
-        + (
-            ", respects the turn limit and meets the approach tolerance"
-            if mission.approach_azimuth_deg is not None
-            else " and respects the turn limit"
-        )
-        + f" "
-        f"is {_km(length)}, more than vehicle.max_range_m {_km(v.max_range_m)} "
-        f"(straight line {_km(d_if)}{ellipse})",
-        field=CONSTRAINT_FIELDS["range"],
-        diagnostics=diagnostics,
-        graph=graph,
+        f"the shortest route that avoids the zones{also} is {_km(length)}, more than "
+        f"vehicle.max_range_m {_km(v.max_range_m)} (straight line {_km(d.d_if)}{ellipse})",
     )

@@ -249,61 +249,13 @@ def _select_routes(
     return chosen, result, False
 
 
-def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
-    """Plan a mission: the k best routes under every hard constraint.
-
-    Parameters
-    ----------
-    mission : Mission
-        A validated mission.
-    deadline : Deadline, optional
-        Cooperative time budget; exceeding it raises ``ComputeBudgetExceededError``.
-
-    Returns
-    -------
-    PlanResult
-
-    Raises
-    ------
-    MissionValidationError
-        Start or end inside a zone, points too far apart for the local projection, ...
-    InfeasibleMissionError
-        No route satisfies the constraints; names the blocking one.
-    ComputeBudgetExceededError
-        Too many nodes or over the time budget.
-
-    Notes
-    -----
-    Complexity: graph O(N^2) candidate legs, search O(E log E) (exact algorithm).
-    """
-    t_total = time.perf_counter()
-    graph = build_graph(mission, deadline=deadline)
-    timings = dict(graph.timings_ms)
-
-    t0 = time.perf_counter()
-    model = CostModel.from_mission(mission)
-    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
-    costs = model.edge_costs(graph, aoi_values)
-    timings["cost"] = _ms(t0)
-    if deadline is not None:
-        deadline.check("cost")
-
-    t0 = time.perf_counter()
+def _plan_warnings(
+    mission: Mission, routes: tuple[Route, ...], result: SearchResult, *, exhaustive: bool
+) -> list[PlanWarning]:
+    """What the user should know about the routes: fewer than asked, an uncertified
+    ranking, waypoints beyond N_max, legs shorter than their turns need."""
     o = mission.options
-    chosen, result, exhaustive = _select_routes(graph, costs, mission, deadline=deadline)
-    timings["search"] = _ms(t0)
-    if not chosen:
-        raise diagnose_infeasible(mission, graph, costs, deadline=deadline)
-
-    t0 = time.perf_counter()
-    routes = tuple(
-        build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
-        for i, c in enumerate(chosen)
-    )
-    timings["routes"] = _ms(t0)
-    timings["total"] = _ms(t_total)
-
-    warnings = list(graph.warnings)
+    warnings: list[PlanWarning] = []
     if len(routes) < o.routes:
         warnings.append(
             PlanWarning(
@@ -357,6 +309,63 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
                     "path cuts those corners",
                 )
             )
+    return warnings
+
+
+def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
+    """Plan a mission: the k best routes under every hard constraint.
+
+    Parameters
+    ----------
+    mission : Mission
+        A validated mission.
+    deadline : Deadline, optional
+        Cooperative time budget; exceeding it raises ``ComputeBudgetExceededError``.
+
+    Returns
+    -------
+    PlanResult
+
+    Raises
+    ------
+    MissionValidationError
+        Start or end inside a zone, points too far apart for the local projection, ...
+    InfeasibleMissionError
+        No route satisfies the constraints; names the blocking one.
+    ComputeBudgetExceededError
+        Too many nodes or over the time budget.
+
+    Notes
+    -----
+    Complexity: graph O(N^2) candidate legs, search O(E log E) (exact algorithm).
+    """
+    t_total = time.perf_counter()
+    graph = build_graph(mission, deadline=deadline)
+    timings = dict(graph.timings_ms)
+
+    t0 = time.perf_counter()
+    model = CostModel.from_mission(mission)
+    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
+    costs = model.edge_costs(graph, aoi_values)
+    timings["cost"] = _ms(t0)
+    if deadline is not None:
+        deadline.check("cost")
+
+    t0 = time.perf_counter()
+    chosen, result, exhaustive = _select_routes(graph, costs, mission, deadline=deadline)
+    timings["search"] = _ms(t0)
+    if not chosen:
+        raise diagnose_infeasible(mission, graph, costs, deadline=deadline)
+
+    t0 = time.perf_counter()
+    routes = tuple(
+        build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
+        for i, c in enumerate(chosen)
+    )
+    timings["routes"] = _ms(t0)
+    timings["total"] = _ms(t_total)
+
+    warnings = [*graph.warnings, *_plan_warnings(mission, routes, result, exhaustive=exhaustive)]
     return PlanResult(
         mission=mission,
         graph=graph,
