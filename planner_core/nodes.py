@@ -252,85 +252,16 @@ def generate_nodes(
     containment O(M log S); duplicate detection with an STR tree).
     """
     opt = mission.options
-    veh = mission.vehicle
     d_if = check_range(mission) if d_if_m is None else d_if_m
     spacing = _spacing(mission)
     n_rings = ring_count(d_if, spacing)
-    p = opt.points_per_ring + (mission.approach_azimuth_deg is not None)
-    fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
-    raw = n_rings * p + fixed
-    if raw > opt.max_nodes:
-        fit_rings = max((opt.max_nodes - fixed) // p, 0)
-        hint = (
-            f"raise options.ring_spacing_m to at least {math.ceil(d_if / fit_rings)} m"
-            if fit_rings > 0
-            else "simplify the no-go zones or remove AOIs/waypoints"
-        )
-        raise ComputeBudgetExceededError(
-            "max_nodes",
-            f"the grid would have {raw} candidate nodes ({n_rings} rings x {p} points per ring "
-            f"at {spacing:g} m spacing over {d_if / 1000:.1f} km, plus {fixed} start/end/AOI/"
-            f"waypoint/no-go vertex nodes), more than options.max_nodes = {opt.max_nodes}; "
-            f"{hint} or lower options.points_per_ring",
-            field=("options",),
-        )
-
-    # start / end must be clear of the expanded zones
-    for lonlat, where, name in (
-        (mission.start, mission.start_field, "start"),
-        (mission.end, mission.end_field, "end"),
-    ):
-        x, y = frame.check_lonlat(lonlat[0], lonlat[1], field=where, what=name)
-        zone = zones.expanded_zone_at(float(x[0]), float(y[0]))
-        if zone is not None:
-            raise MissionValidationError(
-                [
-                    FieldError(
-                        where,
-                        f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
-                        f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m",
-                    )
-                ]
-            )
-
+    _check_node_budget(mission, zones, d_if_m=d_if, spacing_m=spacing, n_rings=n_rings)
+    _check_endpoints_clear(mission, frame, zones)
     warnings: list[PlanWarning] = []
     removed = dict.fromkeys(REMOVAL_REASONS, 0)
-
-    # AOIs and waypoints: drop (with a warning) those whose centre is in an original zone
-    def _special(
-        items: Sequence[AreaOfInterest | ManualWaypoint], kind: str
-    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-        if not items:
-            return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
-        ll = np.array([(it.lon, it.lat) for it in items], dtype=np.float64)
-        try:  # all at once; on failure item by item, for the failing item's field
-            x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], field=(), what=kind)
-        except MissionValidationError:
-            for i, it in enumerate(items):
-                frame.check_lonlat(ll[i, 0], ll[i, 1], field=it.field, what=f"{kind} {it.id!r}")
-            raise
-        xy = np.column_stack([x, y])
-        zi = zones.original_zone_index(ll, xy)
-        keep = zi < 0
-        for bad in np.nonzero(~keep)[0].tolist():
-            it = items[bad]
-            zone = zones.zones[int(zi[bad])]
-            code = "aoi-inside-nogo" if kind == "AOI" else "waypoint-inside-nogo"
-            warnings.append(
-                PlanWarning(
-                    code,
-                    it.field,
-                    f"{kind} {it.id!r} lies inside no-go zone {zone.id!r} and was dropped",
-                )
-            )
-        removed["inside_nogo"] += int(np.count_nonzero(~keep))
-        return ll[keep], np.nonzero(keep)[0].astype(np.int64)
-
-    aoi_ll, aoi_idx = _special(mission.aois, "AOI")
-    wp_ll, wp_idx = _special(mission.waypoints, "waypoint")
-    vx = zones.vertex_xy
-    v_lon, v_lat = frame.to_lonlat(vx[:, 0], vx[:, 1]) if vx.shape[0] else (np.zeros(0),) * 2
-    r_lon, r_lat = regular_grid(
+    aoi_ll, aoi_idx = _special_nodes(mission.aois, "AOI", frame, zones, warnings, removed)
+    wp_ll, wp_idx = _special_nodes(mission.waypoints, "waypoint", frame, zones, warnings, removed)
+    regular = regular_grid(
         mission.start,
         mission.end,
         spacing_m=spacing,
@@ -338,12 +269,128 @@ def generate_nodes(
         n_rings=n_rings,
         approach_azimuth_deg=mission.approach_azimuth_deg,
     )
-    lon = np.concatenate(
-        [[mission.start[0]], aoi_ll[:, 0], wp_ll[:, 0], v_lon, r_lon, [mission.end[0]]]
+    c = _candidates(mission, frame, zones, (aoi_ll, aoi_idx), (wp_ll, wp_idx), regular)
+    keep, why = _removals(mission, zones, c, removed)
+    warnings += _unused_items(mission, c, keep, why)
+    idx = np.nonzero(keep)[0]
+    _check_reach(frame, c.lon[idx], c.lat[idx])
+    return NodeSet(
+        lonlat=np.column_stack([c.lon[idx], c.lat[idx]]),
+        xy=c.xy[idx],
+        kinds=c.kinds[idx],
+        aoi_index=c.aoi_index[idx],
+        waypoint_index=c.wp_index[idx],
+        removed=removed,
+        warnings=tuple(warnings),
+        generated=c.lon.shape[0],
     )
-    lat = np.concatenate(
-        [[mission.start[1]], aoi_ll[:, 1], wp_ll[:, 1], v_lat, r_lat, [mission.end[1]]]
+
+
+def _check_node_budget(
+    mission: Mission, zones: ExpandedZones, *, d_if_m: float, spacing_m: float, n_rings: int
+) -> None:
+    """Refuse a grid over ``options.max_nodes`` before allocating it, with a spacing hint."""
+    opt = mission.options
+    p = opt.points_per_ring + (mission.approach_azimuth_deg is not None)
+    fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
+    raw = n_rings * p + fixed
+    if raw <= opt.max_nodes:
+        return
+    fit_rings = max((opt.max_nodes - fixed) // p, 0)
+    hint = (
+        f"raise options.ring_spacing_m to at least {math.ceil(d_if_m / fit_rings)} m"
+        if fit_rings > 0
+        else "simplify the no-go zones or remove AOIs/waypoints"
     )
+    raise ComputeBudgetExceededError(
+        "max_nodes",
+        f"the grid would have {raw} candidate nodes ({n_rings} rings x {p} points per ring "
+        f"at {spacing_m:g} m spacing over {d_if_m / 1000:.1f} km, plus {fixed} start/end/AOI/"
+        f"waypoint/no-go vertex nodes), more than options.max_nodes = {opt.max_nodes}; "
+        f"{hint} or lower options.points_per_ring",
+        field=("options",),
+    )
+
+
+def _check_endpoints_clear(mission: Mission, frame: LocalFrame, zones: ExpandedZones) -> None:
+    """Start and end must be clear of the expanded zones."""
+    for lonlat, where, name in (
+        (mission.start, mission.start_field, "start"),
+        (mission.end, mission.end_field, "end"),
+    ):
+        x, y = frame.check_lonlat(lonlat[0], lonlat[1], field=where, what=name)
+        zone = zones.expanded_zone_at(float(x[0]), float(y[0]))
+        if zone is not None:
+            raise MissionValidationError.single(
+                where,
+                f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
+                f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m",
+            )
+
+
+def _special_nodes(
+    items: Sequence[AreaOfInterest | ManualWaypoint],
+    kind: str,
+    frame: LocalFrame,
+    zones: ExpandedZones,
+    warnings: list[PlanWarning],
+    removed: dict[str, int],
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """AOI or waypoint positions and indices, without (and warning about) those whose
+    centre lies in an original zone."""
+    if not items:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    ll = np.array([(it.lon, it.lat) for it in items], dtype=np.float64)
+    try:  # all at once; on failure item by item, for the failing item's field
+        x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], field=(), what=kind)
+    except MissionValidationError:
+        for i, it in enumerate(items):
+            frame.check_lonlat(ll[i, 0], ll[i, 1], field=it.field, what=f"{kind} {it.id!r}")
+        raise
+    zi = zones.original_zone_index(ll, np.column_stack([x, y]))
+    keep = zi < 0
+    code = "aoi-inside-nogo" if kind == "AOI" else "waypoint-inside-nogo"
+    for bad in np.nonzero(~keep)[0].tolist():
+        it, zone = items[bad], zones.zones[int(zi[bad])]
+        warnings.append(
+            PlanWarning(
+                code,
+                it.field,
+                f"{kind} {it.id!r} lies inside no-go zone {zone.id!r} and was dropped",
+            )
+        )
+    removed["inside_nogo"] += int(np.count_nonzero(~keep))
+    return ll[keep], np.nonzero(keep)[0].astype(np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidates:
+    """Every candidate node before removal: start, AOIs, waypoints, vertices, rings, end."""
+
+    lon: NDArray[np.float64]
+    lat: NDArray[np.float64]
+    xy: NDArray[np.float64]
+    kinds: NDArray[np.int8]
+    aoi_index: NDArray[np.int64]
+    wp_index: NDArray[np.int64]
+    n_aoi: int
+    n_wp: int
+
+
+def _candidates(
+    mission: Mission,
+    frame: LocalFrame,
+    zones: ExpandedZones,
+    aois: tuple[NDArray[np.float64], NDArray[np.int64]],
+    waypoints: tuple[NDArray[np.float64], NDArray[np.int64]],
+    regular: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> _Candidates:
+    (aoi_ll, aoi_idx), (wp_ll, wp_idx), (r_lon, r_lat) = aois, waypoints, regular
+    vx = zones.vertex_xy
+    v_lon, v_lat = frame.to_lonlat(vx[:, 0], vx[:, 1]) if vx.shape[0] else (np.zeros(0),) * 2
+    s, e = mission.start, mission.end
+    lon = np.concatenate([[s[0]], aoi_ll[:, 0], wp_ll[:, 0], v_lon, r_lon, [e[0]]])
+    lat = np.concatenate([[s[1]], aoi_ll[:, 1], wp_ll[:, 1], v_lat, r_lat, [e[1]]])
     n_a, n_w, n_v, n_r = aoi_ll.shape[0], wp_ll.shape[0], v_lon.shape[0], r_lon.shape[0]
     kinds = np.concatenate(
         [
@@ -364,78 +411,79 @@ def generate_nodes(
     if n_v:
         x[1 + n_a + n_w : 1 + n_a + n_w + n_v] = vx[:, 0]  # exact offsets, not round-tripped
         y[1 + n_a + n_w : 1 + n_a + n_w + n_v] = vx[:, 1]
-    xy = np.column_stack([x, y])
+    return _Candidates(lon, lat, np.column_stack([x, y]), kinds, aoi_index, wp_index, n_a, n_w)
 
-    _, _, d_start = geodesic_inverse(mission.start[0], mission.start[1], lon, lat)
-    _, _, d_end = geodesic_inverse(lon, lat, mission.end[0], mission.end[1])
-    fixed_mask = np.zeros(m, dtype=bool)
-    fixed_mask[[0, m - 1]] = True
-    inside = zones.contains_xy(xy) & ~fixed_mask
-    takeoff = (d_start < veh.takeoff_clearance) & ~fixed_mask & ~inside
-    ellipse = (d_start + d_end > veh.max_range_m) & ~fixed_mask & ~inside & ~takeoff
+
+def _removals(
+    mission: Mission, zones: ExpandedZones, c: _Candidates, removed: dict[str, int]
+) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]]]:
+    """Nodes kept, and the removal masks by reason (zones, take-off, ellipse, duplicates)."""
+    veh = mission.vehicle
+    m = c.lon.shape[0]
+    _, _, d_start = geodesic_inverse(mission.start[0], mission.start[1], c.lon, c.lat)
+    _, _, d_end = geodesic_inverse(c.lon, c.lat, mission.end[0], mission.end[1])
+    fixed = np.zeros(m, dtype=bool)
+    fixed[[0, m - 1]] = True
+    inside = zones.contains_xy(c.xy) & ~fixed
+    takeoff = (d_start < veh.takeoff_clearance) & ~fixed & ~inside
+    ellipse = (d_start + d_end > veh.max_range_m) & ~fixed & ~inside & ~takeoff
     removed["inside_nogo"] += int(np.count_nonzero(inside))
     removed["takeoff_clearance"] = int(np.count_nonzero(takeoff))
     removed["range_ellipse"] = int(np.count_nonzero(ellipse))
     keep = ~(inside | takeoff | ellipse)
+    removed["duplicate"] = _drop_duplicates(c, keep, fixed)
+    return keep, {"inside": inside, "takeoff": takeoff, "ellipse": ellipse}
 
-    # duplicates among survivors: drop a node within DUPLICATE_M of a higher-priority one
+
+def _drop_duplicates(c: _Candidates, keep: NDArray[np.bool_], fixed: NDArray[np.bool_]) -> int:
+    """Unset ``keep`` of survivors within DUPLICATE_M of a higher-priority one; how many."""
     cand = np.nonzero(keep)[0]
-    if cand.shape[0] > 1:
-        pts = shapely.points(xy[cand])
-        tree = shapely.STRtree(pts)
-        qi, ti = tree.query(pts, predicate="dwithin", distance=DUPLICATE_M)
-        prio = np.array([_PRIORITY[NodeKind(int(k))] for k in range(6)], dtype=np.int64)[
-            kinds[cand]
-        ]
-        rank = prio * (m + 1) + cand  # total order: priority, then position
-        loser = np.where(rank[qi] > rank[ti], qi, ti)[qi != ti]
-        loser = np.unique(loser)
-        loser = loser[~fixed_mask[cand[loser]]]
-        keep[cand[loser]] = False
-        removed["duplicate"] = int(loser.shape[0])
+    if cand.shape[0] <= 1:
+        return 0
+    pts = shapely.points(c.xy[cand])
+    qi, ti = shapely.STRtree(pts).query(pts, predicate="dwithin", distance=DUPLICATE_M)
+    prio = np.array([_PRIORITY[NodeKind(int(k))] for k in range(6)], dtype=np.int64)[c.kinds[cand]]
+    rank = prio * (c.lon.shape[0] + 1) + cand  # total order: priority, then position
+    loser = np.unique(np.where(rank[qi] > rank[ti], qi, ti)[qi != ti])
+    loser = loser[~fixed[cand[loser]]]
+    keep[cand[loser]] = False
+    return int(loser.shape[0])
 
-    # an AOI or manual waypoint that did not survive is named, not only counted
-    for node in np.nonzero(~keep[1 : 1 + n_a + n_w])[0].tolist():
-        node += 1
-        if inside[node]:
-            why = "it lies inside an expanded no-go zone (within the zone's clearance)"
-        elif takeoff[node]:
-            why = "it is closer to the start than vehicle.takeoff_clearance_m"
-        elif ellipse[node]:
-            why = (
+
+def _unused_items(
+    mission: Mission, c: _Candidates, keep: NDArray[np.bool_], why: dict[str, NDArray[np.bool_]]
+) -> list[PlanWarning]:
+    """An AOI or manual waypoint that did not survive is named, not only counted."""
+    out: list[PlanWarning] = []
+    for node in (np.nonzero(~keep[1 : 1 + c.n_aoi + c.n_wp])[0] + 1).tolist():
+        if why["inside"][node]:
+            reason = "it lies inside an expanded no-go zone (within the zone's clearance)"
+        elif why["takeoff"][node]:
+            reason = "it is closer to the start than vehicle.takeoff_clearance_m"
+        elif why["ellipse"][node]:
+            reason = (
                 "it lies outside the range ellipse: start -> it -> end is longer than "
                 "vehicle.max_range_m"
             )
         else:
-            why = f"it is within {DUPLICATE_M:g} m of another node and was merged into it"
-        if node <= n_a:
-            item: AreaOfInterest | ManualWaypoint = mission.aois[int(aoi_index[node])]
+            reason = f"it is within {DUPLICATE_M:g} m of another node and was merged into it"
+        if node <= c.n_aoi:
+            item: AreaOfInterest | ManualWaypoint = mission.aois[int(c.aoi_index[node])]
             code, kind = "aoi-removed", "AOI"
         else:
-            item = mission.waypoints[int(wp_index[node])]
+            item = mission.waypoints[int(c.wp_index[node])]
             code, kind = "waypoint-removed", "waypoint"
-        warnings.append(PlanWarning(code, item.field, f"{kind} {item.id!r} was not used: {why}"))
+        out.append(PlanWarning(code, item.field, f"{kind} {item.id!r} was not used: {reason}"))
+    return out
 
-    idx = np.nonzero(keep)[0]
-    _, _, d_centre = geodesic_inverse(frame.lon0_deg, frame.lat0_deg, lon[idx], lat[idx])
+
+def _check_reach(frame: LocalFrame, lon: NDArray[np.float64], lat: NDArray[np.float64]) -> None:
+    """Surviving nodes must lie within the local plane's radius of validity."""
+    _, _, d_centre = geodesic_inverse(frame.lon0_deg, frame.lat0_deg, lon, lat)
     if d_centre.size and float(np.max(d_centre)) > MAX_FRAME_RADIUS_M:
-        raise MissionValidationError(
-            [
-                FieldError(
-                    ("vehicle", "max_range_m"),
-                    f"nodes within vehicle.max_range_m lie up to {np.max(d_centre) / 1000:.0f} km "
-                    f"from the mission centre; the local plane accepts "
-                    f"{MAX_FRAME_RADIUS_M / 1000:.0f} km: lower max_range_m or split the mission",
-                )
-            ]
+        raise MissionValidationError.single(
+            ("vehicle", "max_range_m"),
+            f"nodes within vehicle.max_range_m lie up to {np.max(d_centre) / 1000:.0f} km "
+            f"from the mission centre; the local plane accepts "
+            f"{MAX_FRAME_RADIUS_M / 1000:.0f} km: lower max_range_m or split the mission",
         )
-    return NodeSet(
-        lonlat=np.column_stack([lon[idx], lat[idx]]),
-        xy=xy[idx],
-        kinds=kinds[idx],
-        aoi_index=aoi_index[idx],
-        waypoint_index=wp_index[idx],
-        removed=removed,
-        warnings=tuple(warnings),
-        generated=m,
-    )
