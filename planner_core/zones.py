@@ -380,74 +380,16 @@ def expand_zones(
     """
     v = mission.vehicle
     rate = v.nav_drift_mps * v.safety_factor / v.cruise_speed_mps if v.cruise_speed_mps > 0 else 0.0
-    slon, slat = mission.start
+    projected = _project_polygon_vertices(mission, frame)
     geoms: list[ZoneGeometry] = []
     max_r = 0.0
-    # All polygon vertices projected, checked and measured from I in one call each; on a
-    # failure the zones are projected one by one so that the error names the zone.
-    polygon_zones = [z for z in mission.nogo_zones if z.circle is None]
-    vertex_ll = [_zone_vertices_lonlat(z) for z in polygon_zones]
-    zone_xy: dict[int, NDArray[np.float64]] = {}
-    zone_dist: dict[int, NDArray[np.float64]] = {}
-    if vertex_ll:
-        all_ll = np.concatenate(vertex_ll)
-        try:
-            ax, ay = frame.check_lonlat(all_ll[:, 0], all_ll[:, 1], field=(), what="no-go zone")
-        except MissionValidationError:
-            pass  # projected per zone below, for the zone's field
-        else:
-            _, _, all_d = geodesic_inverse(slon, slat, all_ll[:, 0], all_ll[:, 1])
-            bounds = np.cumsum([0] + [ll.shape[0] for ll in vertex_ll])
-            all_xy = np.column_stack([ax, ay])
-            for z, a, b in zip(polygon_zones, bounds[:-1], bounds[1:], strict=True):
-                zone_xy[id(z)] = all_xy[a:b]
-                zone_dist[id(z)] = all_d[a:b]
     for zone in mission.nogo_zones:
-        what = f"no-go zone {zone.id!r}"
         if zone.circle is not None:
-            clon, clat, radius = zone.circle
-            if not (math.isfinite(radius) and radius > 0):
-                raise MissionValidationError(
-                    [FieldError(zone.field, f"{what} radius_m must be > 0")]
-                )
-            frame.check_lonlat(clon, clat, field=zone.field, what=what)
-            _, _, d_centre = geodesic_inverse(slon, slat, clon, clat)
-            farthest = float(d_centre[0]) + radius
-            clearance = rate * farthest
-            if clearance > 0:
-                original, expanded = _circumscribed(
-                    frame, clon, clat, [radius, radius + clearance], circle_vertices
-                )
-            else:
-                (original,) = _circumscribed(frame, clon, clat, [radius], circle_vertices)
-                expanded = original
-            geoms.append(
-                ZoneGeometry(
-                    zone.id,
-                    zone.field,
-                    original,
-                    expanded,
-                    clearance,
-                    circle=(clon, clat, radius),
-                )
-            )
+            geoms.append(_circle_zone(zone, zone.circle, mission, frame, rate, circle_vertices))
         else:
-            original, ll = _zone_polygon(zone, frame, zone_xy.get(id(zone)))
-            dist = zone_dist.get(id(zone))
-            if dist is None:
-                _, _, dist = geodesic_inverse(slon, slat, ll[:, 0], ll[:, 1])
-            farthest = float(np.max(dist))
-            clearance = rate * farthest
-            xy = shapely.get_coordinates(original)
-            r_zone = float(np.max(np.hypot(xy[:, 0], xy[:, 1])))
-            k = frame.scale_bound(r_zone + 1.5 * mitre_limit * clearance)
-            buffer_m = clearance * k
-            expanded = (
-                shapely.buffer(original, buffer_m, join_style="mitre", mitre_limit=mitre_limit)
-                if buffer_m > 0
-                else original
+            geoms.append(
+                _polygon_zone(zone, mission, frame, rate, mitre_limit, projected.get(id(zone)))
             )
-            geoms.append(ZoneGeometry(zone.id, zone.field, original, expanded, clearance))
         env = np.asarray(shapely.bounds(geoms[-1].expanded), dtype=np.float64)
         max_r = max(max_r, float(np.max(np.hypot(env[[0, 2, 0, 2]], env[[1, 1, 3, 3]]))))
     if not geoms:
@@ -456,6 +398,84 @@ def expand_zones(
     return assemble_zones(
         geoms, scale_bound=frame.scale_bound(max_r), vertex_offset_m=vertex_offset_m
     )
+
+
+def _project_polygon_vertices(
+    mission: Mission, frame: LocalFrame
+) -> dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Plane vertices and geodesic distances from I of every polygon zone, keyed by
+    ``id(zone)``, in one projection and one geodesic call; empty when a vertex fails the
+    frame check (the zones are then projected one by one so that the error names one)."""
+    polygon_zones = [z for z in mission.nogo_zones if z.circle is None]
+    vertex_ll = [_zone_vertices_lonlat(z) for z in polygon_zones]
+    if not vertex_ll:
+        return {}
+    all_ll = np.concatenate(vertex_ll)
+    try:
+        ax, ay = frame.check_lonlat(all_ll[:, 0], all_ll[:, 1], field=(), what="no-go zone")
+    except MissionValidationError:
+        return {}
+    _, _, all_d = geodesic_inverse(*mission.start, all_ll[:, 0], all_ll[:, 1])
+    bounds = np.cumsum([0] + [ll.shape[0] for ll in vertex_ll])
+    all_xy = np.column_stack([ax, ay])
+    return {
+        id(z): (all_xy[a:b], all_d[a:b])
+        for z, a, b in zip(polygon_zones, bounds[:-1], bounds[1:], strict=True)
+    }
+
+
+def _circle_zone(
+    zone: NoGoZone,
+    circle: tuple[float, float, float],
+    mission: Mission,
+    frame: LocalFrame,
+    rate: float,
+    circle_vertices: int,
+) -> ZoneGeometry:
+    """A circle zone as circumscribed polygons of its radius and of radius + clearance."""
+    what = f"no-go zone {zone.id!r}"
+    clon, clat, radius = circle
+    if not (math.isfinite(radius) and radius > 0):
+        raise MissionValidationError.single(zone.field, f"{what} radius_m must be > 0")
+    frame.check_lonlat(clon, clat, field=zone.field, what=what)
+    _, _, d_centre = geodesic_inverse(*mission.start, clon, clat)
+    clearance = rate * (float(d_centre[0]) + radius)
+    if clearance > 0:
+        original, expanded = _circumscribed(
+            frame, clon, clat, [radius, radius + clearance], circle_vertices
+        )
+    else:
+        (original,) = _circumscribed(frame, clon, clat, [radius], circle_vertices)
+        expanded = original
+    return ZoneGeometry(
+        zone.id, zone.field, original, expanded, clearance, circle=(clon, clat, radius)
+    )
+
+
+def _polygon_zone(
+    zone: NoGoZone,
+    mission: Mission,
+    frame: LocalFrame,
+    rate: float,
+    mitre_limit: float,
+    projected: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+) -> ZoneGeometry:
+    """A polygon zone mitre-buffered by its clearance times the plane's scale bound."""
+    original, ll = _zone_polygon(zone, frame, None if projected is None else projected[0])
+    if projected is None:
+        _, _, dist = geodesic_inverse(*mission.start, ll[:, 0], ll[:, 1])
+    else:
+        dist = projected[1]
+    clearance = rate * float(np.max(dist))
+    xy = shapely.get_coordinates(original)
+    r_zone = float(np.max(np.hypot(xy[:, 0], xy[:, 1])))
+    buffer_m = clearance * frame.scale_bound(r_zone + 1.5 * mitre_limit * clearance)
+    expanded = (
+        shapely.buffer(original, buffer_m, join_style="mitre", mitre_limit=mitre_limit)
+        if buffer_m > 0
+        else original
+    )
+    return ZoneGeometry(zone.id, zone.field, original, expanded, clearance)
 
 
 def assemble_zones(
