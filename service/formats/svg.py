@@ -37,7 +37,7 @@ from .palette import route_colour
 
 if TYPE_CHECKING:
     from planner_core.errors import InfeasibleMissionError
-    from planner_core.mission import Mission
+    from planner_core.mission import AreaOfInterest, Mission
     from planner_core.planner import PlanResult
     from planner_core.routes import Route
 
@@ -169,49 +169,58 @@ class _Svg:
         )
 
 
-def _draw(
-    mission: Mission,
-    graph: Any,
-    routes: Sequence[Route],
-    *,
-    title: str,
-    show_graph: bool,
-    failure: InfeasibleMissionError | None = None,
-    notes: Sequence[str] = (),
-) -> bytes:
-    lon_c, lat_c = _midpoint(mission.start, mission.end)
-    crs = f"+proj=aeqd +lat_0={lat_c!r} +lon_0={lon_c!r} +ellps=WGS84 +units=m"
-    tr = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+@dataclass(frozen=True, eq=False)
+class _Layers:
+    """What a map shows, in lon/lat: zones, AOIs, range ellipse, graph nodes, routes."""
 
-    # --- geometry in lon/lat ---------------------------------------------------------
+    original: list[tuple[str, list[NDArray[np.float64]]]]
+    expanded: list[list[NDArray[np.float64]]]
+    aoi_rings: list[tuple[AreaOfInterest, NDArray[np.float64]]]
+    ellipse: NDArray[np.float64]
+    nodes: NDArray[np.float64]
+    route_lines: list[NDArray[np.float64]]
+
+
+def _layers(mission: Mission, graph: Any, routes: Sequence[Route], *, show_graph: bool) -> _Layers:
     original: list[tuple[str, list[NDArray[np.float64]]]] = []
     for zone in mission.nogo_zones:
         if zone.circle is not None:
             original.append((zone.id, [geodesic_circle(*zone.circle)]))
         for zone_rings in zone.polygons:
             original.append((zone.id, [geodesic_ring(r, step_m=2000.0) for r in zone_rings]))
-    expanded = expanded_zone_polygons(graph) if graph is not None else []
-    aoi_rings = [(a, geodesic_circle(a.lon, a.lat, a.radius_m, n=48)) for a in mission.aois]
-    ellipse = (
-        range_ellipse(mission.start, mission.end, mission.vehicle.max_range_m)
-        if show_graph
-        else np.zeros((0, 2))
+    return _Layers(
+        original=original,
+        expanded=expanded_zone_polygons(graph) if graph is not None else [],
+        aoi_rings=[(a, geodesic_circle(a.lon, a.lat, a.radius_m, n=48)) for a in mission.aois],
+        ellipse=(
+            range_ellipse(mission.start, mission.end, mission.vehicle.max_range_m)
+            if show_graph
+            else np.zeros((0, 2))
+        ),
+        nodes=np.asarray(graph.lonlat) if (show_graph and graph is not None) else np.zeros((0, 2)),
+        route_lines=[_route_line(r, step_m=2000.0) for r in routes],
     )
-    route_lines = [_route_line(r, step_m=2000.0) for r in routes]
-    nodes = np.asarray(graph.lonlat) if (show_graph and graph is not None) else np.zeros((0, 2))
 
-    # --- extent ------------------------------------------------------------------------
+
+def _extent_points(mission: Mission, layers: _Layers) -> NDArray[np.float64]:
     clouds = [np.array([mission.start, mission.end])]
-    clouds += [r for _, rings in original for r in rings[:1]]
-    clouds += [rings[0] for rings in expanded]
-    clouds += [ring for _, ring in aoi_rings]
-    clouds += route_lines
+    clouds += [r for _, rings in layers.original for r in rings[:1]]
+    clouds += [rings[0] for rings in layers.expanded]
+    clouds += [ring for _, ring in layers.aoi_rings]
+    clouds += layers.route_lines
     clouds += [np.array([[w.lon, w.lat]]) for w in mission.waypoints]
-    if ellipse.shape[0]:
-        clouds.append(ellipse)
-    if nodes.shape[0]:
-        clouds.append(nodes)
-    allpts = np.vstack(clouds)
+    if layers.ellipse.shape[0]:
+        clouds.append(layers.ellipse)
+    if layers.nodes.shape[0]:
+        clouds.append(layers.nodes)
+    return np.vstack(clouds)
+
+
+def _fit_view(mission: Mission, allpts: NDArray[np.float64]) -> tuple[_View, float, float]:
+    """The view of an azimuthal-equidistant map around the mission: view, map width, height."""
+    lon_c, lat_c = _midpoint(mission.start, mission.end)
+    crs = f"+proj=aeqd +lat_0={lat_c!r} +lon_0={lon_c!r} +ellps=WGS84 +units=m"
+    tr = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
     ax, ay = tr.transform(allpts[:, 0], allpts[:, 1])
     ax, ay = np.asarray(ax), np.asarray(ay)
     xmin, xmax, ymin, ymax = ax.min(), ax.max(), ay.min(), ay.max()
@@ -220,51 +229,43 @@ def _draw(
     xmin, xmax, ymin, ymax = xmin - pad, xmax + pad, ymin - pad, ymax + pad
     w_m, h_m = xmax - xmin, ymax - ymin
     scale = MAP_MAX_PX / max(w_m, h_m)
-    map_w, map_h = w_m * scale, h_m * scale
     left, top = MARGIN + GRATICULE_PAD + 20.0, TITLE_H + GRATICULE_PAD
-    view = _View(tr, float(xmin), float(ymax), float(scale), left, top)
-    width = left + map_w + MARGIN + PANEL_W + MARGIN
-    panel_x = left + map_w + MARGIN
-    height = max(top + map_h + FOOTER_H, 0.0)
+    return _View(tr, float(xmin), float(ymax), float(scale), left, top), w_m * scale, h_m * scale
 
-    svg = _Svg()
-    # --- map ---------------------------------------------------------------------------
-    svg.add(
-        f'<rect id="map-frame" x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
-        f'height="{map_h:.1f}" fill="#f6f8fa" stroke="#888" stroke-width="1"/>'
-    )
-    svg.add(
-        f'<clipPath id="map"><rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
-        f'height="{map_h:.1f}"/></clipPath>'
-    )
-    svg.add('<g clip-path="url(#map)">')
-    _graticule(svg, view, allpts, map_w, map_h)
-    for ex_rings in expanded:
+
+def _draw_areas(svg: _Svg, view: _View, layers: _Layers, graph: Any) -> None:
+    """Expanded and original zones, AOI circles, the range ellipse and the graph nodes."""
+    for ex_rings in layers.expanded:
         d = " ".join(_path(view.px(r), closed=True) for r in ex_rings)
         svg.add(
             f'<path d="{d}" fill="#ffcdd2" fill-opacity="0.55" fill-rule="evenodd" '
             'stroke="#e57373" stroke-width="1" stroke-dasharray="4 3"/>'
         )
-    for _, rings in original:
+    for _, rings in layers.original:
         d = " ".join(_path(view.px(r), closed=True) for r in rings)
         svg.add(
             f'<path d="{d}" fill="#e53935" fill-opacity="0.75" fill-rule="evenodd" '
             'stroke="#b71c1c" stroke-width="1.2"/>'
         )
-    for _, ring in aoi_rings:
+    for _, ring in layers.aoi_rings:
         svg.add(
             f'<path d="{_path(view.px(ring), closed=True)}" fill="#66bb6a" fill-opacity="0.35" '
             'stroke="#2e7d32" stroke-width="1.4"/>'
         )
-    if ellipse.shape[0]:
-        for x, y in view.px(ellipse):
+    if layers.ellipse.shape[0]:
+        for x, y in view.px(layers.ellipse):
             svg.add(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="1.6" fill="#000"/>')
-    if nodes.shape[0]:
+    if layers.nodes.shape[0]:
         kinds = np.asarray(graph.kinds)
         for kind, (colour, r, _) in _NODE_STYLE.items():
-            for x, y in view.px(nodes[kinds == kind]):
+            for x, y in view.px(layers.nodes[kinds == kind]):
                 svg.add(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{r}" fill="{colour}"/>')
-    for route, line in sorted(zip(routes, route_lines, strict=True), key=lambda rl: -rl[0].rank):
+
+
+def _draw_routes(svg: _Svg, view: _View, routes: Sequence[Route], layers: _Layers) -> None:
+    """Routes worst first (the best on top) with their waypoints."""
+    ranked = sorted(zip(routes, layers.route_lines, strict=True), key=lambda rl: -rl[0].rank)
+    for route, line in ranked:
         colour = route_colour(route.rank)
         width_px = _route_width(route.rank, len(routes))
         svg.add(
@@ -277,15 +278,20 @@ def _draw(
                 f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3.2" fill="#fff" stroke="{colour}" '
                 'stroke-width="1.8"/>'
             )
-    for a, _ in aoi_rings:
+
+
+def _draw_labels(svg: _Svg, view: _View, mission: Mission, layers: _Layers) -> None:
+    """AOI and zone names, the approach arrow and the start / end stars."""
+    for a, _ in layers.aoi_rings:
         ((x, y),) = view.px(np.array([[a.lon, a.lat]]))
-        r_px = a.radius_m * scale
+        r_px = a.radius_m * view.scale
         svg.text(x + r_px + 2, y + 4, a.id, size=10, fill="#1b5e20", halo=True)
-    for zid, rings in original:
+    for zid, rings in layers.original:
         px_rings = [view.px(r) for r in rings]
         label_at = shapely.Polygon(px_rings[0], px_rings[1:]).representative_point()
-        cx, cy = label_at.x, label_at.y
-        svg.text(cx, cy + 4, zid, size=10, anchor="middle", fill="#7f0000", halo=True)
+        svg.text(
+            label_at.x, label_at.y + 4, zid, size=10, anchor="middle", fill="#7f0000", halo=True
+        )
     if mission.approach_azimuth_deg is not None:
         _approach_arrow(svg, view, mission)
     for (lon, lat), colour, label in (
@@ -299,16 +305,41 @@ def _draw(
             'stroke-width="1.2"/>'
         )
         svg.text(x + 12, y - 8, label, size=15, weight="bold", fill=colour, halo=True)
-    svg.add("</g>")
 
-    # --- footer: scale bar, north arrow ----------------------------------------------
-    _scale_bar(svg, left, top + map_h + 34, scale, map_w)
+
+def _draw_map(
+    svg: _Svg,
+    view: _View,
+    size: tuple[float, float],
+    allpts: NDArray[np.float64],
+    mission: Mission,
+    layers: _Layers,
+    graph: Any,
+    routes: Sequence[Route],
+) -> None:
+    """The clipped map frame with every layer, then the scale bar and north arrow."""
+    (map_w, map_h), left, top = size, view.left, view.top
+    svg.add(
+        f'<rect id="map-frame" x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
+        f'height="{map_h:.1f}" fill="#f6f8fa" stroke="#888" stroke-width="1"/>'
+    )
+    svg.add(
+        f'<clipPath id="map"><rect x="{left:.1f}" y="{top:.1f}" width="{map_w:.1f}" '
+        f'height="{map_h:.1f}"/></clipPath>'
+    )
+    svg.add('<g clip-path="url(#map)">')
+    _graticule(svg, view, allpts, map_w, map_h)
+    _draw_areas(svg, view, layers, graph)
+    _draw_routes(svg, view, routes, layers)
+    _draw_labels(svg, view, mission, layers)
+    svg.add("</g>")
+    _scale_bar(svg, left, top + map_h + 34, view.scale, map_w)
     _north_arrow(svg, left + map_w - 16, top + map_h + 12)
 
-    # --- title and panel ---------------------------------------------------------------
-    svg.text(MARGIN, 30, title, size=20, weight="bold")
+
+def _subtitle(mission: Mission) -> str:
     v = mission.vehicle
-    sub = (
+    return (
         f"Weights {weights_text(mission)}"
         + (
             f"  ·  approach {mission.approach_azimuth_deg:g}° ± {mission.approach_tolerance_deg:g}°"
@@ -318,8 +349,18 @@ def _draw(
         + f"  ·  turn ≤ {v.max_turn_deg:g}°, R {v.turn_radius_m / 1000:g} km, "
         f"range {v.max_range_m / 1000:g} km"
     )
-    svg.text(MARGIN, 52, sub, size=13, fill="#444")
-    y = top + 6
+
+
+def _draw_panel(
+    svg: _Svg,
+    panel_x: float,
+    y: float,
+    routes: Sequence[Route],
+    failure: InfeasibleMissionError | None,
+    notes: Sequence[str],
+) -> float:
+    """The side panel: the failure box or the ranked-route legend, then the notes; the
+    y coordinate below them."""
     if failure is not None:
         y = _failure_box(svg, panel_x, y, failure)
     elif routes:
@@ -341,6 +382,29 @@ def _draw(
             svg.text(panel_x, y, note_line, size=12, fill="#333")
     if notes:
         y += 10
+    return y
+
+
+def _draw(
+    mission: Mission,
+    graph: Any,
+    routes: Sequence[Route],
+    *,
+    title: str,
+    show_graph: bool,
+    failure: InfeasibleMissionError | None = None,
+    notes: Sequence[str] = (),
+) -> bytes:
+    layers = _layers(mission, graph, routes, show_graph=show_graph)
+    allpts = _extent_points(mission, layers)
+    view, map_w, map_h = _fit_view(mission, allpts)
+    panel_x = view.left + map_w + MARGIN
+    width = panel_x + PANEL_W + MARGIN
+    svg = _Svg()
+    _draw_map(svg, view, (map_w, map_h), allpts, mission, layers, graph, routes)
+    svg.text(MARGIN, 30, title, size=20, weight="bold")
+    svg.text(MARGIN, 52, _subtitle(mission), size=13, fill="#444")
+    y = _draw_panel(svg, panel_x, view.top + 6, routes, failure, notes)
     y = _map_key(
         svg,
         panel_x,
@@ -348,11 +412,10 @@ def _draw(
         mission,
         show_graph=show_graph,
         graph=graph,
-        ex=expanded,
+        ex=layers.expanded,
         with_routes=bool(routes),
     )
-    height = max(height, y + MARGIN)
-
+    height = max(view.top + map_h + FOOTER_H, 0.0, y + MARGIN)
     head = (
         f'<svg xmlns="{SVG_NS}" version="1.1" width="{width:.0f}" height="{height:.0f}" '
         f'viewBox="0 0 {width:.0f} {height:.0f}" font-family={quoteattr(FONT)}>'
