@@ -40,90 +40,100 @@ def _coords(ring: NDArray[np.float64], alt: float | None = None) -> str:
     return " ".join(f"{float(x):.7f},{float(y):.7f},{alt:g}" for x, y in ring)
 
 
-def render_kml(result: PlanResult) -> bytes:
-    """KML 2.2 document of the plan. O(output size)."""
-    ET.register_namespace("", KML_NS)
+def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
+    el = ET.SubElement(parent, f"{{{KML_NS}}}{tag}", attrs)
+    if text is not None:
+        el.text = text
+    return el
 
-    def sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
-        el = ET.SubElement(parent, f"{{{KML_NS}}}{tag}", attrs)
-        if text is not None:
-            el.text = text
-        return el
 
-    mission = result.mission
-    alt = float(mission.options.altitude_m)
-    root = ET.Element(f"{{{KML_NS}}}kml")
-    doc = sub(root, "Document")
-    sub(doc, "name", "UAV mission plan")
-    sub(doc, "description", f"{len(result.routes)} ranked routes; {weights_text(mission)}")
+def _polygon(parent: ET.Element, name: str, style: str, rings: list[NDArray[np.float64]]) -> None:
+    pm = _sub(parent, "Placemark")
+    _sub(pm, "name", name)
+    _sub(pm, "styleUrl", f"#{style}")
+    poly = _sub(pm, "Polygon")
+    _sub(poly, "tessellate", "1")
+    for k, ring in enumerate(rings):
+        boundary = _sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
+        _sub(_sub(boundary, "LinearRing"), "coordinates", _coords(ring))
 
+
+def _styles(doc: ET.Element, result: PlanResult) -> None:
     for route in result.routes:
-        style = sub(doc, "Style", id=f"route-{route.rank}")
-        line = sub(style, "LineStyle")
-        sub(line, "color", _kml_colour(route_colour(route.rank)))
-        sub(line, "width", "4" if route.rank == 1 else "3")
+        style = _sub(doc, "Style", id=f"route-{route.rank}")
+        line = _sub(style, "LineStyle")
+        _sub(line, "color", _kml_colour(route_colour(route.rank)))
+        _sub(line, "width", "4" if route.rank == 1 else "3")
     for sid, line_hex, fill_hex, fill_alpha in (
         ("nogo", "#c62828", "#e53935", 110),
         ("nogo-expanded", "#ef9a9a", "#ffcdd2", 60),
         ("aoi", "#2e7d32", "#66bb6a", 90),
     ):
-        style = sub(doc, "Style", id=sid)
-        line = sub(style, "LineStyle")
-        sub(line, "color", _kml_colour(line_hex))
-        sub(line, "width", "2")
-        poly = sub(style, "PolyStyle")
-        sub(poly, "color", _kml_colour(fill_hex, fill_alpha))
+        style = _sub(doc, "Style", id=sid)
+        line = _sub(style, "LineStyle")
+        _sub(line, "color", _kml_colour(line_hex))
+        _sub(line, "width", "2")
+        poly = _sub(style, "PolyStyle")
+        _sub(poly, "color", _kml_colour(fill_hex, fill_alpha))
 
-    def polygon(
-        parent: ET.Element, name: str, style: str, rings: list[NDArray[np.float64]]
-    ) -> None:
-        pm = sub(parent, "Placemark")
-        sub(pm, "name", name)
-        sub(pm, "styleUrl", f"#{style}")
-        poly = sub(pm, "Polygon")
-        sub(poly, "tessellate", "1")
-        for k, ring in enumerate(rings):
-            boundary = sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
-            sub(sub(boundary, "LinearRing"), "coordinates", _coords(ring))
 
-    routes = sub(doc, "Folder")
-    sub(routes, "name", "Routes")
+def _route_folder(doc: ET.Element, result: PlanResult) -> None:
+    """Routes densified along their geodesics at the mission altitude, start and end."""
+    mission = result.mission
+    alt = float(mission.options.altitude_m)
+    routes = _sub(doc, "Folder")
+    _sub(routes, "name", "Routes")
     for route in result.routes:
-        pm = sub(routes, "Placemark", id=f"route-{route.rank}")
-        sub(pm, "name", f"Route {route.rank} (cost {route.cost:.4f})")
+        pm = _sub(routes, "Placemark", id=f"route-{route.rank}")
+        _sub(pm, "name", f"Route {route.rank} (cost {route.cost:.4f})")
         names = " - ".join(waypoint_names(result, route))
-        sub(pm, "description", f"{summary(route)}; waypoints {names}")
-        sub(pm, "styleUrl", f"#route-{route.rank}")
-        ls = sub(pm, "LineString")
-        sub(ls, "tessellate", "1")
-        sub(ls, "altitudeMode", "relativeToGround")
+        _sub(pm, "description", f"{summary(route)}; waypoints {names}")
+        _sub(pm, "styleUrl", f"#route-{route.rank}")
+        ls = _sub(pm, "LineString")
+        _sub(ls, "tessellate", "1")
+        _sub(ls, "altitudeMode", "relativeToGround")
         dense = densify_route(
             np.asarray(route.lonlat, dtype=np.float64), densify_m=mission.options.densify_m
         )
         wrapped = dense.lonlat.copy()
         wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
-        sub(ls, "coordinates", _coords(wrapped, alt))
+        _sub(ls, "coordinates", _coords(wrapped, alt))
     for label, (lon, lat) in (("I (start)", mission.start), ("F (end)", mission.end)):
-        pm = sub(routes, "Placemark")
-        sub(pm, "name", label)
-        sub(sub(pm, "Point"), "coordinates", f"{lon:.7f},{lat:.7f}")
+        pm = _sub(routes, "Placemark")
+        _sub(pm, "name", label)
+        _sub(_sub(pm, "Point"), "coordinates", f"{lon:.7f},{lat:.7f}")
 
-    original = sub(doc, "Folder")
-    sub(original, "name", "No-go zones")
+
+def _area_folders(doc: ET.Element, result: PlanResult) -> None:
+    """No-go zones as given and as expanded, and the areas of interest."""
+    mission = result.mission
+    original = _sub(doc, "Folder")
+    _sub(original, "name", "No-go zones")
     for zone in mission.nogo_zones:
         if zone.circle is not None:
-            polygon(original, zone.id, "nogo", [geodesic_circle(*zone.circle)])
+            _polygon(original, zone.id, "nogo", [geodesic_circle(*zone.circle)])
         for zone_rings in zone.polygons:
-            polygon(
-                original, zone.id, "nogo", [geodesic_ring(r, step_m=5000.0) for r in zone_rings]
-            )
-    expanded = sub(doc, "Folder")
-    sub(expanded, "name", "No-go zones, expanded for navigation drift")
+            rings = [geodesic_ring(r, step_m=5000.0) for r in zone_rings]
+            _polygon(original, zone.id, "nogo", rings)
+    expanded = _sub(doc, "Folder")
+    _sub(expanded, "name", "No-go zones, expanded for navigation drift")
     for k, expanded_rings in enumerate(expanded_zone_polygons(result.graph)):
-        polygon(expanded, f"expanded-{k + 1}", "nogo-expanded", expanded_rings)
-    aois = sub(doc, "Folder")
-    sub(aois, "name", "Areas of interest")
+        _polygon(expanded, f"expanded-{k + 1}", "nogo-expanded", expanded_rings)
+    aois = _sub(doc, "Folder")
+    _sub(aois, "name", "Areas of interest")
     for aoi in mission.aois:
-        polygon(aois, aoi.id, "aoi", [geodesic_circle(aoi.lon, aoi.lat, aoi.radius_m)])
+        _polygon(aois, aoi.id, "aoi", [geodesic_circle(aoi.lon, aoi.lat, aoi.radius_m)])
+
+
+def render_kml(result: PlanResult) -> bytes:
+    """KML 2.2 document of the plan. O(output size)."""
+    ET.register_namespace("", KML_NS)
+    root = ET.Element(f"{{{KML_NS}}}kml")
+    doc = _sub(root, "Document")
+    _sub(doc, "name", "UAV mission plan")
+    _sub(doc, "description", f"{len(result.routes)} ranked routes; {weights_text(result.mission)}")
+    _styles(doc, result)
+    _route_folder(doc, result)
+    _area_folders(doc, result)
     ET.indent(root)
     return bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))
