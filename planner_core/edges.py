@@ -454,6 +454,93 @@ def _sign_py(v: float, tol: float) -> int:  # pragma: no cover - compiled (inlin
 _sign = _jit(_sign_py, inline=True)
 
 
+_CLEAR, _BLOCKED, _CONTACT = 0, 1, 2  # verdicts of a leg against the zones
+
+
+def _own_vertex_crossing_py(
+    own: NDArray[np.int64],
+    seg_a: NDArray[np.float64],
+    seg_b: NDArray[np.float64],
+    node: int,
+    k: int,
+    px: float,
+    py: float,
+    d0: float,
+    d1: float,
+    lt: float,
+) -> bool:  # pragma: no cover - compiled (inlined)
+    """A leg from / to a vertex node of part k properly crossing a boundary segment at that
+    vertex (the criterion of ``_part_crossings``)."""
+    if own[node, 0] != k:
+        return False
+    for c in (1, 2):
+        sg = own[node, c]
+        ax = seg_a[sg, 0]
+        ay = seg_a[sg, 1]
+        e0 = seg_b[sg, 0] - ax
+        e1 = seg_b[sg, 1] - ay
+        apx = ax - px
+        apy = ay - py
+        o1 = d0 * apy - d1 * apx
+        o2 = o1 + d0 * e1 - d1 * e0
+        o3 = e1 * apx - e0 * apy
+        o4 = o3 + e0 * d1 - e1 * d0
+        etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
+        if _sign(o1, lt) * _sign(o2, lt) < 0 and _sign(o3, etol) * _sign(o4, etol) < 0:
+            return True
+    return False
+
+
+_own_vertex_crossing = _jit(_own_vertex_crossing_py, inline=True)
+
+
+def _segment_verdict_py(
+    k: int,
+    px: float,
+    py: float,
+    d0: float,
+    d1: float,
+    lt: float,
+    side: NDArray[np.int64],
+    ring_xy: NDArray[np.float64],
+    pv: NDArray[np.int64],
+    ps: NDArray[np.int64],
+    seg_v0: NDArray[np.int64],
+    seg_v1: NDArray[np.int64],
+    seg_a: NDArray[np.float64],
+    seg_b: NDArray[np.float64],
+) -> int:  # pragma: no cover - compiled (inlined)
+    """The segment test of the leg against every segment of part k: blocked (a proper
+    crossing), contact (a touch: the exact test decides) or clear."""
+    v0 = pv[k]
+    for v in range(v0, pv[k + 1]):
+        ov = d0 * (ring_xy[v, 1] - py) - d1 * (ring_xy[v, 0] - px)
+        side[v] = _sign(ov, lt)
+    verdict = _CLEAR
+    for sg in range(ps[k], ps[k + 1]):
+        m12 = side[v0 + seg_v0[sg]] * side[v0 + seg_v1[sg]]
+        if m12 > 0:
+            continue
+        ax = seg_a[sg, 0]
+        ay = seg_a[sg, 1]
+        e0 = seg_b[sg, 0] - ax
+        e1 = seg_b[sg, 1] - ay
+        apx = px - ax
+        apy = py - ay
+        o3 = e0 * apy - e1 * apx
+        o4 = o3 + e0 * d1 - e1 * d0
+        etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
+        m34 = _sign(o3, etol) * _sign(o4, etol)
+        if m12 < 0 and m34 < 0:
+            return _BLOCKED
+        if m34 <= 0:
+            verdict = _CONTACT
+    return verdict
+
+
+_segment_verdict = _jit(_segment_verdict_py, inline=True)
+
+
 def _feasible_rows_py(
     xs: NDArray[np.float64],
     ys: NDArray[np.float64],
@@ -473,7 +560,6 @@ def _feasible_rows_py(
     out_contact: NDArray[np.bool_],
 ) -> tuple[int, int]:  # pragma: no cover - compiled; see feasible_rows
     n = xs.shape[0]
-    n_parts = cert.shape[1]
     cap = out_src.shape[0]
     side = np.empty(ring_xy.shape[0], dtype=np.int64)
     n_out = 0
@@ -488,83 +574,44 @@ def _feasible_rows_py(
             d1 = ys[j] - py
             r2 = d0 * d0 + d1 * d1
             tol = math.sqrt(r2) * _WEDGE_EPS + delta
-            blocked = False
-            contact = False
-            for k in range(n_parts):
-                # stage 1: the source's certificates
-                c1 = cert[i, k, 0] * d1 - cert[i, k, 1] * d0
-                c2 = d0 * cert[i, k, 3] - d1 * cert[i, k, 2]
-                mn = min(c1, c2)
+            verdict = _CLEAR
+            for k in range(cert.shape[1]):
+                # the source's certificates, then the target's (the leg seen backwards)
+                mn = min(
+                    cert[i, k, 0] * d1 - cert[i, k, 1] * d0, d0 * cert[i, k, 3] - d1 * cert[i, k, 2]
+                )
                 if mn < -tol or r2 < cert[i, k, 4]:
                     continue
                 if mn > tol and r2 > cert[i, k, 5]:
-                    blocked = True
+                    verdict = _BLOCKED
                     break
-                # stage 2: the target's certificates (the leg seen backwards)
-                m1 = cert[j, k, 1] * d0 - cert[j, k, 0] * d1
-                m2 = cert[j, k, 2] * d1 - cert[j, k, 3] * d0
-                mn = min(m1, m2)
+                mn = min(
+                    cert[j, k, 1] * d0 - cert[j, k, 0] * d1, cert[j, k, 2] * d1 - cert[j, k, 3] * d0
+                )
                 if mn > tol and r2 > cert[j, k, 5]:
-                    blocked = True
+                    verdict = _BLOCKED
                     break
                 if mn < -tol or r2 < cert[j, k, 4]:
                     continue
                 lt = math.hypot(d0, d1) * CONTACT_TOLERANCE_M
-                # a leg from / to a vertex node of this part properly crossing a boundary
-                # segment at that vertex (the criterion of _part_crossings)
-                for node in (i, j):
-                    if own[node, 0] != k:
-                        continue
-                    for c in (1, 2):
-                        sg = own[node, c]
-                        ax = seg_a[sg, 0]
-                        ay = seg_a[sg, 1]
-                        e0 = seg_b[sg, 0] - ax
-                        e1 = seg_b[sg, 1] - ay
-                        apx = ax - px
-                        apy = ay - py
-                        o1 = d0 * apy - d1 * apx
-                        o2 = o1 + d0 * e1 - d1 * e0
-                        o3 = e1 * apx - e0 * apy
-                        o4 = o3 + e0 * d1 - e1 * d0
-                        etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
-                        if _sign(o1, lt) * _sign(o2, lt) < 0 and (
-                            _sign(o3, etol) * _sign(o4, etol) < 0
-                        ):
-                            blocked = True
-                if blocked:
+                if _own_vertex_crossing(own, seg_a, seg_b, i, k, px, py, d0, d1, lt) or (
+                    _own_vertex_crossing(own, seg_a, seg_b, j, k, px, py, d0, d1, lt)
+                ):
+                    verdict = _BLOCKED
                     break
-                # stage 3: the segment test against every segment of the part
-                v0 = pv[k]
-                for v in range(v0, pv[k + 1]):
-                    ov = d0 * (ring_xy[v, 1] - py) - d1 * (ring_xy[v, 0] - px)
-                    side[v] = _sign(ov, lt)
-                for sg in range(ps[k], ps[k + 1]):
-                    m12 = side[v0 + seg_v0[sg]] * side[v0 + seg_v1[sg]]
-                    if m12 > 0:
-                        continue
-                    ax = seg_a[sg, 0]
-                    ay = seg_a[sg, 1]
-                    e0 = seg_b[sg, 0] - ax
-                    e1 = seg_b[sg, 1] - ay
-                    apx = px - ax
-                    apy = py - ay
-                    o3 = e0 * apy - e1 * apx
-                    o4 = o3 + e0 * d1 - e1 * d0
-                    etol = math.hypot(e0, e1) * CONTACT_TOLERANCE_M
-                    m34 = _sign(o3, etol) * _sign(o4, etol)
-                    if m12 < 0 and m34 < 0:
-                        blocked = True
-                        break
-                    if m34 <= 0:
-                        contact = True
-                if blocked:
+                sv = _segment_verdict(
+                    k, px, py, d0, d1, lt, side, ring_xy, pv, ps, seg_v0, seg_v1, seg_a, seg_b
+                )
+                if sv == _BLOCKED:
+                    verdict = _BLOCKED
                     break
-            if blocked:
+                if sv == _CONTACT:
+                    verdict = _CONTACT
+            if verdict == _BLOCKED:
                 continue
             out_src[n_out] = i
             out_dst[n_out] = j
-            out_contact[n_out] = contact
+            out_contact[n_out] = verdict == _CONTACT
             n_out += 1
         i += 1
     return i, n_out
