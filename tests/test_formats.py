@@ -55,12 +55,12 @@ def fake_result(
     *, options: Options | None = None, approach: float | None = 120.0, **mission_over: Any
 ) -> Any:
     """A PlanResult look-alike: mission, graph arrays, three routes, timings and warnings."""
-    aois = (
+    aois = mission_over.pop("aois", None) or (
         AreaOfInterest("aoi-1", ("mission", "features", 3), 10.4, 45.3, 3000.0, 0.9),
         AreaOfInterest("aoi-2", ("mission", "features", 4), 10.7, 45.05, 3000.0, 0.6),
     )
     holed = (square(10.5, 45.15, 0.05), square(10.5, 45.15, 0.02)[::-1])
-    zones = (
+    zones = mission_over.pop("nogo_zones", None) or (
         NoGoZone("block", ("mission", "features", 2), polygons=(holed,)),
         NoGoZone("disc", ("mission", "features", 5), circle=(10.75, 45.25, 5000.0)),
     )
@@ -516,3 +516,24 @@ def test_svg_failure_draws_the_reason_and_no_routes() -> None:
     assert "84.2 km" in text and "84,200.0" in text
     with pytest.raises(ValueError):
         render_failure(result.mission, None, error, fmt="gpx")
+
+
+# --------------------------------------------------------------------------- XML safety
+
+CONTROL_ID = "zone\x01\x1f-\x0b"
+
+
+@pytest.mark.parametrize("fmt", ["svg", "kml", "gpx"])
+def test_control_characters_in_ids_give_well_formed_xml(fmt: str) -> None:
+    aois = (
+        AreaOfInterest(CONTROL_ID, ("mission", "features", 3), 10.4, 45.3, 3000.0, 0.9),
+        AreaOfInterest("aoi\x03", ("mission", "features", 4), 10.7, 45.05, 3000.0, 0.6),
+    )
+    zones = (NoGoZone("disc\x02", ("mission", "features", 5), circle=(10.75, 45.25, 5000.0)),)
+    result = fake_result(aois=aois, nogo_zones=zones)
+    body = render(result, fmt=fmt).body
+    root = ET.fromstring(body)  # raises on any character XML 1.0 forbids
+    text = "".join(root.itertext())
+    if fmt != "gpx":  # GPX names only the route's waypoints
+        assert "zone\\u0001\\u001f-\\u000b" in text
+    assert not re.search("[\x00-\x08\x0b\x0c\x0e-\x1f]", body.decode())

@@ -1,7 +1,9 @@
-"""Small helpers shared by the formats: route selection, waypoint names, zone rings."""
+"""Small helpers shared by the formats: route selection, waypoint names, zone rings, XML."""
 
 from __future__ import annotations
 
+import re
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +24,28 @@ __all__ = [
     "summary",
     "waypoint_names",
     "weights_text",
+    "xml_child",
+    "xml_text",
 ]
+
+#: Characters XML 1.0 does not allow (C0 controls but tab, newline and carriage return;
+#: lone surrogates; U+FFFE and U+FFFF).
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def xml_text(text: str) -> str:
+    """``text`` with every character XML 1.0 forbids written as ``\\uXXXX``. O(len)."""
+    return _NOT_XML.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
+
+
+def xml_child(
+    parent: ET.Element, ns: str, tag: str, text: str | None = None, **attrs: str
+) -> ET.Element:
+    """A child element ``{ns}tag`` with XML-safe text and attributes."""
+    el = ET.SubElement(parent, f"{{{ns}}}{tag}", {k: xml_text(v) for k, v in attrs.items()})
+    if text is not None:
+        el.text = xml_text(text)
+    return el
 
 
 def selected_route(result: PlanResult) -> Route:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING
 
-from ._common import summary, waypoint_names, weights_text
+from ._common import summary, waypoint_names, weights_text, xml_child
 
 if TYPE_CHECKING:
     from planner_core.planner import PlanResult
@@ -27,10 +27,7 @@ def render_gpx(result: PlanResult) -> bytes:
     ET.register_namespace("", GPX_NS)
 
     def sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
-        el = ET.SubElement(parent, f"{{{GPX_NS}}}{tag}", attrs)
-        if text is not None:
-            el.text = text
-        return el
+        return xml_child(parent, GPX_NS, tag, text, **attrs)
 
     mission = result.mission
     root = ET.Element(f"{{{GPX_NS}}}gpx", {"version": "1.1", "creator": "uav-mission-planner"})

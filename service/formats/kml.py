@@ -16,7 +16,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ._common import expanded_zone_polygons, summary, waypoint_names, weights_text
+from ._common import (
+    expanded_zone_polygons,
+    summary,
+    waypoint_names,
+    weights_text,
+    xml_child,
+)
 from ._geo import densify_route, geodesic_circle, geodesic_ring
 from .palette import route_colour
 
@@ -41,10 +47,7 @@ def _coords(ring: NDArray[np.float64], alt: float | None = None) -> str:
 
 
 def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
-    el = ET.SubElement(parent, f"{{{KML_NS}}}{tag}", attrs)
-    if text is not None:
-        el.text = text
-    return el
+    return xml_child(parent, KML_NS, tag, text, **attrs)
 
 
 def _polygon(parent: ET.Element, name: str, style: str, rings: list[NDArray[np.float64]]) -> None:

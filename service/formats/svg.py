@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from planner_core.geodesy import GEOD
 
-from ._common import expanded_zone_polygons, weights_text
+from ._common import expanded_zone_polygons, weights_text, xml_text
 from ._geo import geodesic_circle, geodesic_ring, range_ellipse
 from .palette import route_colour
 
@@ -165,7 +165,7 @@ class _Svg:
         )
         self.add(
             f'<text x="{x:.1f}" y="{y:.1f}" font-size="{size:g}" font-weight="{weight}" '
-            f'text-anchor="{anchor}" fill="{fill}"{extra}>{escape(s)}</text>'
+            f'text-anchor="{anchor}" fill="{fill}"{extra}>{escape(xml_text(s))}</text>'
         )
 
 
@@ -419,7 +419,7 @@ def _draw(
     head = (
         f'<svg xmlns="{SVG_NS}" version="1.1" width="{width:.0f}" height="{height:.0f}" '
         f'viewBox="0 0 {width:.0f} {height:.0f}" font-family={quoteattr(FONT)}>'
-        f"<title>{escape(title)}</title>"
+        f"<title>{escape(xml_text(title))}</title>"
         f'<rect width="100%" height="100%" fill="#ffffff"/>'
     )
     return (
