@@ -203,6 +203,15 @@ class Deadline:
                 "time_budget_s",
                 f"plan exceeded its time budget of {self.budget_s:g} s"
                 + (f" during {phase}" if phase else "")
-                + "; reduce options.points_per_ring, raise options.ring_spacing_m, "
-                "lower options.routes or simplify the no-go zones",
+                + "; "
+                + _BUDGET_HINTS.get(phase, _BUDGET_HINTS[""]),
             )
+
+
+#: How to shrink a plan that ran out of time in a phase.
+_BUDGET_HINTS = {
+    "": "reduce options.points_per_ring, raise options.ring_spacing_m, lower options.routes "
+    "or simplify the no-go zones",
+    "render": "raise options.densify_m, lower options.routes or leave out "
+    'options.include ["graph"]',
+}

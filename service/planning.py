@@ -15,7 +15,7 @@ from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .formats.geojson import plan_member
 from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
 
-__all__ = ["PlanOutput", "plan_document", "plan_rendered"]
+__all__ = ["PlanOutput", "plan_rendered"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,24 +78,4 @@ def plan_rendered(
             raise
         # the diagnosed graph; none when the end is beyond range: the mission alone is drawn
         return PlanOutput(render_failure(mission, exc.graph, exc, fmt=fmt), error=exc)
-    return PlanOutput(render(result, fmt=fmt), plan_member(result))
-
-
-def plan_document(
-    doc: object,
-    *,
-    limits: RequestLimits = DEFAULT_LIMITS,
-    time_budget_s: float | None = None,
-) -> dict[str, Any]:
-    """Validate ``doc``, plan it and return the GeoJSON response document as a dict.
-
-    The library-level twin of ``plan_rendered(doc, fmt="geojson")`` (same document, not
-    serialized). Raises as :func:`plan_rendered`.
-    """
-    from planner_core.planner import plan
-
-    from .formats.geojson import document
-
-    deadline = Deadline.after(time_budget_s)
-    mission = parse_request(doc, limits=limits)
-    return document(plan(mission, deadline=deadline))
+    return PlanOutput(render(result, fmt=fmt, deadline=deadline), plan_member(result))

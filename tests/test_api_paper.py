@@ -156,14 +156,14 @@ def test_failed_svg_plan_is_422_with_the_picture(client: TestClient) -> None:
 
 
 def test_antimeridian_response_matches_the_documented_schema() -> None:
-    from service.planning import plan_document
+    from service.planning import plan_rendered
 
     doc = json.loads(json.dumps(SMALL))
     feats = doc["mission"]["features"]
     feats[0]["geometry"]["coordinates"] = [179.7, 0.0]
     feats[1]["geometry"]["coordinates"] = [-179.8, 0.2]
     feats[2]["geometry"]["coordinates"] = [179.95, 0.1]
-    response = plan_document(doc)
+    response = json.loads(plan_rendered(doc, fmt="geojson").rendered.body)
     geometries = {f["geometry"]["type"] for f in response["features"]}
     assert "MultiLineString" in geometries
     PlanResponse.model_validate(response)

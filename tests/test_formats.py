@@ -537,3 +537,35 @@ def test_control_characters_in_ids_give_well_formed_xml(fmt: str) -> None:
     if fmt != "gpx":  # GPX names only the route's waypoints
         assert "zone\\u0001\\u001f-\\u000b" in text
     assert not re.search("[\x00-\x08\x0b\x0c\x0e-\x1f]", body.decode())
+
+
+# --------------------------------------------------------------------------- output budgets
+
+
+def test_densify_finer_than_the_floor_is_refused_before_rendering() -> None:
+    result = fake_result(options=Options(densify_m=1e-6))
+    with pytest.raises(MissionValidationError) as info:
+        render(result, fmt="geojson")
+    (err,) = info.value.errors
+    assert err.field == ("options", "densify_m")
+    longest = max(r.length_m for r in result.routes)
+    assert f"{1e-6 * longest:.3g} m" in err.detail
+
+
+def test_densify_over_the_vertex_budget_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    from service.formats import _common
+
+    monkeypatch.setattr(_common, "MAX_OUTPUT_VERTICES", 30)
+    result = fake_result(options=Options(densify_m=1.0))
+    for fmt in ("geojson", "kml"):
+        with pytest.raises(MissionValidationError) as info:
+            render(result, fmt=fmt)
+        assert info.value.errors[0].field == ("options", "densify_m")
+
+
+def test_rendering_past_the_deadline_names_the_render_phase() -> None:
+    from planner_core.errors import ComputeBudgetExceededError, Deadline
+
+    with pytest.raises(ComputeBudgetExceededError) as info:
+        render(fake_result(), fmt="svg", deadline=Deadline(at=0.0, budget_s=1.0))
+    assert "during render" in info.value.detail and "densify_m" in info.value.detail

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from planner_core.errors import InfeasibleMissionError
+    from planner_core.errors import Deadline, InfeasibleMissionError
     from planner_core.mission import Mission
     from planner_core.planner import PlanResult
 
@@ -174,7 +174,9 @@ def _check(fmt: str) -> None:
         raise ValueError(f"format {fmt!r} is not supported; accepted values: {_accepted()}")
 
 
-def render(result: PlanResult, *, fmt: str = DEFAULT_FORMAT) -> Rendered:
+def render(
+    result: PlanResult, *, fmt: str = DEFAULT_FORMAT, deadline: Deadline | None = None
+) -> Rendered:
     """Render a plan in one format.
 
     Parameters
@@ -185,6 +187,8 @@ def render(result: PlanResult, *, fmt: str = DEFAULT_FORMAT) -> Rendered:
         kml), ``route_rank`` (qgc-plan), ``include`` (svg draws the graph with ``"graph"``).
     fmt : str
         One of :data:`FORMATS`.
+    deadline : Deadline, optional
+        The plan's deadline, checked before and after rendering (phase ``"render"``).
 
     Returns
     -------
@@ -195,11 +199,25 @@ def render(result: PlanResult, *, fmt: str = DEFAULT_FORMAT) -> Rendered:
     ValueError
         Unknown ``fmt``.
     planner_core.MissionValidationError
-        ``qgc-plan`` with ``options.route_rank`` beyond the routes found (pointer
-        ``/options/route_rank``).
+        ``qgc-plan`` with ``options.route_rank`` beyond the routes found
+        (``options.route_rank``); ``options.densify_m`` below its floor or over the output
+        vertex budget (``options.densify_m``).
+    planner_core.ComputeBudgetExceededError
+        The deadline passed.
     """
+    from ._common import check_densify, densify_refused
+    from ._geo import DensifyBudgetError
+
     _check(fmt)
-    body = _renderers()[fmt](result)
+    check_densify(result)
+    if deadline is not None:
+        deadline.check("render")
+    try:
+        body = _renderers()[fmt](result)
+    except DensifyBudgetError:
+        raise densify_refused(result) from None
+    if deadline is not None:
+        deadline.check("render")
     suffix = f"-route-{result.mission.options.route_rank}" if fmt == "qgc-plan" else ""
     return Rendered(body, MEDIA_TYPES[fmt], f"mission-plan{suffix}.{FILE_EXTENSIONS[fmt]}")
 

@@ -18,6 +18,11 @@ if TYPE_CHECKING:
     from planner_core.routes import Route
 
 __all__ = [
+    "DENSIFY_FLOOR_FRACTION",
+    "MAX_OUTPUT_VERTICES",
+    "check_densify",
+    "densify_budget",
+    "densify_refused",
     "expanded_zone_polygons",
     "selected_route",
     "signed_area",
@@ -46,6 +51,51 @@ def xml_child(
     if text is not None:
         el.text = xml_text(text)
     return el
+
+
+#: ``options.densify_m`` may not be finer than this fraction of the longest route (1 mm a
+#: kilometre: 0.5 m for a 500 km route, 3 mm for a 3 km hop).
+DENSIFY_FLOOR_FRACTION = 1e-6
+
+#: Most route vertices one rendering may hold (about 4 MB of GeoJSON).
+MAX_OUTPUT_VERTICES = 100_000
+
+
+def check_densify(result: PlanResult) -> None:
+    """Refuse an ``options.densify_m`` finer than :data:`DENSIFY_FLOOR_FRACTION` of the
+    longest route, before rendering anything.
+
+    Raises
+    ------
+    MissionValidationError
+        At ``options.densify_m``, with the least value this plan accepts.
+    """
+    densify_m = result.mission.options.densify_m
+    if densify_m is None or not result.routes:
+        return
+    longest = max(r.length_m for r in result.routes)
+    floor = DENSIFY_FLOOR_FRACTION * longest
+    if densify_m < floor:
+        raise MissionValidationError.single(
+            ("options", "densify_m"),
+            f"options.densify_m {densify_m:.3g} m is finer than this plan allows: at least "
+            f"{floor:.3g} m ({DENSIFY_FLOOR_FRACTION:g} of its longest route, "
+            f"{longest / 1000:.1f} km)",
+        )
+
+
+def densify_budget(result: PlanResult) -> int:
+    """Vertices each route's densified line may have: the output budget shared out."""
+    return MAX_OUTPUT_VERTICES // max(len(result.routes), 1)
+
+
+def densify_refused(result: PlanResult) -> MissionValidationError:
+    """The error of a densification over :func:`densify_budget`."""
+    return MissionValidationError.single(
+        ("options", "densify_m"),
+        f"options.densify_m {result.mission.options.densify_m:.3g} m would put more than "
+        f"{MAX_OUTPUT_VERTICES} vertices on the routes; raise it",
+    )
 
 
 def selected_route(result: PlanResult) -> Route:

@@ -20,6 +20,7 @@ from planner_core.geodesy import GEOD, wrap_longitude_deg
 
 __all__ = [
     "DensifiedLine",
+    "DensifyBudgetError",
     "cut_antimeridian",
     "densify_route",
     "geodesic_circle",
@@ -34,6 +35,10 @@ _PROBES = np.array([0.25, 0.5, 0.75])
 #: (the probes bound the deviation from above at three points; the margin covers the rest).
 _MARGIN = 0.8
 _MAX_DEPTH = 40
+
+
+class DensifyBudgetError(ValueError):
+    """Densifying would add more vertices than the budget allows."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,14 +84,15 @@ def _leg_points(
 
 
 def _densify_leg(
-    a: tuple[float, float], b: tuple[float, float], tol_m: float | None
+    a: tuple[float, float], b: tuple[float, float], tol_m: float | None, budget: int
 ) -> tuple[NDArray[np.float64], float, float]:
     """Distances along the geodesic a->b of the vertices to keep (0 and the length included).
 
     Adaptive bisection: a sub-segment [s0, s1] is kept when, at the probe fractions f, the
     geodesic point at s0 + f (s1 - s0) is within ``_MARGIN * tol_m`` of the lon/lat chord
     point at fraction f (an upper bound of its distance to the chord). Returns
-    ``(s, azimuth_deg, length_m)``. Complexity O(m log(L / m)) for m kept vertices.
+    ``(s, azimuth_deg, length_m)``. Complexity O(m log(L / m)) for m kept vertices;
+    raises :class:`DensifyBudgetError` as soon as m would exceed ``budget``.
     """
     az, _, length = GEOD.inv(a[0], a[1], b[0], b[1])
     length = float(length)
@@ -111,13 +117,17 @@ def _densify_leg(
         split = worst > _MARGIN * tol_m
         mids = 0.5 * (s0[split] + s1[split])
         accepted.extend(mids.tolist())
+        if len(accepted) > budget:
+            raise DensifyBudgetError(f"more than {budget} vertices")
         pending = np.concatenate(
             [np.column_stack([s0[split], mids]), np.column_stack([mids, s1[split]])]
         )
     return np.unique(np.array(accepted)), float(az), length
 
 
-def densify_route(lonlat: NDArray[np.float64], *, densify_m: float | None) -> DensifiedLine:
+def densify_route(
+    lonlat: NDArray[np.float64], *, densify_m: float | None, max_vertices: int = 2**62
+) -> DensifiedLine:
     """Vertices along the geodesic legs joining ``lonlat`` (waypoints, start first).
 
     Parameters
@@ -127,6 +137,8 @@ def densify_route(lonlat: NDArray[np.float64], *, densify_m: float | None) -> De
     densify_m : float or None
         Maximum distance (m) between the flown geodesic and the line drawn straight in
         lon/lat; ``None`` keeps only the waypoints.
+    max_vertices : int, optional
+        Most vertices of the whole line; more raise :class:`DensifyBudgetError`.
 
     Returns
     -------
@@ -143,7 +155,7 @@ def densify_route(lonlat: NDArray[np.float64], *, densify_m: float | None) -> De
     count = 0
     for j in range(pts.shape[0] - 1):
         a, b = (float(pts[j, 0]), float(pts[j, 1])), (float(pts[j + 1, 0]), float(pts[j + 1, 1]))
-        s, az, _ = _densify_leg(a, b, densify_m)
+        s, az, _ = _densify_leg(a, b, densify_m, max_vertices - count)
         keep = s if j == pts.shape[0] - 2 else s[:-1]
         inner = _leg_points(a[0], a[1], az, keep)
         inner[0] = a

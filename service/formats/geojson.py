@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from planner_core.nodes import NodeKind
 
 from ..pointers import to_pointer
+from ._common import densify_budget
 from ._geo import cut_antimeridian, densify_route
 
 if TYPE_CHECKING:
@@ -44,7 +45,7 @@ __all__ = [
 
 
 def route_geometry(
-    lonlat: NDArray[np.float64], *, densify_m: float | None
+    lonlat: NDArray[np.float64], *, densify_m: float | None, max_vertices: int = 2**62
 ) -> tuple[dict[str, Any], list[int]]:
     """GeoJSON geometry of a route through ``lonlat`` and the waypoint indices.
 
@@ -54,6 +55,8 @@ def route_geometry(
         Waypoints ``(lon, lat)`` degrees, start first.
     densify_m : float or None
         See the module docstring.
+    max_vertices : int, optional
+        Budget of the densified line (``DensifyBudgetError`` beyond it).
 
     Returns
     -------
@@ -65,17 +68,21 @@ def route_geometry(
     -----
     Complexity O(m) in the number m of output vertices (plus O(log) per added vertex).
     """
-    line = densify_route(lonlat, densify_m=densify_m)
+    line = densify_route(lonlat, densify_m=densify_m, max_vertices=max_vertices)
     parts, indices = cut_antimeridian(line, lonlat)
     if len(parts) == 1:
         return {"type": "LineString", "coordinates": parts[0]}, indices
     return {"type": "MultiLineString", "coordinates": parts}, indices
 
 
-def route_feature(route: Route, *, densify_m: float | None) -> dict[str, Any]:
+def route_feature(
+    route: Route, *, densify_m: float | None, max_vertices: int = 2**62
+) -> dict[str, Any]:
     """One route as a GeoJSON Feature with its cost terms and checks. O(output size)."""
     geometry, indices = route_geometry(
-        np.asarray(route.lonlat, dtype=np.float64), densify_m=densify_m
+        np.asarray(route.lonlat, dtype=np.float64),
+        densify_m=densify_m,
+        max_vertices=max_vertices,
     )
     return {
         "type": "Feature",
@@ -138,9 +145,12 @@ def graph_member(result: PlanResult) -> dict[str, Any]:
 def document(result: PlanResult) -> dict[str, Any]:
     """The response document: a FeatureCollection with ``plan`` (and ``graph``). O(output)."""
     densify_m = result.mission.options.densify_m
+    budget = densify_budget(result)
     doc: dict[str, Any] = {
         "type": "FeatureCollection",
-        "features": [route_feature(r, densify_m=densify_m) for r in result.routes],
+        "features": [
+            route_feature(r, densify_m=densify_m, max_vertices=budget) for r in result.routes
+        ],
         "plan": plan_member(result),
     }
     if "graph" in result.mission.options.include:

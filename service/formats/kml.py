@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._common import (
+    densify_budget,
     expanded_zone_polygons,
     summary,
     waypoint_names,
@@ -96,7 +97,9 @@ def _route_folder(doc: ET.Element, result: PlanResult) -> None:
         _sub(ls, "tessellate", "1")
         _sub(ls, "altitudeMode", "relativeToGround")
         dense = densify_route(
-            np.asarray(route.lonlat, dtype=np.float64), densify_m=mission.options.densify_m
+            np.asarray(route.lonlat, dtype=np.float64),
+            densify_m=mission.options.densify_m,
+            max_vertices=densify_budget(result),
         )
         wrapped = dense.lonlat.copy()
         wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
