@@ -1,14 +1,12 @@
 """Why no route exists, in terms a mission planner understands.
 
-:func:`diagnose_infeasible` (same signature as ``planner.diagnose_infeasible``) relaxes the
-hard constraints one family at a time and names the first whose relaxation makes a route
-appear, with the numbers behind the verdict:
+:func:`diagnose_infeasible` relaxes the hard constraints one family at a time and names the
+first whose relaxation makes a route appear, with the numbers behind the verdict:
 
 1. ``range`` (straight line): the geodesic |IF| already exceeds ``vehicle.max_range_m``.
 2. ``range`` (detour): the range ellipse removed nodes, and in the graph rebuilt without it a
-   route that meets every other constraint exists, only longer than ``max_range_m``. This
-   case used to be misreported as "zones seal off the end": when the ellipse removes the
-   detour nodes, the range-limited graph has no obstacle-free chain at all.
+   route that meets every other constraint exists, only longer than ``max_range_m`` (the
+   range-limited graph alone would look sealed off: the ellipse removed the detour nodes).
 3. ``zones``: even without turn, approach and range limits no obstacle-free chain of legs
    joins start and end.
 4. ``approach_tolerance``: no leg into F is within the tolerance (with the closest arrival
