@@ -1,0 +1,227 @@
+"""The map of the code: every module with its role, drawn as ``docs/architecture.svg`` and
+listed in ``docs/architecture.md`` (between the ``modules:start`` / ``modules:end`` markers).
+
+``python -m service.devtools.architecture docs`` (part of ``make docs``) writes both; a test
+checks that :data:`LAYERS` names exactly the modules on disk and that both files are what
+this module renders, so the map cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import re
+import sys
+from dataclasses import dataclass
+from xml.sax.saxutils import escape
+
+__all__ = ["LAYERS", "Layer", "modules_on_disk", "render_markdown", "render_svg", "write"]
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One column of the map: a title, what it does, and its modules in data-flow order."""
+
+    title: str
+    summary: str
+    modules: tuple[tuple[str, str], ...]  # (path from the repository root, role)
+
+
+LAYERS: tuple[Layer, ...] = (
+    Layer(
+        "planner_core",
+        "the planning library, pure (no web imports), in data-flow order",
+        (
+            ("planner_core/mission.py", "typed mission: vehicle, weights, options, features"),
+            ("planner_core/errors.py", "errors, FieldPath, PlanWarning, Deadline"),
+            ("planner_core/geodesy.py", "ellipsoidal gnomonic plane, WGS84 geodesics"),
+            ("planner_core/zones.py", "no-go zones expanded for drift, boundary arrays"),
+            ("planner_core/nodes.py", "rings, AOI, manual and vertex nodes; removals"),
+            ("planner_core/edges.py", "sorted order, forward legs clear of the zones"),
+            ("planner_core/_numba.py", "the jit decorator of the compiled kernels"),
+            ("planner_core/graph.py", "Graph arrays: mission -> zones -> nodes -> edges"),
+            ("planner_core/cost.py", "eq. 4 edge costs (frozen CostModel)"),
+            ("planner_core/search/problem.py", "SearchProblem, RouteCandidate, rank_key"),
+            ("planner_core/search/exact.py", "exact turn-constrained k-best, ranked stream"),
+            ("planner_core/search/_kernels.py", "compiled per-node label propagation"),
+            ("planner_core/search/paper.py", "the paper's forward/reverse algorithm"),
+            ("planner_core/search/_reference.py", "numpy oracles (tests, benchmarks only)"),
+            ("planner_core/alternatives.py", "k distinct routes from the ranked stream"),
+            ("planner_core/routes.py", "routes with cost terms, turns, clearance"),
+            ("planner_core/diagnostics.py", "why no route exists, with numbers"),
+            ("planner_core/planner.py", "plan(): the pipeline -> PlanResult"),
+        ),
+    ),
+    Layer(
+        "request -> plan",
+        "one code path for the HTTP API and the CLI",
+        (
+            ("service/request/strict_json.py", "strict JSON: duplicates, depth, numbers"),
+            ("service/request/pointers.py", "FieldPath <-> RFC 6901 JSON pointer"),
+            ("service/request/messages.py", "pydantic errors as sentences (a table)"),
+            ("service/request/geometry.py", "polygon checks, antimeridian unwrapping"),
+            ("service/request/limits.py", "server limits of a request"),
+            ("service/request/document.py", "request document -> Mission"),
+            ("service/planning.py", "plan_rendered: validate, plan, render"),
+            ("service/formats/geojson.py", "the response document (GeoJSON)"),
+            ("service/formats/qgc.py", "QGroundControl .plan with geofence"),
+            ("service/formats/gpx.py", "GPX 1.1 routes"),
+            ("service/formats/kml.py", "KML 2.2 routes and zones"),
+            ("service/formats/svg.py", "SVG briefing map"),
+            ("service/formats/_geo.py", "densify, antimeridian cut, circles"),
+            ("service/formats/_common.py", "shared helpers, XML text, output budgets"),
+            ("service/formats/palette.py", "route colours"),
+        ),
+    ),
+    Layer(
+        "HTTP",
+        "FastAPI app, middleware, routers, contract",
+        (
+            ("service/settings.py", "one Settings (UAV_PLANNER_*)"),
+            ("service/http/app.py", "app factory, lifespan, exception handlers"),
+            ("service/http/openapi.py", "the OpenAPI document"),
+            ("service/http/dependencies.py", "Annotated dependencies: settings, pool, body"),
+            ("service/http/problems.py", "core exceptions -> RFC 9457 problems"),
+            ("service/http/middleware/context.py", "request id"),
+            ("service/http/middleware/security.py", "API keys"),
+            ("service/http/middleware/logs.py", "JSON logs"),
+            ("service/http/middleware/metrics.py", "Prometheus metrics"),
+            ("service/http/middleware/_asgi.py", "ASGI helpers"),
+            ("service/http/routers/health.py", "/healthz, /readyz"),
+            ("service/http/routers/metrics.py", "/metrics"),
+            ("service/http/routers/plans.py", "POST /v1/plans"),
+            ("service/schemas/request.py", "request models (OpenAPI)"),
+            ("service/schemas/response.py", "response models (OpenAPI)"),
+            ("service/schemas/problem.py", "problem model (OpenAPI)"),
+        ),
+    ),
+    Layer(
+        "processes and tools",
+        "worker pool, entry points, developer tools",
+        (
+            ("service/pool/pool.py", "supervised worker processes, queue, budgets"),
+            ("service/pool/worker.py", "worker loop: runs plan_rendered"),
+            ("service/__main__.py", "python -m service: uvicorn with the pool"),
+            ("service/cli.py", "uav-planner: validate, plan, example"),
+            ("service/devtools/docs_render.py", "figures and results of docs/"),
+            ("service/devtools/openapi_export.py", "openapi/openapi.json"),
+            ("service/devtools/architecture.py", "this map"),
+        ),
+    ),
+)
+
+#: The request's path through the layers, drawn as arrows between the columns.
+FLOW = (
+    (2, 3, "POST /v1/plans -> a worker"),
+    (3, 1, "plan_rendered(doc)"),
+    (1, 0, "Mission -> plan()"),
+    (0, 1, "PlanResult -> render"),
+)
+
+_BOX_W, _BOX_H, _GAP, _COL_GAP, _HEAD = 300.0, 34.0, 6.0, 60.0, 64.0
+
+
+def modules_on_disk(root: pathlib.Path = ROOT) -> set[str]:
+    """Every module of ``planner_core`` and ``service`` (package ``__init__`` files aside)."""
+    return {
+        p.relative_to(root).as_posix()
+        for pkg in ("planner_core", "service")
+        for p in (root / pkg).rglob("*.py")
+        if p.name != "__init__.py"
+    }
+
+
+def _box(x: float, y: float, path: str, role: str) -> str:
+    name = path.split("/", 1)[1] if path.startswith("service/") else path
+    return (
+        f'<g class="module"><rect x="{x:.0f}" y="{y:.0f}" width="{_BOX_W:.0f}" '
+        f'height="{_BOX_H:.0f}" rx="4" fill="#ffffff" stroke="#90a4ae"/>'
+        f'<text x="{x + 8:.0f}" y="{y + 14:.0f}" font-size="12" font-weight="bold">'
+        f"{escape(name)}</text>"
+        f'<text x="{x + 8:.0f}" y="{y + 28:.0f}" font-size="11" fill="#455a64">'
+        f"{escape(role)}</text></g>"
+    )
+
+
+def render_svg() -> str:
+    """The map as an SVG document: one column per layer, arrows for the request's path."""
+    parts: list[str] = []
+    tallest = max(len(layer.modules) for layer in LAYERS)
+    height = _HEAD + tallest * (_BOX_H + _GAP) + 70.0
+    width = len(LAYERS) * (_BOX_W + _COL_GAP) + _COL_GAP
+    for i, layer in enumerate(LAYERS):
+        x = _COL_GAP + i * (_BOX_W + _COL_GAP)
+        col_h = len(layer.modules) * (_BOX_H + _GAP) + 50.0
+        parts.append(
+            f'<rect x="{x - 10:.0f}" y="{_HEAD - 44:.0f}" width="{_BOX_W + 20:.0f}" '
+            f'height="{col_h:.0f}" rx="8" fill="#eceff1"/>'
+            f'<text x="{x:.0f}" y="{_HEAD - 24:.0f}" font-size="15" font-weight="bold">'
+            f"{escape(layer.title)}</text>"
+            f'<text x="{x:.0f}" y="{_HEAD - 9:.0f}" font-size="11" fill="#546e7a">'
+            f"{escape(layer.summary)}</text>"
+        )
+        for j, (path, role) in enumerate(layer.modules):
+            parts.append(_box(x, _HEAD + j * (_BOX_H + _GAP), path, role))
+    for k, (a, b, label) in enumerate(FLOW):
+        y = height - 50.0 + 14.0 * (k % 2)
+        xa = _COL_GAP + a * (_BOX_W + _COL_GAP) + _BOX_W / 2
+        xb = _COL_GAP + b * (_BOX_W + _COL_GAP) + _BOX_W / 2
+        parts.append(
+            f'<line x1="{xa:.0f}" y1="{y:.0f}" x2="{xb:.0f}" y2="{y:.0f}" stroke="#1565c0" '
+            'stroke-width="1.5" marker-end="url(#arrow)"/>'
+            f'<text x="{(xa + xb) / 2:.0f}" y="{y - 3:.0f}" font-size="11" fill="#1565c0" '
+            f'text-anchor="middle">{k + 1}. {escape(label)}</text>'
+        )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
+        f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="DejaVu Sans, Arial, sans-serif">'
+        "<title>uav-mission-planner: modules and the path of a request</title>"
+        '<defs><marker id="arrow" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" '
+        'markerHeight="7" orient="auto"><path d="M0,0 L10,5 L0,10 z" fill="#1565c0"/></marker>'
+        '</defs><rect width="100%" height="100%" fill="#ffffff"/>\n'
+        + "\n".join(parts)
+        + "\n</svg>\n"
+    )
+
+
+def render_markdown() -> str:
+    """The module tables of ``docs/architecture.md``, one per layer."""
+    out: list[str] = []
+    for layer in LAYERS:
+        out += [f"### {layer.title}: {layer.summary}", "", "| module | role |", "|---|---|"]
+        out += [f"| `{path}` | {role} |" for path, role in layer.modules]
+        out.append("")
+    return "\n".join(out)
+
+
+_BLOCK = re.compile(r"(<!-- modules:start[^>]*-->\n).*?(<!-- modules:end -->)", re.S)
+
+
+def write(docs: pathlib.Path) -> None:
+    """Write ``architecture.svg`` and the module block of ``architecture.md`` in ``docs``."""
+    (docs / "architecture.svg").write_text(render_svg(), encoding="utf-8")
+    md = docs / "architecture.md"
+    text = md.read_text(encoding="utf-8")
+    md.write_text(
+        _BLOCK.sub(lambda m: m.group(1) + render_markdown() + m.group(2), text), encoding="utf-8"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("docs", type=pathlib.Path, help="the docs directory")
+    args = parser.parse_args(argv)
+    listed = {path for layer in LAYERS for path, _ in layer.modules}
+    missing, stale = modules_on_disk() - listed, listed - modules_on_disk()
+    if missing or stale:
+        print(f"LAYERS is out of date: missing {sorted(missing)}, stale {sorted(stale)}", file=sys.stderr)
+        return 1
+    write(args.docs)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
