@@ -57,9 +57,9 @@ def test_planner_errors_cross_the_process_boundary_with_their_fields() -> None:
     async def body(pool: WorkerPool) -> None:
         with pytest.raises(MissionValidationError) as invalid:
             await pool.submit({"action": "invalid"})
-        assert [e.pointer for e in invalid.value.errors] == [
-            "/vehicle/turn_radius_m",
-            "/options/routes",
+        assert [e.field for e in invalid.value.errors] == [
+            ("vehicle", "turn_radius_m"),
+            ("options", "routes"),
         ]
         with pytest.raises(InfeasibleMissionError) as infeasible:
             await pool.submit({"action": "infeasible"})

@@ -64,8 +64,8 @@ def scenario_task(
     elif action == "invalid":
         raise MissionValidationError(
             [
-                FieldError("/vehicle/turn_radius_m", "vehicle.turn_radius_m must be > 0"),
-                FieldError("/options/routes", "options.routes must be >= 1"),
+                FieldError(("vehicle", "turn_radius_m"), "vehicle.turn_radius_m must be > 0"),
+                FieldError(("options", "routes"), "options.routes must be >= 1"),
             ]
         )
     elif action == "infeasible":

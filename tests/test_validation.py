@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from planner_core import MissionValidationError
 from service.schemas.request import PlanRequest, paper_example
+from service.pointers import to_pointer
 from service.validation import RequestBodyError, RequestLimits, load_json_strict, parse_request
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -80,7 +81,7 @@ def geom(doc: dict[str, Any], i: int) -> dict[str, Any]:
 def errors_of(doc: object, limits: RequestLimits | None = None) -> dict[str, str]:
     with pytest.raises(MissionValidationError) as info:
         parse_request(doc) if limits is None else parse_request(doc, limits=limits)
-    return {e.pointer: e.detail for e in info.value.errors}
+    return {to_pointer(e.field): e.detail for e in info.value.errors}
 
 
 Mutation = Callable[[dict[str, Any]], object]
@@ -620,7 +621,7 @@ def test_default_max_nodes_is_capped_by_server_limit() -> None:
 def test_base_document_maps_to_mission() -> None:
     m = parse_request(base_doc())
     assert m.start == (10.0, 45.0) and m.end == (11.0, 46.0)
-    assert (m.start_pointer, m.end_pointer) == ("/mission/features/0", "/mission/features/1")
+    assert (m.start_field, m.end_field) == (("mission", "features", 0), ("mission", "features", 1))
     assert m.vehicle.turn_radius_m == 5000 and m.vehicle.max_turn_deg == 60
     assert m.vehicle.safety_factor == 1.5 and m.vehicle.nav_drift_mps == 0
     assert m.vehicle.takeoff_clearance == 5000  # default R
@@ -634,18 +635,18 @@ def test_base_document_maps_to_mission() -> None:
     assert m.options.include == frozenset() and m.options.algorithm == "exact"
     assert m.approach_azimuth_deg is None and m.approach_tolerance_deg == 90
     poly, circle = m.nogo_zones
-    assert (poly.id, poly.pointer) == ("nogo-1", "/mission/features/2")
+    assert (poly.id, to_pointer(poly.field)) == ("nogo-1", "/mission/features/2")
     assert poly.circle is None and len(poly.polygons) == 1 and len(poly.polygons[0]) == 1
     ring = poly.polygons[0][0]
     assert ring.dtype == np.float64 and ring.shape == (5, 2)
     np.testing.assert_array_equal(ring, np.array(SQUARE))
-    assert (circle.id, circle.pointer, circle.circle) == (
+    assert (circle.id, to_pointer(circle.field), circle.circle) == (
         "nogo-2",
         "/mission/features/3",
         (10.8, 45.2, 5000.0),
     )
     (aoi,) = m.aois
-    assert (aoi.id, aoi.pointer, aoi.lon, aoi.lat, aoi.radius_m, aoi.value) == (
+    assert (aoi.id, to_pointer(aoi.field), aoi.lon, aoi.lat, aoi.radius_m, aoi.value) == (
         "aoi-1",
         "/mission/features/4",
         10.2,
@@ -654,7 +655,12 @@ def test_base_document_maps_to_mission() -> None:
         0.5,
     )
     (wp,) = m.waypoints
-    assert (wp.id, wp.pointer, wp.lon, wp.lat) == ("waypoint-1", "/mission/features/5", 10.5, 45.9)
+    assert (wp.id, to_pointer(wp.field), wp.lon, wp.lat) == (
+        "waypoint-1",
+        "/mission/features/5",
+        10.5,
+        45.9,
+    )
     assert m.warnings == ()
 
 
@@ -739,7 +745,7 @@ def test_altitude_dropped_with_warning_naming_features() -> None:
     assert m.start == (10.0, 45.0)
     assert m.nogo_zones[0].polygons[0][0].shape == (5, 2)
     (warning,) = m.warnings
-    code, pointer, detail = warning
+    code, pointer, detail = warning.code, to_pointer(warning.field), warning.detail
     assert code == "altitude-ignored" and pointer == "/mission/features"
     assert "mission.features[0]" in detail and "mission.features[2]" in detail
 
@@ -747,7 +753,8 @@ def test_altitude_dropped_with_warning_naming_features() -> None:
 def test_bbox_is_ignored_with_a_warning() -> None:
     doc = base_doc()
     geom(doc, 2)["bbox"] = [0.0, 0.0, 1.0, 1.0]  # informational, and here even wrong
-    (code, pointer, detail), *_ = parse_request(doc).warnings
+    first, *_ = parse_request(doc).warnings
+    code, pointer, detail = first.code, to_pointer(first.field), first.detail
     assert code == "bbox-ignored" and pointer == "/mission/features/2/geometry/bbox"
     assert "mission.features[2].geometry.bbox" in detail
 
@@ -755,7 +762,8 @@ def test_bbox_is_ignored_with_a_warning() -> None:
 def test_tolerance_without_azimuth_warns() -> None:
     doc = base_doc()
     props(doc, 1)["approach_tolerance_deg"] = 30
-    ((code, pointer, _),) = parse_request(doc).warnings
+    (warning,) = parse_request(doc).warnings
+    code, pointer = warning.code, to_pointer(warning.field)
     assert code == "approach-tolerance-ignored"
     assert pointer == "/mission/features/1/properties/approach_tolerance_deg"
 
@@ -869,7 +877,7 @@ def test_any_replacement_is_a_mission_or_pointed_errors(
     except MissionValidationError as exc:
         for err in exc.errors:
             assert err.detail
-            parts = [p for p in err.pointer.split("/")[1:]]
+            parts = list(err.field)
             node: Any = doc
             for part in parts[:-1]:  # the parent always exists (a missing member's parent)
                 node = node[int(part)] if isinstance(node, list) else node[part]
