@@ -13,7 +13,7 @@ EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 
 
 def _mission(name: str):  # type: ignore[no-untyped-def]
-    from service.validation import parse_request
+    from service.request import parse_request
 
     return parse_request(json.loads((EXAMPLES / name).read_text()))
 

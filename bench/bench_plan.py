@@ -23,7 +23,7 @@ import numpy as np
 
 from planner_core import CostModel, Mission, build_graph, plan
 from planner_core.search import k_best_routes, k_best_routes_quadratic
-from service.validation import parse_request
+from service.request import parse_request
 
 __all__ = ["main"]
 

@@ -34,9 +34,9 @@ from planner_core.errors import (
 )
 
 from .formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, Rendered
-from .pointers import to_pointer
+from .request import RequestBodyError, load_json_strict, parse_request
+from .request.pointers import to_pointer
 from .schemas.request import paper_example
-from .validation import RequestBodyError, load_json_strict, parse_request
 
 __all__ = ["EXIT_BUDGET", "EXIT_INFEASIBLE", "EXIT_INVALID", "EXIT_OK", "build_parser", "main"]
 

@@ -15,8 +15,8 @@ from fastapi import Request
 from .metrics import Metrics
 from .pool import WorkerPool
 from .problems import Problem, ProblemError
+from .request import RequestBodyError, load_json_strict
 from .settings import Settings
-from .validation import RequestBodyError, load_json_strict
 
 __all__ = [
     "ACCEPTED_MEDIA_TYPES",

@@ -30,7 +30,7 @@ from planner_core.graph import build_graph
 from planner_core.planner import PlanResult, plan
 
 from .formats.svg import render_scenario_svg, render_svg
-from .validation import parse_request
+from .request import parse_request
 
 __all__ = ["SETTINGS", "Setting", "main", "render_docs", "update_readme"]
 

@@ -13,7 +13,7 @@ from planner_core.errors import Deadline, InfeasibleMissionError
 
 from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .formats.geojson import plan_member
-from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
+from .request import DEFAULT_LIMITS, RequestLimits, parse_request
 
 __all__ = ["PlanOutput", "plan_document", "plan_rendered"]
 

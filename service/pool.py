@@ -149,7 +149,7 @@ class WorkerPool:
         Dotted path ``module:function`` called as ``fn(doc, limits=..., time_budget_s=...)``
         in the worker; it returns the response document (a mapping).
     limits : mapping
-        Keyword arguments of ``service.validation.RequestLimits`` (built in the worker).
+        Keyword arguments of ``service.request.RequestLimits`` (built in the worker).
     time_budget_s : float or None
         Cooperative budget passed to the task (s).
     kill_grace_s : float

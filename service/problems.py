@@ -26,8 +26,8 @@ from planner_core import (
 )
 from planner_core.errors import FieldPath
 
-from .pointers import to_pointer
 from .pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
+from .request.pointers import to_pointer
 
 __all__ = [
     "PROBLEM_MEDIA_TYPE",

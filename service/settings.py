@@ -120,7 +120,7 @@ class Settings(BaseSettings):
         return bool(self.api_key_sha256)
 
     def limits_kwargs(self) -> dict[str, int]:
-        """The ``RequestLimits`` fields (``service.validation``) as keyword arguments."""
+        """The ``RequestLimits`` fields (``service.request``) as keyword arguments."""
         return {
             "max_features": self.max_features,
             "max_vertices": self.max_vertices,

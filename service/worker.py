@@ -37,6 +37,7 @@ from planner_core import (
 )
 
 from .planning import PlanOutput
+from .request import RequestLimits
 
 __all__ = [
     "PRELOAD_MODULES",
@@ -70,18 +71,6 @@ def resolve_task(path: str) -> TaskFn:
     if not callable(fn):
         raise TypeError(f"task {path!r} is not callable")
     return fn  # type: ignore[no-any-return]
-
-
-def _build_limits(limits: Mapping[str, int]) -> Any:
-    """``service.validation.RequestLimits(**limits)`` when that module exists, else the dict."""
-    try:
-        from service.validation import RequestLimits
-    except ImportError:
-        return dict(limits)
-    import dataclasses
-
-    names = {f.name for f in dataclasses.fields(RequestLimits)}
-    return RequestLimits(**{k: v for k, v in limits.items() if k in names})
 
 
 def _json_safe(value: Any) -> Any:
@@ -154,7 +143,7 @@ def _timings(plan: object) -> dict[str, float]:
 
 def run_job(
     fn: TaskFn,
-    limits: Any,
+    limits: RequestLimits,
     job_id: int,
     doc: Any,
     time_budget_s: float | None,
@@ -207,7 +196,7 @@ def worker_main(
             importlib.import_module(name)
     importlib.import_module("planner_core").warm_up()  # compiled kernels; never raises
     fn = resolve_task(task_path)
-    built_limits = _build_limits(limits)
+    built_limits = RequestLimits(**limits)
     _cap_memory(memory_mb)
     conn.send(("ready", os.getpid()))
     while True:

@@ -24,10 +24,10 @@ EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 
 
 def load_example(name: str) -> Mission:
-    """An example request document as a Mission (via service.validation.parse_request)."""
+    """An example request document as a Mission (via service.request.parse_request)."""
     import pytest
 
-    validation = pytest.importorskip("service.validation")
+    validation = pytest.importorskip("service.request")
     doc: Any = json.loads((EXAMPLES / name).read_text())
     return validation.parse_request(doc)  # type: ignore[no-any-return]
 

@@ -148,7 +148,7 @@ def test_paper_scenario_plans() -> None:
     path = ROOT / "examples" / "paper_scenario.json"
     if not path.exists():
         pytest.skip("examples/paper_scenario.json not written yet")
-    from service.validation import parse_request
+    from service.request import parse_request
 
     mission = parse_request(json.loads(path.read_text()))
     result = plan(mission)
@@ -227,7 +227,7 @@ def test_equal_cost_collinear_duplicates_are_reported_once() -> None:
 def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> None:
     # W = 0/1/0/0 on the paper scenario: length and waypoints are free, so thousands of
     # equal-cost variants of the best route exist; max_share 0.7 still yields 3 alternatives.
-    from service.validation import parse_request
+    from service.request import parse_request
 
     doc = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
     doc["options"] = {**doc.get("options", {}), "max_share": 0.7, "routes": 3}

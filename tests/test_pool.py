@@ -89,7 +89,7 @@ def test_limits_are_built_in_the_worker() -> None:
 
     limits = {"max_features": 7, "max_vertices": 70, "max_routes": 3, "max_nodes": 123}
     seen = run_with_pool(body, limits=limits)
-    # RequestLimits (service.validation) when it exists, else the plain dict
+    # the worker builds service.request.RequestLimits from them
     assert {k: seen[k] for k in limits} == limits
 
 

@@ -6,7 +6,7 @@ import json
 import pathlib
 import re
 
-from service.validation import parse_request
+from service.request import parse_request
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()

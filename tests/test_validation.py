@@ -15,9 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner_core import MissionValidationError
+from service.request import RequestBodyError, RequestLimits, load_json_strict, parse_request
+from service.request.pointers import to_pointer
 from service.schemas.request import PlanRequest, paper_example
-from service.pointers import to_pointer
-from service.validation import RequestBodyError, RequestLimits, load_json_strict, parse_request
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

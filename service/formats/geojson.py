@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from planner_core.nodes import NodeKind
 
-from ..pointers import to_pointer
+from ..request.pointers import to_pointer
 from ._geo import cut_antimeridian, densify_route
 
 if TYPE_CHECKING:

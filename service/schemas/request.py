@@ -8,7 +8,7 @@ always WGS84 ``[lon, lat]``). The features of ``mission`` form a union discrimin
 the right feature.
 
 Checks that need more than one field or real geometry (exactly one start and end, polygon
-validity, antimeridian handling, limits) live in :mod:`service.validation`, which also turns
+validity, antimeridian handling, limits) live in :mod:`service.request`, which also turns
 pydantic errors into JSON pointers into the original document.
 """
 

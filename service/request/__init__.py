@@ -1,0 +1,21 @@
+"""Request document -> :class:`planner_core.Mission`, shared by the HTTP layer and the CLI.
+
+- :mod:`.strict_json`: :func:`load_json_strict` (duplicate keys, NaN are errors);
+- :mod:`.pointers`: field paths as RFC 6901 JSON pointers and dotted names;
+- :mod:`.messages`: pydantic errors as field errors with readable messages;
+- :mod:`.geometry`: polygon validity, antimeridian unwrapping, poles;
+- :mod:`.limits`: :class:`RequestLimits`, the server limits;
+- :mod:`.document`: :func:`parse_request`, the document checks and the Mission.
+"""
+
+from .document import parse_request
+from .limits import DEFAULT_LIMITS, RequestLimits
+from .strict_json import RequestBodyError, load_json_strict
+
+__all__ = [
+    "DEFAULT_LIMITS",
+    "RequestBodyError",
+    "RequestLimits",
+    "load_json_strict",
+    "parse_request",
+]

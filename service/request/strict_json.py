@@ -1,0 +1,67 @@
+"""The strict JSON reader shared by the HTTP layer and the CLI.
+
+Duplicate object keys, the non-standard ``NaN``/``Infinity`` literals and numbers that
+overflow to infinity are errors, not silently resolved.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+__all__ = ["RequestBodyError", "load_json_strict"]
+
+
+class RequestBodyError(ValueError):
+    """The request body is not acceptable JSON (encoding, syntax, duplicate keys, NaN)."""
+
+
+def _reject_constant(name: str) -> float:
+    raise RequestBodyError(f"{name} is not valid JSON: numbers must be finite")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise RequestBodyError(f"number {text} is out of range (it overflows to infinity)")
+    return value
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise RequestBodyError(f"duplicate key {key!r} in a JSON object")
+        out[key] = value
+    return out
+
+
+def load_json_strict(data: bytes | str) -> object:
+    """Parse JSON, rejecting duplicate keys, ``NaN``/``Infinity`` and overflowing numbers.
+
+    Raises
+    ------
+    RequestBodyError
+        With a message naming the problem (and line/column for syntax errors).
+    """
+    if isinstance(data, bytes | bytearray):
+        try:
+            text = bytes(data).decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise RequestBodyError(f"request is not UTF-8 encoded: {exc.reason}") from None
+    else:
+        text = data
+    try:
+        return json.loads(
+            text,
+            object_pairs_hook=_no_duplicates,
+            parse_constant=_reject_constant,
+            parse_float=_finite_float,
+        )
+    except json.JSONDecodeError as exc:
+        raise RequestBodyError(
+            f"request is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
+        ) from None
+    except RecursionError:
+        raise RequestBodyError("request is not acceptable JSON: nested too deeply") from None
