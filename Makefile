@@ -36,10 +36,10 @@ bench: $(VENV)/.installed-test
 	$(BIN)/python -m bench
 
 openapi: $(VENV)/.installed-test
-	$(BIN)/python -m service.openapi_export openapi/openapi.json
+	$(BIN)/python -m service.devtools.openapi_export openapi/openapi.json
 
 docs: $(VENV)/.installed-test
-	$(BIN)/python -m service.docs_render docs
+	$(BIN)/python -m service.devtools.docs_render docs
 
 fuzz: $(VENV)/.installed-test
 	FUZZ_EXAMPLES=2000 $(BIN)/python -m pytest -q tests/test_fuzz_contract.py

@@ -11,12 +11,12 @@ import argparse
 
 import uvicorn
 
-from .logs import configure_logging
+from .http.middleware.logs import configure_logging
 from .settings import Settings
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse ``--host``/``--port`` and serve ``service.main:app``."""
+    """Parse ``--host``/``--port`` and serve ``service.http.app:app``."""
     parser = argparse.ArgumentParser(prog="python -m service", description=__doc__)
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> None:
     settings = Settings()
     configure_logging(settings.log_level)
     uvicorn.run(
-        "service.main:app",
+        "service.http.app:app",
         host=args.host,
         port=args.port,
         log_config=None,

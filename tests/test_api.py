@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from service.main import create_app
+from service.http.app import create_app
 from service.settings import Settings
 
 with warnings.catch_warnings():
@@ -286,7 +286,7 @@ def test_access_log_has_request_id_and_no_geometry(
     assert fields["request_id"] == rid
     assert fields["status"] == 200
     assert fields["route"] == "/v1/plans"
-    from service.logs import JsonFormatter
+    from service.http.middleware.logs import JsonFormatter
 
     line = JsonFormatter().format(access[-1])
     assert json.loads(line)["request_id"] == rid

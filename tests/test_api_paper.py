@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from service.main import create_app
+from service.http.app import create_app
 from service.schemas.response import PlanResponse
 from service.settings import Settings
 

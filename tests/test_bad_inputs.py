@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from service.main import create_app
+from service.http.app import create_app
 from service.schemas.request import MINIMAL_EXAMPLE
 from service.settings import Settings
 

@@ -74,7 +74,7 @@ def test_command_is_the_make_run_entry_point_on_all_interfaces() -> None:
     assert "-m service --host" in makefile  # make run uses the same entry point
     # the module it runs serves the real app
     main_src = (ROOT / "service" / "__main__.py").read_text()
-    target = re.search(r'"(service\.main):(\w+)"', main_src)
+    target = re.search(r'"(service(?:\.\w+)+):(\w+)"', main_src)
     assert target is not None
     module = importlib.import_module(target.group(1))
     assert hasattr(getattr(module, target.group(2)), "openapi")

@@ -34,9 +34,9 @@ from hypothesis import HealthCheck, settings
 from pydantic import ValidationError
 from schemathesis.config import SchemathesisConfig
 
-from service.main import create_app
+from service.http.app import create_app
+from service.http.middleware.security import hash_key
 from service.schemas.request import PlanRequest
-from service.security import hash_key
 from service.settings import Settings
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

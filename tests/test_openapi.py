@@ -8,8 +8,8 @@ from typing import Any
 
 import pytest
 
-from service.main import create_app
-from service.openapi_export import render
+from service.devtools.openapi_export import render
+from service.http.app import create_app
 from service.settings import Settings
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
-from service.main import create_app
+from service.http.app import create_app
+from service.http.middleware.security import hash_key, key_matches
 from service.schemas.request import MINIMAL_EXAMPLE
-from service.security import hash_key, key_matches
 from service.settings import Settings
 
 with warnings.catch_warnings():

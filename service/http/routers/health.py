@@ -7,8 +7,8 @@ from typing import Any
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 
+from ...schemas.problem import Problem as ProblemModel
 from ..problems import Problem, ProblemError
-from ..schemas.problem import Problem as ProblemModel
 
 router = APIRouter(tags=["operations"])
 

@@ -10,6 +10,10 @@ from typing import Any
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
+from ...formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, negotiate
+from ...pool import PlanOutcome, RenderedFailureError, WorkerPool
+from ...schemas.problem import Problem as ProblemModel
+from ...schemas.response import PlanResponse
 from ..dependencies import (
     check_content_type,
     get_metrics,
@@ -18,11 +22,7 @@ from ..dependencies import (
     read_body_limited,
     read_json_object,
 )
-from ..formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, negotiate
-from ..pool import PlanOutcome, RenderedFailureError, WorkerPool
 from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
-from ..schemas.problem import Problem as ProblemModel
-from ..schemas.response import PlanResponse
 
 __all__ = ["PLAN_RESPONSES", "router"]
 

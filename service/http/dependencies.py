@@ -12,11 +12,11 @@ from typing import Any
 
 from fastapi import Request
 
-from .metrics import Metrics
-from .pool import WorkerPool
+from ..pool import WorkerPool
+from ..request import RequestBodyError, load_json_strict
+from ..settings import Settings
+from .middleware.metrics import Metrics
 from .problems import Problem, ProblemError
-from .request import RequestBodyError, load_json_strict
-from .settings import Settings
 
 __all__ = [
     "ACCEPTED_MEDIA_TYPES",

@@ -18,7 +18,7 @@ Supervision:
 - a worker is recycled (replaced by a fresh process) after ``max_tasks`` plans.
 
 Errors raised by the task cross the process boundary as tagged results
-(:mod:`service.worker`) and are re-raised here with their fields.
+(:mod:`service.pool.worker`) and are re-raised here with their fields.
 """
 
 from __future__ import annotations
@@ -246,7 +246,7 @@ class WorkerPool:
         if self._started:
             return
         self._loop = asyncio.get_running_loop()
-        preload = [*PRELOAD_MODULES, "service.worker"]
+        preload = [*PRELOAD_MODULES, "service.pool.worker"]
         task_module = self.task.partition(":")[0] if ":" in self.task else ""
         if task_module:
             preload.append(task_module)

@@ -14,13 +14,11 @@ from __future__ import annotations
 import hashlib
 import hmac
 import logging
-from collections.abc import Awaitable, Callable, Iterable, MutableMapping
+from collections.abc import Iterable
 from typing import Any
 
-from starlette.responses import Response
-
-from .logs import request_id_var
-from .problems import PROBLEM_MEDIA_TYPE, Problem
+from ..problems import Problem, problem_response
+from ._asgi import ASGIApp, Receive, Scope, Send
 
 __all__ = [
     "OPEN_PATHS",
@@ -32,12 +30,6 @@ __all__ = [
 ]
 
 log = logging.getLogger("service.security")
-
-Scope = MutableMapping[str, Any]
-Message = MutableMapping[str, Any]
-Receive = Callable[[], Awaitable[Message]]
-Send = Callable[[Message], Awaitable[None]]
-ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 #: Paths that never need a key (probes of orchestrators and load balancers).
 OPEN_PATHS = frozenset({"/healthz", "/readyz"})
@@ -93,16 +85,6 @@ def _credentials(scope: Scope) -> tuple[bytes | None, bool]:
     return key, had_auth
 
 
-def _answer(problem: Problem) -> Response:
-    rid = request_id_var.get()
-    return Response(
-        content=problem.body(instance=f"urn:uuid:{rid}" if rid else None),
-        status_code=problem.status,
-        media_type=PROBLEM_MEDIA_TYPE,
-        headers=problem.headers,
-    )
-
-
 class ApiKeyMiddleware:
     """Refuse requests without a valid API key (except :data:`OPEN_PATHS`)."""
 
@@ -125,11 +107,11 @@ class ApiKeyMiddleware:
             )
             problem = Problem.at("unauthorized", why, parameter="Authorization")
             problem.headers["WWW-Authenticate"] = f'Bearer realm="{REALM}"'
-            await _answer(problem)(scope, receive, send)
+            await problem_response(problem)(scope, receive, send)
             return
         if not key_matches(key, self.hashes):
             log.warning("request with a wrong API key refused")  # never the key itself
             problem = Problem.at("forbidden", "the API key is not valid", parameter="Authorization")
-            await _answer(problem)(scope, receive, send)
+            await problem_response(problem)(scope, receive, send)
             return
         await self.app(scope, receive, send)

@@ -1,4 +1,4 @@
-"""``python -m service.openapi_export PATH``: write the OpenAPI document (``make openapi``).
+"""``python -m service.devtools.openapi_export PATH``: write the OpenAPI document (make openapi).
 
 The committed ``openapi/openapi.json`` must equal ``app.openapi()``; ``tests/test_openapi.py``
 fails on drift, and this command regenerates it.
@@ -11,8 +11,8 @@ import pathlib
 import sys
 from typing import Any
 
-from .main import create_app
-from .settings import Settings
+from ..http.app import create_app
+from ..settings import Settings
 
 
 def openapi_document() -> dict[str, Any]:
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     """Write the document to ``argv[0]`` (``-`` for stdout)."""
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) != 1:
-        print("usage: python -m service.openapi_export PATH", file=sys.stderr)
+        print("usage: python -m service.devtools.openapi_export PATH", file=sys.stderr)
         return 2
     text = render(openapi_document())
     if args[0] == "-":

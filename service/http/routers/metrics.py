@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
-from ..metrics import CONTENT_TYPE_LATEST
+from ..middleware.metrics import CONTENT_TYPE_LATEST
 
 router = APIRouter(tags=["operations"])
 

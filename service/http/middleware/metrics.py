@@ -21,7 +21,7 @@ from prometheus_client.exposition import generate_latest
 from prometheus_client.registry import Collector
 
 if TYPE_CHECKING:
-    from .pool import WorkerPool
+    from ...pool import WorkerPool
 
 __all__ = ["CONTENT_TYPE_LATEST", "Metrics"]
 

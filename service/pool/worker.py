@@ -36,8 +36,8 @@ from planner_core import (
     PlannerError,
 )
 
-from .planning import PlanOutput
-from .request import RequestLimits
+from ..planning import PlanOutput
+from ..request import RequestLimits
 
 __all__ = [
     "PRELOAD_MODULES",

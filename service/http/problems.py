@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+from starlette.responses import Response
 
 from planner_core import (
     ComputeBudgetExceededError,
@@ -26,8 +27,9 @@ from planner_core import (
 )
 from planner_core.errors import FieldPath
 
-from .pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
-from .request.pointers import to_pointer
+from ..pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
+from ..request.pointers import to_pointer
+from .middleware.logs import request_id_var
 
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
@@ -37,7 +39,7 @@ __all__ = [
     "ProblemError",
     "ProblemType",
     "problem_for_exception",
-    "problem_type_uri",
+    "problem_response",
 ]
 
 log = logging.getLogger("service.problems")
@@ -154,11 +156,6 @@ _TYPES = [
 PROBLEM_TYPES: dict[str, ProblemType] = {t.slug: t for t in _TYPES}
 
 
-def problem_type_uri(slug: str) -> str:
-    """The stable URN of problem type ``slug``."""
-    return PROBLEM_TYPES[slug].uri
-
-
 @dataclass(slots=True)
 class Problem:
     """One problem answer. ``extra`` members are added to the document (e.g. ``limit``)."""
@@ -222,8 +219,23 @@ class Problem:
             return json.dumps(doc, ensure_ascii=False, default=str).encode()
 
 
+def _instance(request_id: str) -> str | None:
+    return f"urn:uuid:{request_id}" if request_id else None
+
+
+def problem_response(problem: Problem, *, request_id: str = "") -> Response:
+    """The HTTP answer for ``problem`` (problem+json, its headers, the request id)."""
+    rid = request_id or request_id_var.get()
+    return Response(
+        content=problem.body(instance=_instance(rid)),
+        status_code=problem.status,
+        media_type=PROBLEM_MEDIA_TYPE,
+        headers=problem.headers,
+    )
+
+
 class ProblemError(Exception):
-    """Raise to answer the current request with ``problem`` (handled in :mod:`service.main`)."""
+    """Raise to answer the current request with ``problem`` (handled in :mod:`service.http.app`)."""
 
     def __init__(self, problem: Problem) -> None:
         super().__init__(problem.detail)
@@ -290,10 +302,3 @@ def problem_for_exception(
         return Problem("internal-error", "the planner failed unexpectedly (a bug, logged)")
     log.error("unhandled error", exc_info=exc)
     return Problem("internal-error", "the service failed unexpectedly (a bug, logged)")
-
-
-def problem_documents(slugs: Iterable[str] | None = None) -> Mapping[str, ProblemType]:
-    """The problem types (all, or the given slugs), for documentation and OpenAPI."""
-    if slugs is None:
-        return dict(PROBLEM_TYPES)
-    return {s: PROBLEM_TYPES[s] for s in slugs}

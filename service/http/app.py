@@ -1,0 +1,177 @@
+"""The ASGI application: :func:`create_app` (factory) and ``app`` (built from the environment).
+
+``uvicorn service.http.app:app`` (or ``python -m service``) serves it. The worker pool starts
+in the lifespan and drains in-flight plans on shutdown. Every error is an RFC 9457 problem
+(:mod:`service.http.problems`); a true bug still answers problem+json (500) and is logged
+with its traceback (:mod:`service.http.middleware.context`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator, Callable
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from ..pool import WorkerPool
+from ..settings import Settings
+from . import routers
+from .middleware.context import RequestContextMiddleware
+from .middleware.logs import configure_logging
+from .middleware.metrics import Metrics
+from .middleware.security import ApiKeyMiddleware
+from .openapi import build_openapi
+from .problems import Problem, ProblemError, problem_response
+
+__all__ = ["API_VERSION", "app", "create_app"]
+
+API_VERSION = "1.0.0"
+
+log = logging.getLogger("service")
+
+
+def _install_handlers(app: FastAPI) -> None:
+    @app.exception_handler(ProblemError)
+    async def _problem(request: Request, exc: ProblemError) -> Response:
+        return problem_response(exc.problem)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> Response:
+        slug = {404: "not-found", 405: "method-not-allowed", 413: "body-too-large"}.get(
+            exc.status_code
+        )
+        if slug is None:
+            slug = "malformed-json" if 400 <= exc.status_code < 500 else "internal-error"
+        problem = Problem(slug, str(exc.detail))
+        if exc.headers:
+            problem.headers.update(exc.headers)
+        return problem_response(problem)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> Response:
+        errors = []
+        for err in exc.errors():
+            loc = [str(p) for p in err.get("loc", ())]
+            where, rest = (loc[0], loc[1:]) if loc else ("body", [])
+            entry = {"pointer": "/" + "/".join(rest) if where == "body" else "", "detail": ""}
+            if where != "body":
+                entry["parameter"] = ".".join(rest)
+            entry["detail"] = f"{'.'.join(rest) or where}: {err.get('msg', 'invalid')}"
+            errors.append(entry)
+        detail = errors[0]["detail"] if errors else "invalid request"
+        return problem_response(Problem("invalid-request", detail, errors))
+
+
+def _start_pool(settings: Settings) -> WorkerPool:
+    return WorkerPool(
+        workers=settings.workers,
+        queue_length=settings.queue_length,
+        task=settings.task,
+        limits=settings.limits_kwargs(),
+        time_budget_s=settings.plan_time_budget_s,
+        kill_grace_s=settings.kill_grace_s,
+        max_tasks=settings.worker_max_tasks,
+        memory_mb=settings.worker_memory_mb,
+        start_timeout_s=settings.worker_start_timeout_s,
+    )
+
+
+def _lifespan(
+    settings: Settings, metrics: Metrics, *, start_pool: bool
+) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
+    """Logging, then the worker pool (when ``start_pool``) for the life of the app."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        configure_logging(settings.log_level)
+        pool = None
+        if start_pool:
+            pool = _start_pool(settings)
+            await pool.start(wait_ready_s=settings.worker_start_timeout_s)
+            app.state.pool = pool
+            metrics.attach_pool(pool)
+            log.info(
+                "planner pool started",
+                extra={"fields": {"workers": settings.workers, "queue": settings.queue_length}},
+            )
+        try:
+            yield
+        finally:
+            if pool is not None:
+                log.info(
+                    "draining in-flight plans", extra={"fields": {"in_flight": pool.in_flight}}
+                )
+                await pool.close(
+                    drain_timeout_s=settings.plan_time_budget_s + settings.kill_grace_s
+                )
+                app.state.pool = None
+                metrics.attach_pool(None)
+
+    return lifespan
+
+
+def _add_middleware(app: FastAPI, settings: Settings, metrics: Metrics) -> None:
+    # Outermost last: RequestContext (request id, access log) -> CORS (answers preflights,
+    # decorates every answer, 401s included) -> API keys -> the routes.
+    if settings.auth_enabled:
+        app.add_middleware(ApiKeyMiddleware, key_hashes=settings.api_key_sha256)
+    if settings.cors_allow_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_allow_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["Content-Type", "X-Request-ID", "Authorization", "X-API-Key", "Accept"],
+            expose_headers=["X-Request-ID", "Retry-After", "Content-Disposition", "X-Problem-Type"],
+            max_age=600,
+        )
+    app.add_middleware(RequestContextMiddleware, metrics=metrics)
+
+
+def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> FastAPI:
+    """Build the application.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        Defaults to :class:`Settings` read from the ``UAV_PLANNER_*`` environment.
+    start_pool : bool
+        Start the worker pool in the lifespan (``False``: the app answers 503 ``unavailable``
+        for plans; used to export the OpenAPI document).
+    """
+    settings = settings or Settings()
+    metrics = Metrics()
+    app = FastAPI(
+        title="uav-mission-planner",
+        version=API_VERSION,
+        description=(
+            "Plans 2-D UAV missions: ranked, turn-constrained routes around no-go zones "
+            "through areas of interest. Errors are RFC 9457 problem documents "
+            "(application/problem+json) with stable `type` URNs."
+        ),
+        lifespan=_lifespan(settings, metrics, start_pool=start_pool),
+    )
+    app.state.settings = settings
+    app.state.metrics = metrics
+    app.state.pool = None
+    app.include_router(routers.plans.router)
+    app.include_router(routers.health.router)
+    app.include_router(routers.metrics.router)
+    _install_handlers(app)
+    _add_middleware(app, settings, metrics)
+
+    def custom_openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = build_openapi(app)
+        return app.openapi_schema
+
+    app.openapi = custom_openapi  # type: ignore[method-assign]
+    return app
+
+
+app = create_app()
