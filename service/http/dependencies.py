@@ -1,4 +1,10 @@
-"""FastAPI dependencies: settings, pool, metrics, and the guarded request-body reader.
+"""FastAPI dependencies: settings, pool, metrics, the output format and the plan body.
+
+Routers declare what they need as ``Annotated`` types (:data:`SettingsDep`, :data:`PoolDep`,
+:data:`MetricsDep`, ...) instead of reading ``request.app.state``. FastAPI resolves a route's
+dependencies in the order of its parameters, which is the order of the checks: format, media
+type, body size and JSON, then the pool (so a malformed body is a 400 even while the pool is
+not running).
 
 The plan body is read by hand (not by FastAPI) so that the size limit is enforced while
 reading -- also for chunked bodies without ``Content-Length`` -- and so that JSON that
@@ -8,10 +14,11 @@ Python would silently accept (duplicate keys, NaN) is a 400 rather than a surpri
 from __future__ import annotations
 
 import asyncio
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import Request
+from fastapi import Depends, Query, Request
 
+from ..formats import DEFAULT_FORMAT, FORMATS, negotiate
 from ..pool import WorkerPool
 from ..request import RequestBodyError, load_json_strict
 from ..settings import Settings
@@ -20,10 +27,19 @@ from .problems import Problem, ProblemError
 
 __all__ = [
     "ACCEPTED_MEDIA_TYPES",
+    "FormatDep",
+    "MetricsDep",
+    "OptionalPoolDep",
+    "PlanBodyDep",
+    "PoolDep",
+    "SettingsDep",
     "check_content_type",
     "get_metrics",
+    "get_optional_pool",
     "get_pool",
     "get_settings",
+    "plan_body",
+    "plan_format",
     "read_body_limited",
     "read_json_object",
 ]
@@ -38,9 +54,14 @@ def get_settings(request: Request) -> Settings:
     return settings
 
 
-def get_pool(request: Request) -> WorkerPool:
-    """The app's running :class:`WorkerPool` (503 ``unavailable`` if there is none)."""
+def get_optional_pool(request: Request) -> WorkerPool | None:
+    """The app's worker pool, ``None`` while it is not running (starting, stopped)."""
     pool: WorkerPool | None = getattr(request.app.state, "pool", None)
+    return pool
+
+
+def get_pool(pool: Annotated[WorkerPool | None, Depends(get_optional_pool)]) -> WorkerPool:
+    """The app's running :class:`WorkerPool` (503 ``unavailable`` if there is none)."""
     if pool is None:
         raise ProblemError(Problem("unavailable", "the planner pool is not running"))
     return pool
@@ -50,6 +71,31 @@ def get_metrics(request: Request) -> Metrics:
     """The app's :class:`Metrics`."""
     metrics: Metrics = request.app.state.metrics
     return metrics
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+OptionalPoolDep = Annotated[WorkerPool | None, Depends(get_optional_pool)]
+PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+
+
+def plan_format(
+    request: Request,
+    fmt: str | None = Query(
+        None,
+        alias="format",
+        description="Rendering of the response: "
+        + ", ".join(FORMATS)
+        + f". Wins over the Accept header; default {DEFAULT_FORMAT}. With svg, a mission "
+        "for which no route exists is answered 422 with the picture and the reason.",
+        json_schema_extra={"enum": list(FORMATS)},
+    ),
+) -> str:
+    """The output format: the ``format`` query parameter, else the Accept header."""
+    try:
+        return negotiate(fmt, request.headers.get("accept"))
+    except ValueError as exc:
+        raise ProblemError(Problem.at("invalid-request", str(exc), parameter="format")) from None
 
 
 def check_content_type(value: str | None) -> None:
@@ -150,3 +196,18 @@ def read_json_object(body: bytes) -> dict[str, Any]:
             Problem.at("malformed-json", f"the request must be a JSON object, got {kind}")
         )
     return doc
+
+
+async def plan_body(request: Request, settings: SettingsDep) -> dict[str, Any]:
+    """The plan request document: media type checked, size-limited, strictly parsed."""
+    check_content_type(request.headers.get("content-type"))
+    body = await read_body_limited(
+        request,
+        max_bytes=settings.max_body_bytes,
+        timeout_s=settings.request_read_timeout_s,
+    )
+    return read_json_object(body)
+
+
+FormatDep = Annotated[str, Depends(plan_format)]
+PlanBodyDep = Annotated[dict[str, Any], Depends(plan_body)]

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.responses import JSONResponse
 
 from ...schemas.problem import Problem as ProblemModel
+from ..dependencies import OptionalPoolDep, SettingsDep
 from ..problems import Problem, ProblemError
 
 router = APIRouter(tags=["operations"])
@@ -31,9 +32,8 @@ async def healthz() -> dict[str, str]:
     response_model=dict[str, Any],
     responses={503: {"model": ProblemModel, "description": "Not ready (starting, full, stopping)"}},
 )
-async def readyz(request: Request) -> JSONResponse:
+async def readyz(pool: OptionalPoolDep, settings: SettingsDep) -> JSONResponse:
     """200 with pool figures when a plan request would be accepted, else 503 ``unavailable``."""
-    pool = getattr(request.app.state, "pool", None)
     if pool is None or not pool.ready:
         why = "the planner pool is not running"
         if pool is not None and pool.live_workers == 0:
@@ -41,7 +41,7 @@ async def readyz(request: Request) -> JSONResponse:
         elif pool is not None and pool.in_flight >= pool.capacity:
             why = "all planner workers are busy and the queue is full"
         problem = Problem("unavailable", why)
-        problem.headers["Retry-After"] = str(request.app.state.settings.retry_after_s)
+        problem.headers["Retry-After"] = str(settings.retry_after_s)
         raise ProblemError(problem)
     return JSONResponse(
         {

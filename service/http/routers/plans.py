@@ -7,21 +7,14 @@ import contextlib
 import logging
 from typing import Any
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
-from ...formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, negotiate
+from ...formats import FORMATS, MEDIA_TYPES
 from ...pool import PlanOutcome, RenderedFailureError, WorkerPool
 from ...schemas.problem import Problem as ProblemModel
 from ...schemas.response import PlanResponse
-from ..dependencies import (
-    check_content_type,
-    get_metrics,
-    get_pool,
-    get_settings,
-    read_body_limited,
-    read_json_object,
-)
+from ..dependencies import FormatDep, MetricsDep, PlanBodyDep, PoolDep, SettingsDep
 from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
 
 __all__ = ["PLAN_RESPONSES", "router"]
@@ -113,34 +106,17 @@ async def _plan_or_disconnect(
 )
 async def create_plan(
     request: Request,
-    fmt: str | None = Query(
-        None,
-        alias="format",
-        description="Rendering of the response: "
-        + ", ".join(FORMATS)
-        + f". Wins over the Accept header; default {DEFAULT_FORMAT}. With svg, a mission "
-        "for which no route exists is answered 422 with the picture and the reason.",
-        json_schema_extra={"enum": list(FORMATS)},
-    ),
+    chosen: FormatDep,
+    doc: PlanBodyDep,
+    pool: PoolDep,
+    settings: SettingsDep,
+    metrics: MetricsDep,
 ) -> Response:
     """Validate and plan the mission request in a worker process.
 
     The body is the request document of docs/architecture.md (media type
     application/json or application/geo+json, UTF-8). Errors are RFC 9457 problems.
     """
-    settings = get_settings(request)
-    try:
-        chosen = negotiate(fmt, request.headers.get("accept"))
-    except ValueError as exc:
-        raise ProblemError(Problem.at("invalid-request", str(exc), parameter="format")) from None
-    check_content_type(request.headers.get("content-type"))
-    body = await read_body_limited(
-        request,
-        max_bytes=settings.max_body_bytes,
-        timeout_s=settings.request_read_timeout_s,
-    )
-    doc = read_json_object(body)
-    pool = get_pool(request)
     try:
         outcome = await _plan_or_disconnect(pool, request, doc, chosen)
     except RenderedFailureError as failure:
@@ -160,7 +136,7 @@ async def create_plan(
         raise ProblemError(
             problem_for_exception(exc, retry_after_s=settings.retry_after_s, doc=doc)
         ) from exc
-    get_metrics(request).observe_plan(outcome.timings_ms, outcome.queue_wait_s)
+    metrics.observe_plan(outcome.timings_ms, outcome.queue_wait_s)
     request.state.plan_figures = {
         "worker_pid": outcome.worker_pid,
         "queue_wait_ms": round(outcome.queue_wait_s * 1000, 3),
