@@ -9,7 +9,8 @@ Subcommands::
 ``REQUEST`` may be ``-`` for standard input. The request goes through exactly the same code
 path as the HTTP API (:func:`service.planning.plan_rendered`).
 
-Exit codes: 0 success; 2 invalid request (unreadable file, not strict JSON, or a
+Exit codes (one table, :data:`EXIT_CODES`: exception class -> code and message): 0 success;
+2 invalid request (unreadable file, not strict JSON, or a
 :class:`~planner_core.MissionValidationError`; every error on stderr as ``pointer: detail``);
 3 no feasible route (:class:`~planner_core.InfeasibleMissionError`); 4 compute budget
 exceeded (:class:`~planner_core.ComputeBudgetExceededError`); 1 any other planner error or
@@ -21,13 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
 from planner_core.errors import (
     ComputeBudgetExceededError,
-    FieldError,
     InfeasibleMissionError,
     MissionValidationError,
     PlannerError,
@@ -38,13 +39,72 @@ from .request import RequestBodyError, load_json_strict, parse_request
 from .request.pointers import to_pointer
 from .schemas.request import paper_example
 
-__all__ = ["EXIT_BUDGET", "EXIT_INFEASIBLE", "EXIT_INVALID", "EXIT_OK", "build_parser", "main"]
+__all__ = [
+    "EXIT_BUDGET",
+    "EXIT_CODES",
+    "EXIT_ERROR",
+    "EXIT_INFEASIBLE",
+    "EXIT_INVALID",
+    "EXIT_OK",
+    "InputError",
+    "OutputError",
+    "build_parser",
+    "main",
+]
 
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_INVALID = 2
 EXIT_INFEASIBLE = 3
 EXIT_BUDGET = 4
+
+
+class InputError(Exception):
+    """The request could not be read or decoded (exit 2)."""
+
+
+class OutputError(Exception):
+    """The response could not be written (exit 1)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"cannot write {path}: {reason}")
+        self.path = path
+        self.reason = reason
+
+
+@dataclass(frozen=True, slots=True)
+class ExitCode:
+    """How an exception ends the command: the exit code and the stderr message."""
+
+    code: int
+    message: Callable[[Any], str]
+
+
+def _field_lines(exc: MissionValidationError) -> str:
+    return "\n".join(f"{to_pointer(e.field) or '(request)'}: {e.detail}" for e in exc.errors)
+
+
+#: Exception class -> exit code and message (the most specific class of an error wins).
+EXIT_CODES: dict[type[Exception], ExitCode] = {
+    InputError: ExitCode(EXIT_INVALID, lambda e: f"(request): {e}"),
+    MissionValidationError: ExitCode(EXIT_INVALID, _field_lines),
+    InfeasibleMissionError: ExitCode(
+        EXIT_INFEASIBLE, lambda e: f"no feasible route (constraint: {e.constraint}): {e.detail}"
+    ),
+    ComputeBudgetExceededError: ExitCode(
+        EXIT_BUDGET, lambda e: f"compute budget exceeded (limit: {e.limit}): {e.detail}"
+    ),
+    PlannerError: ExitCode(EXIT_ERROR, lambda e: f"planner error: {e.detail}"),
+    OutputError: ExitCode(EXIT_ERROR, str),
+}
+
+
+def exit_code_of(exc: Exception) -> ExitCode | None:
+    """The :data:`EXIT_CODES` entry of ``exc``'s class or its nearest base, if any."""
+    for cls in type(exc).__mro__:
+        if cls in EXIT_CODES:
+            return EXIT_CODES[cls]
+    return None
 
 
 def _indented(rendered: Rendered) -> bytes:
@@ -54,11 +114,8 @@ def _indented(rendered: Rendered) -> bytes:
     return (json.dumps(json.loads(rendered.body), indent=2, allow_nan=False) + "\n").encode()
 
 
-class _InputError(Exception):
-    """The request could not be read or decoded (exit 2)."""
-
-
 def _read_request(source: str) -> object:
+    """The decoded request document of ``source`` (a path, or ``-`` for stdin)."""
     try:
         if source == "-":
             stream: Any = sys.stdin
@@ -66,16 +123,11 @@ def _read_request(source: str) -> object:
         else:
             data = Path(source).read_bytes()
     except OSError as exc:
-        raise _InputError(f"cannot read {source}: {exc.strerror or exc}") from None
+        raise InputError(f"cannot read {source}: {exc.strerror or exc}") from None
     try:
         return load_json_strict(data)
     except RequestBodyError as exc:
-        raise _InputError(f"{'stdin' if source == '-' else source}: {exc}") from None
-
-
-def _print_errors(errors: Sequence[FieldError], stream: IO[str]) -> None:
-    for err in errors:
-        print(f"{to_pointer(err.field) or '(request)'}: {err.detail}", file=stream)
+        raise InputError(f"{'stdin' if source == '-' else source}: {exc}") from None
 
 
 def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
@@ -88,71 +140,35 @@ def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:
 
 
 def _write(body: bytes, out: str | None) -> None:
-    if out is None or out == "-":
-        sys.stdout.flush()
-        stream: Any = sys.stdout
-        if hasattr(stream, "buffer"):
-            stream.buffer.write(body)
-            stream.buffer.flush()
-        else:
-            stream.write(body.decode("utf-8"))
-    else:
-        Path(out).write_bytes(body)
-
-
-def _load_or_report(source: str) -> object | int:
     try:
-        return _read_request(source)
-    except _InputError as exc:
-        print(f"(request): {exc}", file=sys.stderr)
-        return EXIT_INVALID
+        if out is None or out == "-":
+            sys.stdout.flush()
+            stream: Any = sys.stdout
+            if hasattr(stream, "buffer"):
+                stream.buffer.write(body)
+                stream.buffer.flush()
+            else:
+                stream.write(body.decode("utf-8"))
+        else:
+            Path(out).write_bytes(body)
+    except OSError as exc:
+        raise OutputError(str(out), str(exc.strerror or exc)) from None
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning import plan_rendered
 
-    doc = _load_or_report(args.request)
-    if isinstance(doc, int) and not isinstance(doc, bool):
-        return doc
-    try:
-        output = plan_rendered(doc, fmt=args.format, time_budget_s=args.time_budget_s)
-    except MissionValidationError as exc:
-        _print_errors(exc.errors, sys.stderr)
-        return EXIT_INVALID
-    except InfeasibleMissionError as exc:
-        print(f"no feasible route (constraint: {exc.constraint}): {exc.detail}", file=sys.stderr)
-        return EXIT_INFEASIBLE
-    except ComputeBudgetExceededError as exc:
-        print(f"compute budget exceeded (limit: {exc.limit}): {exc.detail}", file=sys.stderr)
-        return EXIT_BUDGET
-    except PlannerError as exc:
-        print(f"planner error: {exc.detail}", file=sys.stderr)
-        return EXIT_ERROR
+    doc = _read_request(args.request)
+    output = plan_rendered(doc, fmt=args.format, time_budget_s=args.time_budget_s)
     _print_warnings(output.plan.get("warnings") or [], sys.stderr)
-    try:
-        _write(_indented(output.rendered), args.output)
-    except OSError as exc:
-        print(f"cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_ERROR
+    _write(_indented(output.rendered), args.output)
     if output.error is not None:  # a picture of the mission with the reason
-        failure = output.error
-        print(
-            f"no feasible route (constraint: {failure.constraint}): {failure.detail}",
-            file=sys.stderr,
-        )
-        return EXIT_INFEASIBLE
+        raise output.error
     return EXIT_OK
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    doc = _load_or_report(args.request)
-    if isinstance(doc, int) and not isinstance(doc, bool):
-        return doc
-    try:
-        mission = parse_request(doc)
-    except MissionValidationError as exc:
-        _print_errors(exc.errors, sys.stderr)
-        return EXIT_INVALID
+    mission = parse_request(_read_request(args.request))
     _print_warnings(mission.warnings, sys.stderr)
     print(
         f"valid: {len(mission.nogo_zones)} no-go zones, {len(mission.aois)} areas of interest, "
@@ -208,7 +224,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run ``uav-planner`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     args = build_parser().parse_args(argv)
-    code: int = args.func(args)
+    try:
+        code: int = args.func(args)
+    except Exception as exc:
+        exit_code = exit_code_of(exc)
+        if exit_code is None:
+            raise
+        message = exit_code.message(exc)
+        if message:
+            print(message, file=sys.stderr)
+        return exit_code.code
     return code
 
 

@@ -98,6 +98,35 @@ def test_plan_rejects_non_strict_json_with_exit_2(
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", ["plan", "validate"])
+@pytest.mark.parametrize("text", ["3", "0", "4\n"])
+def test_request_that_is_a_bare_number_is_exit_2_with_a_message(
+    tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str], command: str, text: str
+) -> None:
+    # the number is the document, never the exit code
+    assert main([command, write(tmp_path, text)]) == 2
+    err = capsys.readouterr().err
+    assert f"request must be an object, got the number {text.strip()}" in err, err
+
+
+def test_every_error_class_has_one_exit_code() -> None:
+    from planner_core import MissionValidationError, PlannerError
+    from service.cli import EXIT_CODES, InputError, OutputError, exit_code_of
+
+    expected = {
+        InputError: 2,
+        MissionValidationError: 2,
+        InfeasibleMissionError: 3,
+        ComputeBudgetExceededError: 4,
+        PlannerError: 1,
+        OutputError: 1,
+    }
+    assert {cls: entry.code for cls, entry in EXIT_CODES.items()} == expected
+    budget = exit_code_of(ComputeBudgetExceededError("max_nodes", "too many"))
+    assert budget is not None and budget.code == 4  # the most specific class wins
+    assert exit_code_of(ZeroDivisionError()) is None  # a bug is not an exit code
+
+
 def test_missing_file_is_exit_2(tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", str(tmp_path / "nope.json")]) == 2
     assert "cannot read" in capsys.readouterr().err
