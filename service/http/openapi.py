@@ -39,8 +39,22 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
         description=app.description,
         routes=app.routes,
     )
-    schemas = doc.setdefault("components", {}).setdefault("schemas", {})
+    doc.setdefault("components", {}).setdefault("schemas", {})
     plan_op = doc["paths"]["/v1/plans"]["post"]
+    _add_plan_body(doc, plan_op)
+    for path_item in doc["paths"].values():
+        for op in path_item.values():
+            for code, response in op.get("responses", {}).items():
+                if code.isdigit() and int(code) >= 400:
+                    response["content"] = {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}}
+    _add_plan_answers(plan_op)
+    _add_security(doc)
+    return doc
+
+
+def _add_plan_body(doc: dict[str, Any], plan_op: dict[str, Any]) -> None:
+    """The request body of ``POST /v1/plans``: the PlanRequest schema and the paper example."""
+    schemas = doc["components"]["schemas"]
     body_schema = PlanRequest.model_json_schema(ref_template="#/components/schemas/{model}")
     for name, sub in body_schema.pop("$defs", {}).items():
         schemas[name] = sub
@@ -64,11 +78,10 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
         "description": "The mission request document (UTF-8 JSON object).",
         "content": {mt: copy.deepcopy(media) for mt in ACCEPTED_MEDIA_TYPES},
     }
-    for path_item in doc["paths"].values():
-        for op in path_item.values():
-            for code, response in op.get("responses", {}).items():
-                if code.isdigit() and int(code) >= 400:
-                    response["content"] = {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}}
+
+
+def _add_plan_answers(plan_op: dict[str, Any]) -> None:
+    """The rendered formats of a 200, and the svg failure picture of a 422."""
     text = {"schema": {"type": "string"}}
     plan_op["responses"]["200"]["content"] = {
         MEDIA_TYPES["geojson"]: {"schema": _schema_ref("PlanResponse")},
@@ -95,8 +108,6 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
             "schema": {"type": "string"},
         }
     }
-    _add_security(doc)
-    return doc
 
 
 def _add_security(doc: dict[str, Any]) -> None:

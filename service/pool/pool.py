@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from multiprocessing.process import BaseProcess
 from typing import Any
 
-from planner_core import ComputeBudgetExceededError, PlannerError
+from planner_core import ComputeBudgetExceededError
 
 from .worker import PRELOAD_MODULES, rebuild_error, worker_main
 
@@ -554,10 +554,3 @@ class WorkerPool:
                 self._retire(w)
         else:
             self._release(w)
-
-
-def is_planner_error(exc: BaseException) -> bool:
-    """Whether ``exc`` is one the problem mapping knows (planner or pool error)."""
-    return isinstance(
-        exc, PlannerError | PoolFullError | PoolClosedError | WorkerLostError | TaskBugError
-    )
