@@ -14,11 +14,11 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Mapping
 from typing import Any
 
 import httpx
+from _wait import wait_until
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TESTS = ROOT / "tests"
@@ -80,18 +80,17 @@ class Server:
             self.wait_ready()
 
     def wait_ready(self, timeout_s: float = 30.0, headers: Mapping[str, str] | None = None) -> None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        def ready() -> bool:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
             try:
                 r = httpx.get(self.url + "/readyz", timeout=1.0, headers=headers)
-                if r.status_code == 200:
-                    return
             except httpx.HTTPError:
-                pass
-            time.sleep(0.05)
-        raise RuntimeError(f"server not ready: {self.log_path.read_text()[-2000:]}")
+                return False
+            return r.status_code == 200
+
+        if not wait_until(ready, timeout_s, interval_s=0.05):
+            raise RuntimeError(f"server not ready: {self.log_path.read_text()[-2000:]}")
 
     def log_text(self) -> str:
         self._log.flush()

@@ -18,6 +18,9 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from _server import JSON, Server, problem_type
+from _wait import until, wait_until
+
+pytestmark = pytest.mark.slow  # real uvicorn processes
 
 
 @pytest.fixture(scope="module")
@@ -150,10 +153,7 @@ def test_sigkill_busy_and_idle_worker(server: Server, tmp_path: pathlib.Path) ->
                     json={"action": "sleep", "seconds": 0.9, "pid_file": str(pid_file)},
                 )
             )
-            for _ in range(500):
-                if pid_file.exists() and pid_file.read_text():
-                    break
-                await asyncio.sleep(0.01)
+            assert await until(lambda: pid_file.exists() and pid_file.read_text(), 5)
             busy = int(pid_file.read_text())
             idle_doc = (await c.post("/v1/plans", json={})).json()
             idle = idle_doc["plan"]["worker_pid"]
@@ -165,10 +165,11 @@ def test_sigkill_busy_and_idle_worker(server: Server, tmp_path: pathlib.Path) ->
             assert problem_type(r) == "worker-lost"
             assert "retry-after" in r.headers
             server.wait_ready()
-            for _ in range(200):  # both replacements up
-                if httpx.get(server.url + "/readyz").json().get("workers_live") == 2:
-                    break
-                await asyncio.sleep(0.05)
+            await until(  # both replacements up
+                lambda: httpx.get(server.url + "/readyz").json().get("workers_live") == 2,
+                10,
+                interval_s=0.05,
+            )
             after = {
                 (await c.post("/v1/plans", json={})).json()["plan"]["worker_pid"] for _ in range(4)
             }
@@ -183,9 +184,7 @@ def test_client_disconnect_frees_its_worker(server: Server) -> None:
     before = _metric(server.url, cancelled)
     with pytest.raises(httpx.ReadTimeout):
         httpx.post(server.url + "/v1/plans", json={"action": "sleep", "seconds": 0.9}, timeout=0.2)
-    deadline = time.monotonic() + 5
-    while _metric(server.url, cancelled) < before + 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: _metric(server.url, cancelled) >= before + 1, 5, interval_s=0.05)
     assert _metric(server.url, cancelled) == before + 1
     assert httpx.post(server.url + "/v1/plans", json={}, timeout=10).status_code == 200
 
@@ -201,7 +200,11 @@ def test_graceful_shutdown_drains_in_flight_plan_even_when_group_is_signalled(
                 req = asyncio.ensure_future(
                     c.post("/v1/plans", json={"action": "sleep", "seconds": 0.8, "echo": "d"})
                 )
-                await asyncio.sleep(0.3)
+
+                async def planning() -> bool:  # the plan is running in the worker
+                    return bool((await c.get("/readyz")).json().get("workers_busy") == 1)
+
+                assert await until(planning, 5)
                 # the whole group, as Ctrl-C, `timeout` or systemd do: workers must survive
                 os.killpg(srv.proc.pid, signal.SIGTERM)
                 return await req

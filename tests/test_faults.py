@@ -22,6 +22,9 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from _server import Server, problem_type
+from _wait import until
+
+pytestmark = pytest.mark.slow  # fault injection against real uvicorn processes
 
 
 @pytest.fixture(scope="module")
@@ -178,13 +181,13 @@ def test_sigterm_under_load_drains_and_resets_nothing(tmp_path: pathlib.Path) ->
                 )
                 for i in range(6)  # 2 running + 4 queued: the whole capacity
             ]
-            for _ in range(200):
+
+            async def capacity_taken() -> bool:
                 ready = (await c.get("/readyz")).json() if not reqs[0].done() else {}
-                if ready.get("queue_depth", 0) + ready.get("workers_busy", 0) >= 6 or (
-                    ready.get("status") != "ready"
-                ):
-                    break
-                await asyncio.sleep(0.02)
+                in_flight = ready.get("queue_depth", 0) + ready.get("workers_busy", 0)
+                return bool(in_flight >= 6 or ready.get("status") != "ready")
+
+            await until(capacity_taken, 10, interval_s=0.02)
             os.killpg(srv.proc.pid, signal.SIGTERM)  # the whole group, as a service manager
             return await asyncio.gather(*reqs, return_exceptions=True)
 

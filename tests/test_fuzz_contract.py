@@ -29,6 +29,7 @@ from collections import Counter
 from typing import Any
 
 import _report
+import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from pydantic import ValidationError
@@ -38,6 +39,8 @@ from service.http.app import create_app
 from service.http.middleware.security import hash_key
 from service.schemas.request import PlanRequest
 from service.settings import Settings
+
+pytestmark = pytest.mark.slow  # contract fuzzing
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SPEC = ROOT / "openapi" / "openapi.json"

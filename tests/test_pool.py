@@ -12,6 +12,7 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 
 import pytest
+from _wait import until
 
 from planner_core import ComputeBudgetExceededError, InfeasibleMissionError, MissionValidationError
 from service.pool import (
@@ -93,6 +94,7 @@ def test_limits_are_built_in_the_worker() -> None:
     assert {k: seen[k] for k in limits} == limits
 
 
+@pytest.mark.slow  # fault injection: a plan that ignores its deadline
 def test_runaway_plan_is_killed_after_budget_plus_grace_and_worker_replaced() -> None:
     async def body(pool: WorkerPool) -> tuple[float, int, int]:
         (pid_before,) = pool.worker_pids()
@@ -122,6 +124,7 @@ def test_cooperative_deadline_stops_plan_without_killing_worker() -> None:
     assert before == after
 
 
+@pytest.mark.slow  # fault injection: SIGKILL
 def test_sigkilled_busy_worker_fails_its_request_and_is_replaced(tmp_path: Any) -> None:
     pid_file = tmp_path / "pid"
 
@@ -129,10 +132,7 @@ def test_sigkilled_busy_worker_fails_its_request_and_is_replaced(tmp_path: Any) 
         task = asyncio.ensure_future(
             pool.submit({"action": "sleep", "seconds": 20, "pid_file": str(pid_file)})
         )
-        for _ in range(500):
-            if pid_file.exists() and pid_file.read_text():
-                break
-            await asyncio.sleep(0.01)
+        assert await until(lambda: pid_file.exists() and pid_file.read_text(), 5)
         busy = int(pid_file.read_text())
         os.kill(busy, signal.SIGKILL)
         with pytest.raises(WorkerLostError):
@@ -145,14 +145,12 @@ def test_sigkilled_busy_worker_fails_its_request_and_is_replaced(tmp_path: Any) 
     run_with_pool(body, time_budget_s=30.0)
 
 
+@pytest.mark.slow  # fault injection: SIGKILL
 def test_sigkilled_idle_worker_is_replaced_before_next_request() -> None:
     async def body(pool: WorkerPool) -> None:
         (idle,) = pool.worker_pids("idle")
         os.kill(idle, signal.SIGKILL)
-        for _ in range(500):
-            if pool.restarts["died"]:
-                break
-            await asyncio.sleep(0.01)
+        await until(lambda: pool.restarts["died"], 5)
         assert pool.restarts["died"] == 1
         pid = doc_of(await pool.submit({}))["plan"]["worker_pid"]
         assert pid != idle
@@ -166,7 +164,7 @@ def test_queue_is_bounded_and_excess_is_refused_at_once() -> None:
             asyncio.ensure_future(pool.submit({"action": "sleep", "seconds": 0.5}))
             for _ in range(2)
         ]
-        await asyncio.sleep(0.05)
+        await until(lambda: pool.queue_depth == 1, 5)
         assert pool.queue_depth == 1
         assert not pool.ready
         t0 = time.monotonic()
@@ -183,7 +181,7 @@ def test_queue_is_bounded_and_excess_is_refused_at_once() -> None:
 def test_cancelled_running_request_frees_its_worker() -> None:
     async def body(pool: WorkerPool) -> float:
         task = asyncio.ensure_future(pool.submit({"action": "sleep", "seconds": 30}))
-        await asyncio.sleep(0.1)
+        await until(lambda: pool.busy == 1, 5)
         assert pool.busy == 1
         task.cancel()
         with pytest.raises(asyncio.CancelledError):
@@ -200,9 +198,9 @@ def test_cancelled_running_request_frees_its_worker() -> None:
 def test_cancelled_queued_request_leaves_the_queue() -> None:
     async def body(pool: WorkerPool) -> None:
         first = asyncio.ensure_future(pool.submit({"action": "sleep", "seconds": 0.3}))
-        await asyncio.sleep(0.05)
+        assert await until(lambda: pool.busy == 1, 5)
         queued = asyncio.ensure_future(pool.submit({}))
-        await asyncio.sleep(0.05)
+        await until(lambda: pool.queue_depth == 1, 5)
         assert pool.queue_depth == 1
         queued.cancel()
         with pytest.raises(asyncio.CancelledError):
@@ -228,9 +226,9 @@ def test_close_drains_in_flight_plans_and_refuses_new_ones() -> None:
         await pool.start()
         assert await pool.wait_ready(timeout_s=30)
         plan = asyncio.ensure_future(pool.submit({"action": "sleep", "seconds": 0.3}))
-        await asyncio.sleep(0.05)
+        assert await until(lambda: pool.busy == 1, 5)
         closing = asyncio.ensure_future(pool.close(drain_timeout_s=5.0))
-        await asyncio.sleep(0.01)
+        assert await until(lambda: not pool.ready, 5)  # closing: no longer accepting
         with pytest.raises(PoolClosedError):
             await pool.submit({})
         outcome = await plan

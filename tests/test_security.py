@@ -215,6 +215,7 @@ def test_openapi_declares_the_schemes(open_client: TestClient) -> None:
                 assert {"401", "403"} <= set(op["responses"])
 
 
+@pytest.mark.slow  # a real uvicorn process
 def test_real_server_writes_only_under_tmpdir_and_enforces_keys(
     tmp_path: pathlib.Path,
 ) -> None:
