@@ -192,8 +192,7 @@ def worker_main(
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     for name in PRELOAD_MODULES:
-        with contextlib.suppress(ImportError):
-            importlib.import_module(name)
+        importlib.import_module(name)
     importlib.import_module("planner_core").warm_up()  # compiled kernels; never raises
     fn = resolve_task(task_path)
     built_limits = RequestLimits(**limits)

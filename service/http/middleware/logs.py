@@ -18,18 +18,12 @@ import uuid
 __all__ = [
     "JsonFormatter",
     "configure_logging",
-    "current_request_id",
     "request_id_from_header",
     "request_id_var",
 ]
 
 #: The id of the request being served (``""`` outside a request).
 request_id_var: contextvars.ContextVar[str] = contextvars.ContextVar("request_id", default="")
-
-
-def current_request_id() -> str:
-    """The current request id, ``""`` outside a request."""
-    return request_id_var.get()
 
 
 def request_id_from_header(value: str | None) -> str:
