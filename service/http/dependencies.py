@@ -81,15 +81,17 @@ MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 
 def plan_format(
     request: Request,
-    fmt: str | None = Query(
-        None,
-        alias="format",
-        description="Rendering of the response: "
-        + ", ".join(FORMATS)
-        + f". Wins over the Accept header; default {DEFAULT_FORMAT}. With svg, a mission "
-        "for which no route exists is answered 422 with the picture and the reason.",
-        json_schema_extra={"enum": list(FORMATS)},
-    ),
+    fmt: Annotated[
+        str | None,
+        Query(
+            alias="format",
+            description="Rendering of the response: "
+            + ", ".join(FORMATS)
+            + f". Wins over the Accept header; default {DEFAULT_FORMAT}. With svg, a mission "
+            "for which no route exists is answered 422 with the picture and the reason.",
+            json_schema_extra={"enum": list(FORMATS)},
+        ),
+    ] = None,
 ) -> str:
     """The output format: the ``format`` query parameter, else the Accept header."""
     try:
