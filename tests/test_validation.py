@@ -881,3 +881,38 @@ def test_any_replacement_is_a_mission_or_pointed_errors(
             node: Any = doc
             for part in parts[:-1]:  # the parent always exists (a missing member's parent)
                 node = node[int(part)] if isinstance(node, list) else node[part]
+
+
+# --------------------------------------------------------------------------- building blocks
+
+
+def test_every_formatter_names_a_pydantic_error_type_or_a_schema_union() -> None:
+    import typing
+
+    import pydantic_core
+
+    from service.request.messages import FORMATTERS
+
+    known = set(typing.get_args(pydantic_core.core_schema.ErrorType))
+    custom = {"feature_role", "geometry_type"}  # the discriminated unions of schemas.request
+    assert set(FORMATTERS) - known == custom
+
+
+def test_field_paths_as_pointers_and_dotted_names() -> None:
+    from service.request.pointers import dotted, from_pointer, value_at
+
+    field = ("mission", "features", 3, "properties", "a/b~c")
+    assert to_pointer(field) == "/mission/features/3/properties/a~1b~0c"
+    assert from_pointer(to_pointer(field)) == field
+    assert to_pointer(()) == "" and from_pointer("") == ()
+    assert dotted(field) == "mission.features[3].properties.a/b~c"
+    assert dotted(()) == "request" and dotted(("options", "7")) == "options[7]"
+    # the approach limits are properties of the end feature in the document
+    end = ("mission", "features", 1)
+    assert to_pointer(("approach_tolerance_deg",), end_field=end) == (
+        "/mission/features/1/properties/approach_tolerance_deg"
+    )
+    doc = {"mission": {"features": [{"id": "x"}]}}
+    assert value_at(doc, ("mission", "features", 0, "id")) == "x"
+    assert value_at(doc, ("mission", "features", 1)) is None
+    assert value_at(doc, ("mission", "features", "0")) is None  # a list takes indices only
