@@ -1,7 +1,7 @@
 """The mission model: typed, validated inputs of one plan.
 
 These frozen dataclasses are what the core plans from. The service and the CLI build them
-from the JSON request document (``service.validation``); library users may build them
+from the JSON request document (``service.request``); library users may build them
 directly. Coordinates are ``(lon, lat)`` degrees on WGS84; lengths in metres, speeds in
 metres per second, angles in degrees.
 

@@ -13,7 +13,7 @@ from planner_core.errors import Deadline, InfeasibleMissionError
 
 from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .formats.geojson import plan_member
-from .validation import DEFAULT_LIMITS, RequestLimits, parse_request
+from .request import DEFAULT_LIMITS, RequestLimits, parse_request
 
 __all__ = ["PlanOutput", "plan_rendered"]
 
@@ -50,7 +50,7 @@ def plan_rendered(
     Parameters
     ----------
     doc : object
-        The decoded request document (see :func:`service.validation.load_json_strict`).
+        The decoded request document (see :func:`service.request.load_json_strict`).
     fmt : str
         One of :data:`service.formats.FORMATS`.
     limits : RequestLimits

@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
-from service.main import create_app
+from service.http.app import create_app
+from service.http.middleware.security import hash_key, key_matches
 from service.schemas.request import MINIMAL_EXAMPLE
-from service.security import hash_key, key_matches
 from service.settings import Settings
 
 with warnings.catch_warnings():
@@ -215,6 +215,7 @@ def test_openapi_declares_the_schemes(open_client: TestClient) -> None:
                 assert {"401", "403"} <= set(op["responses"])
 
 
+@pytest.mark.slow  # a real uvicorn process
 def test_real_server_writes_only_under_tmpdir_and_enforces_keys(
     tmp_path: pathlib.Path,
 ) -> None:

@@ -217,7 +217,10 @@ def main(argv: list[str] | None = None) -> int:
     listed = {path for layer in LAYERS for path, _ in layer.modules}
     missing, stale = modules_on_disk() - listed, listed - modules_on_disk()
     if missing or stale:
-        print(f"LAYERS is out of date: missing {sorted(missing)}, stale {sorted(stale)}", file=sys.stderr)
+        print(
+            f"LAYERS is out of date: missing {sorted(missing)}, stale {sorted(stale)}",
+            file=sys.stderr,
+        )
         return 1
     write(args.docs)
     return 0

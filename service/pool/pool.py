@@ -18,7 +18,7 @@ Supervision:
 - a worker is recycled (replaced by a fresh process) after ``max_tasks`` plans.
 
 Errors raised by the task cross the process boundary as tagged results
-(:mod:`service.worker`) and are re-raised here with their fields.
+(:mod:`service.pool.worker`) and are re-raised here with their fields.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from multiprocessing.process import BaseProcess
 from typing import Any
 
-from planner_core import ComputeBudgetExceededError, PlannerError
+from planner_core import ComputeBudgetExceededError
 
 from .worker import PRELOAD_MODULES, rebuild_error, worker_main
 
@@ -149,7 +149,7 @@ class WorkerPool:
         Dotted path ``module:function`` called as ``fn(doc, limits=..., time_budget_s=...)``
         in the worker; it returns the response document (a mapping).
     limits : mapping
-        Keyword arguments of ``service.validation.RequestLimits`` (built in the worker).
+        Keyword arguments of ``service.request.RequestLimits`` (built in the worker).
     time_budget_s : float or None
         Cooperative budget passed to the task (s).
     kill_grace_s : float
@@ -246,7 +246,7 @@ class WorkerPool:
         if self._started:
             return
         self._loop = asyncio.get_running_loop()
-        preload = [*PRELOAD_MODULES, "service.worker"]
+        preload = [*PRELOAD_MODULES, "service.pool.worker"]
         task_module = self.task.partition(":")[0] if ":" in self.task else ""
         if task_module:
             preload.append(task_module)
@@ -554,10 +554,3 @@ class WorkerPool:
                 self._retire(w)
         else:
             self._release(w)
-
-
-def is_planner_error(exc: BaseException) -> bool:
-    """Whether ``exc`` is one the problem mapping knows (planner or pool error)."""
-    return isinstance(
-        exc, PlannerError | PoolFullError | PoolClosedError | WorkerLostError | TaskBugError
-    )
