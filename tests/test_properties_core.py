@@ -211,11 +211,15 @@ def test_plan_succeeds_with_checked_routes_or_fails_as_documented(gen: Generated
 
 
 def test_generated_missions_mostly_plan() -> None:
-    """The generator is not vacuous: a fixed sample has successes and every failure kind."""
+    """The generator is not vacuous: a fixed sample has successes and every failure kind.
+
+    The sample is fixed for a given code base only: hypothesis also draws constants it finds
+    in the project's loaded modules, so a code change moves it; the bounds leave room.
+    """
     outcomes: dict[str, int] = {}
 
     @settings(
-        max_examples=60,
+        max_examples=100,
         deadline=None,
         derandomize=True,
         database=None,
