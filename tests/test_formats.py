@@ -569,3 +569,27 @@ def test_rendering_past_the_deadline_names_the_render_phase() -> None:
     with pytest.raises(ComputeBudgetExceededError) as info:
         render(fake_result(), fmt="svg", deadline=Deadline(at=0.0, budget_s=1.0))
     assert "during render" in info.value.detail and "densify_m" in info.value.detail
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_size_estimate_bounds_the_real_answer(fmt: str) -> None:
+    from _missions import load_example
+
+    from planner_core.planner import plan
+    from service.formats._common import estimated_size
+
+    m = load_example("paper_scenario.json")
+    m = replace(m, options=replace(m.options, include=frozenset({"graph"}), densify_m=50.0))
+    result = plan(m)
+    body = render(result, fmt=fmt).body
+    assert len(body) <= sum(estimated_size(result, fmt).values())
+
+
+def test_answer_over_the_size_limit_is_refused_naming_the_option() -> None:
+    result = fake_result(options=Options(include=frozenset({"graph"})))
+    result.graph.n_nodes, result.graph.n_edges = 5000, 12_000_000  # a dense graph's counts
+    with pytest.raises(MissionValidationError) as info:
+        render(result, fmt="geojson", max_bytes=20_000_000)
+    assert info.value.errors[0].field == ("options", "include")
+    assert "graph" in info.value.errors[0].detail
+    render(result, fmt="gpx", max_bytes=20_000_000)  # no graph in a GPX answer

@@ -175,7 +175,11 @@ def _check(fmt: str) -> None:
 
 
 def render(
-    result: PlanResult, *, fmt: str = DEFAULT_FORMAT, deadline: Deadline | None = None
+    result: PlanResult,
+    *,
+    fmt: str = DEFAULT_FORMAT,
+    deadline: Deadline | None = None,
+    max_bytes: int | None = None,
 ) -> Rendered:
     """Render a plan in one format.
 
@@ -189,6 +193,9 @@ def render(
         One of :data:`FORMATS`.
     deadline : Deadline, optional
         The plan's deadline, checked before and after rendering (phase ``"render"``).
+    max_bytes : int, optional
+        Largest answer: a plan whose estimated rendering is larger is refused before
+        rendering (:func:`~._common.estimated_size`).
 
     Returns
     -------
@@ -201,15 +208,17 @@ def render(
     planner_core.MissionValidationError
         ``qgc-plan`` with ``options.route_rank`` beyond the routes found
         (``options.route_rank``); ``options.densify_m`` below its floor or over the output
-        vertex budget (``options.densify_m``).
+        vertex budget (``options.densify_m``); an estimated size over ``max_bytes`` (the
+        option that drives it).
     planner_core.ComputeBudgetExceededError
         The deadline passed.
     """
-    from ._common import check_densify, densify_refused
+    from ._common import check_densify, check_size, densify_refused
     from ._geo import DensifyBudgetError
 
     _check(fmt)
     check_densify(result)
+    check_size(result, fmt, max_bytes)
     if deadline is not None:
         deadline.check("render")
     try:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner_core.errors import MissionValidationError
+from planner_core.errors import FieldPath, MissionValidationError
 
 if TYPE_CHECKING:
     from planner_core.mission import Mission
@@ -21,8 +21,10 @@ __all__ = [
     "DENSIFY_FLOOR_FRACTION",
     "MAX_OUTPUT_VERTICES",
     "check_densify",
+    "check_size",
     "densify_budget",
     "densify_refused",
+    "estimated_size",
     "expanded_zone_polygons",
     "selected_route",
     "signed_area",
@@ -82,6 +84,72 @@ def check_densify(result: PlanResult) -> None:
             f"{floor:.3g} m ({DENSIFY_FLOOR_FRACTION:g} of its longest route, "
             f"{longest / 1000:.1f} km)",
         )
+
+
+#: Upper estimates of the written text: bytes per coordinate pair, graph node and edge, and
+#: of everything else (title, legend, plan member, styles).
+_VERTEX_BYTES, _NODE_BYTES, _EDGE_BYTES, _FIXED_BYTES = 48, 56, 16, 65_536
+
+
+def _drawn_vertices(result: PlanResult) -> int:
+    """Coordinate pairs a map of the plan draws besides the routes' own waypoints: zone
+    rings densified (at most 4x), circles (130 each, original and expanded), AOI circles,
+    expanded-zone rings, the range ellipse, route lines densified every 2 km."""
+    m = result.mission
+    zones = m.nogo_zones
+    polygon_vertices = sum(len(r) for z in zones for rings in z.polygons for r in rings)
+    circles = sum(z.circle is not None for z in zones)
+    expanded = getattr(getattr(result.graph, "zones", None), "ring_xy", ())
+    route_km = sum(r.length_m for r in result.routes) / 1000.0
+    return int(
+        4 * polygon_vertices + 130 * circles + 50 * len(m.aois) + len(expanded) + 400 + route_km
+    )
+
+
+def estimated_size(result: PlanResult, fmt: str) -> dict[FieldPath, int]:
+    """Upper estimate of a rendering's size in bytes, by the option that drives each part.
+
+    Known before rendering: route waypoints and lengths, the densification budget, the
+    mission's zones and AOIs and, for ``geojson`` with ``options.include: ["graph"]``, the
+    graph's nodes and edges (the one part that can reach hundreds of megabytes).
+    O(routes + zones).
+    """
+    o = result.mission.options
+    waypoints = sum(len(r.lonlat) for r in result.routes)
+    parts: dict[FieldPath, int] = {(): _FIXED_BYTES + _VERTEX_BYTES * waypoints}
+    if o.densify_m is not None and fmt in ("geojson", "kml"):
+        parts[("options", "densify_m")] = _VERTEX_BYTES * MAX_OUTPUT_VERTICES
+    if fmt in ("kml", "svg", "qgc-plan"):
+        parts[("mission", "features")] = _VERTEX_BYTES * _drawn_vertices(result)
+    if "graph" in o.include and fmt in ("geojson", "svg"):
+        g = result.graph
+        edges = g.n_edges if fmt == "geojson" else 0
+        parts[("options", "include")] = _NODE_BYTES * g.n_nodes + _EDGE_BYTES * edges
+    return parts
+
+
+def check_size(result: PlanResult, fmt: str, max_bytes: int | None) -> None:
+    """Refuse a rendering whose estimated size exceeds ``max_bytes``, before rendering.
+
+    Raises
+    ------
+    MissionValidationError
+        Naming the option whose part of the estimate is largest.
+    """
+    if max_bytes is None:
+        return
+    parts = estimated_size(result, fmt)
+    total = sum(parts.values())
+    if total <= max_bytes:
+        return
+    field = max(parts, key=lambda f: parts[f])
+    what = ".".join(str(p) for p in field) or "the plan"
+    raise MissionValidationError.single(
+        field,
+        f"the {fmt} answer would be about {total / 1e6:.1f} MB ({what}: "
+        f"{parts[field] / 1e6:.1f} MB), more than the server's limit of {max_bytes / 1e6:.1f} MB"
+        + ('; leave "graph" out of options.include' if field == ("options", "include") else ""),
+    )
 
 
 def densify_budget(result: PlanResult) -> int:
