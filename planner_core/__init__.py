@@ -26,7 +26,14 @@ from .mission import (
 from .nodes import NodeKind
 from .planner import PlanResult, plan, warm_up
 from .routes import Route
-from .search import RouteCandidate, SearchResult, k_best_routes
+from .search import (
+    RouteCandidate,
+    SearchProblem,
+    SearchResult,
+    k_best_routes,
+    rank_key,
+    ranked_routes,
+)
 from .zones import ExpandedZones
 
 __all__ = [
@@ -50,11 +57,14 @@ __all__ = [
     "PlannerError",
     "Route",
     "RouteCandidate",
+    "SearchProblem",
     "SearchResult",
     "Vehicle",
     "Weights",
     "build_graph",
     "k_best_routes",
     "plan",
+    "rank_key",
+    "ranked_routes",
     "warm_up",
 ]

@@ -38,7 +38,7 @@ from .errors import Deadline, FieldPath, InfeasibleMissionError, PlannerError
 from .geodesy import angle_difference_deg, geodesic_inverse
 from .graph import Graph, build_graph
 from .mission import Mission
-from .search import SearchResult, k_best_routes
+from .search import SearchProblem, SearchResult, k_best_routes
 
 __all__ = ["diagnose_infeasible"]
 
@@ -63,13 +63,7 @@ def _found(
     deadline: Deadline | None,
 ) -> SearchResult:
     return k_best_routes(
-        n_nodes=graph.n_nodes,
-        src=graph.src,
-        dst=graph.dst,
-        cost=cost,
-        length_m=graph.length_m,
-        azimuth_departure_deg=graph.azimuth_departure_deg,
-        azimuth_arrival_deg=graph.azimuth_arrival_deg,
+        SearchProblem.from_graph(graph, cost),
         max_turn_deg=turn,
         max_length_m=length,
         k=1,

@@ -1,46 +1,57 @@
-"""Compiled (numba) kernels of the exact search in :mod:`planner_core.search`.
+"""Compiled (numba) kernels of the exact search (:mod:`planner_core.search.exact`).
 
-The kernels compute exactly what the numpy reference ``search._run_dp_numpy`` with the
-sparse-table selector computes (the same labels, lengths and predecessor links, ties
-included), with loops over edges compiled instead of ~150 numpy calls per node:
+Per node of the dynamic programme (one call of :func:`dp_nodes` per chunk of nodes), each
+step a small inlined helper whose Python form (``_name_py``) runs without numba:
 
-- per node, the live incoming edges are ranked by their best label ``(key, length,
-  edge index)`` and sorted by arrival azimuth (the sorted array doubled for the wrap);
-- each outgoing edge's window ``[dep - alpha, dep + alpha]`` is found by binary search with
-  the same 1e-9 deg guard bands and exact-formula corrections as ``search._window_bounds``;
-- a sparse table of range minima over ``(rank << shift) | position`` answers "the K best
-  incoming edges in the window" by K rounds of minimum-and-split;
-- the K best labels among those edges are merged with the reference's tie rules (the closed
-  forms for K <= 3, the rank merge otherwise) and extended by the outgoing edge.
+- :func:`_out_end_py`: the outgoing edges to handle (up to the target, any usable);
+- :func:`_drop_long_py`: with a length limit, labels that cannot finish are dropped;
+- :func:`_gather_live_py`: the live incoming edges (sorted by arrival azimuth beforehand,
+  :func:`arrival_order`) with their best label;
+- :func:`_top_labels_py` / :func:`_rank_labels_py`: their order by best label
+  ``(key, length, edge index)``, the few best or all;
+- :func:`_bucket_index_py`: the arrivals doubled (shifted by 360 deg, for the wrap) and a
+  bucket index over them;
+- :func:`_window_py`: each outgoing edge's window ``[dep - alpha, dep + alpha]`` as an index
+  range, exact at the bounds (:data:`BOUND_EPS_DEG` guard bands, then the turn formula);
+- :func:`_scan_best_ranks_py`, else :func:`_build_table_py` + :func:`_k_best_in_range_py`:
+  the K best incoming edges in the window, by scanning the best ranks or by K rounds of
+  range-minimum-and-split on a sparse table of ``(rank << shift) | position``;
+- :func:`_merge_labels_py` (via :func:`_merge_memo_py`): the K best labels of those edges
+  (closed forms for K <= 3, a merge by rank otherwise);
+- :func:`_extend_py`: those labels extended by the outgoing edge.
 
 Per node O((m + o K) log m + o K^2) for m incoming and o outgoing edges.
 
-Compilation: ``numba.njit(cache=True)``, so the machine code is cached on disk after the
-first compile (numba's cache directory must be writable: set ``NUMBA_CACHE_DIR``, e.g.
-``/tmp/numba-cache``, when the package directory is read-only); if no cache location is
-usable the kernels are compiled without a cache. Typed wrappers below are what the search
+The constants below are shared by the kernels and the Python code of the search. Compiled
+with :func:`planner_core._numba.jit`; the typed wrappers at the end are what the search
 calls, so mypy sees their signatures (numba itself is untyped).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._numba import jit as _jit
+from .._numba import jit as _jit
 
-__all__ = ["arrival_order", "dp_nodes", "remaining_length_bound"]
+if TYPE_CHECKING:
+    from .problem import SearchProblem
+
+__all__ = ["BIG", "BOUND_EPS_DEG", "SENT", "arrival_order", "dp_nodes", "remaining_length_bound"]
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-BIG = 2**62  # key of "no label" (as search._BIG)
-_SENT = 2**63 - 1  # sparse-table value of "no incoming edge"
-_BOUND_EPS_DEG = 1e-9  # as search._BOUND_EPS_DEG
+#: Label key of "no label"; valid keys are below 2**61 in magnitude.
+BIG = 2**62
+#: Rank / sparse-table value of "no incoming edge" (larger than every valid value).
+SENT = 2**63 - 1
+#: Arrivals this close (deg) to a window bound are checked with the turn formula.
+BOUND_EPS_DEG = 1e-9
 
 # --------------------------------------------------------------------------------------------
 # scalar helpers (compiled and inlined into the kernels)
@@ -242,7 +253,7 @@ def _drop_long_py(
 ) -> None:
     """Invalidate the labels of edge ``e`` longer than ``limit``; kept labels move first.
 
-    As ``search._drop_long_labels``: a stable partition (kept, then dropped), dropped keys
+    A stable partition (kept, then dropped), dropped keys
     become ``BIG``, lengths and predecessor links move with their labels.
     """
     n_long = 0
@@ -276,6 +287,262 @@ def _drop_long_py(
 _drop_long = _jit(_drop_long_py, inline=True)
 
 
+def _out_end_py(dst: IntArray, usable: BoolArray, out_ptr: IntArray, v: int, target: int) -> int:
+    """End of node ``v``'s outgoing edges that stop at or before ``target``.
+
+    ``searchsorted(dst[o0:o1], target, "right")``; returns ``o0`` (nothing to do) when none
+    of those edges is usable. O(log out-degree + out-degree).
+    """
+    o0 = out_ptr[v]
+    o1 = out_ptr[v + 1]
+    if o0 < o1 and dst[o1 - 1] > target:
+        lo = o0
+        hi = o1
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if dst[mid] <= target:
+                lo = mid + 1
+            else:
+                hi = mid
+        o1 = lo
+    for b in range(o0, o1):
+        if usable[b]:
+            return o1  # type: ignore[no-any-return]
+    return o0  # type: ignore[no-any-return]
+
+
+_out_end = _jit(_out_end_py, inline=True)
+
+
+def _gather_live_py(
+    key: IntArray,
+    lenl: FloatArray,
+    arr: FloatArray,
+    in_by_arr: IntArray,
+    i0: int,
+    i1: int,
+    ie: IntArray,
+    k0: IntArray,
+    l0: FloatArray,
+    a_s: FloatArray,
+) -> int:
+    """The live incoming edges ``in_by_arr[i0:i1]`` (those with a label), in that order.
+
+    Writes each one's edge, best key, best length and arrival azimuth into ``ie``, ``k0``,
+    ``l0``, ``a_s``; returns their count ``m``. O(i1 - i0).
+    """
+    m = 0
+    for t in range(i0, i1):
+        e = in_by_arr[t]
+        if key[e, 0] < BIG:
+            ie[m] = e
+            k0[m] = key[e, 0]
+            l0[m] = lenl[e, 0]
+            a_s[m] = arr[e]
+            m += 1
+    return m
+
+
+_gather_live = _jit(_gather_live_py, inline=True)
+
+
+def _bucket_index_py(
+    a_s: FloatArray, m: int, dbl: FloatArray, bstart: IntArray
+) -> tuple[float, float]:
+    """The doubled sorted arrivals and their bucket index; returns ``(base, scale)``.
+
+    ``dbl[:2m]`` = ``a_s[:m]`` followed by ``a_s[:m] + 360``; ``bstart[c]`` (c <= 2m) is
+    the first ``i`` with ``_bucket(dbl[i], base, scale, 2m) >= c``, so a search for ``x``
+    can start at ``bstart[_bucket(x, ...)]``. O(m).
+    """
+    n2 = 2 * m
+    for j in range(m):
+        dbl[j] = a_s[j]
+        dbl[m + j] = a_s[j] + 360.0
+    base = dbl[0]
+    extent = dbl[n2 - 1] - base
+    scale = n2 / extent if extent > 0.0 else 0.0
+    c = 0
+    for i in range(n2):
+        bi = _bucket(dbl[i], base, scale, n2)
+        while c <= bi:
+            bstart[c] = i
+            c += 1
+    while c <= n2:
+        bstart[c] = n2
+        c += 1
+    return base, scale
+
+
+_bucket_index = _jit(_bucket_index_py, inline=True)
+
+
+def _window_py(
+    dbl: FloatArray,
+    bstart: IntArray,
+    base: float,
+    scale: float,
+    a_s: FloatArray,
+    m: int,
+    d_b: float,
+    alpha: float,
+) -> tuple[int, int]:
+    """Index range ``[lo, hi)`` of the arrivals a departure ``d_b`` can turn from.
+
+    In the doubled array of :func:`_bucket_index`. Bounds by binary search with guard
+    bands of :data:`BOUND_EPS_DEG`; when an arrival lies that close to a bound, the bounds
+    move one element at a time until they agree with the turn formula :func:`_turn`.
+    O(log m), plus O(m) in the rare close case.
+    """
+    if alpha >= 180.0:
+        return 0, m
+    n2 = 2 * m
+    eps = BOUND_EPS_DEG
+    centre = d_b if d_b >= 180.0 else d_b + 360.0
+    x_lo = centre - (alpha + eps)
+    x_hi = centre + (alpha + eps)
+    lo = _lower_bound_from(dbl, bstart[_bucket(x_lo, base, scale, n2)], n2, x_lo)
+    hi = _lower_bound_from(dbl, bstart[_bucket(x_hi, base, scale, n2)], n2, x_hi)
+    close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
+        hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
+    )
+    if not close:
+        return lo, hi
+    top = n2 - 1
+    for _ in range(n2 + 2):  # each round moves a bound; rounding shifts only a few
+        ok0 = _turn(d_b, a_s[min(max(lo - 1, 0), top) % m]) <= alpha
+        ok1 = _turn(d_b, a_s[min(max(lo, 0), top) % m]) <= alpha
+        ok2 = _turn(d_b, a_s[min(max(hi - 1, 0), top) % m]) <= alpha
+        ok3 = _turn(d_b, a_s[min(max(hi, 0), top) % m]) <= alpha
+        grow_lo = lo > 0 and hi - lo < m and ok0
+        shrink_lo = (not grow_lo) and lo < hi and not ok1
+        grow_hi = hi <= top and hi - lo < m and ok3
+        shrink_hi = (not grow_hi) and hi > lo and not ok2
+        if not (grow_lo or shrink_lo or grow_hi or shrink_hi):
+            break
+        lo = lo - int(grow_lo) + int(shrink_lo)
+        hi = hi + int(grow_hi) - int(shrink_hi)
+        hi = min(max(hi, lo), lo + m)
+    return lo, hi
+
+
+_window = _jit(_window_py, inline=True)
+
+
+def _scan_best_ranks_py(
+    by_rank: IntArray, n_top: int, ie: IntArray, m: int, lo: int, hi: int, k: int, picked: IntArray
+) -> tuple[int, bool, bool]:
+    """Pick the K best live edges inside window ``[lo, hi)`` by scanning the best ranks.
+
+    ``by_rank[:n_top]`` are the positions of the ``n_top`` best live edges, best first
+    (:func:`_top_labels`). Returns ``(n_pick, done, prefix)``: ``done`` when the scan
+    settled the pick (K found, or every live edge scanned), ``prefix`` when the picked
+    edges are exactly the node's ``n_pick`` best. Windows wider than ``m`` are left to the
+    sparse table. O(n_top).
+    """
+    if hi - lo > m:
+        return 0, False, False
+    n_pick = 0
+    n_seen = 0
+    for r in range(n_top):
+        j = by_rank[r]
+        jj = j + m
+        inside = ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi))
+        picked[n_pick] = ie[j]  # kept only when inside (branch-free)
+        n_pick += int(inside)
+        n_seen = r + 1
+        if n_pick == k:
+            break
+    done = n_pick == k or n_top == m
+    return n_pick, done, done and n_seen == n_pick
+
+
+_scan_best_ranks = _jit(_scan_best_ranks_py, inline=True)
+
+
+def _merge_memo_py(
+    key: IntArray,
+    lenl: FloatArray,
+    picked: IntArray,
+    n_pick: int,
+    k: int,
+    prefix: bool,
+    c_e: IntArray,
+    c_s: IntArray,
+    ptr: IntArray,
+    memo: IntArray,
+    state: IntArray,
+) -> int:
+    """:func:`_merge_labels` of the picked edges, remembering two recent results.
+
+    The merge depends on the picked edges only, so it is reused for the node's best-ranks
+    prefix (the common case: rows 0-1 of ``memo``, count ``state[0]``, -1 = none yet, of
+    ``state[1]`` picks) and for a repeat of the previous pick (rows 2-4, ``state[2]``
+    picks, count ``state[3]``). Returns the count of chosen labels in ``c_e``/``c_s``.
+    O(K) for a reuse, O(K^2) for a merge.
+    """
+    if prefix and state[0] >= 0 and state[1] == n_pick:
+        n_out = state[0]
+        for r in range(n_out):
+            c_e[r] = memo[0, r]
+            c_s[r] = memo[1, r]
+        return n_out  # type: ignore[no-any-return]
+    same = state[2] == n_pick
+    if same:
+        for t in range(n_pick):
+            if memo[4, t] != picked[t]:
+                same = False
+                break
+    if same:
+        n_out = state[3]
+        for r in range(n_out):
+            c_e[r] = memo[2, r]
+            c_s[r] = memo[3, r]
+    else:
+        n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
+        state[2] = n_pick
+        state[3] = n_out
+        for t in range(n_pick):
+            memo[4, t] = picked[t]
+        for r in range(n_out):
+            memo[2, r] = c_e[r]
+            memo[3, r] = c_s[r]
+    if prefix:
+        state[1] = n_pick
+        state[0] = n_out
+        for r in range(n_out):
+            memo[0, r] = c_e[r]
+            memo[1, r] = c_s[r]
+    return n_out  # type: ignore[no-any-return]
+
+
+_merge_memo = _jit(_merge_memo_py, inline=True)
+
+
+def _extend_py(
+    key: IntArray,
+    lenl: FloatArray,
+    pred: Any,
+    b: int,
+    k: int,
+    key_b: int,
+    len_b: float,
+    c_e: IntArray,
+    c_s: IntArray,
+    n_out: int,
+) -> None:
+    """Labels of edge ``b``: the chosen labels ``(c_e, c_s)[:n_out]`` extended by ``b``. O(K)."""
+    for r in range(n_out):
+        e = c_e[r]
+        s = c_s[r]
+        key[b, r] = key[e, s] + key_b
+        lenl[b, r] = lenl[e, s] + len_b
+        pred[b, r] = e * k + s
+
+
+_extend = _jit(_extend_py, inline=True)
+
+
 def _dp_nodes_py(
     v_begin: int,
     v_end: int,
@@ -295,248 +562,94 @@ def _dp_nodes_py(
     key: IntArray,
     lenl: FloatArray,
     pred: Any,
-    prune: bool,
     lb: FloatArray,
     max_length_m: float,
 ) -> None:
-    """Labels of the edges leaving nodes ``v_begin .. v_end - 1`` (in place)."""
-    # scratch sized by the largest in/out degree of the range
+    """Labels of the edges leaving nodes ``v_begin .. v_end - 1`` (in place).
+
+    Per node: prune (finite ``max_length_m``), gather the live incoming edges, index their
+    doubled arrivals, then per outgoing edge its window, the K best edges in it (rank scan,
+    else the sparse table, built once per node), their K best labels, extended by the edge.
+    """
     max_in = 1
     max_out = 1
     for v in range(v_begin, v_end):
         max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
         max_out = max(max_out, out_ptr[v + 1] - out_ptr[v])
-    n2_max = 2 * max_in
     n_lev_max = 1
-    while (1 << n_lev_max) <= n2_max:
+    while (1 << n_lev_max) <= 2 * max_in:
         n_lev_max += 1
-    ie = np.empty(max_in, dtype=np.int64)  # live incoming edges
-    by_rank = np.empty(max_in, dtype=np.int64)
-    k0 = np.empty(max_in, dtype=np.int64)
-    l0 = np.empty(max_in, dtype=np.float64)
-    a_s = np.empty(max_in, dtype=np.float64)
-    rank = np.empty(max_in, dtype=np.int64)
-    sort_a = np.empty(max_in, dtype=np.int64)
-    sort_b = np.empty(max_in, dtype=np.int64)
-    dbl = np.empty(n2_max, dtype=np.float64)
-    bstart = np.empty(n2_max + 1, dtype=np.int64)
-    table = np.empty((n_lev_max, n2_max), dtype=np.int64)
-    q_lo = np.empty(max_out, dtype=np.int64)
-    q_hi = np.empty(max_out, dtype=np.int64)
-    i_lo = np.empty(k + 1, dtype=np.int64)
-    i_hi = np.empty(k + 1, dtype=np.int64)
-    i_min = np.empty(k + 1, dtype=np.int64)
-    picked = np.empty(k, dtype=np.int64)
-    last_picked = np.empty(k, dtype=np.int64)
-    top_e = np.empty(k, dtype=np.int64)
-    top_s = np.empty(k, dtype=np.int64)
-    last_e = np.empty(k, dtype=np.int64)
-    last_s = np.empty(k, dtype=np.int64)
-    c_e = np.empty(k, dtype=np.int64)  # chosen labels: edge, slot
-    c_s = np.empty(k, dtype=np.int64)
-    ptr = np.empty(k, dtype=np.int64)
-    tmp_i = np.empty(k, dtype=np.int64)
-    tmp_k = np.empty(k, dtype=np.int64)
+    iscr = np.empty((6, max_in), dtype=np.int64)
+    ie, by_rank, k0, rank, sort_a, sort_b = iscr[0], iscr[1], iscr[2], iscr[3], iscr[4], iscr[5]
+    fscr = np.empty((2, max_in), dtype=np.float64)
+    l0, a_s = fscr[0], fscr[1]
+    dbl = np.empty(2 * max_in, dtype=np.float64)
+    bstart = np.empty(2 * max_in + 1, dtype=np.int64)
+    table = np.empty((n_lev_max, 2 * max_in), dtype=np.int64)
+    q_win = np.empty((2, max_out), dtype=np.int64)
+    kscr = np.empty((10, k + 1), dtype=np.int64)
+    i_lo, i_hi, i_min, picked, c_e, c_s = kscr[0], kscr[1], kscr[2], kscr[3], kscr[4], kscr[5]
+    ptr, tmp_i, tmp_k, tmp_p = kscr[6], kscr[7], kscr[8], kscr[9]
     tmp_l = np.empty(k, dtype=np.float64)
-    tmp_p = np.empty(k, dtype=np.int64)
-    eps = _BOUND_EPS_DEG
+    memo = np.empty((5, k + 1), dtype=np.int64)
+    state = np.empty(4, dtype=np.int64)
     scan_cap = 8 * k + 16  # rank-order scan length before the sparse table takes over
     for v in range(v_begin, v_end):
         o0 = out_ptr[v]
-        o1 = out_ptr[v + 1]
-        if o0 == o1:
-            continue
-        if dst[o1 - 1] > target:  # searchsorted(dst[o0:o1], target, "right")
-            lo_ = o0
-            hi_ = o1
-            while lo_ < hi_:
-                mid = (lo_ + hi_) >> 1
-                if dst[mid] <= target:
-                    lo_ = mid + 1
-                else:
-                    hi_ = mid
-            o1 = lo_
-        any_usable = False
-        for b in range(o0, o1):
-            if usable[b]:
-                any_usable = True
-                break
-        if not any_usable:
+        o1 = _out_end(dst, usable, out_ptr, v, target)
+        if o1 == o0:
             continue
         i0 = in_ptr[v]
         i1 = in_ptr[v + 1]
-        if prune:
+        if max_length_m < np.inf:
             limit = max_length_m - lb[v]
             for t in range(i0, i1):
                 _drop_long(key, lenl, pred, in_by_arr[t], k, limit, tmp_i, tmp_k, tmp_l, tmp_p)
-        # live incoming edges, already sorted by arrival azimuth
-        m = 0
-        for t in range(i0, i1):
-            e = in_by_arr[t]
-            if key[e, 0] < BIG:
-                ie[m] = e
-                k0[m] = key[e, 0]
-                l0[m] = lenl[e, 0]
-                a_s[m] = arr[e]
-                m += 1
+        m = _gather_live(key, lenl, arr, in_by_arr, i0, i1, ie, k0, l0, a_s)
         if m == 0:
             continue
-        # the best few live edges by their best label (key, length, edge index); the full
-        # ranking only when a window needs the sparse table
+        # the best few live edges; the full ranking only when a window needs the table
         n_top = _top_labels(k0, l0, ie, m, scan_cap, by_rank)
-        n2 = 2 * m
-        for j in range(m):
-            dbl[j] = a_s[j]
-            dbl[m + j] = a_s[j] + 360.0
-        # bucket index of the doubled array: bstart[c] = first i with bucket(dbl[i]) >= c
-        n_buckets = n2
-        base = dbl[0]
-        extent = dbl[n2 - 1] - base
-        scale = n_buckets / extent if extent > 0.0 else 0.0
-        c = 0
-        for i in range(n2):
-            bi = _bucket(dbl[i], base, scale, n_buckets)
-            while c <= bi:
-                bstart[c] = i
-                c += 1
-        while c <= n_buckets:
-            bstart[c] = n2
-            c += 1
-        # windows [lo, hi) in the doubled array, as search._window_bounds
+        base, scale = _bucket_index(a_s, m, dbl, bstart)
         span = 0
         for b in range(o0, o1):
-            q = b - o0
-            if not usable[b]:
-                q_lo[q] = 0
-                q_hi[q] = 0
-                continue
-            if alpha >= 180.0:
-                lo = 0
-                hi = m
-            else:
-                d_b = dep[b]
-                centre = d_b if d_b >= 180.0 else d_b + 360.0
-                x_lo = centre - (alpha + eps)
-                x_hi = centre + (alpha + eps)
-                lo = _lower_bound_from(dbl, bstart[_bucket(x_lo, base, scale, n_buckets)], n2, x_lo)
-                hi = _lower_bound_from(dbl, bstart[_bucket(x_hi, base, scale, n_buckets)], n2, x_hi)
-                close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
-                    hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
-                )
-                if close:  # search._fix_bounds
-                    top = n2 - 1
-                    for _ in range(n2 + 2):
-                        x0 = min(max(lo - 1, 0), top) % m
-                        x1 = min(max(lo, 0), top) % m
-                        x2 = min(max(hi - 1, 0), top) % m
-                        x3 = min(max(hi, 0), top) % m
-                        ok0 = _turn(d_b, a_s[x0]) <= alpha
-                        ok1 = _turn(d_b, a_s[x1]) <= alpha
-                        ok2 = _turn(d_b, a_s[x2]) <= alpha
-                        ok3 = _turn(d_b, a_s[x3]) <= alpha
-                        grow_lo = lo > 0 and hi - lo < m and ok0
-                        shrink_lo = (not grow_lo) and lo < hi and not ok1
-                        grow_hi = hi <= top and hi - lo < m and ok3
-                        shrink_hi = (not grow_hi) and hi > lo and not ok2
-                        if not (grow_lo or shrink_lo or grow_hi or shrink_hi):
-                            break
-                        lo = lo - int(grow_lo) + int(shrink_lo)
-                        hi = hi + int(grow_hi) - int(shrink_hi)
-                        hi = min(max(hi, lo), lo + m)
-            q_lo[q] = lo
-            q_hi[q] = hi
+            lo = 0
+            hi = 0
+            if usable[b]:
+                lo, hi = _window(dbl, bstart, base, scale, a_s, m, dep[b], alpha)
+            q_win[0, b - o0] = lo
+            q_win[1, b - o0] = hi
             span = max(span, hi - lo)
         if span <= 0:
             continue
-        # sparse table of (rank << shift) | position over the doubled array
         shift = 0
-        while (1 << shift) <= n2:
+        while (1 << shift) <= 2 * m:
             shift += 1
-        mask = (1 << shift) - 1
         n_lev = 1
         while (1 << n_lev) <= span:
             n_lev += 1
         built = False
-        top_n = -1  # merge cache of the best-ranks prefix (count, or -1 = none yet)
-        top_pick = 0
-        last_pick = -1  # merge cache of the previous selection
-        last_n = 0
+        state[0] = -1
+        state[2] = -1
         for b in range(o0, o1):
-            q = b - o0
-            lo = q_lo[q]
-            hi = q_hi[q]
+            lo = q_win[0, b - o0]
+            hi = q_win[1, b - o0]
             if hi <= lo:
                 continue
-            n_pick = 0
-            done = False
-            prefix = False  # picked = the node's best ranks 0 .. n_pick - 1
-            if hi - lo <= m:
-                # the best ranks first: usually the window holds most of them
-                n_scan = n_top
-                n_seen = 0
-                for r in range(n_scan):
-                    j = by_rank[r]
-                    jj = j + m
-                    inside = ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi))
-                    picked[n_pick] = ie[j]  # kept only when inside (branch-free)
-                    n_pick += int(inside)
-                    n_seen = r + 1
-                    if n_pick == k:
-                        break
-                done = n_pick == k or n_scan == m
-                prefix = done and n_seen == n_pick
+            n_pick, done, prefix = _scan_best_ranks(by_rank, n_top, ie, m, lo, hi, k, picked)
             if not done:
                 if not built:
                     _rank_labels(k0, l0, ie, m, rank, sort_a, sort_b)
                     _build_table(table, rank, m, shift, n_lev)
                     built = True
+                mask = (1 << shift) - 1
                 n_pick = _k_best_in_range(
                     table, floor_log2, lo, hi, k, mask, m, ie, picked, i_lo, i_hi, i_min
                 )
             if n_pick == 0:
                 continue
-            # the merge depends on the picked edges only: reuse it for the best-ranks prefix
-            # (the common case) and for a repeat of the previous selection
-            if prefix and top_n >= 0 and top_pick == n_pick:
-                n_out = top_n
-                for r in range(n_out):
-                    c_e[r] = top_e[r]
-                    c_s[r] = top_s[r]
-            else:
-                same = last_pick == n_pick
-                if same:
-                    for t in range(n_pick):
-                        if last_picked[t] != picked[t]:
-                            same = False
-                            break
-                if same:
-                    n_out = last_n
-                    for r in range(n_out):
-                        c_e[r] = last_e[r]
-                        c_s[r] = last_s[r]
-                else:
-                    n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
-                    last_pick = n_pick
-                    last_n = n_out
-                    for t in range(n_pick):
-                        last_picked[t] = picked[t]
-                    for r in range(n_out):
-                        last_e[r] = c_e[r]
-                        last_s[r] = c_s[r]
-                if prefix:
-                    top_pick = n_pick
-                    top_n = n_out
-                    for r in range(n_out):
-                        top_e[r] = c_e[r]
-                        top_s[r] = c_s[r]
-            kb = ekey[b]
-            lnb = length[b]
-            for r in range(n_out):
-                e = c_e[r]
-                s = c_s[r]
-                key[b, r] = key[e, s] + kb
-                lenl[b, r] = lenl[e, s] + lnb
-                pred[b, r] = e * k + s
+            n_out = _merge_memo(key, lenl, picked, n_pick, k, prefix, c_e, c_s, ptr, memo, state)
+            _extend(key, lenl, pred, b, k, ekey[b], length[b], c_e, c_s, n_out)
 
 
 def _build_table_py(table: IntArray, rank: IntArray, m: int, shift: int, n_lev: int) -> None:
@@ -572,7 +685,8 @@ def _k_best_in_range_py(
 ) -> int:
     """The K best incoming edges of doubled positions ``[lo, hi)`` into ``picked``.
 
-    K rounds of range-minimum-and-split, as ``search._select_window``; returns the count.
+    K rounds of range-minimum-and-split (the left part of the interval split at the
+    minimum replaces it, the right part is appended); returns the count. O(K^2).
     """
     n_int = 1
     i_lo[0] = lo
@@ -585,7 +699,7 @@ def _k_best_in_range_py(
             if i_min[s] < i_min[best]:
                 best = s
         mv = i_min[best]
-        if mv == _SENT:
+        if mv == SENT:
             break
         pos = mv & mask
         picked[n_pick] = ie[pos % m]
@@ -605,9 +719,9 @@ def _k_best_in_range_py(
 
 
 def _rmq_py(table: IntArray, floor_log2: IntArray, lo: int, hi: int) -> int:
-    """Minimum of the doubled positions ``[lo, hi)`` (``_SENT`` if empty)."""
+    """Minimum of the doubled positions ``[lo, hi)`` (``SENT`` if empty)."""
     if hi <= lo:
-        return _SENT
+        return SENT
     lev = floor_log2[hi - lo]
     x = table[lev, lo]
     y = table[lev, hi - (1 << lev)]
@@ -630,8 +744,8 @@ def _merge_labels_py(
 ) -> int:
     """The K best labels of the picked edges (best first) into ``c_e``/``c_s``; their count.
 
-    K <= 3: the closed forms of ``search._k_best_of_picked`` with their tie rules; K > 3:
-    the merge by node-wide rank ``(key, length, edge index, slot)`` of ``_merge_by_rank``.
+    K <= 3: closed forms (``better``: smaller key, or equal key and strictly shorter); K > 3:
+    the merge by node-wide rank ``(key, length, edge index, slot)``.
     Labels with key ``BIG`` end the list.
     """
     if k <= 3:
@@ -806,21 +920,10 @@ _remaining_length_bound = _jit(_remaining_length_bound_py)
 
 
 def dp_nodes(
+    problem: SearchProblem,
     v_begin: int,
     v_end: int,
-    k: int,
-    target: int,
-    dst: IntArray,
-    ekey: IntArray,
-    usable: BoolArray,
-    length: FloatArray,
-    dep: FloatArray,
-    arr: FloatArray,
     alpha: float,
-    out_ptr: IntArray,
-    in_by_arr: IntArray,
-    in_ptr: IntArray,
-    floor_log2: IntArray,
     key: IntArray,
     lenl: FloatArray,
     pred: NDArray[np.signedinteger[Any]],
@@ -828,37 +931,32 @@ def dp_nodes(
 ) -> None:
     """Compute (in place) the labels of the edges leaving nodes ``v_begin .. v_end - 1``.
 
-    ``in_by_arr`` is ``in_order`` with every node's incoming edges sorted by arrival
-    azimuth (:func:`arrival_order`). ``key``/``lenl``/``pred`` are the (E, K) label arrays
-    (C-contiguous), the labels of the edges into these nodes already final.
-    ``prune = (lb_m, max_length_m)`` drops labels that cannot finish within
-    ``max_length_m`` first (see ``search._run_dp_numpy``).
+    ``key``/``lenl``/``pred`` are the (E, K) label arrays (C-contiguous), the labels of the
+    edges into these nodes already final; ``alpha`` the turn limit (deg).
+    ``prune = (lb_m, max_length_m)`` first drops the labels at v longer than
+    ``max_length_m - lb_m[v]`` (``lb_m`` a lower bound of the remaining length, m).
     """
-    if prune is None:
-        lb = np.zeros(1, dtype=np.float64)
-        limit = math.inf
-    else:
-        lb, limit = prune
+    p = problem
+    lb, limit = (np.zeros(1), math.inf) if prune is None else prune
     _dp_nodes(
         int(v_begin),
         int(v_end),
-        int(k),
-        int(target),
-        dst,
-        ekey,
-        usable,
-        length,
-        dep,
-        arr,
+        int(key.shape[1]),
+        int(p.target),
+        p.dst,
+        p.ekey,
+        p.usable,
+        p.length_m,
+        p.azimuth_departure_deg,
+        p.azimuth_arrival_deg,
         float(alpha),
-        out_ptr,
-        in_by_arr,
-        in_ptr,
-        floor_log2,
+        p.out_ptr,
+        p.in_by_arrival,
+        p.in_ptr,
+        p.floor_log2,
         key,
         lenl,
         pred,
-        prune is not None,
         lb,
         float(limit),
     )

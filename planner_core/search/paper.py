@@ -30,7 +30,7 @@ Differences from exact
   continuation is checked against that edge's heading only. When the best way into a node
   arrives at a heading the next leg cannot turn from, the node's second-best arrival (which
   could turn) is never considered, so the optimum can be missed entirely, or a worse route
-  returned (see the hand-made graph in ``tests/test_paper.py``). The exact search labels edge
+  returned (see the hand-made graph in ``tests/test_search_paper.py``). The exact search labels edge
   states instead.
 - **Strict turn test.** ``beta > 180 - alpha`` is ``turn < alpha``: a turn of exactly
   ``alpha`` is rejected (the exact search accepts ``turn <= alpha``).
@@ -56,10 +56,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .errors import Deadline
-from .search import RouteCandidate, SearchResult, _prepare, _Prepared, turn_angle_deg
+from ..errors import Deadline
+from ..geodesy import angle_difference_deg
+from .problem import RouteCandidate, SearchProblem, SearchResult, check_options
 
 __all__ = ["PaperLabels", "paper_labels", "paper_routes"]
 
@@ -100,16 +101,16 @@ class PaperLabels:
 
 def _beta_ok(dep: FloatArray | float, arr: FloatArray | float, alpha: float) -> NDArray[np.bool_]:
     """The paper's test ``beta > 180 - alpha`` with ``beta = 180 - turn``."""
-    beta = 180.0 - turn_angle_deg(dep, arr)
+    beta = 180.0 - angle_difference_deg(dep, arr)
     res: NDArray[np.bool_] = beta > 180.0 - alpha
     return res
 
 
 def _forward(
-    p: _Prepared, deadline: Deadline | None
+    p: SearchProblem, alpha: float, deadline: Deadline | None
 ) -> tuple[FloatArray, IntArray, FloatArray, IntArray, int]:
     """Forward computation; each outer iteration O(E) numpy work over N node groups."""
-    n, n_edges = p.n_nodes, p.src.size
+    n, n_edges = p.n_nodes, p.n_edges
     big_r = np.full(n, np.inf)
     big_p = np.full(n, -1, dtype=np.int64)
     cal_r = np.full(n_edges, np.inf)
@@ -136,7 +137,9 @@ def _forward(
                     cal_r[j] = c[upd]
                     treated = True
             elif big_p[u] >= 0:
-                ok = _beta_ok(p.dep[j0:j1], p.arr[big_p[u]], p.alpha)
+                ok = _beta_ok(
+                    p.azimuth_departure_deg[j0:j1], p.azimuth_arrival_deg[big_p[u]], alpha
+                )
                 cand = big_r[u] + c
                 node = ok & (cand < big_r[w])
                 edge = ok & ~node & (cand < cal_r[j0:j1])
@@ -158,10 +161,10 @@ def _forward(
 
 
 def _reverse(
-    p: _Prepared, deadline: Deadline | None
+    p: SearchProblem, alpha: float, deadline: Deadline | None
 ) -> tuple[FloatArray, IntArray, FloatArray, IntArray, int]:
     """Reverse computation; each outer iteration is one O(E) vectorized step."""
-    n, n_edges = p.n_nodes, p.src.size
+    n, n_edges = p.n_nodes, p.n_edges
     rr = np.full(n, np.inf)
     rp = np.full(n, -1, dtype=np.int64)
     cal_r = np.full(n_edges, np.inf)
@@ -186,7 +189,9 @@ def _reverse(
             deadline.check("search")
         nxt = rp[p.dst]  # labels of e(j) as of the previous iteration
         has_b = ~into_f & (nxt >= 0)
-        ok_b = has_b & _beta_ok(p.dep[np.where(has_b, nxt, 0)], p.arr, p.alpha)
+        ok_b = has_b & _beta_ok(
+            p.azimuth_departure_deg[np.where(has_b, nxt, 0)], p.azimuth_arrival_deg, alpha
+        )
         cand_b = np.where(ok_b, rr[p.dst] + p.cost, np.inf)
         cand = np.where(into_f, p.cost, cand_b)
         # edges into F: updated iff E^j beats the running minimum of the start node's label
@@ -215,54 +220,17 @@ def _reverse(
     return rr, rp, cal_r, cal_p, passes
 
 
-def _prepare_paper(
-    *,
-    n_nodes: int,
-    src: ArrayLike,
-    dst: ArrayLike,
-    cost: ArrayLike,
-    length_m: ArrayLike,
-    azimuth_departure_deg: ArrayLike,
-    azimuth_arrival_deg: ArrayLike,
-    max_turn_deg: float,
-    k: int,
-    source: int,
-    target: int | None,
-) -> _Prepared:
-    p = _prepare(
-        n_nodes=n_nodes,
-        src=src,
-        dst=dst,
-        cost=cost,
-        length_m=length_m,
-        azimuth_departure_deg=azimuth_departure_deg,
-        azimuth_arrival_deg=azimuth_arrival_deg,
-        max_turn_deg=max_turn_deg,
-        k=k,
-        max_share=1.0,
-        source=source,
-        target=target,
-    )
-    if p.src.size > 1:
-        same = (np.diff(p.src) == 0) & (np.diff(p.dst) == 0)
+def _check_paper(problem: SearchProblem, *, max_turn_deg: float, k: int) -> None:
+    """Raise ``ValueError`` on bad options or parallel edges (the paper labels by pair)."""
+    check_options(max_turn_deg=max_turn_deg, k=k)
+    if problem.n_edges > 1:
+        same = (np.diff(problem.src) == 0) & (np.diff(problem.dst) == 0)
         if same.any():
             raise ValueError("the paper's algorithm needs at most one edge per (src, dst) pair")
-    return p
 
 
 def paper_labels(
-    *,
-    n_nodes: int,
-    src: ArrayLike,
-    dst: ArrayLike,
-    cost: ArrayLike,
-    length_m: ArrayLike,
-    azimuth_departure_deg: ArrayLike,
-    azimuth_arrival_deg: ArrayLike,
-    max_turn_deg: float,
-    source: int = 0,
-    target: int | None = None,
-    deadline: Deadline | None = None,
+    problem: SearchProblem, *, max_turn_deg: float, deadline: Deadline | None = None
 ) -> PaperLabels:
     """Run the paper's forward and reverse computations and return all labels.
 
@@ -270,25 +238,13 @@ def paper_labels(
     forward computation needs 2 outer iterations on a DAG sorted this way, the reverse one
     about (edges on the longest labelled path) + 1.
     """
-    p = _prepare_paper(
-        n_nodes=n_nodes,
-        src=src,
-        dst=dst,
-        cost=cost,
-        length_m=length_m,
-        azimuth_departure_deg=azimuth_departure_deg,
-        azimuth_arrival_deg=azimuth_arrival_deg,
-        max_turn_deg=max_turn_deg,
-        k=1,
-        source=source,
-        target=target,
-    )
-    return _labels(p, deadline)
+    _check_paper(problem, max_turn_deg=max_turn_deg, k=1)
+    return _labels(problem, float(max_turn_deg), deadline)
 
 
-def _labels(p: _Prepared, deadline: Deadline | None) -> PaperLabels:
-    fr, fp, fcr, fcp, f_passes = _forward(p, deadline)
-    rr, rp, rcr, rcp, r_passes = _reverse(p, deadline)
+def _labels(p: SearchProblem, alpha: float, deadline: Deadline | None) -> PaperLabels:
+    fr, fp, fcr, fcp, f_passes = _forward(p, alpha, deadline)
+    rr, rp, rcr, rcp, r_passes = _reverse(p, alpha, deadline)
     return PaperLabels(
         node_cost=fr,
         node_pred=fp,
@@ -303,7 +259,7 @@ def _labels(p: _Prepared, deadline: Deadline | None) -> PaperLabels:
     )
 
 
-def _route_through(p: _Prepared, lab: PaperLabels, j: int) -> IntArray:
+def _route_through(p: SearchProblem, lab: PaperLabels, j: int) -> IntArray:
     """Edges of ``I2j`` followed by ``j2F`` without ``j`` repeated; O(route edges)."""
     back: list[int] = []
     e = j
@@ -319,36 +275,26 @@ def _route_through(p: _Prepared, lab: PaperLabels, j: int) -> IntArray:
 
 
 def paper_routes(
+    problem: SearchProblem,
     *,
-    n_nodes: int,
-    src: ArrayLike,
-    dst: ArrayLike,
-    cost: ArrayLike,
-    length_m: ArrayLike,
-    azimuth_departure_deg: ArrayLike,
-    azimuth_arrival_deg: ArrayLike,
     max_turn_deg: float,
     k: int,
     max_length_m: float = math.inf,
-    source: int = 0,
-    target: int | None = None,
     deadline: Deadline | None = None,
 ) -> SearchResult:
     """The paper's k routes: forward, reverse and multiple-route computation (section VI).
 
     Parameters
     ----------
-    n_nodes, src, dst, cost, length_m, azimuth_departure_deg, azimuth_arrival_deg
-        The DAG as for :func:`planner_core.search.k_best_routes` (at most one edge per
-        ``(src, dst)`` pair; ``cost`` ``+inf`` marks unusable edges).
+    problem : SearchProblem
+        The DAG (at most one edge per ``(src, dst)`` pair; ``cost`` ``+inf`` marks unusable
+        edges); its source and target are I and F.
     max_turn_deg : float
         alpha (deg); a continuation needs ``beta = 180 - turn > 180 - alpha``.
     k : int
         Number of routes wanted.
     max_length_m : float, optional
         L_max (m); assembled routes longer than this are deleted.
-    source, target : int, optional
-        I and F (default 0 and ``n_nodes - 1``).
     deadline : Deadline, optional
         Checked per node of each forward iteration and per reverse iteration.
 
@@ -364,20 +310,9 @@ def paper_routes(
     Complexity O(passes x E) numpy work plus O(E log E) for the sort and O(route edges)
     Python work per candidate examined. See the module docstring, "Differences from exact".
     """
-    p = _prepare_paper(
-        n_nodes=n_nodes,
-        src=src,
-        dst=dst,
-        cost=cost,
-        length_m=length_m,
-        azimuth_departure_deg=azimuth_departure_deg,
-        azimuth_arrival_deg=azimuth_arrival_deg,
-        max_turn_deg=max_turn_deg,
-        k=k,
-        source=source,
-        target=target,
-    )
-    lab = _labels(p, deadline)
+    _check_paper(problem, max_turn_deg=max_turn_deg, k=k)
+    p = problem
+    lab = _labels(p, float(max_turn_deg), deadline)
     with np.errstate(invalid="ignore"):
         vector = lab.edge_cost - p.cost + lab.rev_edge_cost
     finite = np.flatnonzero(np.isfinite(vector))
@@ -395,16 +330,11 @@ def paper_routes(
             duplicates += 1
             continue
         seen.add(key)
-        length = float(np.sum(p.length[edges]))
-        if length > max_length_m:
+        route = p.route(edges, certified=False)
+        if route.length_m > max_length_m:
             rejected_length += 1
             continue
-        nodes = np.concatenate((p.src[edges[:1]], p.dst[edges])).astype(np.int64)
-        routes.append(
-            RouteCandidate(
-                edges=edges, nodes=nodes, cost=float(np.sum(p.cost[edges])), length_m=length
-            )
-        )
+        routes.append(route)
     stats: dict[str, float | int] = {
         "forward_passes": lab.forward_passes,
         "reverse_passes": lab.reverse_passes,

@@ -1,0 +1,37 @@
+"""Turn-constrained route search over the planning DAG (paper section VI).
+
+The public API: build a :class:`SearchProblem` (:meth:`SearchProblem.from_graph` or
+:meth:`SearchProblem.from_arrays`), then
+
+- :func:`ranked_routes`: routes in certified rank order, widening on demand (a generator);
+- :func:`k_best_routes`: the exact k best (the first k of that stream);
+- :func:`paper_routes` / :func:`paper_labels`: the paper's algorithm as written;
+- :func:`rank_key`: the ranking as a sort key, for every sort of routes;
+- :func:`warm_up`: compile the kernels at process start.
+
+Modules: :mod:`.problem` (the types), :mod:`.exact` (the exact search), :mod:`.paper`,
+:mod:`._kernels` (numba), :mod:`._reference` (numpy references for tests and benchmarks
+only; never imported by the planner).
+"""
+
+from __future__ import annotations
+
+from .exact import DEFAULT_MAX_LABELS, LABEL_BUDGET, k_best_routes, ranked_routes, warm_up
+from .paper import PaperLabels, paper_labels, paper_routes
+from .problem import COST_QUANTUM, RouteCandidate, SearchProblem, SearchResult, rank_key
+
+__all__ = [
+    "COST_QUANTUM",
+    "DEFAULT_MAX_LABELS",
+    "LABEL_BUDGET",
+    "PaperLabels",
+    "RouteCandidate",
+    "SearchProblem",
+    "SearchResult",
+    "k_best_routes",
+    "paper_labels",
+    "paper_routes",
+    "rank_key",
+    "ranked_routes",
+    "warm_up",
+]

@@ -1,0 +1,516 @@
+"""Exact turn-constrained k-best route search over edge states (paper section VI, made exact).
+
+The paper labels *nodes* with their best incoming edge; that loses every route whose best
+prefix to a node ends in a heading the next leg cannot turn from. This module labels *edges*
+instead: the labels of edge ``j`` are the ``K`` best routes from the source that end with
+``j``. The graph is a DAG whose topological order is the node index, so one pass over the
+nodes in index order computes all labels, and negative edge costs are fine.
+
+At a node ``v`` the feasible predecessors of an outgoing edge ``b`` are the incoming edges
+whose arrival azimuth lies in the window ``[dep_b - alpha, dep_b + alpha]`` (modulo 360).
+The incoming edges are sorted by arrival azimuth and doubled (shifted by 360 deg) so every
+window is one contiguous index range; a sparse table of range minima over the edges' best
+label ranks answers "the ``K`` best incoming edges in the window" by ``K`` rounds of
+range-minimum-and-split, and the ``K`` best labels of the window are among the ``K`` labels
+of those ``K`` edges. The per-node propagation is the compiled kernel of
+:mod:`planner_core.search._kernels`, called per chunk of nodes so the deadline is checked
+between chunks (:func:`warm_up` compiles it at process start).
+
+:func:`ranked_routes` yields routes in rank order (:func:`~.problem.rank_key`), widening
+the labels per edge on demand; :func:`k_best_routes` takes its first ``k``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import Deadline
+from . import _kernels
+from ._kernels import BIG
+from .problem import RouteCandidate, SearchProblem, SearchResult, check_options
+
+__all__ = [
+    "DEFAULT_MAX_LABELS",
+    "LABEL_BUDGET",
+    "k_best_routes",
+    "ranked_routes",
+    "warm_up",
+]
+
+#: Default upper bound of the labels kept per edge when widening.
+DEFAULT_MAX_LABELS: int = 16
+
+#: Widening never makes ``n_edges * labels`` exceed this (about 20 bytes per label).
+LABEL_BUDGET: int = 2**23
+
+#: Nodes are handed to the compiled kernel in chunks of about this many label operations
+#: ((in + out degree) * K), so the deadline is checked every few milliseconds.
+_CHUNK_WORK = 2**18
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+#: ``(lb_m, max_length_m)``: drop labels at v longer than ``max_length_m - lb_m[v]``.
+Prune = tuple[FloatArray, float]
+
+
+@dataclass(frozen=True, eq=False)
+class Labels:
+    """The labels of one pass of the dynamic programme, ``K`` per edge.
+
+    Attributes
+    ----------
+    key : ndarray of int64, shape (E, K)
+        Route key ``(quantised cost << shift) + n_edges``; :data:`~._kernels.BIG` = none.
+        Each row is sorted best first.
+    length : ndarray of float64, shape (E, K)
+        Route length (m); garbage where the key is ``BIG``.
+    pred : ndarray of int32 or int64, shape (E, K)
+        Previous label as ``edge * K + rank``, -1 at the source.
+    """
+
+    key: IntArray
+    length: FloatArray
+    pred: NDArray[np.signedinteger[Any]]
+
+
+@dataclass(frozen=True, eq=False)
+class Engine:
+    """The two passes a search runs: labels of the DAG, and the remaining-length bound.
+
+    ``run(problem, alpha_deg, K, deadline, prune) -> Labels`` computes all labels (with
+    ``prune`` the length-pruned, best-effort variant); ``length_bound(problem)`` is the
+    turn-free shortest remaining length (m) of every node to the target.
+    """
+
+    run: Callable[[SearchProblem, float, int, Deadline | None, Prune | None], Labels]
+    length_bound: Callable[[SearchProblem], FloatArray]
+
+
+# --------------------------------------------------------------------------------------------
+# the compiled dynamic programme
+
+
+def _node_chunks(p: SearchProblem, k: int) -> list[tuple[int, int]]:
+    """Consecutive node ranges ``[v0, v1)`` of about :data:`_CHUNK_WORK` work each; O(N)."""
+    first, stop = p.source + 1, p.target
+    if stop <= first:
+        return []
+    work = (np.diff(p.in_ptr)[first:stop] + np.diff(p.out_ptr)[first:stop] + 1) * k
+    cum = np.cumsum(work)
+    n_chunks = max(1, math.ceil(int(cum[-1]) / _CHUNK_WORK))
+    cuts = np.searchsorted(cum, np.arange(1, n_chunks) * (int(cum[-1]) / n_chunks))
+    bounds = np.unique(np.concatenate(([0], cuts, [stop - first]))) + first
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds.tolist())]
+
+
+def source_labels(p: SearchProblem, k: int) -> Labels:
+    """Empty ``(E, K)`` labels with the source's outgoing edges labelled; O(E K)."""
+    n_edges = p.n_edges
+    key = np.full((n_edges, k), BIG, dtype=np.int64)
+    length = np.zeros((n_edges, k), dtype=np.float64)
+    pred_dtype = np.int32 if n_edges * k < 2**31 else np.int64
+    pred = np.full((n_edges, k), -1, dtype=pred_dtype)
+    s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
+    key[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], BIG)
+    length[s0:s1, 0] = p.length_m[s0:s1]
+    return Labels(key=key, length=length, pred=pred)
+
+
+def _run_dp_kernel(
+    p: SearchProblem, alpha: float, k: int, deadline: Deadline | None, prune: Prune | None
+) -> Labels:
+    """All labels, ``K`` per edge, by the compiled kernel; deadline checked per chunk.
+
+    Complexity O(E K log E) time, O(E K) memory.
+    """
+    lab = source_labels(p, k)
+    for v0, v1 in _node_chunks(p, k):
+        if deadline is not None:
+            deadline.check("search")
+        _kernels.dp_nodes(p, v0, v1, alpha, lab.key, lab.length, lab.pred, prune)
+    return lab
+
+
+def _length_bound_kernel(p: SearchProblem) -> FloatArray:
+    return _kernels.remaining_length_bound(
+        p.n_nodes, p.source, p.target, p.dst, p.usable, p.length_m, p.out_ptr
+    )
+
+
+#: The production engine: the compiled kernels.
+KERNEL_ENGINE = Engine(run=_run_dp_kernel, length_bound=_length_bound_kernel)
+
+
+# --------------------------------------------------------------------------------------------
+# routes from the labels at the target
+
+
+def _trace(
+    p: SearchProblem, lab: Labels, edge: int, rank: int, *, certified: bool
+) -> RouteCandidate:
+    """Follow predecessor links from one label back to the source; O(route edges)."""
+    edges: list[int] = []
+    e, r = edge, rank
+    k = lab.key.shape[1]
+    while e >= 0:
+        edges.append(e)
+        prev = int(lab.pred[e, r])
+        e, r = (prev // k, prev % k) if prev >= 0 else (-1, 0)
+    return p.route(np.array(edges[::-1], dtype=np.int64), certified=certified)
+
+
+@dataclass(frozen=True, eq=False)
+class _TargetRanking:
+    """The labels at the target, sorted by ``(key, length)``, and how far they are exact.
+
+    ``order`` holds flat label indices (position in ``in_e`` * K + rank), best first. Its
+    first ``exact_prefix`` entries are the exact prefix of the global route ranking (up to
+    the K-th label of the first *full* incoming edge: more routes may end with it); beyond
+    that the order is best effort. ``complete`` when no incoming edge is full: then the
+    labels hold every route.
+    """
+
+    in_e: IntArray
+    order: IntArray
+    length: FloatArray
+    exact_prefix: int
+    complete: bool
+
+    @classmethod
+    def of(cls, p: SearchProblem, lab: Labels) -> _TargetRanking:
+        """Sort the target's labels; O(L log L) for L target labels."""
+        k = lab.key.shape[1]
+        in_e = p.in_order[p.in_ptr[p.target] : p.in_ptr[p.target + 1]]
+        in_e = in_e[lab.key[in_e, 0] < BIG]
+        f_key = lab.key[in_e].ravel()
+        f_len = lab.length[in_e].ravel()
+        f_idx = np.flatnonzero(f_key < BIG)
+        order = f_idx[np.lexsort((f_len[f_idx], f_key[f_idx]))]
+        full = lab.key[in_e, k - 1] < BIG
+        exact_prefix = order.size
+        if full.any():
+            position = np.empty(f_key.size, dtype=np.int64)
+            position[order] = np.arange(order.size)
+            exact_prefix = int(position[np.flatnonzero(full) * k + (k - 1)].min()) + 1
+        return cls(in_e, order, f_len, exact_prefix, not bool(full.any()))
+
+    def routes(
+        self, p: SearchProblem, lab: Labels, *, start: int, stop: int, max_length_m: float
+    ) -> Iterator[RouteCandidate]:
+        """Routes of ranking positions ``[start, stop)`` within ``max_length_m``, in order.
+
+        Those before :attr:`exact_prefix` are certified. O(route edges) per route.
+        """
+        k = lab.key.shape[1]
+        for i in range(start, min(stop, self.order.size)):
+            flat = int(self.order[i])
+            if self.length[flat] <= max_length_m:
+                edge = int(self.in_e[flat // k])
+                yield _trace(p, lab, edge, flat % k, certified=i < self.exact_prefix)
+
+
+# --------------------------------------------------------------------------------------------
+# the ranked stream
+
+
+def ranked_with(
+    engine: Engine,
+    p: SearchProblem,
+    *,
+    max_turn_deg: float,
+    max_length_m: float,
+    labels: int,
+    max_labels: int,
+    certify: bool,
+    deadline: Deadline | None,
+    stats: dict[str, float | int],
+) -> Iterator[RouteCandidate]:
+    """:func:`ranked_routes` with a given :class:`Engine` (the reference engine in the tests).
+
+    Validates the options at once; the passes run as the stream is consumed.
+    """
+    check_options(max_turn_deg=max_turn_deg, k=labels)
+    return _stream(
+        engine,
+        p,
+        alpha=float(max_turn_deg),
+        max_length_m=max_length_m,
+        labels=labels,
+        max_labels=max_labels,
+        certify=certify,
+        deadline=deadline,
+        stats=stats,
+    )
+
+
+def _stream(
+    engine: Engine,
+    p: SearchProblem,
+    *,
+    alpha: float,
+    max_length_m: float,
+    labels: int,
+    max_labels: int,
+    certify: bool,
+    deadline: Deadline | None,
+    stats: dict[str, float | int],
+) -> Iterator[RouteCandidate]:
+    """The generator of :func:`ranked_with`."""
+    cap = max(labels, min(int(max_labels), LABEL_BUDGET // max(p.n_edges, 1)))
+    seen: set[tuple[int, ...]] = set()
+    stats.update(runs=0, labels_per_edge=labels, pruned_by_length=0, cost_quantum=p.quantum)
+    stats.update(edges=p.n_edges, candidates_examined=0, complete=0)
+
+    def fresh(routes: Iterator[RouteCandidate]) -> Iterator[RouteCandidate]:
+        for route in routes:
+            edges = tuple(route.edges.tolist())
+            if edges not in seen:
+                seen.add(edges)
+                stats["candidates_examined"] = len(seen)
+                yield route
+
+    k = labels
+    while True:
+        lab = engine.run(p, alpha, k, deadline, None)
+        stats.update(runs=int(stats["runs"]) + 1, labels_per_edge=k)
+        stats["labels"] = int(np.count_nonzero(lab.key < BIG))
+        ranking = _TargetRanking.of(p, lab)
+        yield from fresh(
+            ranking.routes(p, lab, start=0, stop=ranking.exact_prefix, max_length_m=max_length_m)
+        )
+        if ranking.complete:
+            stats["complete"] = 1
+            return
+        if certify and k < cap:
+            k = min(2 * k, cap)
+            continue
+        if len(seen) < k:  # the uncertified rest of this run, up to k routes in all
+            if math.isfinite(max_length_m):
+                # labels that can still finish within the limit (best effort)
+                prune = (engine.length_bound(p), max_length_m)
+                lab = engine.run(p, alpha, k, deadline, prune)
+                ranking = _TargetRanking.of(p, lab)
+                start = 0
+                stats["pruned_by_length"] = 1
+            else:
+                start = ranking.exact_prefix
+            tail = ranking.routes(
+                p, lab, start=start, stop=ranking.order.size, max_length_m=max_length_m
+            )
+            for route in fresh(tail):
+                yield replace_certified(route, certified=False)
+                if len(seen) >= k:
+                    break
+            if len(seen) < k:
+                return  # the candidates ran out
+        if k >= cap:
+            return
+        k = min(2 * k, cap)
+
+
+def replace_certified(route: RouteCandidate, *, certified: bool) -> RouteCandidate:
+    """``route`` with its :attr:`~.problem.RouteCandidate.certified` flag set."""
+    if route.certified == certified:
+        return route
+    return RouteCandidate(
+        edges=route.edges,
+        nodes=route.nodes,
+        cost=route.cost,
+        length_m=route.length_m,
+        quantum=route.quantum,
+        certified=certified,
+    )
+
+
+def ranked_routes(
+    problem: SearchProblem,
+    *,
+    max_turn_deg: float,
+    max_length_m: float = math.inf,
+    labels: int = 1,
+    max_labels: int = DEFAULT_MAX_LABELS,
+    certify: bool = True,
+    deadline: Deadline | None = None,
+    stats: dict[str, float | int] | None = None,
+) -> Iterator[RouteCandidate]:
+    """Turn-feasible source-target routes in rank order, widening the search on demand.
+
+    Runs the dynamic programme with ``K = labels`` labels per edge and yields the routes at
+    the target in rank order (:func:`~.problem.rank_key`), skipping routes longer than
+    ``max_length_m``, as far as the ``K`` labels certify the ranking (each such route has
+    ``certified=True``: no better route exists that was not yielded before it). When the
+    consumer asks for more, ``K`` is doubled (up to ``max_labels`` and
+    :data:`LABEL_BUDGET` / E) and the pass repeated; no route is yielded twice (same edge
+    sequence). The stream ends when every route has been yielded.
+
+    Where ``K`` labels cannot certify more, the stream continues with best-effort routes
+    (``certified=False``) of the same ``K``: with a finite ``max_length_m`` the routes of a
+    length-pruned pass (labels longer than the limit minus a turn-free remaining-length
+    bound are dropped: every such route is feasible, the ranking is not certain), otherwise
+    the uncertified rest of the target's labels; up to ``K`` routes in all, then ``K`` is
+    doubled as above (and the stream ends when fewer than ``K`` were found). With
+    ``certify=True`` ``K`` is first doubled up to its cap to certify as far as possible;
+    with ``certify=False`` each ``K`` offers its best-effort routes before widening (cheaper
+    when the range limit binds: a doubling costs two passes and rarely certifies more).
+
+    Parameters
+    ----------
+    problem : SearchProblem
+        The DAG.
+    max_turn_deg : float
+        Largest allowed turn at an intermediate node (deg); >= 180 means unconstrained.
+    max_length_m : float, optional
+        Routes longer than this (m) are never yielded.
+    labels : int, optional
+        Labels per edge of the first pass (>= 1); the consumer's expected count is a good
+        choice.
+    max_labels : int, optional
+        Upper bound of the labels per edge.
+    certify : bool, optional
+        Widen before offering uncertified routes (see above).
+    deadline : Deadline, optional
+        Checked between chunks of nodes (a few milliseconds of work each; phase
+        ``"search"``).
+    stats : dict, optional
+        Filled while the stream runs: ``runs``, ``labels_per_edge`` (of the last pass),
+        ``labels`` (labels created by it), ``pruned_by_length`` (1 once best-effort routes
+        of a length-pruned pass were offered), ``candidates_examined`` (routes yielded),
+        ``cost_quantum``, ``edges``.
+
+    Yields
+    ------
+    RouteCandidate
+        Best first, with ``certified`` set.
+
+    Notes
+    -----
+    Complexity: O(E K log E) time and O(E K) memory per pass (about 64 bytes per edge for
+    K = 3), O(route edges) per yielded route.
+    """
+    return ranked_with(
+        KERNEL_ENGINE,
+        problem,
+        max_turn_deg=max_turn_deg,
+        max_length_m=max_length_m,
+        labels=labels,
+        max_labels=max_labels,
+        certify=certify,
+        deadline=deadline,
+        stats={} if stats is None else stats,
+    )
+
+
+def first_k(
+    routes: Iterator[RouteCandidate], k: int, stats: dict[str, float | int]
+) -> SearchResult:
+    """The first ``k`` routes of a ranked stream as a :class:`SearchResult`.
+
+    ``exhaustive`` when every route is certified and there are ``k`` of them or the
+    stream found every route (``stats["complete"]``). O(k) stream steps.
+    """
+    found = tuple(itertools.islice(routes, k))
+    exhaustive = all(r.certified for r in found) and (len(found) == k or bool(stats["complete"]))
+    return SearchResult(
+        routes=found,
+        exhaustive=exhaustive,
+        labels_per_edge=int(stats.get("labels_per_edge", k)),
+        stats=stats,
+    )
+
+
+def k_best_routes(
+    problem: SearchProblem,
+    *,
+    max_turn_deg: float,
+    k: int,
+    max_length_m: float = math.inf,
+    max_labels: int = DEFAULT_MAX_LABELS,
+    deadline: Deadline | None = None,
+) -> SearchResult:
+    """Exact k cheapest turn-feasible routes from source to target of a DAG.
+
+    The first ``k`` routes of :func:`ranked_routes` (``labels=k``, ``certify=True``):
+    labels edge states with their ``K`` best routes in one pass over the nodes, doubling
+    ``K`` (up to ``max_labels`` and :data:`LABEL_BUDGET` / E) while routes over
+    ``max_length_m`` leave the certified ranking short; then best effort.
+
+    Ranking: :func:`~.problem.rank_key`, i.e. (cost quantised to
+    :data:`~.problem.COST_QUANTUM` = 1e-9, number of edges, length); ``stats["cost_quantum"]``
+    reports the quantum used.
+
+    Parameters
+    ----------
+    problem : SearchProblem
+        The DAG.
+    max_turn_deg : float
+        Largest allowed turn at an intermediate node (deg); >= 180 means unconstrained.
+    k : int
+        Number of routes wanted (>= 1).
+    max_length_m : float, optional
+        Routes longer than this (m) are dropped.
+    max_labels : int, optional
+        Upper bound of the labels per edge when widening for the length limit.
+    deadline : Deadline, optional
+        Checked between chunks of nodes (phase ``"search"``).
+
+    Returns
+    -------
+    SearchResult
+        Ranked routes, empty when none is feasible; ``exhaustive`` when all are certified
+        or fewer than ``k`` exist.
+
+    Notes
+    -----
+    Complexity: O(E K log E) time and O(E K) memory per pass (K = labels per edge).
+    """
+    stats: dict[str, float | int] = {}
+    stream = ranked_routes(
+        problem,
+        max_turn_deg=max_turn_deg,
+        max_length_m=max_length_m,
+        labels=k,
+        max_labels=max_labels,
+        deadline=deadline,
+        stats=stats,
+    )
+    return first_k(stream, k, stats)
+
+
+def warm_up() -> float:
+    """Compile the search kernels (or load them from numba's disk cache) on a tiny graph.
+
+    Call once at process start (the planner workers do) so that no request pays for the
+    compilation (several seconds; about 0.1 s to load from the cache, see
+    :mod:`planner_core._numba` for ``NUMBA_CACHE_DIR``). Never raises: on failure the first
+    search compiles instead.
+
+    Returns
+    -------
+    float
+        Seconds spent (``nan`` if the warm-up failed).
+    """
+    t0 = time.perf_counter()
+    try:
+        p = SearchProblem.from_arrays(
+            4,
+            [0, 0, 1, 1, 2],
+            [1, 2, 2, 3, 3],
+            [0.5, 1.0, 0.25, 1.0, 0.5],
+            [1.0, 2.0, 1.0, 3.0, 1.0],
+            [0.0, 10.0, 350.0, 20.0, 0.0],
+            [0.0, 10.0, 350.0, 20.0, 0.0],
+        )
+        lb = _length_bound_kernel(p)
+        _run_dp_kernel(p, 30.0, 2, None, None)
+        _run_dp_kernel(p, 30.0, 4, None, (lb, 4.0))
+    except Exception:  # pragma: no cover - a broken numba install: compile on first use
+        return math.nan
+    return time.perf_counter() - t0

@@ -1,0 +1,309 @@
+"""The input and output types of the searches: one validated DAG, its routes, their ranking.
+
+:class:`SearchProblem` holds every edge array a search reads, validated once, plus the
+arrays derived from them (integer ranking keys, CSR adjacency), computed once per problem.
+Every search takes a problem first, so an edge attribute added later is one edit here.
+
+Ranking is lexicographic on ``(cost, number of edges, length)``. Edge costs are quantised to
+integer multiples of :data:`COST_QUANTUM` (1e-9) before ranking so route costs add up
+exactly; two routes whose quantised costs are equal are tied on cost (costs closer than about
+``n_edges * 1e-9`` may tie) and the route with fewer edges, then the shorter one, ranks
+first. The quantum grows only if ``max |cost| * n_nodes`` would overflow the 60-bit keys
+(:attr:`SearchProblem.quantum` is the one used). :func:`rank_key` is that order as a Python
+key, for every sort of routes outside the search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from ..cost import EdgeCosts
+    from ..graph import Graph
+
+__all__ = [
+    "COST_QUANTUM",
+    "RouteCandidate",
+    "SearchProblem",
+    "SearchResult",
+    "check_options",
+    "rank_key",
+]
+
+#: Absolute cost resolution of the ranking: edge costs are rounded to multiples of this.
+COST_QUANTUM: float = 1e-9
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True, eq=False)
+class RouteCandidate:
+    """One route found by a search.
+
+    Attributes
+    ----------
+    edges : ndarray of int64
+        Edge indices in flight order.
+    nodes : ndarray of int64
+        Node indices, source first, target last (``len(edges) + 1`` entries).
+    cost : float
+        Sum of the edge costs (dimensionless, eq. 4 units).
+    length_m : float
+        Sum of the edge lengths (m).
+    quantum : float
+        Cost resolution of the ranking this route came from (:attr:`SearchProblem.quantum`).
+    certified : bool
+        True when no route ranking before this one exists that was not yielded before it
+        (:func:`~planner_core.search.ranked_routes`); False for best-effort routes.
+    """
+
+    edges: IntArray
+    nodes: IntArray
+    cost: float
+    length_m: float
+    quantum: float = COST_QUANTUM
+    certified: bool = True
+
+
+def rank_key(candidate: RouteCandidate) -> tuple[int, int, float]:
+    """The search's ranking as a sort key: ``(quantised cost, number of edges, length)``.
+
+    The cost is rounded to multiples of the quantum the search used
+    (:attr:`RouteCandidate.quantum`), so routes whose costs differ only by float rounding
+    tie on cost and rank fewer waypoints first, then the shorter. O(1).
+    """
+    return (
+        round(candidate.cost / candidate.quantum),
+        int(candidate.edges.shape[0]),
+        float(candidate.length_m),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """Ranked routes of a search.
+
+    Attributes
+    ----------
+    routes : tuple of RouteCandidate
+        Best first; empty when no feasible route exists (the caller raises).
+    exhaustive : bool
+        True when provably no better (or, with fewer than ``k`` routes, no other) feasible
+        route was missed.
+    labels_per_edge : int
+        Labels per edge state in the final run (after widening).
+    stats : dict
+        Figures of the run: ``labels`` (labels created in the final run), ``runs``,
+        ``widenings``, ``candidates_examined``, ``rejected_length``, ``pruned_by_length``...
+    """
+
+    routes: tuple[RouteCandidate, ...]
+    exhaustive: bool
+    labels_per_edge: int
+    stats: dict[str, float | int] = field(default_factory=dict)
+
+
+def _flat(values: ArrayLike, dtype: type[np.generic]) -> NDArray[np.generic]:
+    return np.ascontiguousarray(values, dtype=dtype).ravel()
+
+
+@dataclass(frozen=True, eq=False)
+class SearchProblem:
+    """A validated search DAG: edges sorted by ``(src, dst)``, nodes in topological order.
+
+    Build it with :meth:`from_graph` or :meth:`from_arrays` (both validate in O(E)); the
+    derived arrays are computed on first use and kept.
+
+    Attributes
+    ----------
+    n_nodes : int
+        Number of nodes N; node indices are a topological order.
+    src, dst : ndarray of int64, shape (E,)
+        Edge endpoints, ``src < dst``, sorted by ``(src, dst)``.
+    cost : ndarray of float64, shape (E,)
+        Edge costs, possibly negative; ``+inf`` marks an unusable edge.
+    length_m : ndarray of float64, shape (E,)
+        Edge lengths (m), finite and >= 0.
+    azimuth_departure_deg, azimuth_arrival_deg : ndarray of float64, shape (E,)
+        Direction of travel leaving ``src`` / arriving at ``dst`` (deg clockwise from north).
+    source, target : int
+        Start and end node, ``0 <= source < target < n_nodes``.
+    """
+
+    n_nodes: int
+    src: IntArray
+    dst: IntArray
+    cost: FloatArray
+    length_m: FloatArray
+    azimuth_departure_deg: FloatArray
+    azimuth_arrival_deg: FloatArray
+    source: int
+    target: int
+
+    def __post_init__(self) -> None:
+        s, d, c, ln = self.src, self.dst, self.cost, self.length_m
+        n_edges = s.size
+        others = (d, c, ln, self.azimuth_departure_deg, self.azimuth_arrival_deg)
+        if any(a.size != n_edges for a in others):
+            raise ValueError("src, dst, cost, length_m and the azimuths must have the same length")
+        if self.n_nodes < 1:
+            raise ValueError("n_nodes must be >= 1")
+        if not 0 <= self.source < self.target < self.n_nodes:
+            raise ValueError(
+                "need 0 <= source < target < n_nodes, got "
+                f"{self.source}, {self.target}, {self.n_nodes}"
+            )
+        if n_edges:
+            if s.min() < 0 or d.max() >= self.n_nodes or not bool(np.all(s < d)):
+                raise ValueError("every edge needs 0 <= src < dst < n_nodes")
+            ds, dd = np.diff(s), np.diff(d)
+            if not bool(np.all((ds > 0) | ((ds == 0) & (dd >= 0)))):
+                raise ValueError("edges must be sorted by (src, dst)")
+        if np.isnan(c).any() or np.isneginf(c).any():
+            raise ValueError("cost must be finite or +inf")
+        if (ln < 0).any() or not np.isfinite(ln).all():
+            raise ValueError("length_m must be finite and >= 0")
+
+    @classmethod
+    def from_arrays(
+        cls,
+        n_nodes: int,
+        src: ArrayLike,
+        dst: ArrayLike,
+        cost: ArrayLike,
+        length_m: ArrayLike,
+        azimuth_departure_deg: ArrayLike,
+        azimuth_arrival_deg: ArrayLike,
+        *,
+        source: int = 0,
+        target: int | None = None,
+    ) -> SearchProblem:
+        """Convert (contiguous int64 / float64 copies where needed) and validate; O(E).
+
+        ``target`` defaults to ``n_nodes - 1``. Raises ``ValueError`` on inconsistent input.
+        """
+        return cls(
+            n_nodes=int(n_nodes),
+            src=_flat(src, np.int64),  # type: ignore[arg-type]
+            dst=_flat(dst, np.int64),  # type: ignore[arg-type]
+            cost=_flat(cost, np.float64),  # type: ignore[arg-type]
+            length_m=_flat(length_m, np.float64),  # type: ignore[arg-type]
+            azimuth_departure_deg=_flat(azimuth_departure_deg, np.float64),  # type: ignore[arg-type]
+            azimuth_arrival_deg=_flat(azimuth_arrival_deg, np.float64),  # type: ignore[arg-type]
+            source=int(source),
+            target=int(n_nodes) - 1 if target is None else int(target),
+        )
+
+    @classmethod
+    def from_graph(cls, graph: Graph, costs: EdgeCosts | ArrayLike) -> SearchProblem:
+        """The problem of a planning graph from start (node 0) to end (node N-1).
+
+        ``costs`` is an :class:`~planner_core.cost.EdgeCosts` (its ``total`` is used) or a
+        per-edge cost array of shape (E,). O(E).
+        """
+        from ..cost import EdgeCosts
+
+        total = costs.total if isinstance(costs, EdgeCosts) else costs
+        return cls.from_arrays(
+            graph.n_nodes,
+            graph.src,
+            graph.dst,
+            total,
+            graph.length_m,
+            graph.azimuth_departure_deg,
+            graph.azimuth_arrival_deg,
+        )
+
+    @property
+    def n_edges(self) -> int:
+        """Number of edges E."""
+        return int(self.src.size)
+
+    @cached_property
+    def usable(self) -> BoolArray:
+        """Edges of finite cost, shape (E,)."""
+        out: BoolArray = np.isfinite(self.cost)
+        return out
+
+    @cached_property
+    def shift(self) -> int:
+        """Low bits of a ranking key that hold the route's edge count."""
+        return max(1, int(self.n_nodes).bit_length())
+
+    @cached_property
+    def quantum(self) -> float:
+        """Cost resolution of the ranking: :data:`COST_QUANTUM`, coarser only on overflow."""
+        budget = float(2 ** (60 - self.shift))  # |quantised route cost| stays below this
+        finite = self.cost[self.usable]
+        max_abs = float(np.abs(finite).max()) if finite.size else 0.0
+        return max(COST_QUANTUM, max_abs * self.n_nodes / budget)
+
+    @cached_property
+    def ekey(self) -> IntArray:
+        """Edge ranking keys ``(quantised cost << shift) + 1``; 0 where unusable. Shape (E,)."""
+        finite_c = np.where(self.usable, self.cost, 0.0)
+        ekey: IntArray = np.rint(finite_c / self.quantum).astype(np.int64) * (1 << self.shift) + 1
+        ekey[~self.usable] = 0
+        return ekey
+
+    @cached_property
+    def out_ptr(self) -> IntArray:
+        """Edges leaving node v are ``out_ptr[v]:out_ptr[v + 1]``; shape (N + 1,)."""
+        out: IntArray = np.searchsorted(self.src, np.arange(self.n_nodes + 1)).astype(np.int64)
+        return out
+
+    @cached_property
+    def in_ptr(self) -> IntArray:
+        """Edges into node v are ``in_order[in_ptr[v]:in_ptr[v + 1]]``; shape (N + 1,)."""
+        counts = np.bincount(self.dst, minlength=self.n_nodes)
+        out: IntArray = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+        return out
+
+    @cached_property
+    def in_order(self) -> IntArray:
+        """Edge indices grouped by destination (stable); shape (E,). O(E log E)."""
+        out: IntArray = np.argsort(self.dst, kind="stable").astype(np.int64)
+        return out
+
+    @cached_property
+    def floor_log2(self) -> IntArray:
+        """``floor(log2(i))`` for ``1 <= i <= 2 max in-degree + 1``, -1 for ``i = 0``."""
+        max_in = int(np.diff(self.in_ptr).max()) if self.n_edges else 0
+        lg = np.full(2 * max_in + 2, -1, dtype=np.int64)
+        if lg.size > 1:
+            lg[1:] = np.floor(np.log2(np.arange(1, lg.size))).astype(np.int64)
+        return lg
+
+    @cached_property
+    def in_by_arrival(self) -> IntArray:
+        """``in_order`` with every node's incoming edges sorted by arrival azimuth."""
+        from ._kernels import arrival_order
+
+        return arrival_order(self.in_order, self.in_ptr, self.azimuth_arrival_deg)
+
+    def route(self, edges: IntArray, *, certified: bool = True) -> RouteCandidate:
+        """The :class:`RouteCandidate` of an edge sequence (costs summed); O(len(edges))."""
+        nodes = np.concatenate((self.src[edges[:1]], self.dst[edges])).astype(np.int64)
+        return RouteCandidate(
+            edges=edges,
+            nodes=nodes,
+            cost=float(np.sum(self.cost[edges])),
+            length_m=float(np.sum(self.length_m[edges])),
+            quantum=self.quantum,
+            certified=certified,
+        )
+
+
+def check_options(*, max_turn_deg: float, k: int = 1) -> None:
+    """Raise ``ValueError`` unless ``max_turn_deg >= 0`` and ``k >= 1``."""
+    if k < 1:
+        raise ValueError("k must be >= 1")
+    if not max_turn_deg >= 0.0:
+        raise ValueError("max_turn_deg must be >= 0")
