@@ -1,4 +1,4 @@
-"""The exact k-best search against the brute-force oracle (tests/test_search_oracle.py)."""
+"""The exact k-best search against the brute-force oracle (tests/_oracles.py)."""
 
 from __future__ import annotations
 
@@ -11,22 +11,24 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_search_oracle import Path, all_paths, k_best, random_dag, turn
+from _oracles import Path, all_paths, as_problem, k_best, random_dag, shared, turn
 
 from planner_core.errors import ComputeBudgetExceededError, Deadline
+from planner_core.geodesy import angle_difference_deg
 from planner_core.search import (
+    RouteCandidate,
     SearchResult,
     k_best_routes,
-    k_best_routes_quadratic,
-    turn_angle_deg,
+    rank_key,
+    ranked_routes,
 )
+from planner_core.search._reference import k_best_routes_quadratic
 
 SEARCHES = [k_best_routes, k_best_routes_quadratic]
 
 
 def run(fn: Any, g: dict[str, Any], **kw: Any) -> SearchResult:
-    args = {**g, **kw}
-    result: SearchResult = fn(**args)
+    result: SearchResult = fn(as_problem(g), max_turn_deg=g["max_turn_deg"], **kw)
     return result
 
 
@@ -54,7 +56,9 @@ def check_route_valid(g: dict[str, Any], result: SearchResult, *, max_length_m: 
         assert src[e[0]] == 0 and dst[e[-1]] == target
         assert np.all(dst[e[:-1]] == src[e[1:]])
         assert np.all(np.isfinite(g["cost"][e]))
-        turns = turn_angle_deg(g["azimuth_departure_deg"][e[1:]], g["azimuth_arrival_deg"][e[:-1]])
+        turns = angle_difference_deg(
+            g["azimuth_departure_deg"][e[1:]], g["azimuth_arrival_deg"][e[:-1]]
+        )
         assert np.all(turns <= g["max_turn_deg"])
         assert r.length_m <= max_length_m
         assert r.nodes.tolist() == [int(src[e[0]]), *dst[e].tolist()]
@@ -194,7 +198,7 @@ def test_max_length_filters_and_widens(fn: Any) -> None:
 
 
 def test_label_budget_caps_widening(monkeypatch: pytest.MonkeyPatch) -> None:
-    import planner_core.search as search
+    import planner_core.search.exact as search
 
     n = 9
     src, dst = np.triu_indices(n, 1)
@@ -231,21 +235,31 @@ def test_fewer_routes_than_k_is_exhaustive(fn: Any) -> None:
     share=st.sampled_from([0.05, 0.3, 0.5, 0.8, 0.99]),
     k=st.integers(1, 5),
 )
-def test_max_share_matches_greedy_oracle(seed: int, share: float, k: int) -> None:
+def test_ranked_stream_drives_the_greedy_share_policy(seed: int, share: float, k: int) -> None:
+    """An edge-share policy applied while consuming the stream equals the greedy oracle."""
     rng = np.random.default_rng(seed)
     g = random_dag(rng, n_nodes=int(rng.integers(5, 10)), density=0.8, planar=True)
     g["max_turn_deg"] = 120.0
     expected = k_best(g, k=k, max_share=share)
     every = all_paths(g)
-    for fn in SEARCHES:
-        result = run(fn, g, k=k, max_share=share, max_labels=1024)
-        assert_matches(result, expected, every=every)
-        assert result.exhaustive
-        routes = result.routes
-        for i, r in enumerate(routes):  # the rule itself, checked on the result
-            for better in routes[:i]:
-                common = np.intersect1d(r.edges, better.edges)
-                assert g["length_m"][common].sum() <= share * r.length_m + 1e-9
+    oracle_paths = {p.edges: p for p in every}
+    chosen: list[RouteCandidate] = []
+    for route in ranked_routes(as_problem(g), max_turn_deg=120.0, labels=k, max_labels=1024):
+        if len(chosen) == k:
+            break
+        assert route.certified
+        path = oracle_paths[tuple(route.edges.tolist())]
+        if all(
+            shared(path, oracle_paths[tuple(b.edges.tolist())], list(g["length_m"])) <= share
+            for b in chosen
+        ):
+            chosen.append(route)
+    result = SearchResult(routes=tuple(chosen), exhaustive=True, labels_per_edge=k)
+    assert_matches(result, expected, every=every)
+    for i, r in enumerate(chosen):  # the rule itself, checked on the result
+        for better in chosen[:i]:
+            common = np.intersect1d(r.edges, better.edges)
+            assert g["length_m"][common].sum() <= share * r.length_m + 1e-9
 
 
 @pytest.mark.parametrize("fn", SEARCHES)
@@ -354,8 +368,10 @@ def test_invalid_inputs_raise() -> None:
         run(k_best_routes, {**g, "dst": np.array([1, 2, 3, 1, 3, 3])}, k=1)
     with pytest.raises(ValueError, match="k must"):
         run(k_best_routes, g, k=0)
-    with pytest.raises(ValueError, match="max_share"):
-        run(k_best_routes, g, k=1, max_share=0.0)
+    with pytest.raises(ValueError, match="max_turn_deg"):
+        run(k_best_routes, {**g, "max_turn_deg": math.nan}, k=1)
+    with pytest.raises(TypeError):  # the edge-identity share rule left the search
+        run(k_best_routes, g, k=1, max_share=0.5)
     with pytest.raises(ValueError, match="cost"):
         run(k_best_routes, {**g, "cost": np.array([np.nan, 1, 1, 1, 1, 1.0])}, k=1)
     with pytest.raises(ValueError, match="same length"):

@@ -203,18 +203,28 @@ class _TargetRanking:
         return cls(in_e, order, f_len, exact_prefix, not bool(full.any()))
 
     def routes(
-        self, p: SearchProblem, lab: Labels, *, start: int, stop: int, max_length_m: float
+        self,
+        p: SearchProblem,
+        lab: Labels,
+        *,
+        start: int,
+        stop: int,
+        max_length_m: float,
+        stats: dict[str, float | int],
     ) -> Iterator[RouteCandidate]:
         """Routes of ranking positions ``[start, stop)`` within ``max_length_m``, in order.
 
-        Those before :attr:`exact_prefix` are certified. O(route edges) per route.
+        Those before :attr:`exact_prefix` are certified; ``stats["rejected_length"]``
+        counts the labels skipped for their length. O(route edges) per route.
         """
         k = lab.key.shape[1]
         for i in range(start, min(stop, self.order.size)):
             flat = int(self.order[i])
-            if self.length[flat] <= max_length_m:
-                edge = int(self.in_e[flat // k])
-                yield _trace(p, lab, edge, flat % k, certified=i < self.exact_prefix)
+            if self.length[flat] > max_length_m:
+                stats["rejected_length"] = int(stats["rejected_length"]) + 1
+                continue
+            edge = int(self.in_e[flat // k])
+            yield _trace(p, lab, edge, flat % k, certified=i < self.exact_prefix)
 
 
 # --------------------------------------------------------------------------------------------
@@ -267,7 +277,7 @@ def _stream(
     cap = max(labels, min(int(max_labels), LABEL_BUDGET // max(p.n_edges, 1)))
     seen: set[tuple[int, ...]] = set()
     stats.update(runs=0, labels_per_edge=labels, pruned_by_length=0, cost_quantum=p.quantum)
-    stats.update(edges=p.n_edges, candidates_examined=0, complete=0)
+    stats.update(edges=p.n_edges, candidates_examined=0, complete=0, rejected_length=0)
 
     def fresh(routes: Iterator[RouteCandidate]) -> Iterator[RouteCandidate]:
         for route in routes:
@@ -281,10 +291,13 @@ def _stream(
     while True:
         lab = engine.run(p, alpha, k, deadline, None)
         stats.update(runs=int(stats["runs"]) + 1, labels_per_edge=k)
+        stats["widenings"] = int(stats["runs"]) - 1
         stats["labels"] = int(np.count_nonzero(lab.key < BIG))
         ranking = _TargetRanking.of(p, lab)
         yield from fresh(
-            ranking.routes(p, lab, start=0, stop=ranking.exact_prefix, max_length_m=max_length_m)
+            ranking.routes(
+                p, lab, start=0, stop=ranking.exact_prefix, max_length_m=max_length_m, stats=stats
+            )
         )
         if ranking.complete:
             stats["complete"] = 1
@@ -303,7 +316,7 @@ def _stream(
             else:
                 start = ranking.exact_prefix
             tail = ranking.routes(
-                p, lab, start=start, stop=ranking.order.size, max_length_m=max_length_m
+                p, lab, start=start, stop=ranking.order.size, max_length_m=max_length_m, stats=stats
             )
             for route in fresh(tail):
                 yield replace_certified(route, certified=False)
