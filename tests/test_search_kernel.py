@@ -1,8 +1,9 @@
 """The compiled search kernel against the numpy reference DP and the brute-force oracle.
 
-The kernel (``planner_core._search_kernels``) must compute the very labels of the numpy DP
-(``search._run_dp_numpy``, with the sparse-table and with the |in| x |out| selector): the
-same keys, lengths and predecessor links, ties included, with and without length pruning.
+The kernel (``planner_core.search._kernels``) must compute the very labels of the numpy DP
+with the |in| x |out| selector (``planner_core.search._reference``): the same keys, lengths
+and predecessor links, ties included, with and without length pruning. Its helpers are
+checked one by one (their Python forms) in ``tests/test_search_kernel_helpers.py``.
 """
 
 from __future__ import annotations
@@ -13,39 +14,29 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _oracles import all_paths, as_problem, k_best, random_dag
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_search_oracle import all_paths, k_best, random_dag
 
-import planner_core.search as search
-from planner_core import _search_kernels as kernels
+import planner_core.search.exact as exact
 from planner_core.errors import ComputeBudgetExceededError, Deadline
-from planner_core.search import k_best_routes, turn_angle_deg, warm_up
+from planner_core.geodesy import angle_difference_deg
+from planner_core.search import DEFAULT_MAX_LABELS, SearchProblem, k_best_routes, warm_up
+from planner_core.search import _kernels as kernels
+from planner_core.search import _reference as reference
+from planner_core.search._kernels import BIG
 
 ALPHAS = [0.0, 1e-9, 1e-6, 30.0, 60.0, 90.0, 120.0, 179.9999999995, 180.0, 270.0]
 
 
-def prepared(g: dict[str, Any], k: int) -> search._Prepared:
-    return search._prepare(**g, k=k, max_share=1.0, source=0, target=None)
-
-
-def assert_same_labels(a: search._Labels, b: search._Labels) -> None:
+def assert_same_labels(a: exact.Labels, b: exact.Labels) -> None:
     """Same valid labels in the same slots; same lengths and predecessor links there."""
-    va = a.key < search._BIG
-    vb = b.key < search._BIG
+    va = a.key < BIG
+    vb = b.key < BIG
     assert np.array_equal(va, vb)
     assert np.array_equal(a.key[va], b.key[vb])
     assert np.array_equal(a.length[va], b.length[vb])
     assert np.array_equal(a.pred[va].astype(np.int64), b.pred[vb].astype(np.int64))
-
-
-def numpy_search(g: dict[str, Any], **kw: Any) -> search.SearchResult:
-    """The whole search with the numpy sparse-table DP (the pre-kernel implementation)."""
-    args = {"max_length_m": math.inf, "max_share": 1.0, "source": 0, "target": None}
-    args.update({"max_labels": search.DEFAULT_MAX_LABELS, "deadline": None, **g, **kw})
-    return search._search(
-        search._numpy_dp(search._select_window), search._remaining_length_bound, **args
-    )
 
 
 def wrap_graph(rng: np.random.Generator, n: int) -> dict[str, Any]:
@@ -59,16 +50,16 @@ def wrap_graph(rng: np.random.Generator, n: int) -> dict[str, Any]:
 
 
 def check_labels(g: dict[str, Any], k: int, limit_m: float | None) -> None:
-    p = prepared(g, k)
+    p = as_problem(g)
+    alpha = g["max_turn_deg"]
     prune = None
     if limit_m is not None:
-        lb = search._remaining_length_bound(p)
-        assert np.array_equal(lb, search._remaining_length_bound_kernel(p))
+        lb = reference.remaining_length_bound(p)
+        assert np.array_equal(lb, exact.KERNEL_ENGINE.length_bound(p))
         prune = (lb, limit_m)
-    got = search._run_dp_kernel(p, k, None, prune)
-    for select in (search._select_window, search._select_quadratic):
-        want = search._run_dp_numpy(p, k, select, None, prune=prune)
-        assert_same_labels(got, want)
+    got = exact.KERNEL_ENGINE.run(p, alpha, k, None, prune)
+    want = reference.run_dp_numpy(p, alpha, k, None, prune)
+    assert_same_labels(got, want)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -113,7 +104,7 @@ def test_kernel_labels_equal_numpy_on_a_denser_graph(alpha: float, k: int) -> No
 
 
 def test_kernel_boundary_turns_follow_the_formula() -> None:
-    """Turns equal to the limit up to rounding: the kernel decides like the numpy windows."""
+    """Turns equal to the limit up to rounding: the kernel decides like the turn formula."""
     rng = np.random.default_rng(5)
     n = 40
     src, dst = np.triu_indices(n, 1)
@@ -140,7 +131,8 @@ def test_kernel_turn_formula_matches_numpy() -> None:
     values = [0.0, 1e-14, 0.1 + 0.2, 59.99999999999999, 60.0, 180.0, 300.0, 359.9999999999999]
     for dep in values:
         for arr in values:
-            assert kernels._turn(dep, arr) == float(turn_angle_deg(dep, arr))
+            assert kernels._turn(dep, arr) == float(angle_difference_deg(dep, arr))
+            assert kernels._turn_py(dep, arr) == float(angle_difference_deg(dep, arr))
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -149,26 +141,25 @@ def test_kernel_turn_formula_matches_numpy() -> None:
     k=st.sampled_from([1, 2, 3, 5]),
     alpha=st.sampled_from([1e-9, 45.0, 90.0, 150.0, 180.0]),
     lmax=st.sampled_from([math.inf, 15.0, 30.0, 80.0]),
-    share=st.sampled_from([1.0, 1.0, 0.5]),
 )
 def test_kernel_search_equals_numpy_search_and_brute_force(
-    seed: int, k: int, alpha: float, lmax: float, share: float
+    seed: int, k: int, alpha: float, lmax: float
 ) -> None:
     """Whole searches: same routes, flags and stats as numpy; the oracle's ranking."""
     rng = np.random.default_rng(seed)
     g = random_dag(rng, n_nodes=int(rng.integers(4, 10)), planar=bool(rng.integers(2)))
     g["max_turn_deg"] = alpha
-    kw: dict[str, Any] = {"k": k, "max_length_m": lmax, "max_share": share, "max_labels": 512}
-    for labels in (search.DEFAULT_MAX_LABELS, 512):  # capped best effort, then certified
-        a = k_best_routes(**g, **{**kw, "max_labels": labels})
-        b = numpy_search(g, **{**kw, "max_labels": labels})
+    p = as_problem(g)
+    kw: dict[str, Any] = {"max_turn_deg": alpha, "k": k, "max_length_m": lmax}
+    for labels in (DEFAULT_MAX_LABELS, 512):  # capped best effort, then certified
+        a = k_best_routes(p, **kw, max_labels=labels)
+        b = reference.k_best_routes_quadratic(p, **kw, max_labels=labels)
         assert [r.edges.tolist() for r in a.routes] == [r.edges.tolist() for r in b.routes]
         assert a.exhaustive == b.exhaustive and a.labels_per_edge == b.labels_per_edge
         assert a.stats == b.stats
-    if share == 1.0:
-        expected = k_best(g, k=k, max_length_m=lmax)
-        assert [r.cost for r in a.routes] == pytest.approx([p.cost for p in expected], abs=1e-9)
-        assert a.exhaustive
+    expected = k_best(g, k=k, max_length_m=lmax)
+    assert [r.cost for r in a.routes] == pytest.approx([p.cost for p in expected], abs=1e-9)
+    assert a.exhaustive
     paths = {p.edges for p in all_paths(g)}
     assert all(tuple(r.edges.tolist()) in paths for r in a.routes)
 
@@ -176,21 +167,21 @@ def test_kernel_search_equals_numpy_search_and_brute_force(
 def test_chunked_kernel_calls_give_the_same_labels(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(3)
     g = random_dag(rng, n_nodes=40, density=0.7, planar=True)
-    p = prepared(g, 3)
-    whole = search._run_dp_kernel(p, 3, None)
-    monkeypatch.setattr(search, "_CHUNK_WORK", 7)
-    chunks = search._node_chunks(p, 3)
+    p = as_problem(g)
+    whole = exact.KERNEL_ENGINE.run(p, 60.0, 3, None, None)
+    monkeypatch.setattr(exact, "_CHUNK_WORK", 7)
+    chunks = exact._node_chunks(p, 3)
     assert len(chunks) > 10
     assert chunks[0][0] == 1 and chunks[-1][1] == p.target
     assert all(b[0] == a[1] for a, b in itertools.pairwise(chunks))
-    assert_same_labels(search._run_dp_kernel(p, 3, None), whole)
+    assert_same_labels(exact.KERNEL_ENGINE.run(p, 60.0, 3, None, None), whole)
 
 
 def test_deadline_is_checked_between_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(4)
     g = random_dag(rng, n_nodes=30, density=0.8)
-    p = prepared(g, 3)
-    monkeypatch.setattr(search, "_CHUNK_WORK", 7)
+    p = as_problem(g)
+    monkeypatch.setattr(exact, "_CHUNK_WORK", 7)
     calls = 0
     real = kernels.dp_nodes
 
@@ -207,7 +198,7 @@ def test_deadline_is_checked_between_chunks(monkeypatch: pytest.MonkeyPatch) -> 
                 raise ComputeBudgetExceededError("time_budget_s", f"expired during {phase}")
 
     with pytest.raises(ComputeBudgetExceededError, match="search"):
-        search._run_dp_kernel(p, 3, ExpiresAfterTwo())
+        exact.KERNEL_ENGINE.run(p, 60.0, 3, ExpiresAfterTwo(), None)
     assert calls == 2
 
 
@@ -215,3 +206,25 @@ def test_warm_up_compiles_once() -> None:
     first = warm_up()
     assert math.isfinite(first)
     assert warm_up() < 1.0  # compiled (or loaded) code is reused
+
+
+def test_problem_derived_arrays() -> None:
+    """CSR adjacency, keys and the arrival order of a problem, against plain numpy."""
+    rng = np.random.default_rng(8)
+    g = random_dag(rng, n_nodes=12, density=0.6, inf_fraction=0.2)
+    p = as_problem(g)
+    assert isinstance(p, SearchProblem) and p.target == 11 and p.n_edges == g["src"].size
+    for v in range(p.n_nodes):
+        out = np.arange(p.out_ptr[v], p.out_ptr[v + 1])
+        assert np.array_equal(out, np.flatnonzero(g["src"] == v))
+        into = p.in_order[p.in_ptr[v] : p.in_ptr[v + 1]]
+        assert np.array_equal(into, np.flatnonzero(g["dst"] == v))
+        by_arr = p.in_by_arrival[p.in_ptr[v] : p.in_ptr[v + 1]]
+        assert sorted(by_arr.tolist()) == into.tolist()
+        assert np.all(np.diff(g["azimuth_arrival_deg"][by_arr]) >= 0)
+    finite = np.isfinite(g["cost"])
+    assert np.array_equal(p.usable, finite)
+    assert np.all(p.ekey[~finite] == 0)
+    assert np.array_equal(p.ekey[finite] >> p.shift, np.rint(g["cost"][finite] / p.quantum))
+    assert p.floor_log2[1] == 0 and p.floor_log2[0] == -1
+    assert p.floor_log2[7] == 2 and p.floor_log2[8] == 3
