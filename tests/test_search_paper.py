@@ -11,10 +11,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_search_oracle import all_paths, k_best, random_dag
+from _oracles import all_paths, as_problem, k_best, random_dag
 
-from planner_core.paper import paper_labels, paper_routes
-from planner_core.search import k_best_routes, turn_angle_deg
+from planner_core.geodesy import angle_difference_deg
+from planner_core.search import SearchResult, k_best_routes, paper_labels, paper_routes
+
+
+def run(fn: Any, g: dict[str, Any], **kw: Any) -> SearchResult:
+    result: SearchResult = fn(as_problem(g), max_turn_deg=g["max_turn_deg"], **kw)
+    return result
 
 
 def literal_paper(g: dict[str, Any]) -> dict[str, Any]:
@@ -95,8 +100,7 @@ def test_vectorized_labels_equal_literal_pseudo_code(
     g = random_dag(rng, n_nodes=n, density=0.7, planar=planar, inf_fraction=0.1)
     g["max_turn_deg"] = alpha
     want = literal_paper(g)
-    args = {key: g[key] for key in g if key != "max_turn_deg"}
-    got = paper_labels(**args, max_turn_deg=alpha)
+    got = paper_labels(as_problem(g), max_turn_deg=alpha)
     np.testing.assert_array_equal(got.node_cost, want["r"])
     np.testing.assert_array_equal(got.node_pred, want["p"])
     np.testing.assert_array_equal(got.edge_cost, want["cr"])
@@ -143,17 +147,16 @@ def test_paper_labels_miss_the_optimum_exact_finds_it() -> None:
     g = trap_graph()
     brute = k_best(g, k=5)
     assert [p.edges for p in brute] == [(0, 3, 5, 7), (2,)]
-    exact = k_best_routes(**g, k=5)
+    exact = run(k_best_routes, g, k=5)
     assert [r.edges.tolist() for r in exact.routes] == [[0, 3, 5, 7], [2]]
     assert exact.routes[0].cost == 4.0 and exact.exhaustive
-    args = {key: g[key] for key in g if key != "max_turn_deg"}
-    labels = paper_labels(**args, max_turn_deg=60.0)
+    labels = paper_labels(as_problem(g), max_turn_deg=60.0)
     assert labels.node_cost[6] == 10.0  # the forward label of F: the direct leg
     assert labels.node_pred[3] == 4  # B's best arrival is X -> B ...
     assert math.isinf(labels.edge_cost[5])  # ... so B -> C never gets a forward label
     assert labels.rev_node_next[3] == 6  # B's best way out is B -> Y ...
     assert math.isinf(labels.rev_edge_cost[3])  # ... so A -> B never gets a reverse label
-    paper = paper_routes(**g, k=5)
+    paper = run(paper_routes, g, k=5)
     assert [r.edges.tolist() for r in paper.routes] == [[2]]
     assert paper.routes[0].cost == 10.0
     assert not paper.exhaustive
@@ -165,9 +168,9 @@ def test_paper_turn_test_is_strict() -> None:
     g["azimuth_departure_deg"][5] = 90.0  # B -> C departs east: X -> B continues straight
     g["azimuth_arrival_deg"] = g["azimuth_arrival_deg"].copy()
     g["azimuth_arrival_deg"][5] = 60.0  # ... and arrives at C 60 deg right of C -> F (0)
-    exact = k_best_routes(**g, k=1)  # turn exactly 60 <= 60 is allowed
+    exact = run(k_best_routes, g, k=1)  # turn exactly 60 <= 60 is allowed
     assert exact.routes[0].edges.tolist() == [1, 4, 5, 7]
-    paper = paper_routes(**g, k=1)  # beta = 120 is not > 120
+    paper = run(paper_routes, g, k=1)  # beta = 120 is not > 120
     assert paper.routes[0].edges.tolist() != [1, 4, 5, 7]
 
 
@@ -178,7 +181,7 @@ def test_paper_equals_brute_force_when_turns_never_bind(seed: int, n: int, k: in
     g = random_dag(rng, n_nodes=n, density=0.8, inf_fraction=0.1)
     g["max_turn_deg"] = 180.0  # random azimuths: no turn is exactly 180
     paths = all_paths(g)
-    result = paper_routes(**g, k=k)
+    result = run(paper_routes, g, k=k)
     if not paths:
         assert result.routes == ()
         return
@@ -186,8 +189,7 @@ def test_paper_equals_brute_force_when_turns_never_bind(seed: int, n: int, k: in
     assert result.routes[0].cost == pytest.approx(best, abs=1e-9)
     assert result.stats["forward_cost"] == pytest.approx(best, abs=1e-9)
     # each candidate edge's paper cost is the best route through that edge
-    args = {key: g[key] for key in g if key != "max_turn_deg"}
-    lab = paper_labels(**args, max_turn_deg=180.0)
+    lab = paper_labels(as_problem(g), max_turn_deg=180.0)
     with np.errstate(invalid="ignore"):
         vector = lab.edge_cost - g["cost"] + lab.rev_edge_cost
     for j in range(g["src"].size):
@@ -220,17 +222,17 @@ def test_combined_routes_are_turn_feasible_and_within_length() -> None:
         g = random_dag(rng, n_nodes=12, density=0.6, planar=True, inf_fraction=0.05)
         g["max_turn_deg"] = float(rng.uniform(20.0, 120.0))
         lmax = float(rng.uniform(80.0, 300.0))
-        result = paper_routes(**g, k=6, max_length_m=lmax)
+        result = run(paper_routes, g, k=6, max_length_m=lmax)
         for r in result.routes:
             e = r.edges
             assert g["src"][e[0]] == 0 and g["dst"][e[-1]] == 11
             assert np.all(g["dst"][e[:-1]] == g["src"][e[1:]])
-            turns = turn_angle_deg(
+            turns = angle_difference_deg(
                 g["azimuth_departure_deg"][e[1:]], g["azimuth_arrival_deg"][e[:-1]]
             )
             assert np.all(turns < g["max_turn_deg"])
             assert r.length_m <= lmax
-        exact = k_best_routes(**g, k=1, max_length_m=lmax)
+        exact = run(k_best_routes, g, k=1, max_length_m=lmax)
         if result.routes:  # the paper can never beat the exact optimum
             assert exact.routes and exact.routes[0].cost <= result.routes[0].cost + 1e-9
 
@@ -241,4 +243,4 @@ def test_parallel_edges_are_rejected() -> None:
     for key in ("cost", "length_m", "azimuth_departure_deg", "azimuth_arrival_deg"):
         g2[key] = np.concatenate((g[key][:1], g[key]))
     with pytest.raises(ValueError, match="one edge per"):
-        paper_routes(**g2, k=1)
+        run(paper_routes, g2, k=1)
