@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _oracles import Path, all_paths, as_problem, k_best, random_dag, shared, turn
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from _oracles import Path, all_paths, as_problem, k_best, random_dag, shared, turn
 
 from planner_core.errors import ComputeBudgetExceededError, Deadline
 from planner_core.geodesy import angle_difference_deg
@@ -19,7 +19,6 @@ from planner_core.search import (
     RouteCandidate,
     SearchResult,
     k_best_routes,
-    rank_key,
     ranked_routes,
 )
 from planner_core.search._reference import k_best_routes_quadratic

@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _oracles import all_paths, as_problem, k_best, random_dag
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from _oracles import all_paths, as_problem, k_best, random_dag
 
 from planner_core.geodesy import angle_difference_deg
 from planner_core.search import SearchResult, k_best_routes, paper_labels, paper_routes

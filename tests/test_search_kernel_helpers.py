@@ -1,0 +1,235 @@
+"""Each helper of the DP kernel (its Python form, ``_name_py``) against a plain numpy reference.
+
+The helpers are what ``planner_core.search._kernels`` inlines into the per-node loop; here
+they run as Python (their numba-compiled callees too, unless ``NUMBA_DISABLE_JIT=1``) on
+small random inputs, so a failure names the step that broke.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner_core.geodesy import angle_difference_deg
+from planner_core.search import _kernels as kr
+from planner_core.search._kernels import BIG, SENT
+
+AZIMUTHS = [0.0, 1e-12, 0.5, 59.9999999999, 60.0, 120.0, 180.0, 300.0, 359.5, 359.9999999999]
+
+
+def sorted_arrivals(rng: np.random.Generator, m: int) -> np.ndarray:
+    """Ascending arrivals in [0, 360), with exact repeats and values near the wrap."""
+    pool = np.concatenate((AZIMUTHS, rng.uniform(0.0, 360.0, 8)))
+    return np.sort(rng.choice(pool, m))
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_out=st.integers(0, 6), target=st.integers(0, 9))
+def test_out_end(seed: int, n_out: int, target: int) -> None:
+    rng = np.random.default_rng(seed)
+    dst = np.sort(rng.integers(1, 10, n_out)).astype(np.int64)
+    usable = rng.random(n_out) < 0.6
+    out_ptr = np.array([0, n_out], dtype=np.int64)
+    end = int(np.searchsorted(dst, target, side="right"))
+    want = end if usable[:end].any() else 0
+    assert kr._out_end_py(dst, usable, out_ptr, 0, target) == want
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_in=st.integers(0, 12))
+def test_gather_live(seed: int, n_in: int) -> None:
+    rng = np.random.default_rng(seed)
+    n_edges, k = 20, 3
+    key = np.where(rng.random((n_edges, k)) < 0.4, BIG, rng.integers(0, 99, (n_edges, k)))
+    lenl = rng.uniform(0.0, 9.0, (n_edges, k))
+    arr = rng.uniform(0.0, 360.0, n_edges)
+    in_by_arr = rng.permutation(n_edges)[:n_in].astype(np.int64)
+    ie, k0 = np.empty(n_in, np.int64), np.empty(n_in, np.int64)
+    l0, a_s = np.empty(n_in), np.empty(n_in)
+    m = kr._gather_live_py(key, lenl, arr, in_by_arr, 0, n_in, ie, k0, l0, a_s)
+    live = in_by_arr[key[in_by_arr, 0] < BIG]
+    assert m == live.size
+    assert np.array_equal(ie[:m], live)
+    assert np.array_equal(k0[:m], key[live, 0])
+    assert np.array_equal(l0[:m], lenl[live, 0])
+    assert np.array_equal(a_s[:m], arr[live])
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 30))
+def test_bucket_index(seed: int, m: int) -> None:
+    rng = np.random.default_rng(seed)
+    a_s = sorted_arrivals(rng, m)
+    dbl = np.empty(2 * m)
+    bstart = np.empty(2 * m + 1, dtype=np.int64)
+    base, scale = kr._bucket_index_py(a_s, m, dbl, bstart)
+    assert np.array_equal(dbl, np.concatenate((a_s, a_s + 360.0)))
+    buckets = np.array([kr._bucket_py(x, base, scale, 2 * m) for x in dbl])
+    assert np.all(np.diff(buckets) >= 0)  # monotone
+    for c in range(2 * m + 1):  # first position whose bucket is >= c
+        at = np.flatnonzero(buckets >= c)
+        assert bstart[c] == (at[0] if at.size else 2 * m)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    m=st.integers(1, 25),
+    alpha=st.sampled_from([0.0, 1e-9, 30.0, 60.0, 90.0, 179.9999999995, 180.0]),
+    dep=st.one_of(st.sampled_from(AZIMUTHS), st.floats(0.0, 359.999)),
+)
+def test_window_holds_exactly_the_feasible_arrivals(
+    seed: int, m: int, alpha: float, dep: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    a_s = sorted_arrivals(rng, m)
+    dbl = np.empty(2 * m)
+    bstart = np.empty(2 * m + 1, dtype=np.int64)
+    base, scale = kr._bucket_index_py(a_s, m, dbl, bstart)
+    lo, hi = kr._window_py(dbl, bstart, base, scale, a_s, m, dep, alpha)
+    feasible = np.flatnonzero(angle_difference_deg(dep, a_s) <= alpha)
+    assert 0 <= lo <= hi <= 2 * m and hi - lo <= m
+    inside = np.arange(lo, hi) % m
+    assert sorted(inside.tolist()) == feasible.tolist()  # each feasible arrival once
+
+
+def best_label_order(k0: np.ndarray, l0: np.ndarray, ie: np.ndarray) -> np.ndarray:
+    """Positions sorted by (key, length, edge index): the kernel's order of live edges."""
+    return np.lexsort((ie, l0, k0))
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 70), t_max=st.integers(1, 20))
+def test_rank_and_top_labels(seed: int, m: int, t_max: int) -> None:
+    rng = np.random.default_rng(seed)
+    k0 = rng.integers(0, 6, m).astype(np.int64)  # many ties
+    l0 = rng.integers(0, 3, m).astype(np.float64)
+    ie = rng.permutation(200)[:m].astype(np.int64)
+    order = best_label_order(k0, l0, ie)
+    rank = np.empty(m, np.int64)
+    kr._rank_labels_py(k0, l0, ie, m, rank, np.empty(m, np.int64), np.empty(m, np.int64))
+    assert np.array_equal(np.argsort(rank), order)
+    top = np.empty(t_max, np.int64)
+    n = kr._top_labels_py(k0, l0, ie, m, t_max, top)
+    assert n == min(m, t_max)
+    assert np.array_equal(top[:n], order[:n])
+
+
+def window_reference(rank: np.ndarray, m: int, lo: int, hi: int, k: int) -> list[int]:
+    """The K best-ranked positions among doubled positions [lo, hi) (each arrival once)."""
+    positions = sorted({p % m for p in range(lo, hi)}, key=lambda j: rank[j])
+    return positions[:k]
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 40), k=st.integers(1, 8))
+def test_scan_and_sparse_table_pick_the_k_best_in_the_window(seed: int, m: int, k: int) -> None:
+    rng = np.random.default_rng(seed)
+    rank = rng.permutation(m).astype(np.int64)
+    ie = rng.permutation(500)[:m].astype(np.int64)  # position -> edge
+    lo = int(rng.integers(0, 2 * m))
+    hi = int(rng.integers(lo, min(lo + m, 2 * m) + 1))
+    want = [int(ie[j]) for j in window_reference(rank, m, lo, hi, k)]
+    # sparse table: build, then K rounds of minimum-and-split
+    n_lev = 1
+    while (1 << n_lev) <= max(hi - lo, 1):
+        n_lev += 1
+    shift = (2 * m).bit_length()
+    table = np.empty((n_lev, 2 * m), np.int64)
+    kr._build_table_py(table, rank, m, shift, n_lev)
+    lg = np.full(2 * m + 2, -1, np.int64)
+    lg[1:] = np.floor(np.log2(np.arange(1, 2 * m + 2)))
+    for a in range(2 * m):
+        for b in range(a, min(a + (1 << (n_lev - 1)) * 2, 2 * m + 1)):
+            got = kr._rmq_py(table, lg, a, b)
+            if b == a:
+                assert got == SENT
+            elif b - a < (1 << n_lev):
+                values = (rank[np.arange(a, b) % m] << shift) | np.arange(a, b)
+                assert got == values.min()
+    picked = np.empty(k, np.int64)
+    scratch = [np.empty(k + 1, np.int64) for _ in range(3)]
+    mask = (1 << shift) - 1
+    n = kr._k_best_in_range_py(table, lg, lo, hi, k, mask, m, ie, picked, *scratch)
+    assert picked[:n].tolist() == want
+    # rank scan over the best ranks first: the same pick when it settles
+    by_rank = np.argsort(rank)
+    n_top = int(rng.integers(0, m + 1))
+    picked2 = np.empty(k, np.int64)
+    n2, done, prefix = kr._scan_best_ranks_py(by_rank, n_top, ie, m, lo, hi, k, picked2)
+    if done:
+        assert picked2[:n2].tolist() == want
+        if prefix:  # claimed only when the picked edges are the node's n2 best
+            got_ranks = sorted(rank[[int(np.flatnonzero(ie == e)[0]) for e in want]].tolist())
+            assert got_ranks == list(range(n2))
+    else:
+        assert n2 < k and n_top < m
+
+
+def random_labels(rng: np.random.Generator, n_edges: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of labels sorted best first, no two labels tied on (key, length)."""
+    keys = rng.permutation(10 * n_edges * k)[: n_edges * k].reshape(n_edges, k).astype(np.int64)
+    keys.sort(axis=1)
+    n_valid = rng.integers(1, k + 1, n_edges)
+    keys[np.arange(k)[None, :] >= n_valid[:, None]] = BIG
+    return keys, rng.uniform(0.0, 9.0, (n_edges, k))
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 7), n_pick=st.integers(1, 7))
+def test_merge_gives_the_k_best_labels_of_the_picked_edges(seed: int, k: int, n_pick: int) -> None:
+    rng = np.random.default_rng(seed)
+    n_pick = min(n_pick, k)
+    key, lenl = random_labels(rng, 12, k)
+    edges = rng.permutation(12)[:n_pick]
+    picked = edges[np.argsort(key[edges, 0])].astype(np.int64)  # by best label, as picked
+    c_e, c_s = np.empty(k, np.int64), np.empty(k, np.int64)
+    n = kr._merge_labels_py(key, lenl, picked, n_pick, k, c_e, c_s, np.empty(k, np.int64))
+    every = [(int(key[e, s]), int(e), s) for e in picked for s in range(k) if key[e, s] < BIG]
+    want = sorted(every)[:k]
+    assert [(int(key[e, s]), int(e), int(s)) for e, s in zip(c_e[:n], c_s[:n], strict=True)] == want
+    # the memoised form: same answer, also when reused
+    memo = np.empty((5, k + 1), np.int64)
+    state = np.array([-1, 0, -1, 0], np.int64)
+    for prefix in (True, True, False, False):
+        c_e2, c_s2 = np.empty(k, np.int64), np.empty(k, np.int64)
+        n2 = kr._merge_memo_py(
+            key, lenl, picked, n_pick, k, prefix, c_e2, c_s2, np.empty(k, np.int64), memo, state
+        )
+        assert n2 == n and np.array_equal(c_e2[:n], c_e[:n]) and np.array_equal(c_s2[:n], c_s[:n])
+
+
+def test_extend_adds_the_edge_to_the_chosen_labels() -> None:
+    key = np.full((4, 3), BIG, np.int64)
+    lenl = np.zeros((4, 3))
+    pred = np.full((4, 3), -1, np.int32)
+    key[0, :2], lenl[0, :2] = [10, 20], [1.0, 2.0]
+    key[1, 0], lenl[1, 0] = 15, 0.5
+    c_e, c_s = np.array([0, 1, 0]), np.array([0, 0, 1])
+    kr._extend_py(key, lenl, pred, 3, 3, 100, 4.0, c_e, c_s, 3)
+    assert key[3].tolist() == [110, 115, 120]
+    assert lenl[3].tolist() == [5.0, 4.5, 6.0]
+    assert pred[3].tolist() == [0, 3, 1]
+
+
+@pytest.mark.parametrize("limit", [0.5, 2.0, 5.0, 100.0])
+def test_drop_long_keeps_the_short_labels_first(limit: float) -> None:
+    rng = np.random.default_rng(1)
+    k = 5
+    key = np.sort(rng.integers(0, 50, (3, k)), axis=1).astype(np.int64)
+    key[1, 3:] = BIG
+    lenl = rng.uniform(0.0, 6.0, (3, k))
+    pred = rng.integers(0, 9, (3, k)).astype(np.int32)
+    before = (key.copy(), lenl.copy(), pred.copy())
+    scratch = (np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k), np.empty(k, np.int64))
+    for e in range(3):
+        kr._drop_long_py(key, lenl, pred, e, k, limit, *scratch)
+    for e in range(3):
+        keep = (before[0][e] < BIG) & (before[1][e] <= limit)
+        n_keep = int(keep.sum())
+        assert key[e, :n_keep].tolist() == before[0][e][keep].tolist()
+        assert lenl[e, :n_keep].tolist() == before[1][e][keep].tolist()
+        assert pred[e, :n_keep].tolist() == before[2][e][keep].tolist()
+        assert np.all(key[e, n_keep:] == BIG)
