@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from planner_core import CostModel, Mission, build_graph, plan
-from planner_core.search import k_best_routes, k_best_routes_quadratic
+from planner_core.search import SearchProblem, k_best_routes
+from planner_core.search._reference import k_best_routes_quadratic
 from service.validation import parse_request
 
 __all__ = ["main"]
@@ -60,25 +61,26 @@ def _search_kwargs(mission: Mission) -> dict[str, Any]:
     aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
     costs = CostModel.from_mission(mission).edge_costs(graph, aoi_values)
     return {
-        "n_nodes": graph.n_nodes,
-        "src": graph.src,
-        "dst": graph.dst,
-        "cost": costs.total,
-        "length_m": graph.length_m,
-        "azimuth_departure_deg": graph.azimuth_departure_deg,
-        "azimuth_arrival_deg": graph.azimuth_arrival_deg,
+        "graph": graph,
+        "costs": costs,
         "max_turn_deg": mission.vehicle.max_turn_deg,
         "k": mission.options.routes,
         "max_length_m": mission.vehicle.max_range_m,
     }
 
 
+def _search(fn: Callable[..., object], kw: dict[str, Any]) -> object:
+    """One search on a fresh problem (validation and derived arrays included, as in a plan)."""
+    options = {key: value for key, value in kw.items() if key not in ("graph", "costs")}
+    return fn(SearchProblem.from_graph(kw["graph"], kw["costs"]), **options)
+
+
 def _row(label: str, mission: Mission, repeats: int) -> None:
     result = plan(mission)
     kw = _search_kwargs(mission)
     whole = _times_ms(lambda: plan(mission), repeats)
-    exact = _times_ms(lambda: k_best_routes(**kw), repeats)
-    quad = _times_ms(lambda: k_best_routes_quadratic(**kw), max(repeats // 2, 1))
+    exact = _times_ms(lambda: _search(k_best_routes, kw), repeats)
+    quad = _times_ms(lambda: _search(k_best_routes_quadratic, kw), max(repeats // 2, 1))
     ratio = statistics.median(quad) / statistics.median(exact)
     print(
         f"{label:<26} nodes {result.graph.n_nodes:>5} edges {result.graph.n_edges:>8} "

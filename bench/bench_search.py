@@ -1,4 +1,4 @@
-"""Search benchmark: exact k-best (compiled kernel) vs the numpy and |in| x |out| references.
+"""Search benchmark: exact k-best (compiled kernel) vs the |in| x |out| numpy reference.
 
 Synthetic complete forward DAGs: nodes at random points of a 300 km square, sorted by
 distance from the square's south-west corner (node 0 = start, last = end), an edge for every
@@ -6,9 +6,10 @@ pair ``i < j``, planar azimuths, and an eq. 4 style cost mixing normalised lengt
 rewards (10 % of the nodes, value U(0, 1)) and a per-waypoint constant, max turn 60 deg.
 
 Prints the kernels' warm-up time (compile, or load from numba's cache), median wall times
-(``time.perf_counter``) and process CPU times after one warm-up run, the numpy/exact and
-quadratic/exact ratios (the numpy sparse-table DP is the pre-kernel implementation) and the
-load average (the machine is shared), then a cProfile summary of one exact run. Run with
+(``time.perf_counter``) and process CPU times after one warm-up run (each run builds its
+:class:`~planner_core.search.SearchProblem` from the arrays, as the planner does), the
+quadratic/exact ratio (``planner_core.search._reference``) and the load average (the
+machine is shared), then a cProfile summary of one exact run. Run with
 ``python -m bench search`` (about a minute).
 """
 
@@ -25,9 +26,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from planner_core import search
-from planner_core.paper import paper_routes
-from planner_core.search import SearchResult, k_best_routes, k_best_routes_quadratic, warm_up
+from planner_core.search import SearchProblem, SearchResult, k_best_routes, paper_routes, warm_up
+from planner_core.search._reference import k_best_routes_quadratic
 
 __all__ = ["complete_dag", "main"]
 
@@ -36,7 +36,7 @@ MAX_TURN_DEG = 60.0
 
 
 def complete_dag(n_nodes: int, *, seed: int = 0) -> dict[str, object]:
-    """Keyword arguments of :func:`k_best_routes` for a complete forward DAG of ``n_nodes``.
+    """The arrays of a complete forward DAG of ``n_nodes`` (``SearchProblem.from_arrays``).
 
     Complexity O(N^2) time and memory (N (N - 1) / 2 edges).
     """
@@ -60,24 +60,20 @@ def complete_dag(n_nodes: int, *, seed: int = 0) -> dict[str, object]:
         "length_m": length_m,
         "azimuth_departure_deg": az,
         "azimuth_arrival_deg": az.copy(),
-        "max_turn_deg": MAX_TURN_DEG,
     }
 
 
-def _k_best_routes_numpy(**kwargs: object) -> SearchResult:
-    """The search with the numpy sparse-table DP (the reference of the compiled kernel)."""
-    args: dict[str, object] = {"max_length_m": float("inf"), "max_share": 1.0, "source": 0}
-    args.update({"target": None, "max_labels": search.DEFAULT_MAX_LABELS, "deadline": None})
-    args.update(kwargs)
-    return search._search(
-        search._numpy_dp(search._select_window),
-        search._remaining_length_bound,
-        **args,  # type: ignore[arg-type]
-    )
+Search = Callable[..., SearchResult]
+
+
+def _run(fn: Search, graph: dict[str, object], **options: object) -> SearchResult:
+    """One search on a fresh problem (validation and derived arrays included)."""
+    problem = SearchProblem.from_arrays(**graph)  # type: ignore[arg-type]
+    return fn(problem, max_turn_deg=MAX_TURN_DEG, **options)
 
 
 def _median_time(
-    fn: Callable[..., SearchResult], kwargs: dict[str, object], repeat: int
+    fn: Search, graph: dict[str, object], k: int, repeat: int
 ) -> tuple[float, float, SearchResult]:
     """Median wall time (s), median process CPU time (s) and the last result."""
     wall: list[float] = []
@@ -85,7 +81,7 @@ def _median_time(
     result: SearchResult | None = None
     for _ in range(repeat):
         t0, c0 = time.perf_counter(), time.process_time()
-        result = fn(**kwargs)
+        result = _run(fn, graph, k=k)
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     assert result is not None
@@ -94,33 +90,29 @@ def _median_time(
 
 def _case(n_nodes: int, *, k: int, repeat_exact: int, repeat_quadratic: int) -> None:
     graph = complete_dag(n_nodes)
-    kwargs = {**graph, "k": k}
     n_edges = int(np.asarray(graph["src"]).size)
-    k_best_routes(**kwargs)  # warm-up: first-touch page faults of the label arrays
-    t_exact, c_exact, r_exact = _median_time(k_best_routes, kwargs, repeat_exact)
-    t_np, c_np, r_np = _median_time(_k_best_routes_numpy, kwargs, repeat_quadratic)
-    t_quad, c_quad, r_quad = _median_time(k_best_routes_quadratic, kwargs, repeat_quadratic)
+    _run(k_best_routes, graph, k=k)  # warm-up: first-touch page faults of the label arrays
+    t_exact, c_exact, r_exact = _median_time(k_best_routes, graph, k, repeat_exact)
+    t_quad, c_quad, r_quad = _median_time(k_best_routes_quadratic, graph, k, repeat_quadratic)
     edges = [r.edges.tolist() for r in r_exact.routes]
     same = edges == [r.edges.tolist() for r in r_quad.routes]
-    same_np = edges == [r.edges.tolist() for r in r_np.routes]
     costs = ", ".join(f"{r.cost:.6f}" for r in r_exact.routes)
     print(
         f"N={n_nodes} E={n_edges} k={k}: exact median {t_exact:.3f} s wall / {c_exact:.3f} s "
-        f"cpu (n={repeat_exact}); numpy sparse table median {t_np:.3f} s wall / {c_np:.3f} s "
-        f"cpu; quadratic median {t_quad:.3f} s wall / {c_quad:.3f} s cpu "
-        f"(n={repeat_quadratic}); ratio numpy/exact {t_np / t_exact:.1f}x, quadratic/exact "
-        f"{t_quad / t_exact:.1f}x; same routes: numpy {same_np}, quadratic {same}; costs "
-        f"[{costs}]; exhaustive {r_exact.exhaustive}; load average {os.getloadavg()[0]:.2f}",
+        f"cpu (n={repeat_exact}); quadratic median {t_quad:.3f} s wall / {c_quad:.3f} s cpu "
+        f"(n={repeat_quadratic}); ratio quadratic/exact {t_quad / t_exact:.1f}x; same routes "
+        f"{same}; costs [{costs}]; exhaustive {r_exact.exhaustive}; load average "
+        f"{os.getloadavg()[0]:.2f}",
         flush=True,
     )
 
 
 def _paper(n_nodes: int, *, k: int, repeat: int) -> None:
-    kwargs = {**complete_dag(n_nodes), "k": k}
-    t_paper, c_paper, r_paper = _median_time(paper_routes, kwargs, repeat)
-    r_exact = k_best_routes(**kwargs)
+    graph = complete_dag(n_nodes)
+    t_paper, c_paper, r_paper = _median_time(paper_routes, graph, k, repeat)
+    r_exact = _run(k_best_routes, graph, k=k)
     print(
-        f"paper algorithm N={n_nodes} E={np.asarray(kwargs['src']).size} k={k}: median "
+        f"paper algorithm N={n_nodes} E={np.asarray(graph['src']).size} k={k}: median "
         f"{t_paper:.3f} s wall / {c_paper:.3f} s cpu (n={repeat}), "
         f"{r_paper.stats['reverse_passes']} reverse passes; best cost paper "
         f"{r_paper.routes[0].cost:.6f} vs exact {r_exact.routes[0].cost:.6f}",
@@ -129,10 +121,10 @@ def _paper(n_nodes: int, *, k: int, repeat: int) -> None:
 
 
 def _profile(n_nodes: int, *, k: int) -> None:
-    kwargs = {**complete_dag(n_nodes), "k": k}
+    graph = complete_dag(n_nodes)
     prof = cProfile.Profile()
     prof.enable()
-    k_best_routes(**kwargs)
+    _run(k_best_routes, graph, k=k)
     prof.disable()
     buf = io.StringIO()
     pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
