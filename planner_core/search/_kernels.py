@@ -543,6 +543,42 @@ def _extend_py(
 _extend = _jit(_extend_py, inline=True)
 
 
+def _bit_length_py(x: int) -> int:
+    """``int.bit_length`` of ``x >= 0``: the smallest ``b`` with ``x < 2**b``."""
+    b = 0
+    while (1 << b) <= x:
+        b += 1
+    return b
+
+
+_bit_length = _jit(_bit_length_py, inline=True)
+
+
+def _scratch_py(
+    v_begin: int, v_end: int, k: int, in_ptr: IntArray, out_ptr: IntArray
+) -> tuple[IntArray, FloatArray, IntArray, IntArray, IntArray]:
+    """Scratch of :func:`_dp_nodes_py`, sized by the largest degrees of the node range.
+
+    ``(iscr, fscr, table, q_win, kscr)``: int rows of the in-degree (2 in-degree + 1
+    columns), float rows of twice the in-degree, the sparse table, the windows of the
+    outgoing edges, int rows of K + 1. O(max degree log max degree + K).
+    """
+    max_in = 1
+    max_out = 1
+    for v in range(v_begin, v_end):
+        max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
+        max_out = max(max_out, out_ptr[v + 1] - out_ptr[v])
+    iscr = np.empty((7, 2 * max_in + 1), dtype=np.int64)
+    fscr = np.empty((3, 2 * max_in), dtype=np.float64)
+    table = np.empty((_bit_length(2 * max_in), 2 * max_in), dtype=np.int64)
+    q_win = np.empty((2, max_out), dtype=np.int64)
+    kscr = np.empty((10, k + 1), dtype=np.int64)
+    return iscr, fscr, table, q_win, kscr
+
+
+_scratch = _jit(_scratch_py, inline=True)
+
+
 def _dp_nodes_py(
     v_begin: int,
     v_end: int,
@@ -571,23 +607,10 @@ def _dp_nodes_py(
     doubled arrivals, then per outgoing edge its window, the K best edges in it (rank scan,
     else the sparse table, built once per node), their K best labels, extended by the edge.
     """
-    max_in = 1
-    max_out = 1
-    for v in range(v_begin, v_end):
-        max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
-        max_out = max(max_out, out_ptr[v + 1] - out_ptr[v])
-    n_lev_max = 1
-    while (1 << n_lev_max) <= 2 * max_in:
-        n_lev_max += 1
-    iscr = np.empty((6, max_in), dtype=np.int64)
+    iscr, fscr, table, q_win, kscr = _scratch(v_begin, v_end, k, in_ptr, out_ptr)
     ie, by_rank, k0, rank, sort_a, sort_b = iscr[0], iscr[1], iscr[2], iscr[3], iscr[4], iscr[5]
-    fscr = np.empty((2, max_in), dtype=np.float64)
-    l0, a_s = fscr[0], fscr[1]
-    dbl = np.empty(2 * max_in, dtype=np.float64)
-    bstart = np.empty(2 * max_in + 1, dtype=np.int64)
-    table = np.empty((n_lev_max, 2 * max_in), dtype=np.int64)
-    q_win = np.empty((2, max_out), dtype=np.int64)
-    kscr = np.empty((10, k + 1), dtype=np.int64)
+    l0, a_s, dbl = fscr[0], fscr[1], fscr[2]
+    bstart = iscr[6]
     i_lo, i_hi, i_min, picked, c_e, c_s = kscr[0], kscr[1], kscr[2], kscr[3], kscr[4], kscr[5]
     ptr, tmp_i, tmp_k, tmp_p = kscr[6], kscr[7], kscr[8], kscr[9]
     tmp_l = np.empty(k, dtype=np.float64)
@@ -622,12 +645,8 @@ def _dp_nodes_py(
             span = max(span, hi - lo)
         if span <= 0:
             continue
-        shift = 0
-        while (1 << shift) <= 2 * m:
-            shift += 1
-        n_lev = 1
-        while (1 << n_lev) <= span:
-            n_lev += 1
+        shift = _bit_length(2 * m)
+        n_lev = _bit_length(span)
         built = False
         state[0] = -1
         state[2] = -1
@@ -732,7 +751,86 @@ _rmq = _jit(_rmq_py, inline=True)
 _k_best_in_range = _jit(_k_best_in_range_py, inline=True)
 
 
-def _merge_labels_py(
+def _merge_small_py(
+    key: IntArray,
+    lenl: FloatArray,
+    picked: IntArray,
+    n_pick: int,
+    k: int,
+    c_e: IntArray,
+    c_s: IntArray,
+) -> int:
+    """:func:`_merge_labels_py` for K <= 3: closed forms over the few candidate labels.
+
+    ``better``: smaller key, or equal key and strictly shorter; full ties (equal key and
+    length) go as the comparisons fall. O(1).
+    """
+    a = picked[0]
+    ka0 = key[a, 0]
+    if ka0 == BIG:
+        return 0
+    c_e[0] = a
+    c_s[0] = 0
+    if k == 1:
+        return 1
+    ka1 = key[a, 1]
+    la1 = lenl[a, 1]
+    if n_pick > 1:
+        bb = picked[1]
+        kb0 = key[bb, 0]
+        lb0 = lenl[bb, 0]
+    else:
+        bb = -1
+        kb0 = BIG
+        lb0 = 0.0
+    first = _better(ka1, la1, kb0, lb0)
+    if first:
+        e1, s1, k1 = a, 1, ka1
+    else:
+        e1, s1, k1 = bb, 0, kb0
+    if k1 == BIG:
+        return 1
+    c_e[1] = e1
+    c_s[1] = s1
+    if k == 2:
+        return 2
+    if first:  # the better of a2 and b0
+        ka2 = key[a, 2]
+        la2 = lenl[a, 2]
+        if _better(kb0, lb0, ka2, la2):
+            e2, s2, k2 = bb, 0, kb0
+        else:
+            e2, s2, k2 = a, 2, ka2
+    else:  # the best of a1, b1 and c0
+        kb1 = key[bb, 1]
+        lb1 = lenl[bb, 1]
+        if n_pick > 2:
+            cc = picked[2]
+            kc0 = key[cc, 0]
+            lc0 = lenl[cc, 0]
+        else:
+            cc = -1
+            kc0 = BIG
+            lc0 = 0.0
+        if _better(kc0, lc0, kb1, lb1):
+            e_bc, s_bc, k_bc, l_bc = cc, 0, kc0, lc0
+        else:
+            e_bc, s_bc, k_bc, l_bc = bb, 1, kb1, lb1
+        if _better(k_bc, l_bc, ka1, la1):
+            e2, s2, k2 = e_bc, s_bc, k_bc
+        else:
+            e2, s2, k2 = a, 1, ka1
+    if k2 == BIG:
+        return 2
+    c_e[2] = e2
+    c_s[2] = s2
+    return 3
+
+
+_merge_small = _jit(_merge_small_py, inline=True)
+
+
+def _merge_rank_py(
     key: IntArray,
     lenl: FloatArray,
     picked: IntArray,
@@ -742,73 +840,10 @@ def _merge_labels_py(
     c_s: IntArray,
     ptr: IntArray,
 ) -> int:
-    """The K best labels of the picked edges (best first) into ``c_e``/``c_s``; their count.
+    """:func:`_merge_labels_py` for K > 3: a K-way merge by ``(key, length, edge index)``.
 
-    K <= 3: closed forms (``better``: smaller key, or equal key and strictly shorter); K > 3:
-    the merge by node-wide rank ``(key, length, edge index, slot)``.
-    Labels with key ``BIG`` end the list.
+    ``ptr`` (scratch, ``n_pick``) holds each picked edge's next slot. O(K^2).
     """
-    if k <= 3:
-        a = picked[0]
-        ka0 = key[a, 0]
-        if ka0 == BIG:
-            return 0
-        c_e[0] = a
-        c_s[0] = 0
-        if k == 1:
-            return 1
-        ka1 = key[a, 1]
-        la1 = lenl[a, 1]
-        if n_pick > 1:
-            bb = picked[1]
-            kb0 = key[bb, 0]
-            lb0 = lenl[bb, 0]
-        else:
-            bb = -1
-            kb0 = BIG
-            lb0 = 0.0
-        first = _better(ka1, la1, kb0, lb0)
-        if first:
-            e1, s1, k1 = a, 1, ka1
-        else:
-            e1, s1, k1 = bb, 0, kb0
-        if k1 == BIG:
-            return 1
-        c_e[1] = e1
-        c_s[1] = s1
-        if k == 2:
-            return 2
-        if first:  # the better of a2 and b0
-            ka2 = key[a, 2]
-            la2 = lenl[a, 2]
-            if _better(kb0, lb0, ka2, la2):
-                e2, s2, k2 = bb, 0, kb0
-            else:
-                e2, s2, k2 = a, 2, ka2
-        else:  # the best of a1, b1 and c0
-            kb1 = key[bb, 1]
-            lb1 = lenl[bb, 1]
-            if n_pick > 2:
-                cc = picked[2]
-                kc0 = key[cc, 0]
-                lc0 = lenl[cc, 0]
-            else:
-                cc = -1
-                kc0 = BIG
-                lc0 = 0.0
-            if _better(kc0, lc0, kb1, lb1):
-                e_bc, s_bc, k_bc, l_bc = cc, 0, kc0, lc0
-            else:
-                e_bc, s_bc, k_bc, l_bc = bb, 1, kb1, lb1
-            if _better(k_bc, l_bc, ka1, la1):
-                e2, s2, k2 = e_bc, s_bc, k_bc
-            else:
-                e2, s2, k2 = a, 1, ka1
-        if k2 == BIG:
-            return 2
-        c_e[2] = e2
-        c_s[2] = s2
-        return 3
     for t in range(n_pick):
         ptr[t] = 0
     for r in range(k):
@@ -838,6 +873,30 @@ def _merge_labels_py(
         c_s[r] = ptr[best]
         ptr[best] += 1
     return k
+
+
+_merge_rank = _jit(_merge_rank_py, inline=True)
+
+
+def _merge_labels_py(
+    key: IntArray,
+    lenl: FloatArray,
+    picked: IntArray,
+    n_pick: int,
+    k: int,
+    c_e: IntArray,
+    c_s: IntArray,
+    ptr: IntArray,
+) -> int:
+    """The K best labels of the picked edges (best first) into ``c_e``/``c_s``; their count.
+
+    ``picked[:n_pick]`` are ordered by their best label. K <= 3: the closed forms of
+    :func:`_merge_small_py`; K > 3: the merge by node-wide rank of :func:`_merge_rank_py`.
+    Labels with key ``BIG`` end the list.
+    """
+    if k <= 3:
+        return _merge_small(key, lenl, picked, n_pick, k, c_e, c_s)  # type: ignore[no-any-return]
+    return _merge_rank(key, lenl, picked, n_pick, k, c_e, c_s, ptr)  # type: ignore[no-any-return]
 
 
 _merge_labels = _jit(_merge_labels_py, inline=True)
