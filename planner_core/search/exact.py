@@ -26,7 +26,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -319,7 +319,7 @@ def _stream(
                 p, lab, start=start, stop=ranking.order.size, max_length_m=max_length_m, stats=stats
             )
             for route in fresh(tail):
-                yield replace_certified(route, certified=False)
+                yield replace(route, certified=False)
                 if len(seen) >= k:
                     break
             if len(seen) < k:
@@ -327,20 +327,6 @@ def _stream(
         if k >= cap:
             return
         k = min(2 * k, cap)
-
-
-def replace_certified(route: RouteCandidate, *, certified: bool) -> RouteCandidate:
-    """``route`` with its :attr:`~.problem.RouteCandidate.certified` flag set."""
-    if route.certified == certified:
-        return route
-    return RouteCandidate(
-        edges=route.edges,
-        nodes=route.nodes,
-        cost=route.cost,
-        length_m=route.length_m,
-        quantum=route.quantum,
-        certified=certified,
-    )
 
 
 def ranked_routes(
