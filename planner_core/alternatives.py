@@ -95,29 +95,44 @@ def _corridor_edges(
     return np.asarray(near_node[graph.src] & near_node[graph.dst] & near_mid, dtype=bool)
 
 
-def _recosted(routes: tuple[RouteCandidate, ...], costs: EdgeCosts) -> list[RouteCandidate]:
-    """``routes`` with their true costs (sums of ``costs.total``); O(route edges)."""
-    return [replace(c, cost=float(np.sum(costs.total[c.edges]))) for c in routes]
-
-
 class _Searches:
     """The searches of one mission: best k on given edge costs, and the ranked stream."""
 
     def __init__(
-        self, graph: Graph, mission: Mission, *, k_best: KBest, deadline: Deadline | None
+        self,
+        graph: Graph,
+        costs: EdgeCosts,
+        mission: Mission,
+        *,
+        k_best: KBest,
+        deadline: Deadline | None,
     ) -> None:
         self.graph = graph
+        self.costs = costs
+        self.problem = SearchProblem.from_graph(graph, costs)
         self.paper = mission.options.algorithm == "paper"
         self.turn = mission.vehicle.max_turn_deg
         self.range_m = mission.vehicle.max_range_m
         self.k_best_fn = k_best
         self.deadline = deadline
 
+    def recosted(self, routes: tuple[RouteCandidate, ...]) -> list[RouteCandidate]:
+        """``routes`` (found on other edge costs) with their true costs; O(route edges).
+
+        Ranked with the quantum of the true costs' problem.
+        """
+        total = self.costs.total
+        quantum = self.problem.quantum
+        return [replace(c, cost=float(np.sum(total[c.edges])), quantum=quantum) for c in routes]
+
     def best(
-        self, cost: NDArray[np.float64], k: int, max_labels: int | None = None
+        self, cost: NDArray[np.float64] | None, k: int, max_labels: int | None = None
     ) -> SearchResult:
-        """The k best routes on edge costs ``cost``; ``max_labels`` None means ``k``."""
-        problem = SearchProblem.from_graph(self.graph, cost)
+        """The k best routes on edge costs ``cost`` (None: the true costs).
+
+        ``max_labels`` None means ``k`` (no widening).
+        """
+        problem = self.problem if cost is None else SearchProblem.from_graph(self.graph, cost)
         if self.paper:
             return paper_routes(
                 problem,
@@ -135,9 +150,7 @@ class _Searches:
             deadline=self.deadline,
         )
 
-    def more(
-        self, problem: SearchProblem, n_first: int, stats: dict[str, float | int]
-    ) -> Iterator[RouteCandidate]:
+    def more(self, n_first: int, stats: dict[str, float | int]) -> Iterator[RouteCandidate]:
         """The ranked candidates to continue after a first batch of ``n_first``.
 
         The exact stream starts at twice the first batch's labels and offers best-effort
@@ -145,6 +158,7 @@ class _Searches:
         binding a doubling rarely certifies more and costs two passes). It may repeat
         first-batch routes (the caller skips them).
         """
+        problem = self.problem
         if self.paper:
             again = paper_routes(
                 problem,
@@ -168,18 +182,19 @@ class _Searches:
         return stream
 
 
-def _fallback(searches: _Searches, costs: EdgeCosts, graph: Graph, k: int) -> SearchResult:
+def _fallback(searches: _Searches, k: int) -> SearchResult:
     """When the best-effort labels all fail: widen, then the shortest feasible routes.
 
     Ranked by length the range pruning is exact, so a feasible route is never reported as
     missing; those routes are re-costed and ranked by :func:`rank_key` (not certified).
     """
-    result = searches.best(costs.total, k, DEFAULT_MAX_LABELS)
+    result = searches.best(None, k, DEFAULT_MAX_LABELS)
     if result.routes:
         return result
-    by_length = np.where(np.isfinite(costs.total), graph.length_m, np.inf)
+    usable = np.isfinite(searches.costs.total)
+    by_length = np.where(usable, searches.graph.length_m, np.inf)
     shortest = searches.best(by_length, k, DEFAULT_MAX_LABELS)
-    routes = sorted(_recosted(shortest.routes, costs), key=rank_key)
+    routes = sorted(searches.recosted(shortest.routes), key=rank_key)
     return replace(shortest, routes=tuple(routes), exhaustive=False)
 
 
@@ -230,27 +245,25 @@ def select_routes(
     o = mission.options
     k = o.routes
     tol = _same_corridor_m(mission)
-    searches = _Searches(graph, mission, k_best=k_best, deadline=deadline)
-    result = searches.best(costs.total, k)
+    searches = _Searches(graph, costs, mission, k_best=k_best, deadline=deadline)
+    result = searches.best(None, k)
     fallback = not result.routes and not result.exhaustive
     if fallback:
-        result = _fallback(searches, costs, graph, k)
+        result = _fallback(searches, k)
     chosen = _distinct(result.routes, graph, k=k, max_share=o.max_share, tolerance_m=tol)
     ran_out = len(result.routes) < k
     if len(chosen) < k and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
-        result, chosen, ran_out = _continue(searches, graph, costs, result, chosen, mission)
+        result, chosen, ran_out = _continue(searches, result, chosen, mission)
     exhaustive = bool(result.exhaustive) and (len(chosen) == k or ran_out)
     if not chosen or len(chosen) == k or ran_out:
         return chosen, result, exhaustive
-    chosen = _penalised(searches, graph, costs, chosen, k=k, max_share=o.max_share, tol=tol)
+    chosen = _penalised(searches, chosen, k=k, max_share=o.max_share, tol=tol)
     chosen.sort(key=rank_key)
     return chosen, result, False
 
 
 def _continue(
     searches: _Searches,
-    graph: Graph,
-    costs: EdgeCosts,
     first: SearchResult,
     chosen: list[RouteCandidate],
     mission: Mission,
@@ -264,14 +277,12 @@ def _continue(
     o = mission.options
     tol = _same_corridor_m(mission)
     stats: dict[str, float | int] = dict(first.stats)
-    problem = SearchProblem.from_graph(graph, costs)
+    graph = searches.graph
     examined = list(first.routes)
     uncertified = {tuple(c.edges.tolist()) for c in examined if not c.certified}
     seen = {tuple(c.edges.tolist()) for c in examined}
-    if not first.exhaustive and not uncertified:  # e.g. the paper's ranking
-        uncertified.add(())
     ran_out = True
-    for cand in searches.more(problem, len(examined), stats):
+    for cand in searches.more(len(examined), stats):
         edges = tuple(cand.edges.tolist())
         if edges in seen:
             if cand.certified:
@@ -298,8 +309,6 @@ def _continue(
 
 def _penalised(
     searches: _Searches,
-    graph: Graph,
-    costs: EdgeCosts,
     chosen: list[RouteCandidate],
     *,
     k: int,
@@ -307,13 +316,14 @@ def _penalised(
     tol: float,
 ) -> list[RouteCandidate]:
     """Add alternatives found with the legs along the chosen routes penalised (O(k) searches)."""
-    finite = costs.total[np.isfinite(costs.total)]
+    graph, total = searches.graph, searches.costs.total
+    finite = total[np.isfinite(total)]
     penalty = float(np.ptp(finite)) + 1.0 if finite.size else 1.0
     for _ in range(2 * k):
         along = _corridor_edges(graph, chosen, tolerance_m=tol)
-        penalised = np.where(along, costs.total + penalty, costs.total)
+        penalised = np.where(along, total + penalty, total)
         # true costs of the alternatives, from the unpenalised edge costs
-        alternatives = _recosted(searches.best(penalised, k).routes, costs)
+        alternatives = searches.recosted(searches.best(penalised, k).routes)
         before = len(chosen)
         chosen = _distinct(
             alternatives, graph, k=before + 1, max_share=max_share, tolerance_m=tol, kept=chosen
