@@ -113,7 +113,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
 
     t0 = time.perf_counter()
     o = mission.options
-    # k_best_routes looked up here at call time: the search the route selection runs
+    # this module's k_best_routes, looked up per plan, so a test can replace it here
     chosen, result, exhaustive = select_routes(
         graph, costs, mission, deadline=deadline, k_best=k_best_routes
     )

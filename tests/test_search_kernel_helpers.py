@@ -77,22 +77,34 @@ def test_bucket_index(seed: int, m: int) -> None:
 @given(
     seed=st.integers(0, 2**32 - 1),
     m=st.integers(1, 25),
-    alpha=st.sampled_from([0.0, 1e-9, 30.0, 60.0, 90.0, 179.9999999995, 180.0]),
-    dep=st.one_of(st.sampled_from(AZIMUTHS), st.floats(0.0, 359.999)),
+    alpha=st.sampled_from([0.0, 1e-9, 30.0, 60.0, 90.0, 179.999999, 180.0]),
+    extra=st.lists(st.sampled_from(AZIMUTHS), max_size=4),
 )
-def test_window_holds_exactly_the_feasible_arrivals(
-    seed: int, m: int, alpha: float, dep: float
+def test_windows_hold_exactly_the_feasible_arrivals(
+    seed: int, m: int, alpha: float, extra: list[float]
 ) -> None:
     rng = np.random.default_rng(seed)
     a_s = sorted_arrivals(rng, m)
     dbl = np.empty(2 * m)
     bstart = np.empty(2 * m + 1, dtype=np.int64)
     base, scale = kr._bucket_index_py(a_s, m, dbl, bstart)
-    lo, hi = kr._window_py(dbl, bstart, base, scale, a_s, m, dep, alpha)
-    feasible = np.flatnonzero(angle_difference_deg(dep, a_s) <= alpha)
-    assert 0 <= lo <= hi <= 2 * m and hi - lo <= m
-    inside = np.arange(lo, hi) % m
-    assert sorted(inside.tolist()) == feasible.tolist()  # each feasible arrival once
+    # departures: exact arrivals +/- alpha (the bounds), random ones and the special values
+    dep = np.concatenate(
+        ((a_s + alpha) % 360.0, (a_s - alpha) % 360.0, rng.uniform(0, 360, 4), extra)
+    )
+    usable = rng.random(dep.size) < 0.9
+    q_win = np.empty((2, dep.size), dtype=np.int64)
+    span = kr._windows_py(dbl, bstart, base, scale, a_s, m, dep, usable, 0, dep.size, alpha, q_win)
+    assert span == max(int((q_win[1] - q_win[0]).max()), 0)
+    for q, d in enumerate(dep):
+        lo, hi = int(q_win[0, q]), int(q_win[1, q])
+        if not usable[q]:
+            assert lo == hi == 0
+            continue
+        feasible = np.flatnonzero(angle_difference_deg(d, a_s) <= alpha)
+        assert 0 <= lo <= hi <= 2 * m and hi - lo <= m
+        inside = np.arange(lo, hi) % m
+        assert sorted(inside.tolist()) == feasible.tolist()  # each feasible arrival once
 
 
 def best_label_order(k0: np.ndarray, l0: np.ndarray, ie: np.ndarray) -> np.ndarray:
@@ -123,49 +135,87 @@ def window_reference(rank: np.ndarray, m: int, lo: int, hi: int, k: int) -> list
     return positions[:k]
 
 
-@settings(max_examples=200, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 40), k=st.integers(1, 8))
-def test_scan_and_sparse_table_pick_the_k_best_in_the_window(seed: int, m: int, k: int) -> None:
-    rng = np.random.default_rng(seed)
-    rank = rng.permutation(m).astype(np.int64)
-    ie = rng.permutation(500)[:m].astype(np.int64)  # position -> edge
-    lo = int(rng.integers(0, 2 * m))
-    hi = int(rng.integers(lo, min(lo + m, 2 * m) + 1))
-    want = [int(ie[j]) for j in window_reference(rank, m, lo, hi, k)]
-    # sparse table: build, then K rounds of minimum-and-split
-    n_lev = 1
-    while (1 << n_lev) <= max(hi - lo, 1):
-        n_lev += 1
-    shift = (2 * m).bit_length()
+def sparse_table(rank: np.ndarray, m: int, span: int) -> tuple[np.ndarray, np.ndarray, int]:
+    n_lev = max(kr._bit_length_py(span), 1)
+    shift = kr._bit_length_py(2 * m)
     table = np.empty((n_lev, 2 * m), np.int64)
     kr._build_table_py(table, rank, m, shift, n_lev)
     lg = np.full(2 * m + 2, -1, np.int64)
     lg[1:] = np.floor(np.log2(np.arange(1, 2 * m + 2)))
+    return table, lg, shift
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 30))
+def test_sparse_table_range_minima(seed: int, m: int) -> None:
+    rng = np.random.default_rng(seed)
+    rank = rng.permutation(m).astype(np.int64)
+    table, lg, shift = sparse_table(rank, m, m)
     for a in range(2 * m):
-        for b in range(a, min(a + (1 << (n_lev - 1)) * 2, 2 * m + 1)):
+        for b in range(a, min(a + m, 2 * m) + 1):
             got = kr._rmq_py(table, lg, a, b)
             if b == a:
                 assert got == SENT
-            elif b - a < (1 << n_lev):
+            else:
                 values = (rank[np.arange(a, b) % m] << shift) | np.arange(a, b)
                 assert got == values.min()
-    picked = np.empty(k, np.int64)
-    scratch = [np.empty(k + 1, np.int64) for _ in range(3)]
-    mask = (1 << shift) - 1
-    n = kr._k_best_in_range_py(table, lg, lo, hi, k, mask, m, ie, picked, *scratch)
-    assert picked[:n].tolist() == want
-    # rank scan over the best ranks first: the same pick when it settles
-    by_rank = np.argsort(rank)
-    n_top = int(rng.integers(0, m + 1))
-    picked2 = np.empty(k, np.int64)
-    n2, done, prefix = kr._scan_best_ranks_py(by_rank, n_top, ie, m, lo, hi, k, picked2)
-    if done:
-        assert picked2[:n2].tolist() == want
-        if prefix:  # claimed only when the picked edges are the node's n2 best
-            got_ranks = sorted(rank[[int(np.flatnonzero(ie == e)[0]) for e in want]].tolist())
-            assert got_ranks == list(range(n2))
-    else:
-        assert n2 < k and n_top < m
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    m=st.integers(1, 40),
+    k=st.integers(1, 8),
+    n_q=st.integers(1, 6),
+    scan=st.booleans(),
+)
+def test_picks_are_the_k_best_in_each_window(
+    seed: int, m: int, k: int, n_q: int, scan: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    k0 = rng.integers(0, 8, m).astype(np.int64)  # ties: broken by length, then edge
+    l0 = rng.integers(0, 3, m).astype(np.float64)
+    ie = rng.permutation(500)[:m].astype(np.int64)  # position -> edge
+    order = best_label_order(k0, l0, ie)
+    rank = np.empty(m, np.int64)
+    rank[order] = np.arange(m)
+    q_win = np.empty((2, n_q), np.int64)
+    for q in range(n_q):
+        lo = int(rng.integers(0, 2 * m))
+        q_win[:, q] = lo, int(rng.integers(lo, min(lo + m, 2 * m) + 1))
+    span = int((q_win[1] - q_win[0]).max())
+    n_top = int(rng.integers(0, m + 1)) if scan else 0
+    by_rank = order.astype(np.int64)
+    lg = np.full(2 * m + 2, -1, np.int64)
+    lg[1:] = np.floor(np.log2(np.arange(1, 2 * m + 2)))
+    table = np.empty((max(kr._bit_length_py(span), 1), 2 * m), np.int64)
+    picks = np.empty((n_q, k + 1), np.int64)
+    n_picks, prefix = np.empty(n_q, np.int64), np.empty(n_q, np.int64)
+    sort_scr, k_scr = np.empty((3, m), np.int64), np.empty((4, k + 1), np.int64)
+    kr._picks_py(
+        by_rank,
+        n_top,
+        ie,
+        k0,
+        l0,
+        m,
+        q_win,
+        n_q,
+        span,
+        k,
+        lg,
+        table,
+        sort_scr,
+        k_scr,
+        picks,
+        n_picks,
+        prefix,
+    )
+    for q in range(n_q):
+        want = window_reference(rank, m, int(q_win[0, q]), int(q_win[1, q]), k)
+        assert picks[q, : n_picks[q]].tolist() == [int(ie[j]) for j in want]
+        if prefix[q]:  # claimed only when the picked edges are the node's best
+            assert sorted(rank[want].tolist()) == list(range(len(want)))
 
 
 def random_labels(rng: np.random.Generator, n_edges: int, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -175,6 +225,12 @@ def random_labels(rng: np.random.Generator, n_edges: int, k: int) -> tuple[np.nd
     n_valid = rng.integers(1, k + 1, n_edges)
     keys[np.arange(k)[None, :] >= n_valid[:, None]] = BIG
     return keys, rng.uniform(0.0, 9.0, (n_edges, k))
+
+
+def merge_reference(key: np.ndarray, picked: np.ndarray, k: int) -> list[tuple[int, int]]:
+    """The k best labels (edge, slot) of the picked edges, by key (no ties in the data)."""
+    every = [(int(key[e, s]), int(e), s) for e in picked for s in range(k) if key[e, s] < BIG]
+    return [(e, s) for _, e, s in sorted(every)[:k]]
 
 
 @settings(max_examples=200, deadline=None)
@@ -187,31 +243,63 @@ def test_merge_gives_the_k_best_labels_of_the_picked_edges(seed: int, k: int, n_
     picked = edges[np.argsort(key[edges, 0])].astype(np.int64)  # by best label, as picked
     c_e, c_s = np.empty(k, np.int64), np.empty(k, np.int64)
     n = kr._merge_labels_py(key, lenl, picked, n_pick, k, c_e, c_s, np.empty(k, np.int64))
-    every = [(int(key[e, s]), int(e), s) for e in picked for s in range(k) if key[e, s] < BIG]
-    want = sorted(every)[:k]
-    assert [(int(key[e, s]), int(e), int(s)) for e, s in zip(c_e[:n], c_s[:n], strict=True)] == want
-    # the memoised form: same answer, also when reused
-    memo = np.empty((5, k + 1), np.int64)
-    state = np.array([-1, 0, -1, 0], np.int64)
-    for prefix in (True, True, False, False):
-        c_e2, c_s2 = np.empty(k, np.int64), np.empty(k, np.int64)
-        n2 = kr._merge_memo_py(
-            key, lenl, picked, n_pick, k, prefix, c_e2, c_s2, np.empty(k, np.int64), memo, state
-        )
-        assert n2 == n and np.array_equal(c_e2[:n], c_e[:n]) and np.array_equal(c_s2[:n], c_s[:n])
+    got = list(zip(c_e[:n].tolist(), c_s[:n].tolist(), strict=True))
+    assert got == merge_reference(key, picked, k)
 
 
-def test_extend_adds_the_edge_to_the_chosen_labels() -> None:
-    key = np.full((4, 3), BIG, np.int64)
-    lenl = np.zeros((4, 3))
-    pred = np.full((4, 3), -1, np.int32)
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 6), n_q=st.integers(1, 8))
+def test_merges_of_a_node_reuse_equal_picks(seed: int, k: int, n_q: int) -> None:
+    """Windows repeating a pick (or the best-ranks prefix) get the same labels."""
+    rng = np.random.default_rng(seed)
+    key, lenl = random_labels(rng, 10, k)
+    order = np.argsort(key[:, 0]).astype(np.int64)  # the node's edges by best label
+    picks = np.zeros((n_q, k + 1), np.int64)
+    n_picks = rng.integers(0, k + 1, n_q).astype(np.int64)
+    prefix = np.zeros(n_q, np.int64)
+    for q in range(n_q):
+        if rng.random() < 0.5:  # the best-ranks prefix
+            picks[q, : n_picks[q]] = order[: n_picks[q]]
+            prefix[q] = 1
+        elif q and rng.random() < 0.5:  # a repeat of the previous window
+            picks[q], n_picks[q] = picks[q - 1], n_picks[q - 1]
+        else:
+            chosen = rng.permutation(10)[: n_picks[q]]
+            picks[q, : n_picks[q]] = chosen[np.argsort(key[chosen, 0])]
+    c_e, c_s = np.empty((n_q, k + 1), np.int64), np.empty((n_q, k + 1), np.int64)
+    n_chosen = np.empty(n_q, np.int64)
+    kr._merges_py(
+        key,
+        lenl,
+        picks,
+        n_picks,
+        prefix,
+        n_q,
+        k,
+        c_e,
+        c_s,
+        n_chosen,
+        np.empty((4, k + 1), np.int64),
+    )
+    for q in range(n_q):
+        got = list(zip(c_e[q, : n_chosen[q]].tolist(), c_s[q, : n_chosen[q]].tolist(), strict=True))
+        assert got == merge_reference(key, picks[q, : n_picks[q]], k)
+
+
+def test_extends_add_the_edge_to_the_chosen_labels() -> None:
+    key = np.full((5, 3), BIG, np.int64)
+    lenl = np.zeros((5, 3))
+    pred = np.full((5, 3), -1, np.int32)
     key[0, :2], lenl[0, :2] = [10, 20], [1.0, 2.0]
     key[1, 0], lenl[1, 0] = 15, 0.5
-    c_e, c_s = np.array([0, 1, 0]), np.array([0, 0, 1])
-    kr._extend_py(key, lenl, pred, 3, 3, 100, 4.0, c_e, c_s, 3)
-    assert key[3].tolist() == [110, 115, 120]
-    assert lenl[3].tolist() == [5.0, 4.5, 6.0]
-    assert pred[3].tolist() == [0, 3, 1]
+    ekey = np.array([0, 0, 0, 100, 200], np.int64)
+    length = np.array([0.0, 0.0, 0.0, 4.0, 1.0])
+    c_e = np.array([[0, 1, 0], [1, 0, 0]])
+    c_s = np.array([[0, 0, 1], [0, 0, 0]])
+    kr._extends_py(key, lenl, pred, 3, 2, 3, ekey, length, c_e, c_s, np.array([3, 1]))
+    assert key[3].tolist() == [110, 115, 120] and key[4].tolist() == [215, BIG, BIG]
+    assert lenl[3].tolist() == [5.0, 4.5, 6.0] and lenl[4, 0] == 1.5
+    assert pred[3].tolist() == [0, 3, 1] and pred[4].tolist() == [3, -1, -1]
 
 
 @pytest.mark.parametrize("limit", [0.5, 2.0, 5.0, 100.0])

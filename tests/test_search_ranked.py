@@ -199,3 +199,14 @@ def test_search_results_are_sorted_by_rank_key() -> None:
     keys = [rank_key(r) for r in result.routes]
     assert keys == sorted(keys)
     assert all(r.quantum == result.stats["cost_quantum"] for r in result.routes)
+
+
+def test_production_code_never_imports_the_reference() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, planner_core, planner_core.alternatives, planner_core.diagnostics\n"
+        "assert 'planner_core.search._reference' not in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

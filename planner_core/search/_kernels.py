@@ -377,39 +377,16 @@ def _bucket_index_py(
 _bucket_index = _jit(_bucket_index_py, inline=True)
 
 
-def _window_py(
-    dbl: FloatArray,
-    bstart: IntArray,
-    base: float,
-    scale: float,
-    a_s: FloatArray,
-    m: int,
-    d_b: float,
-    alpha: float,
+def _fix_window_py(
+    a_s: FloatArray, m: int, d_b: float, alpha: float, lo: int, hi: int
 ) -> tuple[int, int]:
-    """Index range ``[lo, hi)`` of the arrivals a departure ``d_b`` can turn from.
+    """Move window bounds one element at a time until they agree with :func:`_turn`.
 
-    In the doubled array of :func:`_bucket_index`. Bounds by binary search with guard
-    bands of :data:`BOUND_EPS_DEG`; when an arrival lies that close to a bound, the bounds
-    move one element at a time until they agree with the turn formula :func:`_turn`.
-    O(log m), plus O(m) in the rare close case.
+    For the rare window with an arrival within :data:`BOUND_EPS_DEG` of a bound. ``lo``,
+    ``hi`` index the doubled array (``a_s`` followed by ``a_s + 360``). O(m).
     """
-    if alpha >= 180.0:
-        return 0, m
-    n2 = 2 * m
-    eps = BOUND_EPS_DEG
-    centre = d_b if d_b >= 180.0 else d_b + 360.0
-    x_lo = centre - (alpha + eps)
-    x_hi = centre + (alpha + eps)
-    lo = _lower_bound_from(dbl, bstart[_bucket(x_lo, base, scale, n2)], n2, x_lo)
-    hi = _lower_bound_from(dbl, bstart[_bucket(x_hi, base, scale, n2)], n2, x_hi)
-    close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
-        hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
-    )
-    if not close:
-        return lo, hi
-    top = n2 - 1
-    for _ in range(n2 + 2):  # each round moves a bound; rounding shifts only a few
+    top = 2 * m - 1
+    for _ in range(2 * m + 2):  # each round moves a bound; rounding shifts only a few
         ok0 = _turn(d_b, a_s[min(max(lo - 1, 0), top) % m]) <= alpha
         ok1 = _turn(d_b, a_s[min(max(lo, 0), top) % m]) <= alpha
         ok2 = _turn(d_b, a_s[min(max(hi - 1, 0), top) % m]) <= alpha
@@ -426,121 +403,218 @@ def _window_py(
     return lo, hi
 
 
-_window = _jit(_window_py, inline=True)
+_fix_window = _jit(_fix_window_py, inline=True)
 
 
-def _scan_best_ranks_py(
-    by_rank: IntArray, n_top: int, ie: IntArray, m: int, lo: int, hi: int, k: int, picked: IntArray
-) -> tuple[int, bool, bool]:
-    """Pick the K best live edges inside window ``[lo, hi)`` by scanning the best ranks.
+def _windows_py(
+    dbl: FloatArray,
+    bstart: IntArray,
+    base: float,
+    scale: float,
+    a_s: FloatArray,
+    m: int,
+    dep: FloatArray,
+    usable: BoolArray,
+    o0: int,
+    o1: int,
+    alpha: float,
+    q_win: IntArray,
+) -> int:
+    """Index ranges ``[lo, hi)`` of the arrivals each edge ``o0 .. o1 - 1`` can turn from.
 
-    ``by_rank[:n_top]`` are the positions of the ``n_top`` best live edges, best first
-    (:func:`_top_labels`). Returns ``(n_pick, done, prefix)``: ``done`` when the scan
-    settled the pick (K found, or every live edge scanned), ``prefix`` when the picked
-    edges are exactly the node's ``n_pick`` best. Windows wider than ``m`` are left to the
-    sparse table. O(n_top).
+    In the doubled array of :func:`_bucket_index` (``q_win[0, q]``, ``q_win[1, q]`` for
+    edge ``o0 + q``; ``[0, 0)`` for an unusable edge). Bounds by binary search with guard
+    bands of :data:`BOUND_EPS_DEG`; a window with an arrival that close to a bound is
+    corrected by :func:`_fix_window`. Returns the widest window. O((o1 - o0) log m).
     """
-    if hi - lo > m:
-        return 0, False, False
-    n_pick = 0
-    n_seen = 0
-    for r in range(n_top):
-        j = by_rank[r]
-        jj = j + m
-        inside = ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi))
-        picked[n_pick] = ie[j]  # kept only when inside (branch-free)
-        n_pick += int(inside)
-        n_seen = r + 1
-        if n_pick == k:
-            break
-    done = n_pick == k or n_top == m
-    return n_pick, done, done and n_seen == n_pick
+    n2 = 2 * m
+    eps = BOUND_EPS_DEG
+    span = 0
+    for b in range(o0, o1):
+        lo = 0
+        hi = 0
+        if usable[b] and alpha >= 180.0:
+            hi = m
+        elif usable[b]:
+            d_b = dep[b]
+            centre = d_b if d_b >= 180.0 else d_b + 360.0
+            x_lo = centre - (alpha + eps)
+            x_hi = centre + (alpha + eps)
+            lo = _lower_bound_from(dbl, bstart[_bucket(x_lo, base, scale, n2)], n2, x_lo)
+            hi = _lower_bound_from(dbl, bstart[_bucket(x_hi, base, scale, n2)], n2, x_hi)
+            close = (lo < n2 and dbl[lo] < centre - (alpha - eps)) or (
+                hi > 0 and dbl[hi - 1] >= centre + (alpha - eps)
+            )
+            if close:
+                lo, hi = _fix_window(a_s, m, d_b, alpha, lo, hi)
+            # alpha within 1e-9 of 180 can span m + 1 positions, one arrival twice
+            hi = min(hi, lo + m)
+        q_win[0, b - o0] = lo
+        q_win[1, b - o0] = hi
+        span = max(span, hi - lo)
+    return span
 
 
-_scan_best_ranks = _jit(_scan_best_ranks_py, inline=True)
+_windows = _jit(_windows_py, inline=True)
 
 
-def _merge_memo_py(
+def _picks_py(
+    by_rank: IntArray,
+    n_top: int,
+    ie: IntArray,
+    k0: IntArray,
+    l0: FloatArray,
+    m: int,
+    q_win: IntArray,
+    n_q: int,
+    span: int,
+    k: int,
+    floor_log2: IntArray,
+    table: IntArray,
+    sort_scr: IntArray,
+    k_scr: IntArray,
+    picks: IntArray,
+    n_picks: IntArray,
+    prefix: IntArray,
+) -> None:
+    """The K best live incoming edges in each window, best first, into ``picks[q]``.
+
+    First a scan of the node's ``n_top`` best edges (``by_rank``, :func:`_top_labels`) for
+    those inside the window; when that cannot settle the pick, K rounds of
+    range-minimum-and-split on a sparse table of ``(rank << shift) | position`` over the
+    doubled array, built once per node. ``n_picks[q]`` is the count; ``prefix[q]`` is 1
+    only when the picked edges are exactly the node's ``n_picks[q]`` best. ``sort_scr``
+    (3, >= m) and ``k_scr`` (>= 4, K + 1) are int scratch. Complexity O(n_q n_top), plus
+    O(m log m + n_q K^2) when the table is needed.
+    """
+    shift = _bit_length(2 * m)
+    n_lev = _bit_length(span)
+    rank = sort_scr[0]
+    picked, i_lo, i_hi, i_min = k_scr[0], k_scr[1], k_scr[2], k_scr[3]
+    built = False
+    for q in range(n_q):
+        lo = q_win[0, q]
+        hi = q_win[1, q]
+        n_pick = 0
+        done = False
+        n_seen = 0
+        if hi - lo <= m:  # the best ranks first: usually the window holds most of them
+            for r in range(n_top):
+                j = by_rank[r]
+                jj = j + m
+                inside = ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi))
+                picks[q, n_pick] = ie[j]  # kept only when inside (branch-free)
+                n_pick += int(inside)
+                n_seen = r + 1
+                if n_pick == k:
+                    break
+            done = n_pick == k or n_top == m
+        prefix[q] = int(done and n_seen == n_pick)
+        if not done and hi > lo:
+            if not built:
+                _rank_labels(k0, l0, ie, m, rank, sort_scr[1], sort_scr[2])
+                _build_table(table, rank, m, shift, n_lev)
+                built = True
+            mask = (1 << shift) - 1
+            n_pick = _k_best_in_range(
+                table, floor_log2, lo, hi, k, mask, m, ie, picked, i_lo, i_hi, i_min
+            )
+            for t in range(n_pick):
+                picks[q, t] = picked[t]
+        n_picks[q] = n_pick if hi > lo else 0
+
+
+_picks = _jit(_picks_py, inline=True)
+
+
+def _merges_py(
     key: IntArray,
     lenl: FloatArray,
-    picked: IntArray,
-    n_pick: int,
+    picks: IntArray,
+    n_picks: IntArray,
+    prefix: IntArray,
+    n_q: int,
     k: int,
-    prefix: bool,
     c_e: IntArray,
     c_s: IntArray,
-    ptr: IntArray,
-    memo: IntArray,
-    state: IntArray,
-) -> int:
-    """:func:`_merge_labels` of the picked edges, remembering two recent results.
+    n_chosen: IntArray,
+    k_scr: IntArray,
+) -> None:
+    """The K best labels of each window's picked edges, into ``c_e[q]``/``c_s[q]``.
 
-    The merge depends on the picked edges only, so it is reused for the node's best-ranks
-    prefix (the common case: rows 0-1 of ``memo``, count ``state[0]``, -1 = none yet, of
-    ``state[1]`` picks) and for a repeat of the previous pick (rows 2-4, ``state[2]``
-    picks, count ``state[3]``). Returns the count of chosen labels in ``c_e``/``c_s``.
-    O(K) for a reuse, O(K^2) for a merge.
+    :func:`_merge_labels` of ``picks[q, :n_picks[q]]``; the merge depends on the picked
+    edges only, so it is reused for the node's best-ranks prefix (the common case) and
+    for a repeat of the previous merged pick. ``n_chosen[q]`` is the count. ``k_scr``
+    (>= 4, K + 1) is int scratch. O(n_q K) plus O(K^2) per merge.
     """
-    if prefix and state[0] >= 0 and state[1] == n_pick:
-        n_out = state[0]
-        for r in range(n_out):
-            c_e[r] = memo[0, r]
-            c_s[r] = memo[1, r]
-        return n_out  # type: ignore[no-any-return]
-    same = state[2] == n_pick
-    if same:
-        for t in range(n_pick):
-            if memo[4, t] != picked[t]:
-                same = False
-                break
-    if same:
-        n_out = state[3]
-        for r in range(n_out):
-            c_e[r] = memo[2, r]
-            c_s[r] = memo[3, r]
-    else:
-        n_out = _merge_labels(key, lenl, picked, n_pick, k, c_e, c_s, ptr)
-        state[2] = n_pick
-        state[3] = n_out
-        for t in range(n_pick):
-            memo[4, t] = picked[t]
-        for r in range(n_out):
-            memo[2, r] = c_e[r]
-            memo[3, r] = c_s[r]
-    if prefix:
-        state[1] = n_pick
-        state[0] = n_out
-        for r in range(n_out):
-            memo[0, r] = c_e[r]
-            memo[1, r] = c_s[r]
-    return n_out  # type: ignore[no-any-return]
+    picked, ce1, cs1, ptr = k_scr[0], k_scr[1], k_scr[2], k_scr[3]
+    top_q = -1  # the window whose pick was the node's best-ranks prefix
+    last_q = -1  # the last window merged
+    for q in range(n_q):
+        n_pick = n_picks[q]
+        src = -1
+        if n_pick and prefix[q] and top_q >= 0 and n_picks[top_q] == n_pick:
+            src = top_q
+        elif n_pick and last_q >= 0 and n_picks[last_q] == n_pick:
+            src = last_q
+            for t in range(n_pick):
+                if picks[last_q, t] != picks[q, t]:
+                    src = -1
+                    break
+        if src >= 0:
+            n_chosen[q] = n_chosen[src]
+            for r in range(n_chosen[q]):
+                c_e[q, r] = c_e[src, r]
+                c_s[q, r] = c_s[src, r]
+        elif n_pick:
+            for t in range(n_pick):
+                picked[t] = picks[q, t]
+            n = _merge_labels(key, lenl, picked, n_pick, k, ce1, cs1, ptr)
+            n_chosen[q] = n
+            for r in range(n):
+                c_e[q, r] = ce1[r]
+                c_s[q, r] = cs1[r]
+            last_q = q
+        else:
+            n_chosen[q] = 0
+        if n_pick and prefix[q]:
+            top_q = q
 
 
-_merge_memo = _jit(_merge_memo_py, inline=True)
+_merges = _jit(_merges_py, inline=True)
 
 
-def _extend_py(
+def _extends_py(
     key: IntArray,
     lenl: FloatArray,
     pred: Any,
-    b: int,
+    o0: int,
+    n_q: int,
     k: int,
-    key_b: int,
-    len_b: float,
+    ekey: IntArray,
+    length: FloatArray,
     c_e: IntArray,
     c_s: IntArray,
-    n_out: int,
+    n_chosen: IntArray,
 ) -> None:
-    """Labels of edge ``b``: the chosen labels ``(c_e, c_s)[:n_out]`` extended by ``b``. O(K)."""
-    for r in range(n_out):
-        e = c_e[r]
-        s = c_s[r]
-        key[b, r] = key[e, s] + key_b
-        lenl[b, r] = lenl[e, s] + len_b
-        pred[b, r] = e * k + s
+    """Labels of edges ``o0 + q``: the chosen labels ``(c_e[q], c_s[q])`` extended by it.
+
+    Key plus the edge's key, length plus its length, predecessor ``edge * K + slot``.
+    O(n_q K).
+    """
+    for q in range(n_q):
+        b = o0 + q
+        kb = ekey[b]
+        lnb = length[b]
+        for r in range(n_chosen[q]):
+            e = c_e[q, r]
+            s = c_s[q, r]
+            key[b, r] = key[e, s] + kb
+            lenl[b, r] = lenl[e, s] + lnb
+            pred[b, r] = e * k + s
 
 
-_extend = _jit(_extend_py, inline=True)
+_extends = _jit(_extends_py, inline=True)
 
 
 def _bit_length_py(x: int) -> int:
@@ -556,24 +630,27 @@ _bit_length = _jit(_bit_length_py, inline=True)
 
 def _scratch_py(
     v_begin: int, v_end: int, k: int, in_ptr: IntArray, out_ptr: IntArray
-) -> tuple[IntArray, FloatArray, IntArray, IntArray, IntArray]:
+) -> tuple[IntArray, FloatArray, IntArray, IntArray, IntArray, IntArray, FloatArray]:
     """Scratch of :func:`_dp_nodes_py`, sized by the largest degrees of the node range.
 
-    ``(iscr, fscr, table, q_win, kscr)``: int rows of the in-degree (2 in-degree + 1
-    columns), float rows of twice the in-degree, the sparse table, the windows of the
-    outgoing edges, int rows of K + 1. O(max degree log max degree + K).
+    ``(ints, floats, table, outs, per_out, k_scr, tmp_l)``: 7 int and 3 float rows of
+    2 in-degree + 1, the sparse table, 3 int (out-degree, K + 1) blocks, 5 int rows of the
+    out-degree, 7 int rows and one float row of K + 1. O(max degree log max degree + K).
     """
     max_in = 1
     max_out = 1
     for v in range(v_begin, v_end):
         max_in = max(max_in, in_ptr[v + 1] - in_ptr[v])
         max_out = max(max_out, out_ptr[v + 1] - out_ptr[v])
-    iscr = np.empty((7, 2 * max_in + 1), dtype=np.int64)
-    fscr = np.empty((3, 2 * max_in), dtype=np.float64)
+    n = 2 * max_in + 1
+    ints = np.empty((7, n), dtype=np.int64)
+    floats = np.empty((3, n), dtype=np.float64)
     table = np.empty((_bit_length(2 * max_in), 2 * max_in), dtype=np.int64)
-    q_win = np.empty((2, max_out), dtype=np.int64)
-    kscr = np.empty((10, k + 1), dtype=np.int64)
-    return iscr, fscr, table, q_win, kscr
+    outs = np.empty((3, max_out, k + 1), dtype=np.int64)
+    per_out = np.empty((5, max_out), dtype=np.int64)
+    k_scr = np.empty((7, k + 1), dtype=np.int64)
+    tmp_l = np.empty(k + 1, dtype=np.float64)
+    return ints, floats, table, outs, per_out, k_scr, tmp_l
 
 
 _scratch = _jit(_scratch_py, inline=True)
@@ -604,18 +681,16 @@ def _dp_nodes_py(
     """Labels of the edges leaving nodes ``v_begin .. v_end - 1`` (in place).
 
     Per node: prune (finite ``max_length_m``), gather the live incoming edges, index their
-    doubled arrivals, then per outgoing edge its window, the K best edges in it (rank scan,
-    else the sparse table, built once per node), their K best labels, extended by the edge.
+    doubled arrivals, then for all outgoing edges at once their windows, the K best edges
+    in each, their K best labels, and those extended by the edge. Every step is a helper
+    called once per node (array arguments of an inlined call cost reference counting).
     """
-    iscr, fscr, table, q_win, kscr = _scratch(v_begin, v_end, k, in_ptr, out_ptr)
-    ie, by_rank, k0, rank, sort_a, sort_b = iscr[0], iscr[1], iscr[2], iscr[3], iscr[4], iscr[5]
-    l0, a_s, dbl = fscr[0], fscr[1], fscr[2]
-    bstart = iscr[6]
-    i_lo, i_hi, i_min, picked, c_e, c_s = kscr[0], kscr[1], kscr[2], kscr[3], kscr[4], kscr[5]
-    ptr, tmp_i, tmp_k, tmp_p = kscr[6], kscr[7], kscr[8], kscr[9]
-    tmp_l = np.empty(k, dtype=np.float64)
-    memo = np.empty((5, k + 1), dtype=np.int64)
-    state = np.empty(4, dtype=np.int64)
+    ints, floats, table, outs, per_out, k_scr, tmp_l = _scratch(v_begin, v_end, k, in_ptr, out_ptr)
+    ie, k0, by_rank, bstart, sort_scr = ints[0], ints[1], ints[2], ints[3], ints[4:7]
+    l0, a_s, dbl = floats[0], floats[1], floats[2]
+    picks, c_e, c_s = outs[0], outs[1], outs[2]
+    q_win, n_picks, prefix, n_chosen = per_out[0:2], per_out[2], per_out[3], per_out[4]
+    tmp_i, tmp_k, tmp_p = k_scr[4], k_scr[5], k_scr[6]
     scan_cap = 8 * k + 16  # rank-order scan length before the sparse table takes over
     for v in range(v_begin, v_end):
         o0 = out_ptr[v]
@@ -634,41 +709,31 @@ def _dp_nodes_py(
         # the best few live edges; the full ranking only when a window needs the table
         n_top = _top_labels(k0, l0, ie, m, scan_cap, by_rank)
         base, scale = _bucket_index(a_s, m, dbl, bstart)
-        span = 0
-        for b in range(o0, o1):
-            lo = 0
-            hi = 0
-            if usable[b]:
-                lo, hi = _window(dbl, bstart, base, scale, a_s, m, dep[b], alpha)
-            q_win[0, b - o0] = lo
-            q_win[1, b - o0] = hi
-            span = max(span, hi - lo)
+        n_q = o1 - o0
+        span = _windows(dbl, bstart, base, scale, a_s, m, dep, usable, o0, o1, alpha, q_win)
         if span <= 0:
             continue
-        shift = _bit_length(2 * m)
-        n_lev = _bit_length(span)
-        built = False
-        state[0] = -1
-        state[2] = -1
-        for b in range(o0, o1):
-            lo = q_win[0, b - o0]
-            hi = q_win[1, b - o0]
-            if hi <= lo:
-                continue
-            n_pick, done, prefix = _scan_best_ranks(by_rank, n_top, ie, m, lo, hi, k, picked)
-            if not done:
-                if not built:
-                    _rank_labels(k0, l0, ie, m, rank, sort_a, sort_b)
-                    _build_table(table, rank, m, shift, n_lev)
-                    built = True
-                mask = (1 << shift) - 1
-                n_pick = _k_best_in_range(
-                    table, floor_log2, lo, hi, k, mask, m, ie, picked, i_lo, i_hi, i_min
-                )
-            if n_pick == 0:
-                continue
-            n_out = _merge_memo(key, lenl, picked, n_pick, k, prefix, c_e, c_s, ptr, memo, state)
-            _extend(key, lenl, pred, b, k, ekey[b], length[b], c_e, c_s, n_out)
+        _picks(
+            by_rank,
+            n_top,
+            ie,
+            k0,
+            l0,
+            m,
+            q_win,
+            n_q,
+            span,
+            k,
+            floor_log2,
+            table,
+            sort_scr,
+            k_scr,
+            picks,
+            n_picks,
+            prefix,
+        )
+        _merges(key, lenl, picks, n_picks, prefix, n_q, k, c_e, c_s, n_chosen, k_scr)
+        _extends(key, lenl, pred, o0, n_q, k, ekey, length, c_e, c_s, n_chosen)
 
 
 def _build_table_py(table: IntArray, rank: IntArray, m: int, shift: int, n_lev: int) -> None:
