@@ -39,9 +39,16 @@ from .problem import RouteCandidate, SearchProblem, SearchResult, check_options
 
 __all__ = [
     "DEFAULT_MAX_LABELS",
+    "KERNEL_ENGINE",
     "LABEL_BUDGET",
+    "Engine",
+    "Labels",
+    "Prune",
+    "first_k",
     "k_best_routes",
     "ranked_routes",
+    "ranked_with",
+    "source_labels",
     "warm_up",
 ]
 
@@ -379,10 +386,12 @@ def ranked_routes(
         Checked between chunks of nodes (a few milliseconds of work each; phase
         ``"search"``).
     stats : dict, optional
-        Filled while the stream runs: ``runs``, ``labels_per_edge`` (of the last pass),
-        ``labels`` (labels created by it), ``pruned_by_length`` (1 once best-effort routes
-        of a length-pruned pass were offered), ``candidates_examined`` (routes yielded),
-        ``cost_quantum``, ``edges``.
+        Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``
+        (``runs - 1``), ``labels_per_edge`` (of the last pass), ``labels`` (labels created
+        by it), ``pruned_by_length`` (1 once best-effort routes of a length-pruned pass
+        were offered), ``rejected_length`` (target labels skipped for their length),
+        ``candidates_examined`` (routes yielded), ``complete`` (1 when every route was
+        found), ``cost_quantum``, ``edges``.
 
     Yields
     ------

@@ -10,7 +10,9 @@ exactly; two routes whose quantised costs are equal are tied on cost (costs clos
 ``n_edges * 1e-9`` may tie) and the route with fewer edges, then the shorter one, ranks
 first. The quantum grows only if ``max |cost| * n_nodes`` would overflow the 60-bit keys
 (:attr:`SearchProblem.quantum` is the one used). :func:`rank_key` is that order as a Python
-key, for every sort of routes outside the search.
+key, for every sort of routes outside the search; the search itself sorts by the integer
+keys (sums of the quantised edge costs), which :func:`rank_key` reproduces by rounding the
+route's float cost (equal unless two costs lie within about ``n_edges / 2`` quanta).
 """
 
 from __future__ import annotations
