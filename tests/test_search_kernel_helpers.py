@@ -77,7 +77,7 @@ def test_bucket_index(seed: int, m: int) -> None:
 @given(
     seed=st.integers(0, 2**32 - 1),
     m=st.integers(1, 25),
-    alpha=st.sampled_from([0.0, 1e-9, 30.0, 60.0, 90.0, 179.999999, 180.0]),
+    alpha=st.sampled_from([0.0, 1e-9, 30.0, 60.0, 90.0, 179.999999, 179.9999999995, 180.0]),
     extra=st.lists(st.sampled_from(AZIMUTHS), max_size=4),
 )
 def test_windows_hold_exactly_the_feasible_arrivals(
@@ -321,3 +321,22 @@ def test_drop_long_keeps_the_short_labels_first(limit: float) -> None:
         assert lenl[e, :n_keep].tolist() == before[1][e][keep].tolist()
         assert pred[e, :n_keep].tolist() == before[2][e][keep].tolist()
         assert np.all(key[e, n_keep:] == BIG)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    values=st.lists(st.sampled_from(AZIMUTHS), min_size=0, max_size=20),
+    x=st.sampled_from(AZIMUTHS),
+    start=st.integers(0, 20),
+)
+def test_lower_bounds_are_searchsorted(values: list[float], x: float, start: int) -> None:
+    a = np.sort(np.array(values, dtype=np.float64))
+    n = a.size
+    want = int(np.searchsorted(a, x))
+    assert kr._lower_bound_py(a, n, x) == want
+    start = min(start, want)  # the helper's precondition: a[:start] < x
+    assert kr._lower_bound_from_py(a, start, n, x) == want
+
+
+def test_bit_length() -> None:
+    assert [kr._bit_length_py(x) for x in range(9)] == [int(x).bit_length() for x in range(9)]

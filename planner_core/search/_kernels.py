@@ -406,6 +406,29 @@ def _fix_window_py(
 _fix_window = _jit(_fix_window_py, inline=True)
 
 
+def _window_scan_py(a_s: FloatArray, m: int, d_b: float, alpha: float) -> tuple[int, int]:
+    """The window by the turn formula alone, for ``180 - 2e-9 < alpha < 180``.
+
+    There the guard bands of both bounds overlap. The arrivals a departure cannot turn
+    from lie within ``180 - alpha`` of the opposite heading, one circular run of the sorted
+    arrivals; the window is the other run, from the first feasible arrival after it. O(m).
+    """
+    n_good = 0
+    for i in range(m):
+        n_good += int(_turn(d_b, a_s[i]) <= alpha)
+    if n_good == m or n_good == 0:
+        return 0, n_good
+    lo = 0
+    for i in range(m):
+        if _turn(d_b, a_s[i]) <= alpha and _turn(d_b, a_s[i - 1 if i else m - 1]) > alpha:
+            lo = i
+            break
+    return lo, lo + n_good
+
+
+_window_scan = _jit(_window_scan_py, inline=True)
+
+
 def _windows_py(
     dbl: FloatArray,
     bstart: IntArray,
@@ -435,6 +458,8 @@ def _windows_py(
         hi = 0
         if usable[b] and alpha >= 180.0:
             hi = m
+        elif usable[b] and alpha > 180.0 - 2.0 * eps:
+            lo, hi = _window_scan(a_s, m, dep[b], alpha)
         elif usable[b]:
             d_b = dep[b]
             centre = d_b if d_b >= 180.0 else d_b + 360.0
@@ -447,8 +472,6 @@ def _windows_py(
             )
             if close:
                 lo, hi = _fix_window(a_s, m, d_b, alpha, lo, hi)
-            # alpha within 1e-9 of 180 can span m + 1 positions, one arrival twice
-            hi = min(hi, lo + m)
         q_win[0, b - o0] = lo
         q_win[1, b - o0] = hi
         span = max(span, hi - lo)
