@@ -1,7 +1,9 @@
 """Compiled (numba) kernels of the exact search (:mod:`planner_core.search.exact`).
 
 Per node of the dynamic programme (one call of :func:`dp_nodes` per chunk of nodes), each
-step a small inlined helper whose Python form (``_name_py``) runs without numba:
+step a small inlined helper whose Python form (``_name_py``) runs without numba; the steps
+over the outgoing edges handle all of a node's edges in one call, because every inlined
+call pays reference counting on its array arguments:
 
 - :func:`_out_end_py`: the outgoing edges to handle (up to the target, any usable);
 - :func:`_drop_long_py`: with a length limit, labels that cannot finish are dropped;
@@ -11,14 +13,15 @@ step a small inlined helper whose Python form (``_name_py``) runs without numba:
   ``(key, length, edge index)``, the few best or all;
 - :func:`_bucket_index_py`: the arrivals doubled (shifted by 360 deg, for the wrap) and a
   bucket index over them;
-- :func:`_window_py`: each outgoing edge's window ``[dep - alpha, dep + alpha]`` as an index
-  range, exact at the bounds (:data:`BOUND_EPS_DEG` guard bands, then the turn formula);
-- :func:`_scan_best_ranks_py`, else :func:`_build_table_py` + :func:`_k_best_in_range_py`:
-  the K best incoming edges in the window, by scanning the best ranks or by K rounds of
-  range-minimum-and-split on a sparse table of ``(rank << shift) | position``;
-- :func:`_merge_labels_py` (via :func:`_merge_memo_py`): the K best labels of those edges
-  (closed forms for K <= 3, a merge by rank otherwise);
-- :func:`_extend_py`: those labels extended by the outgoing edge.
+- :func:`_windows_py`: each outgoing edge's window ``[dep - alpha, dep + alpha]`` as an index
+  range, exact at the bounds (:data:`BOUND_EPS_DEG` guard bands, then the turn formula in
+  :func:`_fix_window_py`; :func:`_window_scan_py` when alpha is within 2e-9 of 180);
+- :func:`_picks_py`: the K best incoming edges in each window, by scanning the best ranks
+  or by K rounds of range-minimum-and-split on a sparse table of
+  ``(rank << shift) | position`` (:func:`_build_table_py`, :func:`_k_best_in_range_py`);
+- :func:`_merges_py`: the K best labels of those edges (:func:`_merge_labels_py`: closed
+  forms for K <= 3, a merge by rank otherwise), reused for repeated picks;
+- :func:`_extends_py`: those labels extended by the outgoing edge.
 
 Per node O((m + o K) log m + o K^2) for m incoming and o outgoing edges.
 
