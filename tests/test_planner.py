@@ -247,10 +247,10 @@ def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> 
 def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPatch) -> None:
     # If the best-effort labels of the ranking search all fail (possible with a binding
     # range), the planner widens and finally falls back to the shortest feasible routes.
-    import planner_core.planner as planner_module
+    import planner_core.alternatives as alternatives
     from planner_core.search import SearchResult
 
-    real = planner_module.k_best_routes
+    real = alternatives.k_best_routes
     calls = {"n": 0}
 
     def flaky(**kw: object) -> SearchResult:
@@ -259,7 +259,7 @@ def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPa
             return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats={})
         return real(**kw)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(planner_module, "k_best_routes", flaky)
+    monkeypatch.setattr(alternatives, "k_best_routes", flaky)
     m = small_mission()
     result = plan(m)
     assert result.routes and result.exhaustive is False
