@@ -41,6 +41,7 @@ openapi: $(VENV)/.installed-test
 
 docs: $(VENV)/.installed-test
 	$(BIN)/python -m service.devtools.docs_render docs
+	$(BIN)/python -m service.devtools.architecture docs
 
 fuzz: $(VENV)/.installed-test
 	FUZZ_EXAMPLES=2000 $(BIN)/python -m pytest -q tests/test_fuzz_contract.py

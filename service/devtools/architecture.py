@@ -32,7 +32,7 @@ class Layer:
 LAYERS: tuple[Layer, ...] = (
     Layer(
         "planner_core",
-        "the planning library, pure (no web imports), in data-flow order",
+        "the pure planning library (no web imports), data flow",
         (
             ("planner_core/mission.py", "typed mission: vehicle, weights, options, features"),
             ("planner_core/errors.py", "errors, FieldPath, PlanWarning, Deadline"),
