@@ -127,3 +127,51 @@ class Settings(BaseSettings):
             "max_routes": self.max_routes,
             "max_nodes": self.max_nodes,
         }
+
+    # --- HTTP edge hardening (docs/security.md "Limits at the HTTP edge") ---------------
+    max_json_depth: int = Field(default=64, ge=8, le=512)
+    """Deepest nesting of arrays/objects in a request body (levels) -> 400 malformed-json."""
+
+    max_json_keys: int = Field(default=100_000, ge=100)
+    """Most object members in a request body, all objects together -> 400 malformed-json."""
+
+    max_object_keys: int = Field(default=256, ge=16)
+    """Most members of one JSON object in a request body -> 400 malformed-json."""
+
+    max_key_chars: int = Field(default=256, ge=16)
+    """Longest object member name (characters) in a request body -> 400 malformed-json."""
+
+    max_string_chars: int = Field(default=4096, ge=64)
+    """Longest string value (characters) in a request body -> 422 with its pointer."""
+
+    max_response_bytes: int = Field(default=20_000_000, ge=1000)
+    """Largest rendered plan answer (bytes); checked in the workers (``RequestLimits``)."""
+
+    max_connections: int = Field(default=512, ge=1)
+    """Most open HTTP connections; beyond it a new connection gets 503 and is closed."""
+
+    header_timeout_s: float = Field(default=10.0, gt=0)
+    """Longest time (s) to receive a request line and headers -> 408 and the connection closed."""
+
+    keep_alive_timeout_s: int = Field(default=5, ge=1)
+    """Idle time (s) after which a keep-alive connection is closed."""
+
+    error_log_interval_s: float = Field(default=10.0, gt=0)
+    """Repeats of one event-loop error (e.g. accept() out of file descriptors) are logged once
+    per this many seconds, with a count of those suppressed."""
+
+    def edge_limits_kwargs(self) -> dict[str, int]:
+        """The structural limits of :func:`service.request.check_structure`."""
+        return {
+            "max_depth": self.max_json_depth,
+            "max_keys": self.max_json_keys,
+            "max_object_keys": self.max_object_keys,
+            "max_key_chars": self.max_key_chars,
+            "max_string_chars": self.max_string_chars,
+        }
+
+    def worker_limits_kwargs(self) -> dict[str, int]:
+        """:meth:`limits_kwargs` plus ``max_response_bytes``: what the pool's workers get."""
+        return {**self.limits_kwargs(), "max_response_bytes": self.max_response_bytes}
+
+    # --- end of HTTP edge hardening -------------------------------------------------------

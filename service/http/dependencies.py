@@ -20,7 +20,13 @@ from fastapi import Depends, Query, Request
 
 from ..formats import DEFAULT_FORMAT, FORMATS, negotiate
 from ..pool import WorkerPool
-from ..request import RequestBodyError, load_json_strict
+from ..request import (
+    RequestBodyError,
+    StructureError,
+    StructureLimits,
+    check_structure,
+    load_json_strict,
+)
 from ..settings import Settings
 from .middleware.metrics import Metrics
 from .problems import Problem, ProblemError
@@ -34,6 +40,7 @@ __all__ = [
     "PoolDep",
     "SettingsDep",
     "check_content_type",
+    "check_document_structure",
     "get_metrics",
     "get_optional_pool",
     "get_pool",
@@ -200,15 +207,29 @@ def read_json_object(body: bytes) -> dict[str, Any]:
     return doc
 
 
+def check_document_structure(doc: object, limits: StructureLimits) -> None:
+    """Raise the problem for a structural limit ``doc`` exceeds (400 or 422, with pointer)."""
+    try:
+        check_structure(doc, limits)
+    except StructureError as exc:
+        slug = "malformed-json" if exc.kind == "structure" else "invalid-request"
+        raise ProblemError(
+            Problem.at(slug, exc.detail, pointer=exc.pointer, limit=exc.limit)
+        ) from None
+
+
 async def plan_body(request: Request, settings: SettingsDep) -> dict[str, Any]:
-    """The plan request document: media type checked, size-limited, strictly parsed."""
+    """The plan request document: media type checked, size-limited, strictly parsed, and
+    within the structural limits (depth, members, strings, integers) before any worker."""
     check_content_type(request.headers.get("content-type"))
     body = await read_body_limited(
         request,
         max_bytes=settings.max_body_bytes,
         timeout_s=settings.request_read_timeout_s,
     )
-    return read_json_object(body)
+    doc = read_json_object(body)
+    check_document_structure(doc, StructureLimits(**settings.edge_limits_kwargs()))
+    return doc
 
 
 FormatDep = Annotated[str, Depends(plan_format)]

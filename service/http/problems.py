@@ -29,9 +29,13 @@ from planner_core.errors import FieldPath
 
 from ..pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
 from ..request.pointers import to_pointer
+from ..request.structure import clip
 from .middleware.logs import request_id_var
 
 __all__ = [
+    "MAX_DETAIL_CHARS",
+    "MAX_ERRORS",
+    "MAX_POINTER_CHARS",
     "PROBLEM_MEDIA_TYPE",
     "PROBLEM_PREFIX",
     "PROBLEM_TYPES",
@@ -45,6 +49,14 @@ __all__ = [
 log = logging.getLogger("service.problems")
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
+
+#: Most ``errors`` entries in one problem document; the rest are counted in
+#: ``errors_omitted`` (an answer never grows with the number of mistakes in the request).
+MAX_ERRORS = 50
+#: Longest ``detail`` (characters) in a problem document or one of its entries.
+MAX_DETAIL_CHARS = 500
+#: Longest ``pointer`` / ``parameter`` (characters).
+MAX_POINTER_CHARS = 400
 PROBLEM_PREFIX = "urn:uav-mission-planner:problem:"
 
 
@@ -68,8 +80,26 @@ _TYPES = [
         "malformed-json",
         "Request body is not acceptable JSON",
         400,
-        "Invalid UTF-8, a JSON syntax error, a duplicate key, NaN/Infinity, or a top-level "
-        "value that is not an object.",
+        "Invalid UTF-8, a JSON syntax error, a duplicate key, NaN/Infinity, a top-level "
+        "value that is not an object, or JSON too hostile in shape: nested deeper than "
+        "max_json_depth, more members than max_object_keys in one object or max_json_keys "
+        "in all, a member name longer than max_key_chars (`limit` names it, the pointer "
+        "the place).",
+    ),
+    ProblemType(
+        "malformed-request",
+        "HTTP request not acceptable",
+        400,
+        "The HTTP framing is ambiguous or invalid: Content-Length together with "
+        "Transfer-Encoding (a request-smuggling risk), or a request line or headers the "
+        "server cannot parse; the connection is closed.",
+    ),
+    ProblemType(
+        "cors-preflight-refused",
+        "CORS preflight refused",
+        400,
+        "A CORS preflight (OPTIONS with Access-Control-Request-Method) from an origin, for "
+        "a method or with headers that are not allowed.",
     ),
     ProblemType(
         "unauthorized",
@@ -85,7 +115,8 @@ _TYPES = [
         "request-timeout",
         "Request body not received in time",
         408,
-        "The body did not arrive within request_read_timeout_s.",
+        "The request line and headers did not arrive within header_timeout_s (the "
+        "connection is then closed), or the body not within request_read_timeout_s.",
     ),
     ProblemType(
         "body-too-large",
@@ -97,7 +128,8 @@ _TYPES = [
         "unsupported-media-type",
         "Unsupported media type",
         415,
-        "Content-Type must be application/json or application/geo+json.",
+        "Content-Type must be application/json or application/geo+json (UTF-8), and the "
+        "body must not be compressed (no Content-Encoding other than identity).",
     ),
     ProblemType(
         "invalid-request",
@@ -135,7 +167,8 @@ _TYPES = [
         "overloaded",
         "Service overloaded",
         503,
-        "All workers are busy and the queue is full; retry after Retry-After seconds.",
+        "All workers are busy and the queue is full, or the server has max_connections "
+        "open connections; retry after Retry-After seconds.",
     ),
     ProblemType(
         "worker-lost",
@@ -201,9 +234,13 @@ class Problem:
             "status": kind.status,
             "detail": self.detail,
         }
+        doc["detail"] = clip(self.detail, MAX_DETAIL_CHARS)
         if instance:
             doc["instance"] = instance
-        doc["errors"] = list(self.errors) or [{"pointer": "", "detail": self.detail}]
+        entries = list(self.errors) or [{"pointer": "", "detail": self.detail}]
+        doc["errors"] = [_bounded_entry(e) for e in entries[:MAX_ERRORS]]
+        if len(entries) > MAX_ERRORS:
+            doc["errors_omitted"] = len(entries) - MAX_ERRORS
         for key, value in self.extra.items():
             doc.setdefault(key, value)
         return doc
@@ -217,6 +254,14 @@ class Problem:
             for key in self.extra:
                 doc.pop(key, None)
             return json.dumps(doc, ensure_ascii=False, default=str).encode()
+
+
+def _bounded_entry(entry: dict[str, str]) -> dict[str, str]:
+    limits = {"detail": MAX_DETAIL_CHARS, "pointer": MAX_POINTER_CHARS}
+    return {
+        key: clip(value, limits.get(key, MAX_POINTER_CHARS)) if isinstance(value, str) else value
+        for key, value in entry.items()
+    }
 
 
 def _instance(request_id: str) -> str | None:

@@ -5,17 +5,24 @@
 - :mod:`.messages`: pydantic errors as field errors with readable messages;
 - :mod:`.geometry`: polygon validity, antimeridian unwrapping, poles;
 - :mod:`.limits`: :class:`RequestLimits`, the server limits;
+- :mod:`.structure`: :func:`check_structure`, depth/member/string/integer limits (before a
+  worker sees the document);
 - :mod:`.document`: :func:`parse_request`, the document checks and the Mission.
 """
 
 from .document import parse_request
 from .limits import DEFAULT_LIMITS, RequestLimits
 from .strict_json import RequestBodyError, load_json_strict
+from .structure import StructureError, StructureLimits, check_structure, clip
 
 __all__ = [
     "DEFAULT_LIMITS",
     "RequestBodyError",
     "RequestLimits",
+    "StructureError",
+    "StructureLimits",
+    "check_structure",
+    "clip",
     "load_json_strict",
     "parse_request",
 ]

@@ -27,12 +27,16 @@ class RequestLimits:
         Largest ``options.routes``.
     max_nodes : int
         Cap of ``options.max_nodes`` (also its default when lower than 5000).
+    max_response_bytes : int
+        Largest rendered answer (bytes), ``UAV_PLANNER_MAX_RESPONSE_BYTES``; checked by the
+        planning/rendering step from the sizes known before rendering.
     """
 
     max_features: int = 2000
     max_vertices: int = 100_000
     max_routes: int = 20
     max_nodes: int = 5000
+    max_response_bytes: int = 20_000_000
 
 
 #: The default limits (what the CLI uses).

@@ -19,10 +19,12 @@ from planner_core.errors import FieldError, FieldPath
 
 from ..schemas import request as rq
 from .pointers import child, dotted, value_at
+from .structure import clip
 
 __all__ = ["FORMATTERS", "field_errors"]
 
 _FEATURES = ("mission", "features")
+_ALLOWED = "; allowed: "
 _FEATURE_TAGS = frozenset({"start", "end", "nogo-polygon", "nogo-circle", "aoi", "waypoint"})
 _GEOMETRY_TAGS = frozenset({"Polygon", "MultiPolygon"})
 _ALLOWED_GEOMETRY = {
@@ -91,7 +93,9 @@ def document_path(doc: object, loc: tuple[str | int, ...], missing: bool) -> Fie
 def _num(value: object) -> str:
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    return repr(value) if isinstance(value, float) else str(value)
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**40:
+        return f"an integer of {len(str(abs(value)))} digits"
+    return clip(repr(value) if isinstance(value, float) else str(value), 40)
 
 
 def _json_kind(value: object) -> str:
@@ -164,8 +168,8 @@ class PydanticError:
 
     @property
     def path(self) -> str:
-        """The field as people read it (``mission.features[3].id``)."""
-        return dotted(self.field)
+        """The field as people read it (``mission.features[3].id``), long names clipped."""
+        return clip(dotted(self.field), 200)
 
 
 #: A formatter returns the field the message is about (usually ``err.field``) and the message.
@@ -189,7 +193,7 @@ def _extra_forbidden(err: PydanticError) -> tuple[FieldPath, str]:
             "parameter (HTTP) or --format (CLI)"
         )
     allowed = _allowed_members(err.doc, parent)
-    where = dotted(parent) if parent else "the request"
+    where = clip(dotted(parent), 200) if parent else "the request"
     what = "property" if parent and parent[-1] == "properties" else "member"
     msg = f"{err.path} is not a known {what} of {where}"
     if parent[-1:] == ("properties",) and isinstance(parent[2], int):
@@ -198,7 +202,7 @@ def _extra_forbidden(err: PydanticError) -> tuple[FieldPath, str]:
         if role == "nogo" and tail == "radius_m":
             msg += " with a polygon geometry (radius_m is for a Point circle)"
     if allowed:
-        msg += f"; allowed: {', '.join(allowed)}"
+        msg += f"{_ALLOWED}{', '.join(allowed)}"
     return err.field, msg
 
 
@@ -344,9 +348,14 @@ def _below_bad_geometry(field: FieldPath, bad_geometries: set[FieldPath]) -> boo
 def field_errors(exc: ValidationError, doc: object) -> list[FieldError]:
     """One :class:`FieldError` per place, in document order of first appearance."""
     found: dict[FieldPath, str] = {}
+    listed_allowed: set[FieldPath] = set()  # objects whose allowed members were listed once
     for raw in exc.errors(include_url=False):
         err = _placed(raw, doc)
         field, msg = FORMATTERS.get(err.kind, _fallback)(err)
+        if err.kind == "extra_forbidden" and _ALLOWED in msg:
+            if field[:-1] in listed_allowed:
+                msg = msg.split(_ALLOWED, 1)[0] + " (allowed members: see the first entry)"
+            listed_allowed.add(field[:-1])
         if field not in found:
             found[field] = msg
         elif field[-1:] == ("id",):  # every member of the id union failed: one message

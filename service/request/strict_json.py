@@ -10,6 +10,8 @@ import json
 import math
 from typing import Any
 
+from .structure import clip
+
 __all__ = ["RequestBodyError", "load_json_strict"]
 
 
@@ -24,7 +26,9 @@ def _reject_constant(name: str) -> float:
 def _finite_float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
-        raise RequestBodyError(f"number {text} is out of range (it overflows to infinity)")
+        raise RequestBodyError(
+            f"number {clip(text, 40)} is out of range (it overflows to infinity)"
+        )
     return value
 
 
@@ -32,7 +36,7 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise RequestBodyError(f"duplicate key {key!r} in a JSON object")
+            raise RequestBodyError(f"duplicate key {clip(repr(key))} in a JSON object")
         out[key] = value
     return out
 

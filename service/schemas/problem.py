@@ -44,7 +44,15 @@ class Problem(BaseModel):
         description="This occurrence: urn:uuid:<request id> (also the X-Request-ID header).",
     )
     errors: list[ProblemFieldError] = Field(
-        default_factory=list, description="Every offending field (at least one entry)."
+        default_factory=list,
+        description="The offending fields (at least one entry, at most 50; long details "
+        "and pointers are cut with an ellipsis and their length).",
+        max_length=50,
+    )
+    errors_omitted: int | None = Field(
+        default=None,
+        ge=1,
+        description="Offending fields found beyond the 50 listed in errors (absent when none).",
     )
     constraint: str | None = Field(
         default=None,
@@ -56,5 +64,7 @@ class Problem(BaseModel):
     )
     limit: str | None = Field(
         default=None,
-        description="compute-budget-exceeded only: max_nodes, time_budget_s or memory.",
+        description="compute-budget-exceeded: max_nodes, time_budget_s or memory; "
+        "malformed-json/invalid-request from the structural checks: max_json_depth, "
+        "max_object_keys, max_json_keys, max_key_chars, max_string_chars or max_safe_integer.",
     )

@@ -34,7 +34,14 @@ from pydantic import (
 )
 
 __all__ = [
+    "MAX_ALTITUDE_M",
+    "MAX_COUNT",
+    "MAX_DISTANCE_M",
     "MAX_RADIUS_M",
+    "MAX_RANGE_M",
+    "MAX_SAFE_INTEGER",
+    "MAX_SPEED_MPS",
+    "MAX_WEIGHT",
     "MINIMAL_EXAMPLE",
     "ROLES",
     "AoiFeature",
@@ -63,6 +70,20 @@ __all__ = [
 
 #: Largest radius accepted for circles (m): about half the Earth's circumference.
 MAX_RADIUS_M = 20_000_000.0
+#: Largest distance accepted for any length option (turn radius, spacing, clearance; m).
+MAX_DISTANCE_M = MAX_RADIUS_M
+#: Largest ``vehicle.max_range_m`` (m): 25 times around the Earth.
+MAX_RANGE_M = 1_000_000_000.0
+#: Largest speed (m/s), far above any aircraft.
+MAX_SPEED_MPS = 10_000.0
+#: Largest objective weight and waypoint constant.
+MAX_WEIGHT = 1_000_000.0
+#: Largest count-like option (routes, points per ring, route rank).
+MAX_COUNT = 1000
+#: Largest magnitude of an (ignored) altitude or a bbox member (m): 10,000 km.
+MAX_ALTITUDE_M = 10_000_000.0
+#: Largest integer anywhere in a request: 2**53 (RFC 7493, exactly representable as a double).
+MAX_SAFE_INTEGER = 2**53
 
 #: The feature roles, in the order the documentation lists them.
 ROLES = ("start", "end", "nogo", "aoi", "waypoint")
@@ -84,7 +105,8 @@ def _integral(value: Any) -> Any:
 Integer = Annotated[int, Strict(), BeforeValidator(_integral)]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
-    Annotated[str, Strict(), Field(min_length=1)] | Annotated[int, Strict()],
+    Annotated[str, Strict(), Field(min_length=1)]
+    | Annotated[int, Strict(), Field(ge=-MAX_SAFE_INTEGER, le=MAX_SAFE_INTEGER)],
     Field(
         description="Name of the feature in results and errors (string or integer).",
         examples=["zone-A"],
@@ -105,6 +127,8 @@ def _check_position(value: list[float]) -> list[float]:
         raise ValueError(f"longitude {_shown(lon)} is outside [-180, 180]")
     if not -90.0 <= lat <= 90.0:
         raise ValueError(f"latitude {_shown(lat)} is outside [-90, 90]")
+    if len(value) > 2 and not -MAX_ALTITUDE_M <= value[2] <= MAX_ALTITUDE_M:
+        raise ValueError(f"altitude {_shown(value[2])} is outside [-10000000, 10000000]")
     return value
 
 
@@ -117,9 +141,14 @@ _POSITION_SCHEMA: dict[str, Any] = {
     "prefixItems": [
         {"type": "number", "minimum": -180, "maximum": 180, "description": "longitude (deg)"},
         {"type": "number", "minimum": -90, "maximum": 90, "description": "latitude (deg)"},
-        {"type": "number", "description": "altitude (m), ignored"},
+        {
+            "type": "number",
+            "minimum": -MAX_ALTITUDE_M,
+            "maximum": MAX_ALTITUDE_M,
+            "description": "altitude (m), ignored",
+        },
     ],
-    "items": {"type": "number"},
+    "items": {"type": "number", "minimum": -MAX_ALTITUDE_M, "maximum": MAX_ALTITUDE_M},
     "examples": [[8.5, 47.4]],
 }
 
@@ -153,7 +182,7 @@ LinearRing = Annotated[
 ]
 
 _BBox = Annotated[
-    list[Number],
+    list[Annotated[Number, Field(ge=-MAX_ALTITUDE_M, le=MAX_ALTITUDE_M)]],
     Field(min_length=4, max_length=6, description="RFC 7946 bounding box (informational)."),
 ]
 
@@ -388,17 +417,28 @@ class VehicleModel(BaseModel):
 
     model_config = _STRICT
     turn_radius_m: Number = Field(
-        gt=0, description="R: minimum turn radius (m); default ring spacing and clearance."
+        gt=0,
+        le=MAX_DISTANCE_M,
+        description="R: minimum turn radius (m, at most 20,000 km); default ring spacing and "
+        "clearance.",
     )
     max_turn_deg: Number = Field(
         gt=0, le=180, description="alpha: largest heading change at a waypoint (deg, (0, 180])."
     )
-    cruise_speed_mps: Number = Field(gt=0, description="S: average speed (m/s).")
-    max_range_m: Number = Field(gt=0, description="L_max: maximum route length (m).")
+    cruise_speed_mps: Number = Field(
+        gt=0, le=MAX_SPEED_MPS, description="S: average speed (m/s, at most 10,000)."
+    )
+    max_range_m: Number = Field(
+        gt=0,
+        le=MAX_RANGE_M,
+        description="L_max: maximum route length (m, at most 1,000,000 km).",
+    )
     nav_drift_mps: Number = Field(
         default=0.0,
         ge=0,
-        description="INU position error growth (m per s of flight); 0 disables zone expansion.",
+        le=1000,
+        description="INU position error growth (m per s of flight, at most 1000); 0 disables "
+        "zone expansion.",
     )
     safety_factor: Number = Field(
         default=1.5,
@@ -409,6 +449,7 @@ class VehicleModel(BaseModel):
     takeoff_clearance_m: Number | None = Field(
         default=None,
         ge=0,
+        le=MAX_DISTANCE_M,
         description="No nodes closer than this to the start (m); default turn_radius_m.",
     )
 
@@ -430,13 +471,17 @@ class WeightsModel(BaseModel):
         allow_inf_nan=False,
         json_schema_extra={"not": _ALL_WEIGHTS_ZERO},
     )
-    length: Number = Field(default=1.0, ge=0, description="W_L: weight of the length term.")
-    aoi: Number = Field(default=0.0, ge=0, description="W_D: weight of the AOI value term.")
+    length: Number = Field(
+        default=1.0, ge=0, le=MAX_WEIGHT, description="W_L: weight of the length term."
+    )
+    aoi: Number = Field(
+        default=0.0, ge=0, le=MAX_WEIGHT, description="W_D: weight of the AOI value term."
+    )
     waypoints: Number = Field(
-        default=0.0, ge=0, description="W_N: weight of the waypoint-count term."
+        default=0.0, ge=0, le=MAX_WEIGHT, description="W_N: weight of the waypoint-count term."
     )
     heading: Number = Field(
-        default=0.0, ge=0, description="W_H: weight of the approach-heading term."
+        default=0.0, ge=0, le=MAX_WEIGHT, description="W_H: weight of the approach-heading term."
     )
 
     @model_validator(mode="after")
@@ -453,14 +498,22 @@ class OptionsModel(BaseModel):
     routes: Integer = Field(
         default=3,
         ge=1,
+        le=MAX_COUNT,
         description="k: ranked routes wanted (default 3; at most the server limit "
         "UAV_PLANNER_MAX_ROUTES, default 20).",
     )
     ring_spacing_m: Number | None = Field(
-        default=None, gt=0, description="Spacing of the regular rings (m); default turn_radius_m."
+        default=None,
+        gt=0,
+        le=MAX_DISTANCE_M,
+        description="Spacing of the regular rings (m); default turn_radius_m.",
     )
     points_per_ring: Integer = Field(
-        default=6, ge=2, multiple_of=2, description="Regular nodes per ring (even, >= 2)."
+        default=6,
+        ge=2,
+        le=MAX_COUNT,
+        multiple_of=2,
+        description="Regular nodes per ring (even, 2..1000).",
     )
     include: list[Literal["graph"]] = Field(
         default_factory=list, description='Extra response members: "graph" adds the graph.'
@@ -471,10 +524,13 @@ class OptionsModel(BaseModel):
         "forward/reverse algorithm.",
     )
     waypoint_constant: Number = Field(
-        default=1.0, gt=0, description="c of the waypoint term C3 = c / N_max."
+        default=1.0, gt=0, le=MAX_WEIGHT, description="c of the waypoint term C3 = c / N_max."
     )
     max_waypoints: Integer = Field(
-        default=20, ge=1, description="N_max, normalisation of the waypoint term."
+        default=20,
+        ge=1,
+        le=1_000_000,
+        description="N_max, normalisation of the waypoint term (1..1,000,000).",
     )
     max_share: Number = Field(
         default=1.0,
@@ -487,19 +543,29 @@ class OptionsModel(BaseModel):
         "path, e.g. with extra waypoints on straight legs) is not reported twice.",
     )
     max_nodes: Integer = Field(
-        default=5000, ge=2, description="Largest graph accepted (capped by the server limit)."
+        default=5000,
+        ge=2,
+        le=10_000_000,
+        description="Largest graph accepted (capped by the server limit).",
     )
     densify_m: Number | None = Field(
         default=None,
         gt=0,
+        le=MAX_DISTANCE_M,
         description="Output only: largest distance between the flown geodesic and the drawn "
         "line (m); none draws waypoints only.",
     )
     altitude_m: Number = Field(
-        default=100.0, gt=0, description="Output only: relative altitude of exported waypoints."
+        default=100.0,
+        gt=0,
+        le=100_000,
+        description="Output only: relative altitude of exported waypoints (m, at most 100 km).",
     )
     route_rank: Integer = Field(
-        default=1, ge=1, description="Output only: the route single-route formats export."
+        default=1,
+        ge=1,
+        le=MAX_COUNT,
+        description="Output only: the route single-route formats export.",
     )
 
 
