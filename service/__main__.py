@@ -1,6 +1,7 @@
 """``python -m service --host H --port P``: run the HTTP service with uvicorn (``make run``).
 
-Pool, limits and logging come from the ``UAV_PLANNER_*`` environment (docs/service.md).
+Pool, limits, connection limits and logging come from the ``UAV_PLANNER_*`` environment
+(docs/service.md).
 SIGTERM/SIGINT stop accepting connections, let in-flight plans finish (up to the plan time
 budget plus the kill grace plus 5 s), then stop the workers.
 """
@@ -12,6 +13,7 @@ import argparse
 import uvicorn
 
 from .http.middleware.logs import configure_logging
+from .http.server import edge_protocol
 from .settings import Settings
 
 
@@ -30,6 +32,13 @@ def main(argv: list[str] | None = None) -> None:
         log_config=None,
         access_log=False,
         log_level=settings.log_level,
+        # header-read timeout, connection limit, problem+json 400s (service/http/server.py)
+        http=edge_protocol(
+            header_timeout_s=settings.header_timeout_s,
+            max_connections=settings.max_connections,
+            retry_after_s=settings.retry_after_s,
+        ),
+        timeout_keep_alive=settings.keep_alive_timeout_s,
         timeout_graceful_shutdown=int(settings.plan_time_budget_s + settings.kill_grace_s + 5),
         server_header=False,
     )

@@ -15,7 +15,6 @@ from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
@@ -23,11 +22,14 @@ from ..pool import WorkerPool
 from ..settings import Settings
 from . import routers
 from .middleware.context import RequestContextMiddleware
+from .middleware.cors import ProblemCORSMiddleware
+from .middleware.headers import HeaderRulesMiddleware
 from .middleware.logs import configure_logging
 from .middleware.metrics import Metrics
 from .middleware.security import ApiKeyMiddleware
 from .openapi import build_openapi
 from .problems import Problem, ProblemError, problem_response
+from .server import install_error_limits
 
 __all__ = ["API_VERSION", "app", "create_app"]
 
@@ -90,6 +92,7 @@ def _lifespan(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         configure_logging(settings.log_level)
+        install_error_limits(settings.error_log_interval_s)
         pool = None
         if start_pool:
             pool = _start_pool(settings)
@@ -117,19 +120,21 @@ def _lifespan(
 
 
 def _add_middleware(app: FastAPI, settings: Settings, metrics: Metrics) -> None:
-    # Outermost last: RequestContext (request id, access log) -> CORS (answers preflights,
+    # Outermost last: RequestContext (request id, access log) -> header rules (framing,
+    # Content-Encoding; nosniff and no-store on every answer) -> CORS (answers preflights,
     # decorates every answer, 401s included) -> API keys -> the routes.
     if settings.auth_enabled:
         app.add_middleware(ApiKeyMiddleware, key_hashes=settings.api_key_sha256)
     if settings.cors_allow_origins:
         app.add_middleware(
-            CORSMiddleware,
+            ProblemCORSMiddleware,
             allow_origins=settings.cors_allow_origins,
             allow_methods=["GET", "POST"],
             allow_headers=["Content-Type", "X-Request-ID", "Authorization", "X-API-Key", "Accept"],
             expose_headers=["X-Request-ID", "Retry-After", "Content-Disposition", "X-Problem-Type"],
             max_age=600,
         )
+    app.add_middleware(HeaderRulesMiddleware)
     app.add_middleware(RequestContextMiddleware, metrics=metrics)
 
 

@@ -2,7 +2,8 @@
 
 Outermost middleware: every answer, a 401 or an unhandled error included, carries the
 ``X-Request-ID`` and is counted and logged once (method, route template, status, duration and
-the plan figures the route left in ``scope["state"]``; never mission geometry).
+the plan figures the route left in ``scope["state"]``; never mission geometry). Probes
+(:data:`PROBE_PATHS`) are logged at debug; labels and logged methods come from closed sets.
 """
 
 from __future__ import annotations
@@ -11,12 +12,17 @@ import logging
 import time
 from typing import Any
 
+from ...request.structure import clip
 from ..problems import Problem, problem_response
 from ._asgi import ASGIApp, Message, Receive, Scope, Send
 from .logs import request_id_from_header, request_id_var
-from .metrics import Metrics
+from .metrics import Metrics, method_label
 
-__all__ = ["RequestContextMiddleware"]
+__all__ = ["PROBE_PATHS", "RequestContextMiddleware"]
+
+#: Probe paths: their access lines are logged at debug, not info (orchestrators call them
+#: every few seconds; at info they would drown the log).
+PROBE_PATHS = frozenset({"/healthz", "/readyz", "/metrics"})
 
 log = logging.getLogger("service")
 access_log = logging.getLogger("service.access")
@@ -59,7 +65,11 @@ class RequestContextMiddleware:
         try:
             await self.app(scope, receive, send_with_id)
         except Exception:
-            log.exception("unhandled error while serving %s %s", scope["method"], scope["path"])
+            log.exception(
+                "unhandled error while serving %s %s",
+                method_label(scope["method"]),
+                clip(scope["path"], 200),
+            )
             status = 500
             if not started:
                 response = problem_response(
@@ -71,9 +81,10 @@ class RequestContextMiddleware:
             duration_s = time.perf_counter() - t0
             route = scope.get("route")
             label = getattr(route, "path", None) or "unmatched"
-            self.metrics.observe_request(label, scope["method"], status, duration_s)
+            method = method_label(scope["method"])
+            self.metrics.observe_request(label, method, status, duration_s)
             fields: dict[str, Any] = {
-                "method": scope["method"],
+                "method": method,
                 "route": label,
                 "status": status,
                 "duration_ms": round(duration_s * 1000, 3),
@@ -82,5 +93,6 @@ class RequestContextMiddleware:
             figures = state.get("plan_figures")
             if isinstance(figures, dict):
                 fields.update(figures)
-            access_log.info("%s %s %s", scope["method"], label, status, extra={"fields": fields})
+            level = logging.DEBUG if scope.get("path") in PROBE_PATHS else logging.INFO
+            access_log.log(level, "%s %s %s", method, label, status, extra={"fields": fields})
             request_id_var.reset(token)

@@ -1,6 +1,7 @@
 """Prometheus metrics (prometheus-client), one registry per app.
 
-- ``uav_planner_http_requests_total{route,method,status}``
+- ``uav_planner_http_requests_total{route,method,status}`` (labels from closed sets: route
+  templates or ``unmatched``, the known HTTP methods or ``other``)
 - ``uav_planner_http_request_duration_seconds{route,method}`` (histogram)
 - ``uav_planner_plan_phase_seconds{phase}`` (histogram of the response's plan.timings_ms)
 - ``uav_planner_queue_wait_seconds`` (histogram: time waiting for a worker)
@@ -23,7 +24,18 @@ from prometheus_client.registry import Collector
 if TYPE_CHECKING:
     from ...pool import WorkerPool
 
-__all__ = ["CONTENT_TYPE_LATEST", "Metrics"]
+__all__ = ["CONTENT_TYPE_LATEST", "KNOWN_METHODS", "Metrics", "method_label"]
+
+#: The HTTP methods counted by name (RFC 9110 section 9 and PATCH); any other is "other".
+KNOWN_METHODS = frozenset(
+    {"GET", "HEAD", "POST", "PUT", "DELETE", "CONNECT", "OPTIONS", "TRACE", "PATCH"}
+)
+
+
+def method_label(method: str) -> str:
+    """``method`` when it is a known HTTP method, else ``"other"`` (a closed label set)."""
+    return method if method in KNOWN_METHODS else "other"
+
 
 _LATENCY_BUCKETS_S = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60)
 
@@ -92,8 +104,15 @@ class Metrics:
         self._pool.pool = pool
 
     def observe_request(self, route: str, method: str, status: int, duration_s: float) -> None:
-        """Count one finished HTTP request."""
-        self.requests.labels(route, method, str(status)).inc()
+        """Count one finished HTTP request.
+
+        Labels come from closed sets only: ``route`` is a route template of the app or
+        ``unmatched`` (the caller's job), ``method`` is mapped by :func:`method_label`, and a
+        status outside 100-599 is counted as ``other``.
+        """
+        method = method_label(method)
+        code = str(status) if 100 <= status <= 599 else "other"
+        self.requests.labels(route, method, code).inc()
         self.latency.labels(route, method).observe(duration_s)
 
     def observe_plan(self, timings_ms: Mapping[str, float], queue_wait_s: float) -> None:
