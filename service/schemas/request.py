@@ -106,7 +106,7 @@ Integer = Annotated[int, Strict(), BeforeValidator(_integral)]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
     Annotated[str, Strict(), Field(min_length=1)]
-    | Annotated[int, Strict(), Field(ge=-MAX_SAFE_INTEGER, le=MAX_SAFE_INTEGER)],
+    | Annotated[Integer, Field(ge=-MAX_SAFE_INTEGER, le=MAX_SAFE_INTEGER)],
     Field(
         description="Name of the feature in results and errors (string or integer).",
         examples=["zone-A"],
@@ -419,7 +419,7 @@ class VehicleModel(BaseModel):
     turn_radius_m: Number = Field(
         gt=0,
         le=MAX_DISTANCE_M,
-        description="R: minimum turn radius (m, at most 20,000 km); default ring spacing and "
+        description="R: minimum turn radius (m), at most 20,000 km; default ring spacing and "
         "clearance.",
     )
     max_turn_deg: Number = Field(
