@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import pytest
+from _wait import wait_until
 
 from service.http.app import create_app
 from service.schemas.request import MINIMAL_EXAMPLE
@@ -76,8 +77,8 @@ def raw(data: bytes) -> Callable[[], bytes]:
 def set_at(*path: Any, value: Any) -> Callable[[Doc], None]:
     def fn(doc: Doc) -> None:
         node: Any = doc
-        for part in path[:-1]:
-            node = node[part]
+        for part in path[:-1]:  # a missing member (e.g. weights) is created
+            node = node.setdefault(part, {}) if isinstance(node, dict) else node[part]
         node[path[-1]] = value
 
     return fn
@@ -157,6 +158,57 @@ def deeply_nested() -> bytes:
     return b'{"mission": ' + b"[" * 100_000 + b"]" * 100_000 + b"}"
 
 
+def nested(depth: int) -> Callable[[], bytes]:
+    """The base request with ``options.x`` arrays nested so the deepest is level ``depth``."""
+
+    def build() -> bytes:
+        inner = depth - 2  # the root object is level 1, options level 2
+        text = json.dumps(base())
+        return text.replace(
+            '"options": {', '"options": {"x": ' + "[" * inner + "]" * inner + ", ", 1
+        ).encode()
+
+    return build
+
+
+def unknown_options(count: int) -> Callable[[], bytes]:
+    def build() -> bytes:
+        doc = base()
+        doc["options"] = {f"k{i}": 1 for i in range(count)}
+        return json.dumps(doc, separators=(",", ":")).encode()
+
+    return build
+
+
+def many_keys_total(objects: int, per_object: int) -> Callable[[], bytes]:
+    def build() -> bytes:
+        doc = base()
+        doc["pad"] = [{f"k{i}": 0 for i in range(per_object)} for _ in range(objects)]
+        return json.dumps(doc, separators=(",", ":")).encode()
+
+    return build
+
+
+def huge_key(chars: int) -> Callable[[], bytes]:
+    def build() -> bytes:
+        doc = base()
+        doc["options"] = {"k" * chars: 1}
+        return json.dumps(doc).encode()
+
+    return build
+
+
+def huge_duplicate_key(chars: int) -> Callable[[], bytes]:
+    def build() -> bytes:
+        key = '"' + "d" * chars + '"'
+        text = json.dumps(base())
+        return text.replace(
+            '"options": {', '"options": {' + key + ": 1, " + key + ": 2, ", 1
+        ).encode()
+
+    return build
+
+
 def chunks_over_limit() -> Iterator[bytes]:
     yield b'{"pad": "'
     for _ in range(MAX_BODY // 65536 + 2):
@@ -186,6 +238,9 @@ class Bad:
     chunked: bool = False
     members: dict[str, Any] = field(default_factory=dict)  # extra problem members expected
     says: tuple[str, ...] = ()  # substrings errors[0].detail must contain
+    headers: dict[str, str] = field(default_factory=dict)  # extra request headers
+    max_answer_bytes: int = 20_000  # an error answer never grows with the request
+    pending: str = ""  # not yet implemented by its owner: listed, not run (the reason)
 
 
 F = "/mission/features"
@@ -811,6 +866,207 @@ CATALOGUE: list[Bad] = [
         edit(set_at("options", value={"ring_spacing_m": 10, "points_per_ring": 200})),
         members={"limit": "max_nodes"},
     ),
+    # ---- hostile shapes (issue 15: F1, F4, F5): refused before any worker sees them
+    Bad(
+        "nested-65",
+        "arrays nested to level 65 (one over max_json_depth 64)",
+        400,
+        "malformed-json",
+        "/options/x" + "/0" * 62,
+        nested(65),
+        members={"limit": "max_json_depth"},
+    ),
+    Bad(
+        "nested-600",
+        "arrays nested 600 deep in 1.2 kB (parses, but froze a worker when pickled: F1)",
+        400,
+        "malformed-json",
+        "/options/x" + "/0" * 62,
+        nested(600),
+        members={"limit": "max_json_depth"},
+    ),
+    Bad(
+        "unknown-options-100k",
+        "100,000 unknown keys in options (1.09 MB; was a 25.4 MB answer: F4)",
+        400,
+        "malformed-json",
+        "/options",
+        unknown_options(100_000),
+        members={"limit": "max_object_keys"},
+        max_answer_bytes=2000,
+    ),
+    Bad(
+        "unknown-options-200",
+        "200 unknown keys in options (under max_object_keys): 50 errors listed, the rest counted",
+        422,
+        "invalid-request",
+        "/options/k0",
+        unknown_options(200),
+        members={"errors_omitted": 150},
+        says=("allowed: routes",),
+        max_answer_bytes=12_000,
+    ),
+    Bad(
+        "keys-over-total",
+        "100,250 object members in all (over max_json_keys)",
+        400,
+        "malformed-json",
+        "",
+        many_keys_total(401, 250),
+        members={"limit": "max_json_keys"},
+    ),
+    Bad(
+        "huge-key",
+        "a 1.9 MB unknown key in options (was echoed as 5.7 MB: F4)",
+        400,
+        "malformed-json",
+        "/options",
+        huge_key(1_900_000),
+        members={"limit": "max_key_chars"},
+        max_answer_bytes=2000,
+    ),
+    Bad(
+        "huge-duplicate-key",
+        "a 0.9 MB key given twice (was echoed whole: F4)",
+        400,
+        "malformed-json",
+        "",
+        huge_duplicate_key(900_000),
+        says=("duplicate key", "characters)"),
+        max_answer_bytes=2000,
+    ),
+    Bad(
+        "long-string",
+        "a feature id of 5000 characters (over max_string_chars)",
+        422,
+        "invalid-request",
+        f"{F}/2/id",
+        edit(set_at("mission", "features", 2, "id", value="z" * 5000)),
+        members={"limit": "max_string_chars"},
+    ),
+    Bad(
+        "max-waypoints-1e309",
+        "`options.max_waypoints: 10**309` (was a 500 in cost.py: F5)",
+        422,
+        "invalid-request",
+        "/options/max_waypoints",
+        edit(set_at("options", "max_waypoints", value=10**309)),
+        members={"limit": "max_safe_integer"},
+    ),
+    Bad(
+        "integer-over-2-53",
+        "a feature id of 2**53 + 1",
+        422,
+        "invalid-request",
+        f"{F}/2/id",
+        edit(set_at("mission", "features", 2, "id", value=2**53 + 1)),
+        members={"limit": "max_safe_integer"},
+    ),
+    # ---- an upper bound on every number of the schema (F5)
+    *(
+        Bad(
+            f"unbounded-{'-'.join(path).replace('_', '-')}",
+            f"`{'.'.join(path)}: {value!r}` (over its upper bound)",
+            422,
+            "invalid-request",
+            "/" + "/".join(path),
+            edit(set_at(*path, value=value)),
+            says=("must be <=",),
+        )
+        for path, value in [
+            (("vehicle", "turn_radius_m"), 1e12),
+            (("vehicle", "cruise_speed_mps"), 1e300),
+            (("vehicle", "max_range_m"), 1e300),
+            (("vehicle", "nav_drift_mps"), 1e6),
+            (("vehicle", "takeoff_clearance_m"), 1e30),
+            (("weights", "length"), 1e300),
+            (("weights", "aoi"), 1e300),
+            (("weights", "waypoints"), 1e300),
+            (("weights", "heading"), 1e300),
+            (("options", "ring_spacing_m"), 1e30),
+            (("options", "points_per_ring"), 10**6),
+            (("options", "waypoint_constant"), 1e300),
+            (("options", "max_waypoints"), 10**7),
+            (("options", "max_nodes"), 10**9),
+            (("options", "densify_m"), 1e30),
+            (("options", "altitude_m"), 1e9),
+            (("options", "route_rank"), 10**6),
+        ]
+    ),
+    Bad(
+        "unbounded-altitude",
+        "an (ignored) altitude of 1e300 m",
+        422,
+        "invalid-request",
+        f"{F}/0/geometry/coordinates",
+        edit(start_at([10.0, 45.0, 1e300])),
+        says=("altitude",),
+    ),
+    Bad(
+        "unbounded-bbox",
+        "a bbox member of 1e300",
+        422,
+        "invalid-request",
+        "/mission/bbox/3",
+        edit(set_at("mission", "bbox", value=[0, 0, 1, 1e300])),
+    ),
+    # ---- output amplification (F8): the densify floor is the lead engineer's (formats)
+    Bad(
+        "densify-1e-6",
+        "`options.densify_m: 1e-6` (61 MB in 12.9 s today: F8)",
+        422,
+        "invalid-request",
+        "/options/densify_m",
+        edit(set_at("options", "densify_m", value=1e-6)),
+        pending="F8 (densify floor) is built in service/formats by the lead engineer",
+    ),
+    Bad(
+        "densify-5e-324",
+        "`options.densify_m: 5e-324` (held a worker to the backstop at 2.2 GB: F8)",
+        422,
+        "invalid-request",
+        "/options/densify_m",
+        edit(set_at("options", "densify_m", value=5e-324)),
+        pending="F8 (densify floor) is built in service/formats by the lead engineer",
+    ),
+    # ---- HTTP envelope rules (F9, F3)
+    Bad(
+        "content-encoding-gzip",
+        "`Content-Encoding: gzip` on the body",
+        415,
+        "unsupported-media-type",
+        "",
+        edit(lambda d: None),
+        headers={"content-encoding": "gzip"},
+        parameter="Content-Encoding",
+    ),
+    Bad(
+        "content-length-and-chunked",
+        "Content-Length together with Transfer-Encoding (smuggling risk; connection closed)",
+        400,
+        "malformed-request",
+        "",
+        edit(lambda d: None),
+        headers={"transfer-encoding": "chunked"},
+        parameter="Transfer-Encoding",
+    ),
+    Bad(
+        "made-up-method",
+        "method `FOO` on /v1/plans (counted as method `other` in the metrics)",
+        405,
+        "method-not-allowed",
+        "",
+        method="FOO",
+    ),
+    Bad(
+        "made-up-method-healthz",
+        "method `BREW` on the open /healthz",
+        405,
+        "method-not-allowed",
+        "",
+        method="BREW",
+        path="/healthz",
+    ),
 ]
 
 
@@ -823,11 +1079,38 @@ def client() -> Iterator[TestClient]:
 
 def send(client: TestClient, case: Bad) -> Any:
     headers = {} if case.content_type is None else {"content-type": case.content_type}
+    headers.update(case.headers)
     url = case.path + case.query
     if case.method == "GET":
         return client.get(url)
     content: Any = chunks_over_limit() if case.chunked else case.body()
+    if case.method != "POST":
+        return client.request(case.method, url, content=content, headers=headers)
     return client.post(url, content=content, headers=headers)
+
+
+def assert_full_capacity_and_planning(client: TestClient, timeout_s: float = 10.0) -> None:
+    """After a bad request: /readyz reports every worker live and idle, an empty queue, and
+    a valid plan is answered 200 (polled, bounded in time)."""
+    settings = client.app.state.settings  # type: ignore[attr-defined]
+    seen: dict[str, Any] = {}
+
+    def full() -> bool:
+        r = client.get("/readyz")
+        seen.update(status=r.status_code, doc=r.json())
+        doc = r.json()
+        return bool(
+            r.status_code == 200
+            and doc["workers_live"] == settings.workers
+            and doc["workers_busy"] == 0
+            and doc["queue_depth"] == 0
+            and doc["capacity"] == settings.workers + settings.queue_length
+        )
+
+    assert wait_until(full, timeout_s, interval_s=0.02), seen
+    r = client.post("/v1/plans", json=base())
+    assert r.status_code == 200, r.text[:500]
+    assert [f["properties"]["rank"] for f in r.json()["features"]][:1] == [1]
 
 
 def test_catalogue_is_large_and_unique() -> None:
@@ -837,7 +1120,16 @@ def test_catalogue_is_large_and_unique() -> None:
 
 @pytest.mark.parametrize("case", CATALOGUE, ids=[c.name for c in CATALOGUE])
 def test_bad_input(client: TestClient, case: Bad) -> None:
-    r = send(client, case)
+    if case.pending:
+        pytest.skip(f"pending: {case.pending}")
+    try:
+        check_answer(send(client, case), case)
+    finally:
+        assert_full_capacity_and_planning(client)
+
+
+def check_answer(r: Any, case: Bad) -> None:
+    """The answer ``r`` is the one the catalogue row ``case`` promises."""
     assert r.status_code != 500, r.text[:1000]
     assert r.status_code == case.status, r.text[:1000]
     if case.status == 200:
@@ -848,8 +1140,12 @@ def test_bad_input(client: TestClient, case: Bad) -> None:
         assert "hidden" in found[0]["detail"]
         return
     assert r.headers["content-type"].startswith("application/problem+json")
+    assert len(r.content) <= case.max_answer_bytes, (len(r.content), r.text[:500])
+    assert r.headers["x-content-type-options"] == "nosniff"
+    assert r.headers["cache-control"] == "no-store"
     doc = r.json()
     assert doc["type"] == PREFIX + case.slug, doc
+    assert len(doc["errors"]) <= 50
     assert doc["status"] == case.status
     assert doc["title"] and doc["detail"]
     assert doc["instance"] == f"urn:uuid:{r.headers['x-request-id']}"
@@ -882,6 +1178,15 @@ def render_markdown() -> str:
         "parameter named in *parameter*). The one 200 row is accepted with a warning in",
         "`plan.warnings` (code and pointer shown).",
         "",
+        "Structural limits (`max_json_depth` 64, `max_object_keys` 256, `max_json_keys` 100,000,",
+        "`max_key_chars` 256: 400 `malformed-json`; `max_string_chars` 4096 and integers within",
+        "±2**53: 422 `invalid-request`) are checked before any worker sees the document; `limit`",
+        "names the one exceeded. Every error answer is bounded: at most 50 `errors` (the rest",
+        "counted in `errors_omitted`), long keys and values cut with an ellipsis and their length,",
+        "the allowed members listed once. After every row the test asserts that `/readyz`",
+        "reports full capacity (every worker live and idle, empty queue) and that a valid plan",
+        "is answered 200. Rows marked *pending* are listed for their owner and not yet run.",
+        "",
         "This file is generated from the table: `.venv/bin/python tests/test_bad_inputs.py`.",
         "",
         f"{len(CATALOGUE)} cases.",
@@ -895,6 +1200,8 @@ def render_markdown() -> str:
             also.append(f"parameter `{c.parameter}`")
         if c.status == 200:
             also.append("a warning, not a problem")
+        if c.pending:
+            also.append(f"**pending**: {c.pending}")
         also += [f"`{k}`: `{json.dumps(v)}`" for k, v in c.members.items()]
         pointer = c.pointer or '""'
         lines.append(

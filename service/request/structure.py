@@ -104,7 +104,7 @@ def check_structure(doc: object, limits: StructureLimits = DEFAULT_STRUCTURE_LIM
             if keys > limits.max_keys:
                 raise StructureError(
                     "structure",
-                    to_pointer(path),
+                    "",
                     f"the request has more than {limits.max_keys} object members in total",
                     "max_json_keys",
                 )
