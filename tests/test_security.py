@@ -188,6 +188,28 @@ def test_cors_refuses_other_origins(secured: TestClient) -> None:
     )
     assert r.status_code == 400
     assert "access-control-allow-origin" not in r.headers
+    # a problem document like every other error, not Starlette's text/plain
+    assert r.headers["content-type"].startswith("application/problem+json")
+    doc = r.json()
+    assert doc["type"] == PREFIX + "cors-preflight-refused"
+    assert doc["errors"][0]["parameter"] == "Origin" and "origin" in doc["detail"]
+    assert r.headers["x-content-type-options"] == "nosniff"
+
+
+def test_cors_refuses_a_method_not_allowed_as_a_problem(secured: TestClient) -> None:
+    r = secured.options(
+        "/v1/plans", headers={"origin": ORIGIN, "access-control-request-method": "DELETE"}
+    )
+    assert r.status_code == 400
+    assert r.json()["type"] == PREFIX + "cors-preflight-refused"
+    assert r.json()["errors"][0]["parameter"] == "Access-Control-Request-Method"
+
+
+@pytest.mark.parametrize("path", ["/healthz", "/readyz", "/metrics", "/v1/plans", "/nowhere"])
+def test_every_answer_is_nosniff_and_no_store(open_client: TestClient, path: str) -> None:
+    r = open_client.get(path)
+    assert r.headers["x-content-type-options"] == "nosniff"
+    assert r.headers["cache-control"] == "no-store"
 
 
 def test_cors_absent_by_default(open_client: TestClient) -> None:

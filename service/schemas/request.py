@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+from annotated_types import Ge, Le
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -106,7 +107,16 @@ Integer = Annotated[int, Strict(), BeforeValidator(_integral)]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
     Annotated[str, Strict(), Field(min_length=1)]
-    | Annotated[Integer, Field(ge=-MAX_SAFE_INTEGER, le=MAX_SAFE_INTEGER)],
+    | Annotated[
+        int,
+        Strict(),
+        BeforeValidator(_integral),
+        Ge(-MAX_SAFE_INTEGER),
+        Le(MAX_SAFE_INTEGER),
+        WithJsonSchema(
+            {"type": "integer", "minimum": -MAX_SAFE_INTEGER, "maximum": MAX_SAFE_INTEGER}
+        ),
+    ],
     Field(
         description="Name of the feature in results and errors (string or integer).",
         examples=["zone-A"],
