@@ -41,8 +41,13 @@ openapi: $(VENV)/.installed-test
 docs: $(VENV)/.installed-test
 	$(BIN)/python -m service.devtools.docs_render docs
 
+# Contract fuzzing (schemathesis), then hostile documents: the bad-input catalogue twice in a
+# random order and 400 hypothesis-made hostile bodies, each followed by the full-capacity and
+# valid-plan check (tests/test_fuzz_hostile.py; `make test` runs a small bounded version).
 fuzz: $(VENV)/.installed-test
 	FUZZ_EXAMPLES=2000 $(BIN)/python -m pytest -q tests/test_fuzz_contract.py
+	HOSTILE_EXAMPLES=400 HOSTILE_CATALOGUE=100000 HOSTILE_ROUNDS=2 \
+		$(BIN)/python -m pytest -q tests/test_fuzz_hostile.py
 
 load: $(VENV)/.installed-test
 	$(BIN)/python -m bench.load
