@@ -1,6 +1,11 @@
 # uav-mission-planner HTTP service. Same entry point as `make run`, on 0.0.0.0 in the container.
 #   docker build -t uav-mission-planner .
-#   docker run --rm -p 8000:8000 -e UAV_PLANNER_WORKERS=2 uav-mission-planner
+#   docker run --rm --stop-timeout 45 -p 8000:8000 -e UAV_PLANNER_WORKERS=2 uav-mission-planner
+#
+# Stopping: SIGTERM drains in-flight plans for up to plan_time_budget_s + kill_grace_s + 5 s
+# (37 s with the defaults), so give the container more than that before SIGKILL:
+# `docker run --stop-timeout 45` (compose: `stop_grace_period: 45s`; Kubernetes:
+# `terminationGracePeriodSeconds: 60`). docs/security.md, "Container", has the details.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -9,6 +14,12 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
+# tini (Debian's package) as PID 1: forwards SIGTERM to the server and reaps the zombies of
+# replaced workers, however the container is started (Kubernetes has no `docker run --init`).
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends tini \
+    && rm -rf /var/lib/apt/lists/*
+
 WORKDIR /app
 
 # Dependencies first (better layer caching), then the code.
@@ -16,14 +27,19 @@ COPY pyproject.toml README.md ./
 COPY planner_core ./planner_core
 COPY service ./service
 RUN pip install . \
-    && useradd --system --create-home --uid 10001 --shell /usr/sbin/nologin planner
+    && groupadd --system --gid 10001 planner \
+    && useradd --system --create-home --uid 10001 --gid 10001 --shell /usr/sbin/nologin planner
 
-USER planner
+# Numeric, so Kubernetes' runAsNonRoot can verify it without reading /etc/passwd.
+USER 10001:10001
 
 EXPOSE 8000
+
+STOPSIGNAL SIGTERM
 
 # Liveness only (cheap); readiness is GET /readyz. No curl in slim: use the stdlib.
 HEALTHCHECK --interval=30s --timeout=3s --start-period=20s --retries=3 \
     CMD ["python", "-c", "import sys, urllib.request; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status == 200 else 1)"]
 
+ENTRYPOINT ["/usr/bin/tini", "--"]
 CMD ["python", "-m", "service", "--host", "0.0.0.0", "--port", "8000"]

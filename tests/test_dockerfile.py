@@ -89,3 +89,39 @@ def test_healthcheck_probes_healthz_with_stdlib_only() -> None:
     assert "urllib.request" in cmd[2]
     port = next(rest for word, rest in instructions() if word == "EXPOSE")
     assert f"127.0.0.1:{port}/healthz" in cmd[2]
+
+
+def test_user_is_numeric_uid_and_gid_10001() -> None:
+    users = [rest for word, rest in instructions() if word == "USER"]
+    assert users[-1] == "10001:10001"
+    assert "--uid 10001" in TEXT and "--gid 10001" in TEXT
+
+
+def test_tini_from_debian_is_pid_1() -> None:
+    runs = " ".join(rest for word, rest in instructions() if word == "RUN")
+    assert "apt-get install -y --no-install-recommends tini" in runs
+    assert "rm -rf /var/lib/apt/lists/*" in runs
+    (entry,) = [exec_form(rest) for word, rest in instructions() if word == "ENTRYPOINT"]
+    assert entry == ["/usr/bin/tini", "--"]  # no -g: only the server gets SIGTERM, it drains
+    assert [rest for word, rest in instructions() if word == "STOPSIGNAL"] == ["SIGTERM"]
+
+
+def _drain_s() -> float:
+    from service.settings import Settings
+
+    s = Settings()
+    return s.plan_time_budget_s + s.kill_grace_s + 5  # service/__main__.py's graceful timeout
+
+
+def test_stop_timeout_and_grace_period_exceed_the_drain_time() -> None:
+    main_src = (ROOT / "service" / "__main__.py").read_text()
+    assert "plan_time_budget_s + settings.kill_grace_s + 5" in main_src
+    stop = re.search(r"--stop-timeout (\d+)", TEXT)
+    grace = re.search(r"terminationGracePeriodSeconds: (\d+)", TEXT)
+    assert stop is not None and grace is not None
+    assert int(stop.group(1)) > _drain_s() and int(grace.group(1)) > _drain_s()
+    docs = (ROOT / "docs" / "security.md").read_text()
+    for pattern in (r"--stop-timeout (\d+)", r"terminationGracePeriodSeconds: (\d+)"):
+        values = [int(v) for v in re.findall(pattern, docs)]
+        assert values and all(v > _drain_s() for v in values), pattern
+    assert "--init" in docs and "tini" in docs
