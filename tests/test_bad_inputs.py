@@ -305,7 +305,15 @@ CATALOGUE: list[Bad] = [
         "",
         textual(lambda d: None, '"routes": 3', '"routes": ' + "9" * 5000),
     ),
-    Bad("deep-nesting", "arrays nested 100000 deep", 400, "malformed-json", "", deeply_nested),
+    Bad(
+        "deep-nesting",
+        "arrays nested 100000 deep",
+        400,
+        "malformed-json",
+        "",
+        deeply_nested,
+        members={"limit": "max_json_depth"},
+    ),
     # ---- the HTTP envelope
     Bad(
         "wrong-content-type",

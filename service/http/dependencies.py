@@ -194,7 +194,8 @@ def read_json_object(body: bytes) -> dict[str, Any]:
     try:
         doc = load_json_strict(body)
     except RequestBodyError as exc:
-        raise ProblemError(Problem.at("malformed-json", str(exc))) from None
+        extra = {} if exc.limit is None else {"limit": exc.limit}
+        raise ProblemError(Problem.at("malformed-json", str(exc), **extra)) from None
     except (ValueError, RecursionError) as exc:  # e.g. integer string too long
         raise ProblemError(
             Problem.at("malformed-json", f"request is not acceptable JSON: {exc}")

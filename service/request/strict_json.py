@@ -16,7 +16,15 @@ __all__ = ["RequestBodyError", "load_json_strict"]
 
 
 class RequestBodyError(ValueError):
-    """The request body is not acceptable JSON (encoding, syntax, duplicate keys, NaN)."""
+    """The request body is not acceptable JSON (encoding, syntax, duplicate keys, NaN).
+
+    ``limit`` names the structural limit exceeded, if that is the reason (nesting too deep
+    for the parser: ``max_json_depth``).
+    """
+
+    def __init__(self, message: str, *, limit: str | None = None) -> None:
+        super().__init__(message)
+        self.limit = limit
 
 
 def _reject_constant(name: str) -> float:
@@ -68,4 +76,6 @@ def load_json_strict(data: bytes | str) -> object:
             f"request is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
         ) from None
     except RecursionError:
-        raise RequestBodyError("request is not acceptable JSON: nested too deeply") from None
+        raise RequestBodyError(
+            "request is not acceptable JSON: nested too deeply", limit="max_json_depth"
+        ) from None
