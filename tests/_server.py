@@ -3,13 +3,15 @@
 Shared by tests/test_api_uvicorn.py, tests/test_faults.py and tests/test_security.py (and the
 load run in bench/load.py uses the same command line). The server runs the injectable test
 task (tests/test_pool_tasks.py) unless ``task=`` says otherwise; settings are passed as
-keyword arguments and become ``UAV_PLANNER_*`` variables.
+keyword arguments and become ``UAV_PLANNER_*`` variables; ``nofile`` caps the server's open
+file descriptors (to provoke ``accept()`` failures).
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
+import resource
 import signal
 import socket
 import subprocess
@@ -40,6 +42,11 @@ def problem_type(r: httpx.Response) -> str:
     return value.removeprefix(PREFIX)
 
 
+def _limit_files(count: int) -> None:
+    """In the child before exec: at most ``count`` open file descriptors (RLIMIT_NOFILE)."""
+    resource.setrlimit(resource.RLIMIT_NOFILE, (count, count))
+
+
 class Server:
     """A ``python -m service`` subprocess on 127.0.0.1 with the given settings.
 
@@ -54,6 +61,7 @@ class Server:
         cwd: pathlib.Path | None = None,
         env: Mapping[str, str] | None = None,
         wait: bool = True,
+        nofile: int | None = None,
         **settings: Any,
     ) -> None:
         self.port = free_port()
@@ -75,6 +83,7 @@ class Server:
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,  # its own process group, like a service manager's
+            preexec_fn=None if nofile is None else lambda: _limit_files(nofile),
         )
         if wait:
             self.wait_ready()

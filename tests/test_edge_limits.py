@@ -193,3 +193,19 @@ def test_settings_document_the_edge_limits() -> None:
 
     assert RequestLimits(**s.worker_limits_kwargs()).max_response_bytes == 20_000_000
     assert (s.max_connections, s.header_timeout_s, s.keep_alive_timeout_s) == (512, 10.0, 5)
+
+
+def test_unknown_members_list_the_allowed_ones_once() -> None:
+    from planner_core import MissionValidationError
+    from service.request import parse_request
+
+    doc = json.loads(json.dumps(MINIMAL_EXAMPLE))
+    doc["options"] = {f"bogus{i}": 1 for i in range(5)}
+    doc["options"]["x" * 5000] = 1
+    with pytest.raises(MissionValidationError) as info:
+        parse_request(doc)
+    details = [e.detail for e in info.value.errors]
+    assert len(details) == 6
+    assert sum("allowed: routes" in d for d in details) == 1
+    assert all(len(d) < 500 for d in details), max(map(len, details))
+    assert any("(5008 characters)" in d for d in details)  # options.<key>, cut

@@ -5,6 +5,7 @@ unparsable requests. After each, /readyz reports full capacity and a valid plan 
 from __future__ import annotations
 
 import json
+import pathlib
 import socket
 import time
 from collections.abc import Iterator
@@ -225,3 +226,47 @@ def test_gzip_body_is_415_over_real_http(srv: Server) -> None:
     assert r.status_code == 415 and r.json()["errors"][0]["parameter"] == "Content-Encoding"
     assert r.headers["x-content-type-options"] == "nosniff"
     assert_full_capacity_and_planning(srv)
+
+
+def test_out_of_descriptors_the_log_stays_small_and_the_server_recovers(
+    tmp_path: pathlib.Path,
+) -> None:
+    """The fd limit below max_connections: accept() fails; one line per interval, no flood."""
+    server = Server(
+        tmp_path / "server.log",
+        nofile=96,
+        workers=1,
+        max_connections=1000,
+        header_timeout_s=30,
+        error_log_interval_s=60,
+        log_level="info",
+    )
+    socks: list[socket.socket] = []
+    try:
+        for _ in range(200):  # bounded: more than the server's descriptors
+            try:
+                socks.append(socket.create_connection(("127.0.0.1", server.port), timeout=2))
+            except OSError:
+                break
+        # the server keeps failing accept() while the backlog is full: give it a few retries
+        assert wait_until(lambda: "accept" in server.log_text(), 10, interval_s=0.2)
+        for sock in socks:
+            sock.close()
+        socks.clear()
+        assert wait_until(lambda: _healthz_ok(server.url), 20, interval_s=0.2), server.log_text()[
+            -2000:
+        ]
+        text = server.log_text()
+        assert text.count("out of system resource") <= 2, text[-3000:]
+        assert len(text) < 50_000, len(text)
+    finally:
+        for sock in socks:
+            sock.close()
+        server.stop()
+
+
+def _healthz_ok(url: str) -> bool:
+    try:
+        return httpx.get(url + "/healthz", timeout=1).status_code == 200
+    except httpx.HTTPError:
+        return False
