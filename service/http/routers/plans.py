@@ -35,7 +35,10 @@ def _describe(*slugs: str) -> str:
 
 #: Documented responses of ``POST /v1/plans`` (status -> OpenAPI response object).
 PLAN_RESPONSES: dict[int | str, dict[str, Any]] = {
-    400: {"model": ProblemModel, "description": _describe("malformed-json")},
+    400: {
+        "model": ProblemModel,
+        "description": _describe("malformed-json", "malformed-request", "cors-preflight-refused"),
+    },
     408: {"model": ProblemModel, "description": _describe("request-timeout")},
     413: {"model": ProblemModel, "description": _describe("body-too-large")},
     415: {"model": ProblemModel, "description": _describe("unsupported-media-type")},
