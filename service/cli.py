@@ -35,7 +35,13 @@ from planner_core.errors import (
 )
 
 from .formats import DEFAULT_FORMAT, FORMATS, MEDIA_TYPES, Rendered
-from .request import RequestBodyError, load_json_strict, parse_request
+from .request import (
+    RequestBodyError,
+    StructureError,
+    check_structure,
+    load_json_strict,
+    parse_request,
+)
 from .request.pointers import to_pointer
 from .schemas.request import paper_example
 
@@ -124,10 +130,16 @@ def _read_request(source: str) -> object:
             data = Path(source).read_bytes()
     except OSError as exc:
         raise InputError(f"cannot read {source}: {exc.strerror or exc}") from None
+    name = "stdin" if source == "-" else source
     try:
-        return load_json_strict(data)
+        doc = load_json_strict(data)
     except RequestBodyError as exc:
-        raise InputError(f"{'stdin' if source == '-' else source}: {exc}") from None
+        raise InputError(f"{name}: {exc}") from None
+    try:
+        check_structure(doc)  # the HTTP edge's structural limits (defaults), same answer class
+    except StructureError as exc:
+        raise InputError(f"{name}: {exc.detail}") from None
+    return doc
 
 
 def _print_warnings(warnings: Sequence[Any], stream: IO[str]) -> None:

@@ -209,3 +209,14 @@ def test_unknown_members_list_the_allowed_ones_once() -> None:
     assert sum("allowed: routes" in d for d in details) == 1
     assert all(len(d) < 500 for d in details), max(map(len, details))
     assert any("(5008 characters)" in d for d in details)  # options.<key>, cut
+
+
+def test_the_cli_applies_the_structural_limits_too(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from service.cli import EXIT_INVALID, main
+
+    path = tmp_path / "deep.json"
+    path.write_text('{"x": ' + "[" * 70 + "]" * 70 + "}")
+    assert main(["plan", str(path)]) == EXIT_INVALID
+    assert "nested more than 64 levels" in capsys.readouterr().err
