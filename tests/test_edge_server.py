@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import select
 import socket
 import time
 from collections.abc import Iterator
@@ -161,19 +162,20 @@ def test_an_idle_connection_and_a_slow_second_request_are_cut_too(srv: Server) -
 
 
 def test_connections_beyond_the_limit_are_refused_at_once(srv: Server) -> None:
-    held = []
+    held = [connect(srv) for _ in range(MAX_CONNECTIONS + 1)]
     try:
-        for _ in range(MAX_CONNECTIONS):
-            held.append(connect(srv))
-        # the held ones are open (their header timers running); one more is refused
-        extra = connect(srv)
-        try:
-            answer, _after = read_until_closed(extra, limit_s=HEADER_TIMEOUT_S / 2)
-        finally:
-            extra.close()
-        status, headers, doc = problem_of(answer)
-        assert status == 503 and doc["type"] == PREFIX + "overloaded"
-        assert headers["retry-after"] == "1"
+        # one more than the limit is open: the server refuses (at least) one at once, long
+        # before any header timeout; which one depends on connections still closing
+        deadline = time.monotonic() + HEADER_TIMEOUT_S / 2
+        readable: list[socket.socket] = []
+        while not readable and time.monotonic() < deadline:
+            readable, _, _ = select.select(held, [], [], 0.05)
+        assert readable, "no connection refused"
+        for sock in readable:
+            answer, _ = read_until_closed(sock, limit_s=HEADER_TIMEOUT_S / 2)
+            status, headers, doc = problem_of(answer)
+            assert status == 503 and doc["type"] == PREFIX + "overloaded"
+            assert headers["retry-after"] == "1"
     finally:
         for sock in held:
             sock.close()
