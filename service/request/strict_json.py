@@ -10,11 +10,21 @@ import json
 import math
 from typing import Any
 
+from .structure import clip
+
 __all__ = ["RequestBodyError", "load_json_strict"]
 
 
 class RequestBodyError(ValueError):
-    """The request body is not acceptable JSON (encoding, syntax, duplicate keys, NaN)."""
+    """The request body is not acceptable JSON (encoding, syntax, duplicate keys, NaN).
+
+    ``limit`` names the structural limit exceeded, if that is the reason (nesting too deep
+    for the parser: ``max_json_depth``).
+    """
+
+    def __init__(self, message: str, *, limit: str | None = None) -> None:
+        super().__init__(message)
+        self.limit = limit
 
 
 def _reject_constant(name: str) -> float:
@@ -24,7 +34,9 @@ def _reject_constant(name: str) -> float:
 def _finite_float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
-        raise RequestBodyError(f"number {text} is out of range (it overflows to infinity)")
+        raise RequestBodyError(
+            f"number {clip(text, 40)} is out of range (it overflows to infinity)"
+        )
     return value
 
 
@@ -32,7 +44,7 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise RequestBodyError(f"duplicate key {key!r} in a JSON object")
+            raise RequestBodyError(f"duplicate key {clip(repr(key))} in a JSON object")
         out[key] = value
     return out
 
@@ -64,4 +76,6 @@ def load_json_strict(data: bytes | str) -> object:
             f"request is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
         ) from None
     except RecursionError:
-        raise RequestBodyError("request is not acceptable JSON: nested too deeply") from None
+        raise RequestBodyError(
+            "request is not acceptable JSON: nested too deeply", limit="max_json_depth"
+        ) from None
