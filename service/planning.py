@@ -78,4 +78,5 @@ def plan_rendered(
             raise
         # the diagnosed graph; none when the end is beyond range: the mission alone is drawn
         return PlanOutput(render_failure(mission, exc.graph, exc, fmt=fmt), error=exc)
-    return PlanOutput(render(result, fmt=fmt, deadline=deadline), plan_member(result))
+    rendered = render(result, fmt=fmt, deadline=deadline, max_bytes=limits.max_response_bytes)
+    return PlanOutput(rendered, plan_member(result))

@@ -126,6 +126,7 @@ class Settings(BaseSettings):
             "max_vertices": self.max_vertices,
             "max_routes": self.max_routes,
             "max_nodes": self.max_nodes,
+            "max_response_bytes": self.max_response_bytes,
         }
 
     # --- HTTP edge hardening (docs/security.md "Limits at the HTTP edge") ---------------
@@ -169,9 +170,5 @@ class Settings(BaseSettings):
             "max_key_chars": self.max_key_chars,
             "max_string_chars": self.max_string_chars,
         }
-
-    def worker_limits_kwargs(self) -> dict[str, int]:
-        """:meth:`limits_kwargs` plus ``max_response_bytes``: what the pool's workers get."""
-        return {**self.limits_kwargs(), "max_response_bytes": self.max_response_bytes}
 
     # --- end of HTTP edge hardening -------------------------------------------------------

@@ -240,7 +240,6 @@ class Bad:
     says: tuple[str, ...] = ()  # substrings errors[0].detail must contain
     headers: dict[str, str] = field(default_factory=dict)  # extra request headers
     max_answer_bytes: int = 20_000  # an error answer never grows with the request
-    pending: str = ""  # not yet implemented by its owner: listed, not run (the reason)
 
 
 F = "/mission/features"
@@ -1018,24 +1017,22 @@ CATALOGUE: list[Bad] = [
         "/mission/bbox/3",
         edit(set_at("mission", "bbox", value=[0, 0, 1, 1e300])),
     ),
-    # ---- output amplification (F8): the densify floor is the lead engineer's (formats)
+    # ---- output amplification (F8): the densify floor and vertex budget (service/formats)
     Bad(
         "densify-1e-6",
-        "`options.densify_m: 1e-6` (61 MB in 12.9 s today: F8)",
+        "`options.densify_m: 1e-6`: finer than its floor (1e-6 of the longest route; F8)",
         422,
         "invalid-request",
         "/options/densify_m",
         edit(set_at("options", "densify_m", value=1e-6)),
-        pending="F8 (densify floor) is built in service/formats by the lead engineer",
     ),
     Bad(
         "densify-5e-324",
-        "`options.densify_m: 5e-324` (held a worker to the backstop at 2.2 GB: F8)",
+        "`options.densify_m: 5e-324`: finer than its floor (F8)",
         422,
         "invalid-request",
         "/options/densify_m",
         edit(set_at("options", "densify_m", value=5e-324)),
-        pending="F8 (densify floor) is built in service/formats by the lead engineer",
     ),
     # ---- HTTP envelope rules (F9, F3)
     Bad(
@@ -1128,8 +1125,6 @@ def test_catalogue_is_large_and_unique() -> None:
 
 @pytest.mark.parametrize("case", CATALOGUE, ids=[c.name for c in CATALOGUE])
 def test_bad_input(client: TestClient, case: Bad) -> None:
-    if case.pending:
-        pytest.skip(f"pending: {case.pending}")
     try:
         check_answer(send(client, case), case)
     finally:
@@ -1193,7 +1188,7 @@ def render_markdown() -> str:
         "counted in `errors_omitted`), long keys and values cut with an ellipsis and their length,",
         "the allowed members listed once. After every row the test asserts that `/readyz`",
         "reports full capacity (every worker live and idle, empty queue) and that a valid plan",
-        "is answered 200. Rows marked *pending* are listed for their owner and not yet run.",
+        "is answered 200.",
         "",
         "This file is generated from the table: `.venv/bin/python tests/test_bad_inputs.py`.",
         "",
@@ -1208,8 +1203,6 @@ def render_markdown() -> str:
             also.append(f"parameter `{c.parameter}`")
         if c.status == 200:
             also.append("a warning, not a problem")
-        if c.pending:
-            also.append(f"**pending**: {c.pending}")
         also += [f"`{k}`: `{json.dumps(v)}`" for k, v in c.members.items()]
         pointer = c.pointer or '""'
         lines.append(

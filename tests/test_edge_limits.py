@@ -188,10 +188,10 @@ def test_settings_document_the_edge_limits() -> None:
     assert (s.max_json_depth, s.max_object_keys, s.max_json_keys) == (64, 256, 100_000)
     assert (s.max_key_chars, s.max_string_chars) == (256, 4096)
     assert s.max_response_bytes == 20_000_000
-    assert s.worker_limits_kwargs()["max_response_bytes"] == 20_000_000
+    assert s.limits_kwargs()["max_response_bytes"] == 20_000_000
     from service.request import RequestLimits
 
-    assert RequestLimits(**s.worker_limits_kwargs()).max_response_bytes == 20_000_000
+    assert RequestLimits(**s.limits_kwargs()).max_response_bytes == 20_000_000
     assert (s.max_connections, s.header_timeout_s, s.keep_alive_timeout_s) == (512, 10.0, 5)
 
 

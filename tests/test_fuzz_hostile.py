@@ -43,8 +43,6 @@ CATALOGUE_CASES = int(os.environ.get("HOSTILE_CATALOGUE", "12"))
 ROUNDS = int(os.environ.get("HOSTILE_ROUNDS", "1"))
 MAX_ERROR_BYTES = 40_000
 
-_runnable = [c for c in CATALOGUE if not c.pending]
-
 
 @pytest.fixture(scope="module")
 def client() -> Iterator[TestClient]:
@@ -55,7 +53,7 @@ def client() -> Iterator[TestClient]:
 
 def test_catalogue_in_a_random_order(client: TestClient) -> None:
     rng = random.Random(15)
-    cases = [c for _ in range(ROUNDS) for c in rng.sample(_runnable, len(_runnable))]
+    cases = [c for _ in range(ROUNDS) for c in rng.sample(CATALOGUE, len(CATALOGUE))]
     for case in cases[: max(0, CATALOGUE_CASES)]:
         try:
             check_answer(send(client, case), case)

@@ -59,6 +59,7 @@ LAYERS: tuple[Layer, ...] = (
         "one code path for the HTTP API and the CLI",
         (
             ("service/request/strict_json.py", "strict JSON: duplicates, depth, numbers"),
+            ("service/request/structure.py", "depth, key, string and number limits"),
             ("service/request/pointers.py", "FieldPath <-> RFC 6901 JSON pointer"),
             ("service/request/messages.py", "pydantic errors as sentences (a table)"),
             ("service/request/geometry.py", "polygon checks, antimeridian unwrapping"),
@@ -81,10 +82,13 @@ LAYERS: tuple[Layer, ...] = (
         (
             ("service/settings.py", "one Settings (UAV_PLANNER_*)"),
             ("service/http/app.py", "app factory, lifespan, exception handlers"),
+            ("service/http/server.py", "h11 protocol: header timeout, connection limit"),
             ("service/http/openapi.py", "the OpenAPI document"),
             ("service/http/dependencies.py", "Annotated dependencies: settings, pool, body"),
             ("service/http/problems.py", "core exceptions -> RFC 9457 problems"),
             ("service/http/middleware/context.py", "request id"),
+            ("service/http/middleware/headers.py", "header rules, nosniff, no-store"),
+            ("service/http/middleware/cors.py", "CORS, refusals as problems"),
             ("service/http/middleware/security.py", "API keys"),
             ("service/http/middleware/logs.py", "JSON logs"),
             ("service/http/middleware/metrics.py", "Prometheus metrics"),

@@ -75,7 +75,7 @@ def _start_pool(settings: Settings) -> WorkerPool:
         workers=settings.workers,
         queue_length=settings.queue_length,
         task=settings.task,
-        limits=settings.worker_limits_kwargs(),
+        limits=settings.limits_kwargs(),
         time_budget_s=settings.plan_time_budget_s,
         kill_grace_s=settings.kill_grace_s,
         max_tasks=settings.worker_max_tasks,
