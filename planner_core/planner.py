@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .alternatives import SAME_PATH_SHARE, select_routes
+from .alternatives import select_routes
 from .cost import CostModel, EdgeCosts
 from .diagnostics import diagnose_infeasible
 from .errors import Deadline, PlanWarning
@@ -21,7 +21,7 @@ from .mission import Mission
 from .routes import Route, build_route, short_legs
 from .search import SearchResult
 
-__all__ = ["SAME_PATH_SHARE", "PlanResult", "plan", "warm_up"]
+__all__ = ["PlanResult", "plan", "warm_up"]
 
 
 @dataclass(frozen=True, eq=False)
