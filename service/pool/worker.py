@@ -1,7 +1,8 @@
 """Code that runs inside a planner worker process (never imports the web framework).
 
-A worker imports the planner once at start-up (warm), reports ``("ready", pid)`` on its
-pipe, then loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task
+A worker imports the planner once at start-up (warm), reports ``("ready", pid, cached)`` on
+its pipe (``cached``: whether the compiled kernels have a writable on-disk cache), then
+loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task
 (``fn(doc, limits=, time_budget_s=, fmt=)``, by default
 :func:`service.planning.plan_rendered`), send back a *tagged result* -- never a raw
 exception, because core exceptions do not survive pickling with their fields:
@@ -14,6 +15,13 @@ exception, because core exceptions do not survive pickling with their fields:
 - ``("bug", job_id, traceback_text)`` -- anything else (a planner bug)
 
 ``None`` on the pipe asks the worker to exit.
+
+A *heartbeat thread* sends ``("hb",)`` every ``heartbeat_interval_s`` while the process runs
+(idle or planning): the parent declares a worker that stays silent for several intervals
+dead (a stopped process, a frozen container, a native call stuck with the GIL held). The
+kernels are ``nogil`` and Python code drops the GIL every few ms, so a busy worker still
+beats; the parent additionally spares a busy worker the OS shows running (``R``). All sends
+go through one lock, so heartbeats never interleave with a result on the pipe.
 """
 
 from __future__ import annotations
@@ -22,7 +30,10 @@ import contextlib
 import importlib
 import json
 import os
+import pickle
 import signal
+import tempfile
+import threading
 import traceback
 from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
@@ -42,6 +53,7 @@ from ..request import RequestLimits
 __all__ = [
     "PRELOAD_MODULES",
     "error_record",
+    "kernel_cache_writable",
     "rebuild_error",
     "resolve_task",
     "run_job",
@@ -180,11 +192,59 @@ def _cap_memory(memory_mb: int | None) -> None:
         resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
 
 
+def kernel_cache_writable() -> bool:
+    """Whether the compiled kernels got an on-disk cache that can be written.
+
+    ``planner_core._numba.CACHED`` says whether numba found a cache location at all; a
+    ``NUMBA_CACHE_DIR`` that cannot be created or written means no cache either.
+    """
+    try:
+        from planner_core import _numba
+    except ImportError:  # pragma: no cover - the planner always has it
+        return True
+    if not getattr(_numba, "CACHED", True):
+        return False
+    where = os.environ.get("NUMBA_CACHE_DIR")
+    if not where:
+        return True
+    try:
+        os.makedirs(where, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=where, prefix=".probe-"):
+            pass
+    except OSError:
+        return False
+    return True
+
+
+class _Channel:
+    """The worker's end of the pipe: sends serialised under one lock (results, heartbeats)."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+
+    def send(self, msg: Any) -> None:
+        with self.lock:
+            self.conn.send(msg)
+
+    def beat(self, interval_s: float) -> None:
+        """Heartbeat loop (a daemon thread): ``("hb",)`` every ``interval_s`` seconds."""
+        while not self.stop.wait(interval_s):
+            try:
+                self.send(("hb",))
+            except (OSError, ValueError):
+                return  # the parent went away
+            except Exception:
+                continue
+
+
 def worker_main(
     conn: Connection,
     task_path: str,
     limits: Mapping[str, int],
     memory_mb: int | None,
+    heartbeat_interval_s: float | None = None,
 ) -> None:
     """Entry point of a worker process: warm up, report ready, serve jobs until told to stop."""
     # Ctrl-C, `timeout` and systemd signal the whole process group or cgroup: the parent
@@ -196,18 +256,38 @@ def worker_main(
     importlib.import_module("planner_core").warm_up()  # compiled kernels; never raises
     fn = resolve_task(task_path)
     built_limits = RequestLimits(**limits)
-    _cap_memory(memory_mb)
-    conn.send(("ready", os.getpid()))
+    cached = kernel_cache_writable()
+    channel = _Channel(conn)
+    if heartbeat_interval_s:
+        threading.Thread(
+            target=channel.beat, args=(heartbeat_interval_s,), name="heartbeat", daemon=True
+        ).start()
+    _cap_memory(memory_mb)  # after the thread: its stack is already mapped
+    channel.send(("ready", os.getpid(), cached))
     while True:
         try:
-            msg = conn.recv()
+            data = conn.recv_bytes()
         except (EOFError, OSError):
             return  # the parent went away
+        try:
+            msg = pickle.loads(data)
+        except Exception:
+            channel.send(("bug", None, "the worker could not read the job:\n" + _exc_text()))
+            continue
         if msg is None:
+            channel.stop.set()
             return
         job_id, doc, time_budget_s, fmt = msg
+        del data
         result = run_job(fn, built_limits, job_id, doc, time_budget_s, fmt)
+        del doc, msg
         try:
-            conn.send(result)
-        except (BrokenPipeError, OSError):
+            channel.send(result)
+        except (BrokenPipeError, EOFError, OSError):
             return
+        except Exception:
+            channel.send(("bug", job_id, "the worker could not send the result:\n" + _exc_text()))
+
+
+def _exc_text() -> str:
+    return traceback.format_exc()[-8000:]
