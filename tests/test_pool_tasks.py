@@ -3,7 +3,7 @@
 Each is called in a worker as ``fn(doc, limits=..., time_budget_s=..., fmt=...)`` like
 ``service.planning.plan_rendered``; the request document says what to do, so one pool can
 serve every scenario: ``{"action": "echo" | "sleep" | "spin" | "crash" | "invalid" |
-"infeasible" | "budget" | "bug" | "memory" | "allocate" | "vmsize", "seconds": float,
+"infeasible" | "budget" | "bug" | "memory" | "allocate" | "vmsize" | "rlimit", "seconds": float,
 "megabytes": int}``.
 """
 
@@ -90,5 +90,10 @@ def scenario_task(
             int(line.split()[1]) for line in status.splitlines() if line.startswith("VmSize:")
         )
         return _document(doc, vmsize_mb=vm // 1024)
+    elif action == "rlimit":  # report the worker's RLIMIT_AS (bytes; -1 = unlimited)
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        return _document(doc, rlimit_as=soft if soft != resource.RLIM_INFINITY else -1)
     seen = dataclasses.asdict(limits) if dataclasses.is_dataclass(limits) else limits
     return _document(doc if isinstance(doc, dict) else {}, limits=seen)

@@ -4,18 +4,24 @@ from .pool import (
     PlanOutcome,
     PoolClosedError,
     PoolFullError,
+    QueueTimeoutError,
     RenderedFailureError,
+    RequestNotSerializableError,
     TaskBugError,
     WorkerLostError,
     WorkerPool,
+    default_worker_memory_mb,
 )
 
 __all__ = [
     "PlanOutcome",
     "PoolClosedError",
     "PoolFullError",
+    "QueueTimeoutError",
     "RenderedFailureError",
+    "RequestNotSerializableError",
     "TaskBugError",
     "WorkerLostError",
     "WorkerPool",
+    "default_worker_memory_mb",
 ]
