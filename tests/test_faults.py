@@ -4,13 +4,18 @@ Already covered in tests/test_api_uvicorn.py and not repeated here: SIGKILL of a
 an idle worker (503 worker-lost, replaced, next request succeeds), a client disconnecting
 mid-plan (its worker is killed and replaced, the slot frees), a stalled body (408), a group
 SIGTERM draining one plan. Here: a plan over its memory cap, a body trickled too slowly,
-SIGTERM under load (every accepted request answered, none reset), and a short overload run
-at 10x capacity (every answer 200, or 503 with Retry-After; no resets).
+SIGTERM under load (every accepted request answered, none reset), a short overload run
+at 10x capacity (every answer 200, or 503 with Retry-After; no resets), and the hostile cases
+of issue 15 that reach the pool: a deeply nested body (a clean 4xx, full capacity after), a
+large body for a SIGSTOPped worker (the loop keeps answering /healthz), a SIGSTOPped busy
+worker (503 worker-lost with Retry-After within seconds, not 422), and no ``pymp-*``
+directory left in TMPDIR after a start and stop.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
 import pathlib
 import signal
@@ -21,8 +26,8 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-from _server import Server, problem_type
-from _wait import until
+from _server import JSON, Server, problem_type
+from _wait import until, wait_until
 
 pytestmark = pytest.mark.slow  # fault injection against real uvicorn processes
 
@@ -203,3 +208,135 @@ def test_sigterm_under_load_drains_and_resets_nothing(tmp_path: pathlib.Path) ->
     finally:
         srv.stop()
     assert "Traceback" not in srv.log_path.read_text()
+
+
+def _full_capacity(srv: Server, workers: int) -> bool:
+    """/readyz reports every worker idle and nothing queued, and a valid plan answers."""
+
+    def idle() -> bool:
+        r = httpx.get(srv.url + "/readyz", timeout=5)
+        body = r.json()
+        return bool(
+            r.status_code == 200
+            and body["workers_live"] == workers
+            and body["workers_busy"] == 0
+            and body["queue_depth"] == 0
+        )
+
+    if not wait_until(idle, 30, interval_s=0.05):
+        return False
+    ok = httpx.post(srv.url + "/v1/plans", json={"echo": "after"}, timeout=30)
+    return bool(ok.status_code == 200 and ok.json()["plan"]["echo"] == "after")
+
+
+@pytest.fixture(scope="module")
+def single(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """One worker, so a request lands on the worker a test stops; a private TMPDIR."""
+    where = tmp_path_factory.mktemp("single")
+    tmpdir = where / "tmp"
+    tmpdir.mkdir()
+    srv = Server(
+        where / "single.log",
+        env={"TMPDIR": str(tmpdir)},
+        workers=1,
+        queue_length=2,
+        retry_after_s=3,
+    )
+    srv.tmpdir = tmpdir  # type: ignore[attr-defined]
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+def test_deeply_nested_body_is_a_clean_4xx_and_costs_no_capacity(single: Server) -> None:
+    for depth in (499, 700, 960):
+        body = b'{"x": ' + b"[" * depth + b"]" * depth + b"}"
+        for _ in range(2):  # two of these froze the pool before
+            r = httpx.post(single.url + "/v1/plans", content=body, headers=JSON, timeout=10)
+            assert r.status_code in (400, 422), (depth, r.status_code, r.text[:300])
+            assert r.headers["content-type"].startswith("application/problem+json")
+    assert _full_capacity(single, 1)
+
+
+def test_large_body_for_a_stopped_worker_does_not_block_the_server(single: Server) -> None:
+    assert _full_capacity(single, 1)
+    pid = httpx.post(single.url + "/v1/plans", json={}, timeout=20).json()["plan"]["worker_pid"]
+    pad = [f"{i * 1.000001:.6f}" for i in range(30_000)]  # ~330 kB, a valid body
+    os.kill(pid, signal.SIGSTOP)
+    try:
+
+        async def main() -> tuple[httpx.Response, float, int]:
+            async with httpx.AsyncClient(base_url=single.url, timeout=20) as c:
+                t0 = time.monotonic()
+                plan = asyncio.ensure_future(c.post("/v1/plans", json={"echo": 1, "pad": pad}))
+                worst, answered = 0.0, 0
+                for _ in range(400):  # bounded; ends when the plan is answered
+                    if plan.done():
+                        break
+                    t = time.monotonic()
+                    h = await c.get("/healthz", timeout=5)
+                    assert h.status_code == 200
+                    worst = max(worst, time.monotonic() - t)
+                    answered += 1
+                    await asyncio.sleep(0.05)
+                r = await plan
+                assert time.monotonic() - t0 < 15
+                return r, worst, answered
+
+        r, worst, answered = asyncio.run(main())
+    finally:
+        for sig in (signal.SIGCONT, signal.SIGKILL):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, sig)
+    assert answered >= 5 and worst < 1.0, (answered, worst)
+    assert r.status_code == 503, r.text
+    assert problem_type(r) == "worker-lost"
+    assert r.headers["retry-after"] == "3"
+    assert _full_capacity(single, 1)
+
+
+def test_sigstopped_busy_worker_is_503_worker_lost_within_seconds(
+    single: Server, tmp_path: pathlib.Path
+) -> None:
+    pid_file = tmp_path / "pid"
+
+    async def main() -> tuple[httpx.Response, float]:
+        async with httpx.AsyncClient(base_url=single.url, timeout=30) as c:
+            plan = asyncio.ensure_future(
+                c.post(
+                    "/v1/plans",
+                    json={"action": "sleep", "seconds": 25, "pid_file": str(pid_file)},
+                )
+            )
+            assert await until(lambda: pid_file.exists() and pid_file.read_text(), 10)
+            os.kill(int(pid_file.read_text()), signal.SIGSTOP)
+            t0 = time.monotonic()
+            r = await asyncio.wait_for(plan, 20)
+            return r, time.monotonic() - t0
+
+    try:
+        r, detected = asyncio.run(main())
+    finally:
+        if pid_file.exists():
+            for sig in (signal.SIGCONT, signal.SIGKILL):
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(int(pid_file.read_text()), sig)
+    assert r.status_code == 503, r.text  # not 422 compute-budget-exceeded
+    assert problem_type(r) == "worker-lost"
+    assert "stopped responding" in r.json()["detail"]
+    assert r.headers["retry-after"] == "3"
+    assert detected < 10.0, detected
+    assert _full_capacity(single, 1)
+
+
+def test_start_and_stop_leave_no_pymp_directory(tmp_path: pathlib.Path) -> None:
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    srv = Server(tmp_path / "tmp.log", env={"TMPDIR": str(tmpdir)}, workers=2)
+    try:
+        assert list(tmpdir.glob("pymp-*"))  # multiprocessing made one (not vacuous)
+        assert httpx.post(srv.url + "/v1/plans", json={}, timeout=20).status_code == 200
+    finally:
+        srv.stop()
+    assert not list(tmpdir.glob("pymp-*"))
