@@ -404,3 +404,33 @@ def test_unwritable_kernel_cache_is_logged_once(
     warnings = [r for r in caplog.records if "NUMBA_CACHE_DIR" in r.getMessage()]
     assert len(warnings) == 1, [r.getMessage() for r in caplog.records]
     assert str(blocker / "numba-cache") in warnings[0].getMessage()
+
+
+# ------------------------------------------------------------------ state machine
+def test_worker_state_machine_allows_only_its_transitions() -> None:
+    from service.pool.pool import _ALLOWED, _State
+
+    assert _ALLOWED[_State.STARTING] == {_State.IDLE, _State.DEAD}
+    assert _ALLOWED[_State.IDLE] == {_State.BUSY, _State.DEAD}
+    assert _ALLOWED[_State.BUSY] == {_State.IDLE, _State.DEAD}
+    assert _ALLOWED[_State.DEAD] == set()  # a dead worker is replaced, never revived
+
+    async def body(pool: WorkerPool) -> None:
+        (w,) = pool._workers
+        assert w.state is _State.IDLE
+        with pytest.raises(RuntimeError, match="idle -> starting"):
+            pool._transition(w, _State.STARTING)
+        assert w.state is _State.IDLE and pool.idle == 1  # refused, nothing changed
+        assert pool.stats() == {
+            "workers": 1,
+            "workers_idle": 1,
+            "workers_busy": 0,
+            "workers_starting": 0,
+            "workers_dead": 0,
+            "queue_depth": 0,
+            "in_flight": 0,
+            "capacity": 1,
+            "restarts": 0,
+        }
+
+    run_with_pool(body)

@@ -393,6 +393,7 @@ class WorkerPool:
         self._tick: asyncio.TimerHandle | None = None
         self._cache_warned = False
         self._reaping: set[asyncio.Future[Any]] = set()
+        self._spawning: set[asyncio.Future[Any]] = set()
 
     @classmethod
     def from_settings(cls, settings: Settings, **overrides: Any) -> WorkerPool:
@@ -552,6 +553,8 @@ class WorkerPool:
             if not fut.done():
                 fut.set_exception(PoolClosedError("the service is shutting down"))
         self._waiters.clear()
+        if self._spawning:  # workers being started: adopted (and stopped) below
+            await asyncio.wait(set(self._spawning), timeout=10.0)
         procs = [w.proc for w in self._workers]
         for w in list(self._workers):
             self._transition(
@@ -586,15 +589,23 @@ class WorkerPool:
         return proc, parent_conn
 
     def _spawn(self) -> None:
-        if self._closing:
+        """Start a worker off the loop (the fork server handshake is blocking socket I/O)."""
+        if self._closing or self._loop is None:
             return
-        try:
-            proc, conn = self._make_process()
-        except OSError:
-            log.exception("could not start a planner worker; retrying")
+        fut = self._loop.run_in_executor(None, self._make_process)
+        self._spawning.add(fut)
+        fut.add_done_callback(self._spawned)
+
+    def _spawned(self, fut: asyncio.Future[Any]) -> None:
+        self._spawning.discard(fut)
+        if fut.cancelled():
+            return
+        exc = fut.exception()
+        if exc is not None:
+            log.error("could not start a planner worker (%s); retrying", exc)
             self._schedule_spawn(1.0)
             return
-        self._adopt(proc, conn)
+        self._adopt(*fut.result())
 
     def _adopt(self, proc: BaseProcess, conn: multiprocessing.connection.Connection) -> None:
         assert self._loop is not None
