@@ -434,3 +434,18 @@ def test_worker_state_machine_allows_only_its_transitions() -> None:
         }
 
     run_with_pool(body)
+
+
+def test_a_stalled_event_loop_does_not_make_healthy_workers_look_dead() -> None:
+    """The parent's loop blocked past the heartbeat limit: beats sit unread, nobody dies."""
+
+    async def body(pool: WorkerPool) -> None:
+        pids = sorted(pool.worker_pids())
+        time.sleep(1.5)  # deliberately block the loop (3 x 0.2 s limit, 7 times over)
+        assert await until(lambda: pool._tick_due > time.monotonic() + 0.05, 5)
+        await asyncio.sleep(0.5)  # two more ticks judge the workers (bounded, not a wait)
+        assert sum(pool.restarts.values()) == 0, pool.restarts
+        assert sorted(pool.worker_pids()) == pids
+        assert await full_capacity(pool)
+
+    run_with_pool(body, workers=2, heartbeat_interval_s=0.2, heartbeat_missed=3)

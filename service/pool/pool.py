@@ -391,6 +391,7 @@ class WorkerPool:
         self._start_failures = 0
         self._any_ready = asyncio.Event()
         self._tick: asyncio.TimerHandle | None = None
+        self._tick_due = 0.0
         self._cache_warned = False
         self._reaping: set[asyncio.Future[Any]] = set()
         self._spawning: set[asyncio.Future[Any]] = set()
@@ -509,6 +510,7 @@ class WorkerPool:
         for _ in range(self.size - 1):
             self._spawn()
         if self.heartbeat_interval_s:
+            self._tick_due = time.monotonic() + self.heartbeat_interval_s
             self._tick = self._loop.call_later(self.heartbeat_interval_s, self._check_heartbeats)
         if wait_ready_s:
             with contextlib.suppress(TimeoutError):
@@ -547,8 +549,9 @@ class WorkerPool:
         deadline = time.monotonic() + drain_timeout_s
         while self.in_flight and time.monotonic() < deadline:
             await asyncio.sleep(0.05)
-        if self._tick is not None:
+        if self._tick is not None:  # supervised through the drain, not after
             self._tick.cancel()
+            self._tick = None
         for fut in list(self._waiters):
             if not fut.done():
                 fut.set_exception(PoolClosedError("the service is shutting down"))
@@ -747,15 +750,23 @@ class WorkerPool:
             self._stop_writing(w)
 
     def _on_readable(self, w: _Worker) -> None:
+        self._read_once(w)
+
+    def _read_once(self, w: _Worker) -> bool:
+        """Read what the pipe holds now (one chunk); whether anything came."""
         try:
             data = os.read(w.fd, _READ_CHUNK)
         except (BlockingIOError, InterruptedError):
-            return
+            return False
         except OSError:
             data = b""
         if not data:
             self._on_eof(w)
-            return
+            return False
+        self._received(w, data)
+        return True
+
+    def _received(self, w: _Worker, data: bytes) -> None:
         w.last_seen = time.monotonic()
         buf = w.inbuf
         buf += data
@@ -858,12 +869,21 @@ class WorkerPool:
         """
         assert self._loop is not None and self.heartbeat_interval_s
         now = time.monotonic()
-        limit = self.heartbeat_interval_s * self.heartbeat_missed
+        interval = self.heartbeat_interval_s
+        limit = interval * self.heartbeat_missed
+        late = now - self._tick_due > interval  # the loop itself stalled: judge next time
+        self._tick_due = now + interval
+        self._tick = self._loop.call_later(interval, self._check_heartbeats)
         for w in list(self._workers):
-            if w.state not in (_State.IDLE, _State.BUSY):
+            if late or w.state not in (_State.IDLE, _State.BUSY):
                 continue
-            silent = now - w.last_seen
-            if silent <= limit:
+            if now - w.last_seen <= limit:
+                continue
+            for _ in range(64):  # beats may sit unread in the pipe: read them first
+                if not self._live(w) or not self._read_once(w):
+                    break
+            silent = time.monotonic() - w.last_seen
+            if not self._live(w) or silent <= limit:
                 continue
             state = _proc_state(w.pid)
             if state == "R" and w.state is _State.BUSY:
@@ -874,8 +894,10 @@ class WorkerPool:
                 f"process state {state or 'unknown'})",
                 "unresponsive",
             )
-        if not self._closing:
-            self._tick = self._loop.call_later(self.heartbeat_interval_s, self._check_heartbeats)
+
+    @staticmethod
+    def _live(w: _Worker) -> bool:
+        return w.state in (_State.IDLE, _State.BUSY)
 
     def _hard_timeout(self, w: _Worker, job: _Job) -> None:
         if w.job is not job:
