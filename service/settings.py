@@ -88,24 +88,6 @@ class Settings(BaseSettings):
     task: str = DEFAULT_TASK
     """Dotted path ``module:function`` the workers call; tests inject sleep/crash tasks."""
 
-    # --- worker pool hardening (service/pool; documented in docs/service.md) ---
-    queue_timeout_s: float = Field(default=30.0, gt=0)
-    """Longest wait (s) of a queued request for a free worker -> 503 ``overloaded``."""
-
-    worker_heartbeat_interval_s: float = Field(default=1.0, ge=0)
-    """Workers send a heartbeat this often (s); 0 = no heartbeat supervision."""
-
-    worker_heartbeat_missed: int = Field(default=3, ge=1, le=1000)
-    """A worker silent for this many heartbeat intervals (and not running) is replaced."""
-
-    worker_memory_share: float = Field(default=0.8, ge=0, le=1)
-    """Share of the machine's (or cgroup's) memory split among the workers as the default
-    ``worker_memory_mb``; 0 = no default cap."""
-
-    worker_memory_floor_mb: int = Field(default=1024, ge=64)
-    """The default ``worker_memory_mb`` is never below this (MiB)."""
-    # --- end of worker pool hardening
-
     @field_validator("cors_allow_origins", mode="before")
     @classmethod
     def _origins(cls, value: Any) -> Any:
@@ -145,3 +127,21 @@ class Settings(BaseSettings):
             "max_routes": self.max_routes,
             "max_nodes": self.max_nodes,
         }
+
+    # --- worker pool hardening (service/pool; documented in docs/service.md) ---
+    queue_timeout_s: float = Field(default=30.0, gt=0)
+    """Longest wait (s) of a queued request for a free worker -> 503 ``overloaded``."""
+
+    worker_heartbeat_interval_s: float = Field(default=1.0, ge=0)
+    """Workers send a heartbeat this often (s); 0 = no heartbeat supervision."""
+
+    worker_heartbeat_missed: int = Field(default=3, ge=1, le=1000)
+    """A worker silent for this many heartbeat intervals (and not running) is replaced."""
+
+    worker_memory_share: float = Field(default=0.8, ge=0, le=1)
+    """Share of the machine's (or cgroup's) memory split among the workers as the default
+    ``worker_memory_mb``; 0 = no default cap."""
+
+    worker_memory_floor_mb: int = Field(default=1024, ge=64)
+    """The default ``worker_memory_mb`` is never below this (MiB)."""
+    # --- end of worker pool hardening

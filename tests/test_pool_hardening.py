@@ -237,6 +237,25 @@ def test_busy_worker_computing_with_the_gil_is_not_declared_dead() -> None:
     run_with_pool(body, heartbeat_interval_s=0.2, heartbeat_missed=2)
 
 
+def test_busy_worker_in_a_long_gil_holding_call_is_spared_while_the_os_shows_it_running() -> None:
+    """No heartbeat for ~2 s (sum() over a range holds the GIL), but /proc says R: not dead.
+
+    This is why silence alone does not kill a busy worker: a heartbeat thread cannot beat
+    while one C call holds the GIL (measured: the beat gap equals the call's duration).
+    """
+
+    async def body(pool: WorkerPool) -> float:
+        t0 = time.monotonic()
+        outcome = await pool.submit({"action": "gil", "n": 100_000_000})
+        took = time.monotonic() - t0
+        assert json.loads(outcome.body)["type"] == "FeatureCollection"
+        assert sum(pool.restarts.values()) == 0, pool.restarts
+        return took
+
+    took = run_with_pool(body, heartbeat_interval_s=0.1, heartbeat_missed=3)
+    assert took > 0.6  # longer than the heartbeat limit, else the case proves nothing
+
+
 # ------------------------------------------------------------------- queue deadline
 def test_queued_request_past_its_deadline_is_refused_and_leaves_the_queue() -> None:
     async def body(pool: WorkerPool) -> None:
@@ -449,3 +468,28 @@ def test_a_stalled_event_loop_does_not_make_healthy_workers_look_dead() -> None:
         assert await full_capacity(pool)
 
     run_with_pool(body, workers=2, heartbeat_interval_s=0.2, heartbeat_missed=3)
+
+
+def test_pool_from_settings_takes_every_pool_setting(monkeypatch: pytest.MonkeyPatch) -> None:
+    from service.settings import Settings
+
+    for name, value in {
+        "WORKERS": "3",
+        "QUEUE_TIMEOUT_S": "4.5",
+        "WORKER_HEARTBEAT_INTERVAL_S": "0.5",
+        "WORKER_HEARTBEAT_MISSED": "5",
+        "WORKER_MEMORY_SHARE": "0.5",
+        "WORKER_MEMORY_FLOOR_MB": "300",
+    }.items():
+        monkeypatch.setenv(f"UAV_PLANNER_{name}", value)
+    pool = WorkerPool.from_settings(Settings())  # not started: no processes
+    assert (pool.size, pool.queue_timeout_s) == (3, 4.5)
+    assert (pool.heartbeat_interval_s, pool.heartbeat_missed) == (0.5, 5)
+    assert pool.memory_mb == default_worker_memory_mb(3, share=0.5, floor_mb=300)
+    monkeypatch.setenv("UAV_PLANNER_WORKER_MEMORY_MB", "700")  # explicit beats the default
+    assert WorkerPool.from_settings(Settings()).memory_mb == 700
+    monkeypatch.delenv("UAV_PLANNER_WORKER_MEMORY_MB")
+    monkeypatch.setenv("UAV_PLANNER_WORKER_MEMORY_SHARE", "0")  # the default cap off
+    assert WorkerPool.from_settings(Settings()).memory_mb is None
+    monkeypatch.setenv("UAV_PLANNER_WORKER_HEARTBEAT_INTERVAL_S", "0")  # supervision off
+    assert WorkerPool.from_settings(Settings()).heartbeat_interval_s is None

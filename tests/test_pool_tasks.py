@@ -3,8 +3,8 @@
 Each is called in a worker as ``fn(doc, limits=..., time_budget_s=..., fmt=...)`` like
 ``service.planning.plan_rendered``; the request document says what to do, so one pool can
 serve every scenario: ``{"action": "echo" | "sleep" | "spin" | "crash" | "invalid" |
-"infeasible" | "budget" | "bug" | "memory" | "allocate" | "vmsize" | "rlimit", "seconds": float,
-"megabytes": int}``.
+"infeasible" | "budget" | "bug" | "memory" | "allocate" | "vmsize" | "rlimit" | "gil",
+"seconds": float, "megabytes": int, "n": int}``.
 """
 
 from __future__ import annotations
@@ -90,6 +90,8 @@ def scenario_task(
             int(line.split()[1]) for line in status.splitlines() if line.startswith("VmSize:")
         )
         return _document(doc, vmsize_mb=vm // 1024)
+    elif action == "gil":  # one long C call holding the GIL: no heartbeat meanwhile
+        sum(range(int(doc.get("n", 100_000_000))))
     elif action == "rlimit":  # report the worker's RLIMIT_AS (bytes; -1 = unlimited)
         import resource
 

@@ -403,7 +403,8 @@ class WorkerPool:
             "workers": settings.workers,
             "queue_length": settings.queue_length,
             "task": settings.task,
-            "limits": settings.limits_kwargs(),
+            # the HTTP-edge branch adds worker_limits_kwargs() (limits + max_response_bytes)
+            "limits": getattr(settings, "worker_limits_kwargs", settings.limits_kwargs)(),
             "time_budget_s": settings.plan_time_budget_s,
             "kill_grace_s": settings.kill_grace_s,
             "max_tasks": settings.worker_max_tasks,
