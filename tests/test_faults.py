@@ -340,3 +340,44 @@ def test_start_and_stop_leave_no_pymp_directory(tmp_path: pathlib.Path) -> None:
     finally:
         srv.stop()
     assert not list(tmpdir.glob("pymp-*"))
+
+
+def test_sigterm_with_a_stopped_worker_and_a_large_body_pending_exits_promptly(
+    tmp_path: pathlib.Path,
+) -> None:
+    """Before, the blocked loop ignored SIGTERM; now the drain ends when the heartbeat has
+    answered the stuck request (503), and the server exits cleanly."""
+    srv = Server(tmp_path / "term.log", workers=1, queue_length=1)
+    try:
+        pid = httpx.post(srv.url + "/v1/plans", json={}, timeout=20).json()["plan"]["worker_pid"]
+        pad = [f"{i * 1.000001:.6f}" for i in range(30_000)]  # ~330 kB
+
+        async def main() -> tuple[httpx.Response, float]:
+            async with httpx.AsyncClient(base_url=srv.url, timeout=30) as c:
+                plan = asyncio.ensure_future(c.post("/v1/plans", json={"pad": pad}))
+
+                async def busy() -> bool:
+                    return bool((await c.get("/readyz")).json().get("workers_busy") == 1)
+
+                assert await until(busy, 10, interval_s=0.05)
+                os.killpg(srv.proc.pid, signal.SIGTERM)
+                t0 = time.monotonic()
+                r = await asyncio.wait_for(plan, 20)
+                return r, t0
+
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            r, t0 = asyncio.run(main())
+            code = srv.proc.wait(20)
+            took = time.monotonic() - t0
+        finally:
+            for sig in (signal.SIGCONT, signal.SIGKILL):
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, sig)
+        assert r.status_code == 503, r.text
+        assert problem_type(r) == "worker-lost"
+        assert code in (0, -signal.SIGTERM)
+        assert took < 12.0, took
+    finally:
+        srv.stop()
+    assert "Traceback" not in srv.log_path.read_text()
