@@ -30,6 +30,7 @@ from _wait import until
 
 from planner_core import MissionValidationError
 from service.pool import (
+    RESTART_REASONS,
     PoolFullError,
     QueueTimeoutError,
     RequestNotSerializableError,
@@ -193,6 +194,7 @@ def test_sigstopped_busy_worker_is_detected_and_its_request_is_worker_lost(
             assert "stopped responding" in exc.value.detail
             assert pool.restarts["unresponsive"] == 1
             assert pool.restarts["timeout"] == 0  # not the budget backstop
+            assert set(pool.restarts) <= set(RESTART_REASONS)
             assert await full_capacity(pool)
             assert busy not in pool.worker_pids()
             return detected

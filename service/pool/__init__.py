@@ -1,6 +1,7 @@
 """The supervised planner worker pool (:mod:`.pool`) and what its processes run (:mod:`.worker`)."""
 
 from .pool import (
+    RESTART_REASONS,
     PlanOutcome,
     PoolClosedError,
     PoolFullError,
@@ -14,6 +15,7 @@ from .pool import (
 )
 
 __all__ = [
+    "RESTART_REASONS",
     "PlanOutcome",
     "PoolClosedError",
     "PoolFullError",

@@ -75,6 +75,7 @@ if TYPE_CHECKING:
     from ..settings import Settings
 
 __all__ = [
+    "RESTART_REASONS",
     "PlanOutcome",
     "PoolClosedError",
     "PoolFullError",
@@ -100,6 +101,20 @@ _HEADER = struct.Struct("!i")
 _BIG_HEADER = struct.Struct("!Q")
 _READ_CHUNK = 1 << 20
 _MiB = 1024 * 1024
+
+#: Every ``WorkerPool.restarts`` key (the ``reason`` label of the restarts metric): the
+#: process ended (``died``), no heartbeat (``unresponsive``), a broken or garbled pipe
+#: (``pipe``), the hard backstop (``timeout``), a cancelled request (``cancelled``),
+#: ``max_tasks`` reached (``recycled``), not ready in time (``start-failed``).
+RESTART_REASONS = (
+    "died",
+    "unresponsive",
+    "pipe",
+    "timeout",
+    "cancelled",
+    "recycled",
+    "start-failed",
+)
 
 
 class PoolFullError(Exception):
