@@ -409,7 +409,6 @@ def test_pool_start_and_stop_leave_no_pymp_directory(
     assert "Traceback" not in done.stderr
 
 
-@pytest.mark.slow  # compiles the kernels without a cache (10-20 s)
 def test_unwritable_kernel_cache_is_logged_once(
     tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
