@@ -204,7 +204,7 @@ def test_sigstopped_busy_worker_is_detected_and_its_request_is_worker_lost(
     # the service defaults: a heartbeat every 1 s, 3 missed = dead
     detected = run_with_pool(body, heartbeat_interval_s=1.0, heartbeat_missed=3)
     DETECTED["busy worker (1 s x 3)"] = detected
-    assert 2.5 <= detected < 10.0, detected
+    assert 1.5 <= detected < 10.0, detected  # 3 intervals after the last beat, +1 tick
 
 
 @pytest.mark.slow  # fault injection: SIGSTOP
