@@ -71,17 +71,7 @@ def _install_handlers(app: FastAPI) -> None:
 
 
 def _start_pool(settings: Settings) -> WorkerPool:
-    return WorkerPool(
-        workers=settings.workers,
-        queue_length=settings.queue_length,
-        task=settings.task,
-        limits=settings.limits_kwargs(),
-        time_budget_s=settings.plan_time_budget_s,
-        kill_grace_s=settings.kill_grace_s,
-        max_tasks=settings.worker_max_tasks,
-        memory_mb=settings.worker_memory_mb,
-        start_timeout_s=settings.worker_start_timeout_s,
-    )
+    return WorkerPool.from_settings(settings)
 
 
 def _lifespan(

@@ -7,8 +7,8 @@
 - ``uav_planner_queue_wait_seconds`` (histogram: time waiting for a worker)
 - ``uav_planner_queue_depth``, ``uav_planner_workers_busy``, ``uav_planner_workers_live``,
   ``uav_planner_capacity`` (gauges read from the pool at scrape time)
-- ``uav_planner_worker_restarts_total{reason}`` (died, timeout, cancelled, recycled,
-  start-failed)
+- ``uav_planner_worker_restarts_total{reason}`` (``service.pool.RESTART_REASONS``: died,
+  unresponsive, pipe, timeout, cancelled, recycled, start-failed)
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, H
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Metric
 from prometheus_client.exposition import generate_latest
 from prometheus_client.registry import Collector
+
+from ...pool import RESTART_REASONS
 
 if TYPE_CHECKING:
     from ...pool import WorkerPool
@@ -60,7 +62,7 @@ class _PoolCollector(Collector):
             busy.add_metric([], pool.busy)
             live.add_metric([], pool.live_workers)
             cap.add_metric([], pool.capacity)
-            for reason in ("died", "timeout", "cancelled", "recycled", "start-failed"):
+            for reason in RESTART_REASONS:
                 restarts.add_metric([reason], pool.restarts.get(reason, 0))
         yield from (depth, busy, live, cap, restarts)
 

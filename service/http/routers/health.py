@@ -33,7 +33,11 @@ async def healthz() -> dict[str, str]:
     responses={503: {"model": ProblemModel, "description": "Not ready (starting, full, stopping)"}},
 )
 async def readyz(pool: OptionalPoolDep, settings: SettingsDep) -> JSONResponse:
-    """200 with pool figures when a plan request would be accepted, else 503 ``unavailable``."""
+    """200 with pool figures when a plan request would be accepted, else 503 ``unavailable``.
+
+    The figures are the pool's real capacity: workers idle, busy, starting and dead (being
+    replaced), queue depth, requests in flight, capacity and restarts so far.
+    """
     if pool is None or not pool.ready:
         why = "the planner pool is not running"
         if pool is not None and pool.live_workers == 0:
@@ -43,12 +47,4 @@ async def readyz(pool: OptionalPoolDep, settings: SettingsDep) -> JSONResponse:
         problem = Problem("unavailable", why)
         problem.headers["Retry-After"] = str(settings.retry_after_s)
         raise ProblemError(problem)
-    return JSONResponse(
-        {
-            "status": "ready",
-            "workers_live": pool.live_workers,
-            "workers_busy": pool.busy,
-            "queue_depth": pool.queue_depth,
-            "capacity": pool.capacity,
-        }
-    )
+    return JSONResponse({"status": "ready", "workers_live": pool.live_workers, **pool.stats()})
