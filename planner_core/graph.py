@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .edges import build_edges, sort_order
 from .errors import Deadline, PlanWarning
 from .geodesy import LocalFrame
-from .nodes import check_range, generate_nodes
+from .nodes import RingSpacing, check_range, generate_nodes
 from .zones import ExpandedZones, expand_zones
 
 if TYPE_CHECKING:
@@ -67,6 +67,9 @@ class Graph:
         ``waypoint-inside-nogo``).
     generated_nodes : int
         Candidate nodes before removal.
+    ring_spacing : RingSpacing or None
+        Spacing of the regular rings and its source (``options.ring_spacing_m`` or the
+        default rule of :func:`~.nodes.ring_spacing`); None for graphs built by hand.
     """
 
     lonlat: NDArray[np.float64]
@@ -86,6 +89,7 @@ class Graph:
     timings_ms: dict[str, float] = field(default_factory=dict)
     warnings: tuple[PlanWarning, ...] = ()
     generated_nodes: int = 0
+    ring_spacing: RingSpacing | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -166,4 +170,5 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
         timings_ms=timings,
         warnings=tuple(mission.warnings) + nodes.warnings,
         generated_nodes=nodes.generated,
+        ring_spacing=nodes.ring_spacing,
     )

@@ -44,7 +44,8 @@ class Vehicle:
     Parameters
     ----------
     turn_radius_m : float
-        Minimum turn radius R (m); also the default ring spacing and take-off clearance.
+        Minimum turn radius R (m); also the least default ring spacing and the default
+        take-off clearance.
     max_turn_deg : float
         Maximum heading change alpha at an intermediate waypoint (deg, 0 < alpha <= 180).
     cruise_speed_mps : float
@@ -57,6 +58,9 @@ class Vehicle:
         f in 1.25..2.5, multiplies the straight-line distance to a zone.
     takeoff_clearance_m : float or None
         No nodes closer than this to the start; ``None`` means ``turn_radius_m``.
+    min_clearance_m : float
+        Fixed lateral buffer (m, >= 0) added to the drift margin of every no-go zone, so that
+        routes keep at least this true distance from every zone even without drift.
     """
 
     turn_radius_m: float
@@ -66,6 +70,7 @@ class Vehicle:
     nav_drift_mps: float = 0.0
     safety_factor: float = 1.5
     takeoff_clearance_m: float | None = None
+    min_clearance_m: float = 0.0
 
     @property
     def takeoff_clearance(self) -> float:
@@ -92,7 +97,9 @@ class Options:
     routes : int
         k, the number of ranked routes wanted.
     ring_spacing_m : float or None
-        Spacing of the regular rings around the end; ``None`` means the turn radius.
+        Spacing of the regular rings around the end; ``None`` derives it from the mission's
+        size (:func:`~planner_core.nodes.ring_spacing`: the turn radius, or coarser for
+        missions many turn radii long).
     points_per_ring : int
         Regular nodes per semicircle, half on each side of the line start-end (even).
     include : frozenset of str

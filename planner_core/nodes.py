@@ -22,6 +22,7 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import shapely
@@ -30,7 +31,6 @@ from numpy.typing import NDArray
 from .errors import (
     ComputeBudgetExceededError,
     FieldError,
-    FieldPath,
     InfeasibleMissionError,
     MissionValidationError,
     PlanWarning,
@@ -42,13 +42,16 @@ from .zones import ExpandedZones
 __all__ = [
     "DUPLICATE_M",
     "REMOVAL_REASONS",
+    "TARGET_REGULAR_NODES",
     "NodeKind",
     "NodeSet",
+    "RingSpacing",
     "check_range",
     "generate_nodes",
     "regular_grid",
     "ring_bearings_deg",
     "ring_count",
+    "ring_spacing",
 ]
 
 
@@ -103,6 +106,8 @@ class NodeSet:
         ``aoi-inside-nogo`` / ``waypoint-inside-nogo`` warnings.
     generated : int
         Candidate nodes before removal.
+    ring_spacing : RingSpacing
+        The spacing of the regular rings and where it came from.
     """
 
     lonlat: NDArray[np.float64]
@@ -113,6 +118,7 @@ class NodeSet:
     removed: dict[str, int]
     warnings: tuple[PlanWarning, ...]
     generated: int
+    ring_spacing: RingSpacing
 
 
 def check_range(mission: Mission) -> float:
@@ -204,21 +210,76 @@ def ring_bearings_deg(
     return bearings
 
 
-def _spacing(mission: Mission) -> float:
+#: Regular nodes the default ring spacing aims at: ``d(I, F) * points_per_ring / spacing``
+#: regular candidates at most. The paper scenario (R = 5 km, d(I, F) = 339.6 km, 6 points per
+#: ring) needs 407.6 at spacing R, so it keeps spacing = R exactly (up to d(I, F) = 350 km at
+#: R = 5 km); a 3 km hop of a multirotor (R = 5 m) gets 42.9 m rings instead of 5 m ones
+#: (420 regular candidates instead of 3,600).
+TARGET_REGULAR_NODES = 420
+
+
+@dataclass(frozen=True, slots=True)
+class RingSpacing:
+    """The ring spacing a mission plans with, and where it came from.
+
+    Attributes
+    ----------
+    spacing_m : float
+        Spacing of the regular rings (m).
+    source : {"given", "turn_radius", "derived"}
+        ``"given"``: ``options.ring_spacing_m``; ``"turn_radius"``: the default rule gave the
+        turn radius R; ``"derived"``: the default rule gave the mission-size spacing
+        ``d(I, F) * points_per_ring / TARGET_REGULAR_NODES`` (> R).
+    rings : int
+        Number of rings, ``ring_count(d(I, F), spacing_m)``.
+    """
+
+    spacing_m: float
+    source: Literal["given", "turn_radius", "derived"]
+    rings: int
+
+    @property
+    def derived(self) -> bool:
+        """True unless ``options.ring_spacing_m`` gave the spacing."""
+        return self.source != "given"
+
+
+def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
+    """The ring spacing of a mission: ``options.ring_spacing_m`` when given, else
+    ``max(R, d(I, F) * points_per_ring / TARGET_REGULAR_NODES)``. O(1).
+
+    The default keeps the paper's spacing R wherever the mission is at most
+    ``TARGET_REGULAR_NODES / points_per_ring`` (70) turn radii long, and above that spreads
+    the rings so that the regular candidates stay near :data:`TARGET_REGULAR_NODES`: a grid
+    as fine as R on a mission thousands of turn radii long costs seconds (and ``max_nodes``)
+    for no better route, since the zone-vertex nodes, not the rings, carry routes around
+    zones. It is never below R. ``points_per_ring`` is the option's value (the extra
+    approach-line point of each ring is not counted).
+
+    Raises
+    ------
+    MissionValidationError
+        A spacing that is not a positive finite number (names ``options.ring_spacing_m`` or
+        ``vehicle.turn_radius_m``), or ``options.points_per_ring`` < 1.
+    """
     opt = mission.options
-    s = mission.vehicle.turn_radius_m if opt.ring_spacing_m is None else opt.ring_spacing_m
-    where: FieldPath = (
-        ("options", "ring_spacing_m")
-        if opt.ring_spacing_m is not None
-        else ("vehicle", "turn_radius_m")
-    )
+    r = mission.vehicle.turn_radius_m
+    source: Literal["given", "turn_radius", "derived"]
+    if opt.ring_spacing_m is not None:
+        s, where, source = opt.ring_spacing_m, ("options", "ring_spacing_m"), "given"
+    else:
+        where = ("vehicle", "turn_radius_m")
+        wide = d_if_m * max(opt.points_per_ring, 1) / TARGET_REGULAR_NODES
+        s, source = (wide, "derived") if wide > r else (r, "turn_radius")
+        if not (math.isfinite(r) and r > 0):  # a NaN or negative R is refused, never hidden
+            s = r
     if not (math.isfinite(s) and s > 0):
         raise MissionValidationError([FieldError(where, f"ring spacing must be > 0, got {s}")])
     if opt.points_per_ring < 1:
         raise MissionValidationError(
             [FieldError(("options", "points_per_ring"), "options.points_per_ring must be >= 1")]
         )
-    return float(s)
+    return RingSpacing(float(s), source, ring_count(d_if_m, float(s)))
 
 
 def generate_nodes(
@@ -253,9 +314,9 @@ def generate_nodes(
     """
     opt = mission.options
     d_if = check_range(mission) if d_if_m is None else d_if_m
-    spacing = _spacing(mission)
-    n_rings = ring_count(d_if, spacing)
-    _check_node_budget(mission, zones, d_if_m=d_if, spacing_m=spacing, n_rings=n_rings)
+    rings = ring_spacing(mission, d_if)
+    spacing, n_rings = rings.spacing_m, rings.rings
+    _check_node_budget(mission, zones, d_if_m=d_if, rings=rings)
     _check_endpoints_clear(mission, frame, zones)
     warnings: list[PlanWarning] = []
     removed = dict.fromkeys(REMOVAL_REASONS, 0)
@@ -283,33 +344,45 @@ def generate_nodes(
         removed=removed,
         warnings=tuple(warnings),
         generated=c.lon.shape[0],
+        ring_spacing=rings,
     )
 
 
 def _check_node_budget(
-    mission: Mission, zones: ExpandedZones, *, d_if_m: float, spacing_m: float, n_rings: int
+    mission: Mission, zones: ExpandedZones, *, d_if_m: float, rings: RingSpacing
 ) -> None:
     """Refuse a grid over ``options.max_nodes`` before allocating it, with a spacing hint."""
     opt = mission.options
+    spacing_m, n_rings = rings.spacing_m, rings.rings
     p = opt.points_per_ring + (mission.approach_azimuth_deg is not None)
     fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
     raw = n_rings * p + fixed
     if raw <= opt.max_nodes:
         return
     fit_rings = max((opt.max_nodes - fixed) // p, 0)
+    verb = "raise" if rings.source == "given" else "set"
     hint = (
-        f"raise options.ring_spacing_m to at least {math.ceil(d_if_m / fit_rings)} m"
+        f"{verb} options.ring_spacing_m to at least {math.ceil(d_if_m / fit_rings)} m"
         if fit_rings > 0
         else "simplify the no-go zones or remove AOIs/waypoints"
     )
+    # the derived default scales with points_per_ring: fewer points give as many nodes
+    hint += "" if rings.source == "derived" else " or lower options.points_per_ring"
     raise ComputeBudgetExceededError(
         "max_nodes",
         f"the grid would have {raw} candidate nodes ({n_rings} rings x {p} points per ring "
-        f"at {spacing_m:g} m spacing over {d_if_m / 1000:.1f} km, plus {fixed} start/end/AOI/"
-        f"waypoint/no-go vertex nodes), more than options.max_nodes = {opt.max_nodes}; "
-        f"{hint} or lower options.points_per_ring",
+        f"at {spacing_m:g} m spacing{_SOURCE_NOTE[rings.source]} over "
+        f"{d_if_m / 1000:.1f} km, plus {fixed} start/end/AOI/waypoint/no-go vertex nodes), "
+        f"more than options.max_nodes = {opt.max_nodes}; {hint}",
         field=("options",),
     )
+
+
+_SOURCE_NOTE = {
+    "given": "",
+    "turn_radius": " (the default: vehicle.turn_radius_m)",
+    "derived": " (the default derived from the mission's size)",
+}
 
 
 def _check_endpoints_clear(mission: Mission, frame: LocalFrame, zones: ExpandedZones) -> None:

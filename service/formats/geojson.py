@@ -115,13 +115,16 @@ def warning_entry(warning: PlanWarning, mission: Mission) -> dict[str, str]:
 
 
 def plan_member(result: PlanResult) -> dict[str, Any]:
-    """The ``plan`` member: algorithm, counts, exhaustiveness, timings, warnings."""
+    """The ``plan`` member: algorithm, counts, ring spacing, exhaustiveness, timings, warnings."""
     g, o = result.graph, result.mission.options
     return {
         "algorithm": o.algorithm,
         "node_count": g.n_nodes,
         "edge_count": g.n_edges,
         "candidate_edge_count": g.candidate_edges,
+        "ring_spacing": None
+        if (rs := g.ring_spacing) is None
+        else {"spacing_m": rs.spacing_m, "source": rs.source, "rings": rs.rings},
         "nodes_removed": dict(g.removed),
         "max_waypoints": o.max_waypoints,
         "routes_requested": o.routes,

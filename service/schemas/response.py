@@ -18,6 +18,7 @@ __all__ = [
     "PlanMember",
     "PlanResponse",
     "PlanWarning",
+    "RingSpacing",
     "RouteFeature",
     "RouteGeometry",
     "RouteProperties",
@@ -96,6 +97,20 @@ class PlanWarning(BaseModel):
     detail: str
 
 
+class RingSpacing(BaseModel):
+    """The spacing of the regular rings the plan used."""
+
+    model_config = _OPEN
+    spacing_m: float = Field(gt=0, description="Spacing of the regular rings around the end (m).")
+    source: Literal["given", "turn_radius", "derived"] = Field(
+        description="given: options.ring_spacing_m; otherwise the default, max(R, d(I, F) x "
+        "points_per_ring / 420) with R the turn radius: turn_radius when that is R (missions "
+        "up to 420 / points_per_ring turn radii long), derived when the mission's size gives "
+        "a coarser spacing."
+    )
+    rings: int = Field(ge=0, description="Number of regular rings.")
+
+
 class PlanMember(BaseModel):
     """How the plan was made: graph size, exhaustiveness, phase timings, warnings."""
 
@@ -104,6 +119,9 @@ class PlanMember(BaseModel):
     node_count: int
     edge_count: int
     candidate_edge_count: int
+    ring_spacing: RingSpacing | None = Field(
+        default=None, description="The ring spacing used and where it came from."
+    )
     nodes_removed: dict[str, int]
     max_waypoints: int
     routes_requested: int
