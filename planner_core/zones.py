@@ -1,11 +1,14 @@
 """Original and expanded no-go geometry in the local plane (paper section III.A.2).
 
-Each zone ``i`` is expanded by the navigation error expected when the vehicle reaches it::
+Each zone ``i`` is expanded by the navigation error expected when the vehicle reaches it,
+plus the vehicle's fixed lateral buffer::
 
-    clearance_i = nav_drift_mps * d_i * safety_factor / cruise_speed_mps
+    clearance_i = nav_drift_mps * d_i * safety_factor / cruise_speed_mps + min_clearance_m
 
 with ``d_i`` the geodesic distance from the start I to the zone's farthest vertex (circle:
-farthest boundary point, ``d(I, centre) + radius``). The expanded boundary keeps at least
+farthest boundary point, ``d(I, centre) + radius``) and ``min_clearance_m`` from
+:class:`~.mission.Vehicle` (default 0), so that a mission without drift still keeps that
+distance from every zone. The expanded boundary keeps at least
 ``clearance_i`` of true (geodesic) distance from the original zone everywhere:
 
 - polygons (geodesic edges) are projected to the gnomonic plane, where their edges are
@@ -354,7 +357,8 @@ def expand_zones(
     Parameters
     ----------
     mission : Mission
-        Uses ``nogo_zones``, ``start`` and the vehicle's drift, speed and safety factor.
+        Uses ``nogo_zones``, ``start`` and the vehicle's drift, speed, safety factor and
+        ``min_clearance_m``.
     frame : LocalFrame
         The local plane.
     circle_vertices : int
@@ -380,15 +384,16 @@ def expand_zones(
     """
     v = mission.vehicle
     rate = v.nav_drift_mps * v.safety_factor / v.cruise_speed_mps if v.cruise_speed_mps > 0 else 0.0
+    margin = _Margin(rate, _min_clearance(mission))
     projected = _project_polygon_vertices(mission, frame)
     geoms: list[ZoneGeometry] = []
     max_r = 0.0
     for zone in mission.nogo_zones:
         if zone.circle is not None:
-            geoms.append(_circle_zone(zone, zone.circle, mission, frame, rate, circle_vertices))
+            geoms.append(_circle_zone(zone, zone.circle, mission, frame, margin, circle_vertices))
         else:
             geoms.append(
-                _polygon_zone(zone, mission, frame, rate, mitre_limit, projected.get(id(zone)))
+                _polygon_zone(zone, mission, frame, margin, mitre_limit, projected.get(id(zone)))
             )
         env = np.asarray(shapely.bounds(geoms[-1].expanded), dtype=np.float64)
         max_r = max(max_r, float(np.max(np.hypot(env[[0, 2, 0, 2]], env[[1, 1, 3, 3]]))))
@@ -398,6 +403,28 @@ def expand_zones(
     return assemble_zones(
         geoms, scale_bound=frame.scale_bound(max_r), vertex_offset_m=vertex_offset_m
     )
+
+
+@dataclass(frozen=True, slots=True)
+class _Margin:
+    """The clearance rule: ``rate * d_i + fixed_m`` (m)."""
+
+    rate: float
+    fixed_m: float
+
+    def clearance(self, d_m: float) -> float:
+        return self.rate * d_m + self.fixed_m
+
+
+def _min_clearance(mission: Mission) -> float:
+    """``vehicle.min_clearance_m``, refused unless a finite number >= 0."""
+    c = mission.vehicle.min_clearance_m
+    if not (math.isfinite(c) and c >= 0):
+        raise MissionValidationError.single(
+            ("vehicle", "min_clearance_m"),
+            f"vehicle.min_clearance_m must be a finite number >= 0, got {c}",
+        )
+    return float(c)
 
 
 def _project_polygon_vertices(
@@ -429,7 +456,7 @@ def _circle_zone(
     circle: tuple[float, float, float],
     mission: Mission,
     frame: LocalFrame,
-    rate: float,
+    margin: _Margin,
     circle_vertices: int,
 ) -> ZoneGeometry:
     """A circle zone as circumscribed polygons of its radius and of radius + clearance."""
@@ -439,7 +466,7 @@ def _circle_zone(
         raise MissionValidationError.single(zone.field, f"{what} radius_m must be > 0")
     frame.check_lonlat(clon, clat, field=zone.field, what=what)
     _, _, d_centre = geodesic_inverse(*mission.start, clon, clat)
-    clearance = rate * (float(d_centre[0]) + radius)
+    clearance = margin.clearance(float(d_centre[0]) + radius)
     if clearance > 0:
         original, expanded = _circumscribed(
             frame, clon, clat, [radius, radius + clearance], circle_vertices
@@ -456,7 +483,7 @@ def _polygon_zone(
     zone: NoGoZone,
     mission: Mission,
     frame: LocalFrame,
-    rate: float,
+    margin: _Margin,
     mitre_limit: float,
     projected: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
 ) -> ZoneGeometry:
@@ -466,7 +493,7 @@ def _polygon_zone(
         _, _, dist = geodesic_inverse(*mission.start, ll[:, 0], ll[:, 1])
     else:
         dist = projected[1]
-    clearance = rate * float(np.max(dist))
+    clearance = margin.clearance(float(np.max(dist)))
     xy = shapely.get_coordinates(original)
     r_zone = float(np.max(np.hypot(xy[:, 0], xy[:, 1])))
     buffer_m = clearance * frame.scale_bound(r_zone + 1.5 * mitre_limit * clearance)

@@ -856,12 +856,13 @@ CATALOGUE: list[Bad] = [
         many_zones(10_000),
     ),
     Bad(
-        "subnormal-turn-radius",
-        "turn_radius_m 1e-308 (the ring count overflows; found by schemathesis)",
+        "subnormal-ring-spacing",
+        "ring_spacing_m 1e-308 (the ring count overflows; found by schemathesis with "
+        "turn_radius_m 1e-308 when the spacing defaulted to it)",
         422,
         "compute-budget-exceeded",
         "/options",
-        edit(set_at("vehicle", "turn_radius_m", value=1.1e-308)),
+        edit(set_at("options", value={"ring_spacing_m": 1.1e-308})),
         members={"limit": "max_nodes"},
     ),
     Bad(
@@ -986,6 +987,7 @@ CATALOGUE: list[Bad] = [
             (("vehicle", "max_range_m"), 1e300),
             (("vehicle", "nav_drift_mps"), 1e6),
             (("vehicle", "takeoff_clearance_m"), 1e30),
+            (("vehicle", "min_clearance_m"), 1e30),
             (("weights", "length"), 1e300),
             (("weights", "aoi"), 1e300),
             (("weights", "waypoints"), 1e300),

@@ -122,8 +122,8 @@ def plan_member(result: PlanResult) -> dict[str, Any]:
         "node_count": g.n_nodes,
         "edge_count": g.n_edges,
         "candidate_edge_count": g.candidate_edges,
-        "ring_spacing": None
-        if (rs := g.ring_spacing) is None
+        "ring_spacing": None  # graphs built by hand (or stand-ins) may not carry one
+        if (rs := getattr(g, "ring_spacing", None)) is None
         else {"spacing_m": rs.spacing_m, "source": rs.source, "rings": rs.rings},
         "nodes_removed": dict(g.removed),
         "max_waypoints": o.max_waypoints,

@@ -36,6 +36,7 @@ from pydantic import (
 
 __all__ = [
     "MAX_ALTITUDE_M",
+    "MAX_CLEARANCE_M",
     "MAX_COUNT",
     "MAX_DISTANCE_M",
     "MAX_RADIUS_M",
@@ -73,6 +74,8 @@ __all__ = [
 MAX_RADIUS_M = 20_000_000.0
 #: Largest distance accepted for any length option (turn radius, spacing, clearance; m).
 MAX_DISTANCE_M = MAX_RADIUS_M
+#: Largest ``vehicle.min_clearance_m`` (m): 100 km, far beyond any lateral buffer.
+MAX_CLEARANCE_M = 100_000.0
 #: Largest ``vehicle.max_range_m`` (m): 25 times around the Earth.
 MAX_RANGE_M = 1_000_000_000.0
 #: Largest speed (m/s), far above any aircraft.
@@ -462,6 +465,14 @@ class VehicleModel(BaseModel):
         le=MAX_DISTANCE_M,
         description="No nodes closer than this to the start (m); default turn_radius_m.",
     )
+    min_clearance_m: Number = Field(
+        default=0.0,
+        ge=0,
+        le=MAX_CLEARANCE_M,
+        description="Fixed lateral buffer (m, 0..100,000; default 0): added to the drift "
+        "margin of every no-go zone, so that routes keep at least this true distance from "
+        "every zone even with nav_drift_mps 0.",
+    )
 
 
 #: JSON Schema of "not all weights zero": length defaults to 1, so only an explicit
@@ -516,7 +527,10 @@ class OptionsModel(BaseModel):
         default=None,
         gt=0,
         le=MAX_DISTANCE_M,
-        description="Spacing of the regular rings (m); default turn_radius_m.",
+        description="Spacing of the regular rings (m). Default max(turn_radius_m, d(I, F) x "
+        "points_per_ring / 420): the turn radius on missions up to 420 / points_per_ring turn "
+        "radii long, coarser on longer ones so that the regular nodes stay about 420 (the "
+        "spacing used is reported in plan.ring_spacing).",
     )
     points_per_ring: Integer = Field(
         default=6,
