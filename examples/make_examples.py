@@ -1,4 +1,5 @@
-"""Write ``paper_scenario.json`` and ``dense_scenario.json`` (deterministic; re-run to regenerate).
+"""Write ``paper_scenario.json``, ``dense_scenario.json`` and ``drone_scenario.json``
+(deterministic; re-run to regenerate).
 
 The scenario mirrors section VII of the paper: a 3 x 3 degree area (lon 10..13, lat 44..47),
 start I near the south-west corner, end F near the north-east corner, 8 no-go zones and 20
@@ -23,6 +24,11 @@ How the numbers come about (no randomness):
   safety factor 1.5. Weights: AOIs only (W_L=0, W_D=1, W_N=0, W_H=0); 3 routes.
 - The dense scenario is the same mission with ``ring_spacing_m`` and ``points_per_ring``
   chosen to give about 2,000 nodes (about 2 million forward candidate pairs).
+- The drone scenario is a 3 km multirotor hop at drone scale (turn radius 5 m, max turn
+  90 deg, 10 m/s, no drift, ``max_range_m`` 1.5 x |IF|) with default options: 10 small no-go
+  zones (8 polygons of 40..120 m, 2 circles of 35 and 50 m radius) placed on or beside the
+  straight line at a tenth of it apart, alternately to its left and right, so that the route
+  must weave. Its default ring spacing is derived from its size (42.9 m, not 5 m).
 
 Usage: ``python examples/make_examples.py`` (writes next to this file).
 """
@@ -30,6 +36,7 @@ Usage: ``python examples/make_examples.py`` (writes next to this file).
 from __future__ import annotations
 
 import json
+import math
 import pathlib
 from typing import Any
 
@@ -241,8 +248,97 @@ def dense_document() -> dict[str, Any]:
     return doc
 
 
+DRONE_START = (8.54, 47.37)
+#: (fraction of |IF| along the line, lateral offset m (+ = right of travel), shape, size m)
+DRONE_ZONES: tuple[tuple[float, float, str, float], ...] = (
+    (0.08, 0.0, "square", 60.0),
+    (0.17, 40.0, "circle", 35.0),
+    (0.27, -30.0, "triangle", 90.0),
+    (0.36, 20.0, "rect", 80.0),
+    (0.45, 0.0, "square", 120.0),
+    (0.55, -45.0, "circle", 50.0),
+    (0.64, 35.0, "triangle", 70.0),
+    (0.73, -10.0, "rect", 100.0),
+    (0.82, 25.0, "square", 40.0),
+    (0.91, -20.0, "l", 90.0),
+)
+
+
+def _drone_shape(lon: float, lat: float, heading: float, shape: str, size: float) -> Ring:
+    """A polygon around (lon, lat), axes along / across ``heading``; vertices by GEOD.fwd."""
+    h = size / 2.0
+    local = {
+        "square": [(-h, -h), (h, -h), (h, h), (-h, h)],
+        "rect": [(-0.4 * h, -h), (0.4 * h, -h), (0.4 * h, h), (-0.4 * h, h)],
+        "triangle": [(-h, -h), (h, -h), (0.0, h)],
+        "l": [(-h, -h), (h, -h), (h, -0.2 * h), (-0.2 * h, -0.2 * h), (-0.2 * h, h), (-h, h)],
+    }[shape]
+    pts = []
+    for along, across in local:
+        dist = (along**2 + across**2) ** 0.5
+        az = heading + math.degrees(math.atan2(across, along))
+        pts.append(GEOD.fwd(lon, lat, az, dist)[:2])
+    return _closed(pts)
+
+
+def drone_document() -> dict[str, Any]:
+    """A 3 km multirotor hop (turn radius 5 m) through 10 small zones; default options."""
+    heading = 60.0
+    end_lon, end_lat, _ = GEOD.fwd(*DRONE_START, heading, 3000.0)
+    end = (round(end_lon, 6), round(end_lat, 6))
+    features: list[dict[str, Any]] = [
+        {
+            "type": "Feature",
+            "id": "start",
+            "geometry": {"type": "Point", "coordinates": list(DRONE_START)},
+            "properties": {"role": "start"},
+        },
+        {
+            "type": "Feature",
+            "id": "end",
+            "geometry": {"type": "Point", "coordinates": list(end)},
+            "properties": {"role": "end"},
+        },
+    ]
+    for k, (frac, offset, shape, size) in enumerate(DRONE_ZONES, start=1):
+        lon, lat, _ = GEOD.fwd(*DRONE_START, heading, frac * 3000.0)
+        if offset:
+            lon, lat, _ = GEOD.fwd(lon, lat, heading + 90.0, offset)
+        if shape == "circle":
+            geometry: dict[str, Any] = {
+                "type": "Point",
+                "coordinates": [round(lon, 6), round(lat, 6)],
+            }
+            props: dict[str, Any] = {"role": "nogo", "radius_m": size}
+        else:
+            geometry = {
+                "type": "Polygon",
+                "coordinates": [_drone_shape(lon, lat, heading, shape, size)],
+            }
+            props = {"role": "nogo"}
+        features.append(
+            {"type": "Feature", "id": f"zone-{k}", "geometry": geometry, "properties": props}
+        )
+    dist_if = GEOD.inv(*DRONE_START, *end)[2]
+    return {
+        "mission": {"type": "FeatureCollection", "features": features},
+        "vehicle": {
+            "turn_radius_m": 5.0,
+            "max_turn_deg": 90.0,
+            "cruise_speed_mps": 10.0,
+            "max_range_m": float(round(1.5 * dist_if)),
+        },
+        "weights": {"length": 1.0},
+        "options": {"routes": 3},
+    }
+
+
 def main() -> None:
-    for name, doc in (("paper_scenario", paper_document()), ("dense_scenario", dense_document())):
+    for name, doc in (
+        ("paper_scenario", paper_document()),
+        ("dense_scenario", dense_document()),
+        ("drone_scenario", drone_document()),
+    ):
         path = HERE / f"{name}.json"
         path.write_text(json.dumps(doc, indent=1) + "\n")
         print(f"wrote {path} ({len(doc['mission']['features'])} features)")
