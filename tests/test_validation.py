@@ -167,6 +167,36 @@ BAD: list[tuple[str, Mutation, str, list[str]]] = [
         ["vehicle.takeoff_clearance_m must be >= 0"],
     ),
     (
+        "min-clearance-negative",
+        setv(["vehicle", "min_clearance_m"], -50),
+        "/vehicle/min_clearance_m",
+        ["vehicle.min_clearance_m must be >= 0"],
+    ),
+    (
+        "min-clearance-over-bound",
+        setv(["vehicle", "min_clearance_m"], 100_000.5),
+        "/vehicle/min_clearance_m",
+        ["vehicle.min_clearance_m must be <= 100000"],
+    ),
+    (
+        "min-clearance-string",
+        setv(["vehicle", "min_clearance_m"], "50"),
+        "/vehicle/min_clearance_m",
+        ["vehicle.min_clearance_m must be a number", "string"],
+    ),
+    (
+        "min-clearance-null",
+        setv(["vehicle", "min_clearance_m"], None),
+        "/vehicle/min_clearance_m",
+        ["vehicle.min_clearance_m must be a number"],
+    ),
+    (
+        "min-clearance-nan",
+        setv(["vehicle", "min_clearance_m"], math.nan),
+        "/vehicle/min_clearance_m",
+        ["vehicle.min_clearance_m must be a finite number"],
+    ),
+    (
         "vehicle-missing-field",
         delete(["vehicle", "max_range_m"]),
         "/vehicle/max_range_m",
@@ -625,6 +655,7 @@ def test_base_document_maps_to_mission() -> None:
     assert m.vehicle.turn_radius_m == 5000 and m.vehicle.max_turn_deg == 60
     assert m.vehicle.safety_factor == 1.5 and m.vehicle.nav_drift_mps == 0
     assert m.vehicle.takeoff_clearance == 5000  # default R
+    assert m.vehicle.min_clearance_m == 0
     assert (m.weights.length, m.weights.aoi, m.weights.waypoints, m.weights.heading) == (
         1,
         0,
@@ -681,7 +712,9 @@ def test_all_options_and_weights_are_carried() -> None:
         "altitude_m": 120,
         "route_rank": 2,
     }
-    doc["vehicle"].update(nav_drift_mps=0.5, safety_factor=2, takeoff_clearance_m=0)
+    doc["vehicle"].update(
+        nav_drift_mps=0.5, safety_factor=2, takeoff_clearance_m=0, min_clearance_m=50
+    )
     props(doc, 1).update(approach_azimuth_deg=270, approach_tolerance_deg=45)
     m = parse_request(doc)
     o = m.options
@@ -697,6 +730,7 @@ def test_all_options_and_weights_are_carried() -> None:
     assert (m.weights.aoi, m.weights.heading) == (2, 0.2)
     assert (m.vehicle.nav_drift_mps, m.vehicle.safety_factor) == (0.5, 2)
     assert m.vehicle.takeoff_clearance == 0
+    assert m.vehicle.min_clearance_m == 50
     assert (m.approach_azimuth_deg, m.approach_tolerance_deg) == (270, 45)
 
 
@@ -802,6 +836,9 @@ def test_json_schema_is_a_usable_contract() -> None:
     assert vehicle["max_turn_deg"]["maximum"] == 180
     assert vehicle["turn_radius_m"]["exclusiveMinimum"] == 0
     assert "(m)" in vehicle["turn_radius_m"]["description"]
+    clearance = vehicle["min_clearance_m"]
+    assert (clearance["minimum"], clearance["maximum"], clearance["default"]) == (0, 100_000, 0)
+    assert "every no-go zone" in clearance["description"]
     for example in schema["examples"]:
         assert parse_request(example).vehicle.turn_radius_m > 0
     point_schema = schema["$defs"]["PointGeometry"]["properties"]["coordinates"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pyproj
@@ -51,12 +52,21 @@ def _densified_lonlat_rings(frame: LocalFrame, zone: NoGoZone) -> list[list[np.n
     return out
 
 
-def _check_clearance(m_zones: tuple[NoGoZone, ...], samples: int = 24) -> None:
-    m = mission(START, END, zones=m_zones, drift_mps=0.2)
-    frame = LocalFrame.for_endpoints(START, END)
+def _check_clearance(
+    m_zones: tuple[NoGoZone, ...],
+    samples: int = 24,
+    *,
+    drift_mps: float = 0.2,
+    min_clearance_m: float = 0.0,
+    ends: tuple[tuple[float, float], tuple[float, float]] = (START, END),
+) -> None:
+    m = mission(*ends, zones=m_zones, drift_mps=drift_mps)
+    m = replace(m, vehicle=replace(m.vehicle, min_clearance_m=min_clearance_m))
+    frame = LocalFrame.for_endpoints(*ends)
     zones = expand_zones(m, frame)
     for zone, geom in zip(m_zones, zones.zones, strict=True):
         assert geom.clearance_m > 0
+        assert geom.clearance_m >= min_clearance_m
         boundary = shapely.boundary(geom.expanded)
         pts = shapely.line_interpolate_point(
             boundary, np.linspace(0, 1, samples, endpoint=False), normalized=True
@@ -139,6 +149,45 @@ def test_clearance_with_hole_and_concave_shapes() -> None:
         ),
         samples=60,
     )
+
+
+@pytest.mark.parametrize("drift_mps", [0.0, 0.2])
+def test_min_clearance_is_added_to_every_zone_and_kept(drift_mps: float) -> None:
+    l_shape = [(11.0, 45.5), (11.5, 45.5), (11.5, 45.6), (11.1, 45.6), (11.1, 46.0), (11.0, 46.0)]
+    spike = [(10.6, 46.2), (11.6, 46.25), (10.6, 46.3)]
+    zones = (
+        polygon_zone("L", l_shape),
+        polygon_zone("spike", spike),
+        circle_zone("c", 12.3, 45.5, 4000.0),
+    )
+    _check_clearance(zones, samples=60, drift_mps=drift_mps, min_clearance_m=5000.0)
+    m = mission(START, END, zones=zones, drift_mps=drift_mps)
+    frame = LocalFrame.for_endpoints(START, END)
+    plain = expand_zones(m, frame)
+    buffered = expand_zones(replace(m, vehicle=replace(m.vehicle, min_clearance_m=5000.0)), frame)
+    for a, b in zip(plain.zones, buffered.zones, strict=True):
+        assert b.clearance_m == pytest.approx(a.clearance_m + 5000.0)
+
+
+def test_min_clearance_at_drone_scale_with_zero_drift() -> None:
+    s, e = (8.5, 47.3), (8.53, 47.32)
+    square = [(8.51, 47.305), (8.512, 47.305), (8.512, 47.3065), (8.51, 47.3065)]
+    triangle = [(8.52, 47.31), (8.5215, 47.31), (8.52, 47.3115)]
+    zones = (
+        polygon_zone("sq", square),
+        polygon_zone("tri", triangle),
+        circle_zone("c", 8.515, 47.315, 40.0),
+    )
+    _check_clearance(zones, samples=80, drift_mps=0.0, min_clearance_m=50.0, ends=(s, e))
+
+
+def test_min_clearance_must_be_finite_and_not_negative() -> None:
+    m = mission(START, END, zones=(circle_zone("c", 11.5, 45.7, 5000.0),))
+    frame = LocalFrame.for_endpoints(START, END)
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(MissionValidationError) as err:
+            expand_zones(replace(m, vehicle=replace(m.vehicle, min_clearance_m=bad)), frame)
+        assert err.value.errors[0].field == ("vehicle", "min_clearance_m")
 
 
 def test_circle_polygon_contains_true_circle() -> None:
