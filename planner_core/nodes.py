@@ -1,7 +1,8 @@
 """Node generation and removal (paper section III.A).
 
-Candidates are the start I, the end F, regular nodes on semicircles around F facing I, AOI
-centres, manual waypoints and the expanded no-go vertices. Nodes are then removed, each for
+Candidates are the start I, the end F, regular nodes on semicircles around F facing I (ring
+spacing: :func:`ring_spacing`, the turn radius or coarser on long missions), AOI centres,
+manual waypoints and the expanded no-go vertices. Nodes are then removed, each for
 the first reason that applies, in this order:
 
 ``inside_nogo``
@@ -394,10 +395,12 @@ def _check_endpoints_clear(mission: Mission, frame: LocalFrame, zones: ExpandedZ
         x, y = frame.check_lonlat(lonlat[0], lonlat[1], field=where, what=name)
         zone = zones.expanded_zone_at(float(x[0]), float(y[0]))
         if zone is not None:
+            buffer_m = mission.vehicle.min_clearance_m
+            extra = f" (vehicle.min_clearance_m {buffer_m:g} m included)" if buffer_m > 0 else ""
             raise MissionValidationError.single(
                 where,
                 f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
-                f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m",
+                f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m{extra}",
             )
 
 

@@ -157,3 +157,14 @@ def test_min_clearance_is_accepted_and_used_over_http(client: TestClient) -> Non
     assert body["plan"]["ring_spacing"]["source"] == "derived"
     for feature in body["features"]:
         assert feature["properties"]["min_clearance_m"] >= 25.0 - 1e-3
+
+
+def test_a_start_within_the_buffer_is_named_with_the_buffer() -> None:
+    from planner_core.errors import MissionValidationError
+
+    doc = _drone_doc(min_clearance_m=250.0)  # zone-1 lies about 210 m from the start
+    with pytest.raises(MissionValidationError) as err:
+        plan(parse_request(doc))
+    first = err.value.errors[0]
+    assert first.field == ("mission", "features", 0)
+    assert "'zone-1'" in first.detail and "vehicle.min_clearance_m 250 m included" in first.detail
