@@ -3,9 +3,9 @@
 ``examples/drone_scenario.json``: a 3 km multirotor hop (turn radius 5 m, no drift) through 10
 small zones. Prints the median (and min) time of the whole plan (validation excluded) with
 default options, whose ring spacing is derived from the mission's size
-(:func:`planner_core.nodes.ring_spacing`), beside k = 1, a 5 km hop (refused by ``max_nodes``
-when the spacing defaulted to R) and one plan at the old default spacing R = 5 m, with the
-route lengths so that the routes can be compared. Medians after one warm-up run; the machine
+(:func:`planner_core.nodes.ring_spacing`), beside k = 1, a given 200 m spacing, a 5 km hop
+(refused by ``max_nodes`` when the spacing defaulted to R) and one plan at the old default
+spacing R = 5 m, with the route lengths so that the routes can be compared. Medians after one warm-up run; the machine
 is shared. Run with ``python -m bench drone``.
 """
 
@@ -76,6 +76,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
     _row("drone 3 km default (k=3)", _mission(), repeats=15)
     _row("drone 3 km default, k=1", _mission(routes=1), repeats=15)
+    _row("drone 3 km at 200 m given", _mission(ring_spacing_m=200.0), repeats=15)
     _row("drone 5 km default (k=3)", _mission(hop_m=5000.0), repeats=7)
     _row("drone 3 km at spacing R=5 m", _mission(ring_spacing_m=5.0), repeats=1)
 

@@ -432,8 +432,8 @@ class VehicleModel(BaseModel):
     turn_radius_m: Number = Field(
         gt=0,
         le=MAX_DISTANCE_M,
-        description="R: minimum turn radius (m), at most 20,000 km; default ring spacing and "
-        "clearance.",
+        description="R: minimum turn radius (m), at most 20,000 km; the least default ring "
+        "spacing and the default take-off clearance.",
     )
     max_turn_deg: Number = Field(
         gt=0, le=180, description="alpha: largest heading change at a waypoint (deg, (0, 180])."
