@@ -5,8 +5,8 @@ small zones. Prints the median (and min) time of the whole plan (validation excl
 default options, whose ring spacing is derived from the mission's size
 (:func:`planner_core.nodes.ring_spacing`), beside k = 1, a given 200 m spacing, a 5 km hop
 (refused by ``max_nodes`` when the spacing defaulted to R) and one plan at the old default
-spacing R = 5 m, with the route lengths so that the routes can be compared. Medians after one warm-up run; the machine
-is shared. Run with ``python -m bench drone``.
+spacing R = 5 m, with the route lengths so that the routes can be compared. Medians after
+one warm-up run; the machine is shared. Run with ``python -m bench drone``.
 """
 
 from __future__ import annotations
