@@ -76,7 +76,9 @@ def _plan_warnings(
     mission: Mission, routes: tuple[Route, ...], result: SearchResult, *, exhaustive: bool
 ) -> list[PlanWarning]:
     """What the user should know about the routes: fewer than asked, an uncertified
-    ranking, waypoints beyond N_max, legs shorter than their turns need."""
+    ranking, waypoints beyond N_max, legs shorter than their turns need, flown arcs that
+    enter a drift margin or a zone (``track-enters-margin``, the deepest entry of each
+    route with its waypoint)."""
     o = mission.options
     warnings: list[PlanWarning] = []
     if len(routes) < o.routes:
@@ -130,6 +132,25 @@ def _plan_warnings(
                     "with vehicle.turn_radius_m "
                     f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
                     "path cuts those corners",
+                )
+            )
+        if r.margin_entries:
+            worst = max(r.margin_entries, key=lambda e: (e.zone_depth_m, e.depth_m))
+            where = (
+                f"{worst.zone_depth_m:.1f} m inside the no-go zone itself"
+                if worst.zone_depth_m > 0.0
+                else "into the drift margin (outside the zone itself)"
+            )
+            wps = ", ".join(str(e.waypoint) for e in r.margin_entries)
+            warnings.append(
+                PlanWarning(
+                    "track-enters-margin",
+                    ("vehicle", "turn_radius_m"),
+                    f"route {r.rank}: the turn at waypoint {worst.waypoint} flown with "
+                    f"vehicle.turn_radius_m {mission.vehicle.turn_radius_m:g} enters the "
+                    f"expanded no-go zone by {worst.depth_m:.1f} m, {where}; "
+                    f"{len(r.margin_entries)} turn(s) do (waypoints {wps}); "
+                    f"min_clearance_m of the flown track is {r.min_clearance_m or 0.0:.1f} m",
                 )
             )
     return warnings

@@ -2,13 +2,15 @@
 
 A :class:`Route` is a sequence of waypoints (start first, end last) joined by WGS84 geodesics,
 with the cost split into the four weighted terms of eq. 4 and the figures a mission manager
-checks: geodesic length, flight time, turn angles, the AOIs visited, the arrival azimuth and
-the least clearance from the original no-go zones.
+checks: geodesic length (what cost and range use), the flown track (each intermediate
+waypoint flown as a fillet of the turn radius, :mod:`.track`) with its length, flight time
+and least clearance from the original no-go zones, turn angles, the AOIs visited and the
+arrival azimuth.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +19,7 @@ from numpy.typing import NDArray
 
 from .cost import TERM_NAMES
 from .geodesy import angle_difference_deg
+from .track import MarginEntry, Track, build_track, margin_entries, track_clearance_m
 
 if TYPE_CHECKING:
     from .cost import EdgeCosts
@@ -51,9 +54,9 @@ class Route:
         Weighted, normalized contributions ``length``, ``aoi``, ``waypoints``, ``heading``;
         they sum to ``cost``.
     length_m : float
-        Geodesic length (m).
+        Geodesic length of the legs (m); eq. 4 and the range check use it.
     flight_time_s : float
-        ``length_m / cruise_speed_mps`` (s).
+        ``track_length_m / cruise_speed_mps`` (s) (``length_m`` based without a track).
     turn_angles_deg : ndarray
         Heading change at each intermediate waypoint (deg).
     aois_visited : tuple of str
@@ -61,9 +64,14 @@ class Route:
     approach_azimuth_deg : float
         Geodesic direction of travel on arrival at the end (deg).
     min_clearance_m : float or None
-        Least geodesic distance from the route to any original no-go zone, as a conservative
-        lower bound (see :meth:`~.zones.ExpandedZones.min_distance_to_original_m`); ``None``
-        without zones.
+        Least geodesic distance from the flown track (the legs when there is no track) to any
+        original no-go zone, as a conservative lower bound (see
+        :func:`~.track.track_clearance_m`); ``None`` without zones.
+    track : Track or None
+        The flown path (fillets of the turn radius at the waypoints); ``None`` for routes
+        built without one (then the track properties fall back to the polyline).
+    margin_entries : tuple of MarginEntry
+        Arcs of the track that enter a drift-expanded or original no-go zone.
     """
 
     rank: int
@@ -78,6 +86,26 @@ class Route:
     aois_visited: tuple[str, ...]
     approach_azimuth_deg: float
     min_clearance_m: float | None
+    track: Track | None = None
+    margin_entries: tuple[MarginEntry, ...] = field(default=())
+
+    @property
+    def turn_radius_m(self) -> float:
+        """Turn radius R the track is flown with (m); 0 without a track."""
+        return 0.0 if self.track is None else self.track.turn_radius_m
+
+    @property
+    def tangent_lengths_m(self) -> NDArray[np.float64]:
+        """Distance (m) before (and after) each intermediate waypoint where its arc starts
+        (and ends); zeros without a track."""
+        if self.track is None:
+            return np.zeros(self.waypoint_count)
+        return self.track.tangent_lengths_m
+
+    @property
+    def track_length_m(self) -> float:
+        """Length of the flown path (m); ``length_m`` without a track."""
+        return self.length_m if self.track is None else self.track.track_length_m
 
     @property
     def waypoint_count(self) -> int:
@@ -155,7 +183,10 @@ def build_route(
 ) -> Route:
     """Turn a search result into a :class:`Route`.
 
-    Complexity O(n + Z) for n legs and Z boundary vertices of the original zones.
+    The flown track is built with the vehicle's turn radius, its arcs densified to
+    ``options.densify_m`` (``R / 20`` unset); ``flight_time_s`` and ``min_clearance_m`` are
+    those of the track. Complexity O((n + m) log Z) for n legs, m track vertices and Z
+    boundary vertices of the zones.
     """
     edges = np.asarray(candidate.edges, dtype=np.int64)
     nodes = np.asarray(candidate.nodes, dtype=np.int64)
@@ -165,9 +196,13 @@ def build_route(
     aoi_ids = tuple(
         mission.aois[int(graph.aoi_index[v])].id for v in nodes[1:-1] if graph.aoi_index[v] >= 0
     )
-    clearance = (
-        graph.zones.min_distance_to_original_m(graph.xy[nodes]) if mission.nogo_zones else None
+    track = build_track(
+        graph.lonlat[nodes],
+        turn_radius_m=mission.vehicle.turn_radius_m,
+        densify_m=mission.options.densify_m,
     )
+    clearance = track_clearance_m(track, graph.zones, graph.frame) if mission.nogo_zones else None
+    entries = tuple(margin_entries(track, graph.zones, graph.frame)) if mission.nogo_zones else ()
     return Route(
         rank=rank,
         nodes=nodes,
@@ -176,9 +211,11 @@ def build_route(
         cost=float(costs.total[edges].sum()),
         cost_terms=cost_terms,
         length_m=length_m,
-        flight_time_s=length_m / mission.vehicle.cruise_speed_mps,
+        flight_time_s=track.track_length_m / mission.vehicle.cruise_speed_mps,
         turn_angles_deg=turn_angles_deg(graph, edges),
         aois_visited=aoi_ids,
         approach_azimuth_deg=float(graph.azimuth_arrival_deg[edges[-1]]),
         min_clearance_m=None if clearance is None else float(clearance),
+        track=track,
+        margin_entries=entries,
     )

@@ -50,6 +50,7 @@ LAYERS: tuple[Layer, ...] = (
             ("planner_core/search/_reference.py", "numpy oracles (tests, benchmarks only)"),
             ("planner_core/alternatives.py", "k distinct routes from the ranked stream"),
             ("planner_core/routes.py", "routes with cost terms, turns, clearance"),
+            ("planner_core/track.py", "flown track: fillets, track length, clearance"),
             ("planner_core/diagnostics.py", "why no route exists, with numbers"),
             ("planner_core/planner.py", "plan(): the pipeline -> PlanResult"),
         ),

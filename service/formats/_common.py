@@ -11,11 +11,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner_core.errors import FieldPath, MissionValidationError
+from planner_core.track import build_track
 
 if TYPE_CHECKING:
     from planner_core.mission import Mission
     from planner_core.planner import PlanResult
     from planner_core.routes import Route
+    from planner_core.track import Track
 
 __all__ = [
     "DENSIFY_FLOOR_FRACTION",
@@ -26,6 +28,7 @@ __all__ = [
     "densify_refused",
     "estimated_size",
     "expanded_zone_polygons",
+    "route_track",
     "selected_route",
     "signed_area",
     "summary",
@@ -116,6 +119,9 @@ def estimated_size(result: PlanResult, fmt: str) -> dict[FieldPath, int]:
     """
     o = result.mission.options
     waypoints = sum(len(r.lonlat) for r in result.routes)
+    if fmt != "qgc-plan" and (fmt != "geojson" or "track" in o.include):
+        # the flown tracks (arcs densified) that geojson (with "track"), gpx, kml, svg carry
+        waypoints += 2 * sum(len(route_track(result, r).lonlat) for r in result.routes)
     parts: dict[FieldPath, int] = {(): _FIXED_BYTES + _VERTEX_BYTES * waypoints}
     if o.densify_m is not None and fmt in ("geojson", "kml"):
         parts[("options", "densify_m")] = _VERTEX_BYTES * MAX_OUTPUT_VERTICES
@@ -260,3 +266,16 @@ def expanded_zone_polygons(result_graph: Any) -> list[list[NDArray[np.float64]]]
             converted.append(np.column_stack([np.asarray(lon), np.asarray(lat)]))
         out.append(converted)
     return out
+
+
+def route_track(result: PlanResult, route: Route) -> Track:
+    """The flown track of a route: ``route.track``, else built from its waypoints with the
+    mission's turn radius and ``options.densify_m`` (routes made without the planner)."""
+    if route.track is not None:
+        return route.track
+    m = result.mission
+    return build_track(
+        np.asarray(route.lonlat, dtype=np.float64),
+        turn_radius_m=m.vehicle.turn_radius_m,
+        densify_m=m.options.densify_m,
+    )

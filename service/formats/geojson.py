@@ -1,8 +1,11 @@
 """``geojson``: the response document (docs/architecture.md), built from a ``PlanResult``.
 
 One Feature a route with its cost terms and checks, the ``plan`` member (counts, timings,
-warnings with JSON pointers) and, with ``options.include: ["graph"]``, the ``graph`` member.
-Route geometries:
+warnings with JSON pointers) and, with ``options.include: ["graph"]``, the ``graph`` member;
+with ``options.include: ["track"]`` one more Feature per route (``properties.role``
+``"track"``, ``route_rank``) whose geometry is the flown path (:mod:`planner_core.track`:
+fillets of the turn radius at the waypoints, arcs densified). Route geometries (and track
+geometries alike):
 
 - with ``options.densify_m`` set, vertices are added along every geodesic leg so that the
   LineString drawn straight in lon/lat (as RFC 7946 defines it) stays within ``densify_m``
@@ -24,7 +27,7 @@ from numpy.typing import NDArray
 from planner_core.nodes import NodeKind
 
 from ..request.pointers import to_pointer
-from ._common import densify_budget
+from ._common import densify_budget, route_track
 from ._geo import cut_antimeridian, densify_route
 
 if TYPE_CHECKING:
@@ -32,6 +35,7 @@ if TYPE_CHECKING:
     from planner_core.mission import Mission
     from planner_core.planner import PlanResult
     from planner_core.routes import Route
+    from planner_core.track import Track
 
 __all__ = [
     "document",
@@ -40,6 +44,7 @@ __all__ = [
     "render_geojson",
     "route_feature",
     "route_geometry",
+    "track_feature",
     "warning_entry",
 ]
 
@@ -94,13 +99,40 @@ def route_feature(
             "cost": route.cost,
             "cost_terms": dict(route.cost_terms),
             "length_m": route.length_m,
+            "track_length_m": route.track_length_m,
             "flight_time_s": route.flight_time_s,
+            "turn_radius_m": route.turn_radius_m,
+            "tangent_lengths_m": [float(t) for t in route.tangent_lengths_m],
             "waypoint_count": route.waypoint_count,
             "turn_angles_deg": [float(a) for a in route.turn_angles_deg],
             "aois_visited": list(route.aois_visited),
             "approach_azimuth_deg": route.approach_azimuth_deg,
             "min_clearance_m": route.min_clearance_m,
             "waypoint_indices": indices,
+        },
+    }
+
+
+def track_feature(
+    route: Route, track: Track, *, densify_m: float | None, max_vertices: int = 2**62
+) -> dict[str, Any]:
+    """The flown path of a route as a GeoJSON Feature (``role`` ``"track"``).
+
+    The track's vertices (arcs already densified) joined by geodesics, densified like a
+    route with ``densify_m`` and cut at the antimeridian. O(output size).
+    """
+    geometry, _ = route_geometry(
+        np.asarray(track.lonlat, dtype=np.float64), densify_m=densify_m, max_vertices=max_vertices
+    )
+    return {
+        "type": "Feature",
+        "id": f"track-{route.rank}",
+        "geometry": geometry,
+        "properties": {
+            "role": "track",
+            "route_rank": route.rank,
+            "turn_radius_m": track.turn_radius_m,
+            "track_length_m": track.track_length_m,
         },
     }
 
@@ -145,12 +177,17 @@ def graph_member(result: PlanResult) -> dict[str, Any]:
 def document(result: PlanResult) -> dict[str, Any]:
     """The response document: a FeatureCollection with ``plan`` (and ``graph``). O(output)."""
     densify_m = result.mission.options.densify_m
-    budget = densify_budget(result)
+    with_track = "track" in result.mission.options.include
+    budget = densify_budget(result) // (2 if with_track else 1)
+    features = [route_feature(r, densify_m=densify_m, max_vertices=budget) for r in result.routes]
+    if with_track:
+        features += [
+            track_feature(r, route_track(result, r), densify_m=densify_m, max_vertices=budget)
+            for r in result.routes
+        ]
     doc: dict[str, Any] = {
         "type": "FeatureCollection",
-        "features": [
-            route_feature(r, densify_m=densify_m, max_vertices=budget) for r in result.routes
-        ],
+        "features": features,
         "plan": plan_member(result),
     }
     if "graph" in result.mission.options.include:

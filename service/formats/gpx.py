@@ -5,6 +5,12 @@ One ``<rte>`` per ranked route, in rank order: ``<name>`` carries the rank and c
 ``<rtept lat lon>`` per waypoint named ``I``, the AOI or manual-waypoint id, ``WP<n>``, ``F``.
 A GPS receiver joins route points by its own straight lines; the legs are geodesics, so
 for long legs use the ``geojson`` or ``kml`` output with ``options.densify_m`` to draw them.
+
+Beside each ``<rte>``, a ``<trk>`` (``<name>`` "Route n flown track", ``<number>`` the rank,
+``<type>`` "flown-track") with one ``<trkseg>`` of ``<trkpt lat lon>``: the flown path
+(:mod:`planner_core.track`, fillets of the turn radius at the waypoints, arcs densified).
+GPX 1.1 puts every ``<rte>`` before any ``<trk>``, so the tracks follow the routes, in
+rank order.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING
 
-from ._common import summary, waypoint_names, weights_text, xml_child
+from ._common import route_track, summary, waypoint_names, weights_text, xml_child
 
 if TYPE_CHECKING:
     from planner_core.planner import PlanResult
@@ -48,5 +54,20 @@ def render_gpx(result: PlanResult) -> bytes:
         for (lon, lat), name in zip(route.lonlat, waypoint_names(result, route), strict=True):
             pt = sub(rte, "rtept", lat=f"{float(lat):.9f}", lon=f"{float(lon):.9f}")
             sub(pt, "name", name)
+    for route in result.routes:
+        track = route_track(result, route)
+        trk = sub(root, "trk")
+        sub(trk, "name", f"Route {route.rank} flown track")
+        sub(
+            trk,
+            "desc",
+            f"turn radius {track.turn_radius_m:g} m, track length "
+            f"{track.track_length_m / 1000:.3f} km",
+        )
+        sub(trk, "number", str(route.rank))
+        sub(trk, "type", "flown-track")
+        seg = sub(trk, "trkseg")
+        for lon, lat in track.lonlat:
+            sub(seg, "trkpt", lat=f"{float(lat):.9f}", lon=f"{float(lon):.9f}")
     ET.indent(root)
     return bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))

@@ -3,6 +3,8 @@
 A ``Document`` with one ``Style`` per rank (the SVG colours) and for zones and AOIs; one
 ``Placemark`` per ranked route (``LineString``, ``tessellate`` 1, so viewers draw it on the
 ground; with ``options.densify_m`` the geodesic legs are densified as in ``geojson``);
+one ``Placemark`` per route's flown track (``id`` "track-<rank>", a thin ``LineString`` in
+the route colour: fillets of the turn radius at the waypoints, :mod:`planner_core.track`);
 Placemarks for I and F; ``Folder`` s of Polygons: the original no-go zones, the expanded
 no-go zones (what the planner avoided) and the AOIs (geodesic circles). Coordinates are
 ``lon,lat`` (routes: ``lon,lat,alt`` with ``options.altitude_m``).
@@ -19,6 +21,7 @@ from numpy.typing import NDArray
 from ._common import (
     densify_budget,
     expanded_zone_polygons,
+    route_track,
     summary,
     waypoint_names,
     weights_text,
@@ -68,6 +71,10 @@ def _styles(doc: ET.Element, result: PlanResult) -> None:
         line = _sub(style, "LineStyle")
         _sub(line, "color", _kml_colour(route_colour(route.rank)))
         _sub(line, "width", "4" if route.rank == 1 else "3")
+        style = _sub(doc, "Style", id=f"track-{route.rank}")
+        line = _sub(style, "LineStyle")
+        _sub(line, "color", _kml_colour(route_colour(route.rank)))
+        _sub(line, "width", "1.5")
     for sid, line_hex, fill_hex, fill_alpha in (
         ("nogo", "#c62828", "#e53935", 110),
         ("nogo-expanded", "#ef9a9a", "#ffcdd2", 60),
@@ -98,6 +105,28 @@ def _route_folder(doc: ET.Element, result: PlanResult) -> None:
         _sub(ls, "altitudeMode", "relativeToGround")
         dense = densify_route(
             np.asarray(route.lonlat, dtype=np.float64),
+            densify_m=mission.options.densify_m,
+            max_vertices=densify_budget(result),
+        )
+        wrapped = dense.lonlat.copy()
+        wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
+        _sub(ls, "coordinates", _coords(wrapped, alt))
+    for route in result.routes:
+        track = route_track(result, route)
+        pm = _sub(routes, "Placemark", id=f"track-{route.rank}")
+        _sub(pm, "name", f"Route {route.rank} flown track")
+        _sub(
+            pm,
+            "description",
+            f"turn radius {track.turn_radius_m:g} m; track length "
+            f"{track.track_length_m / 1000:.3f} km",
+        )
+        _sub(pm, "styleUrl", f"#track-{route.rank}")
+        ls = _sub(pm, "LineString")
+        _sub(ls, "tessellate", "1")
+        _sub(ls, "altitudeMode", "relativeToGround")
+        dense = densify_route(
+            np.asarray(track.lonlat, dtype=np.float64),
             densify_m=mission.options.densify_m,
             max_vertices=densify_budget(result),
         )

@@ -8,7 +8,10 @@ position):
   ``AltitudeMode`` 1 (relative): ``MAV_CMD_NAV_TAKEOFF`` (22) at I, ``MAV_CMD_NAV_WAYPOINT``
   (16) at every intermediate waypoint, ``MAV_CMD_NAV_LAND`` (21) at F. Take-off and waypoints
   fly at ``options.altitude_m``; the landing item has altitude 0 (touch-down at F, relative
-  to home). The yaw (param 4) of the landing item is the requested approach azimuth, when
+  to home). Each waypoint's acceptance radius (param 2 of MAV_CMD_NAV_WAYPOINT, metres) is
+  its tangent length ``R tan(turn / 2)`` (:mod:`planner_core.track`), so the autopilot
+  starts the turn where the planned fillet does (0, the autopilot default, for a straight
+  pass). The yaw (param 4) of the landing item is the requested approach azimuth, when
   the mission gives one; every other yaw is NaN, written ``null`` as QGroundControl does
   ("keep the current heading").
 - ``geoFence``: every original no-go zone as an exclusion (``inclusion: false``): polygons
@@ -29,7 +32,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ._common import selected_route, signed_area
+from ._common import route_track, selected_route, signed_area
 
 if TYPE_CHECKING:
     from planner_core.mission import Mission
@@ -53,7 +56,13 @@ MAV_TYPE_FIXED_WING = 1
 
 
 def _item(
-    seq: int, command: int, lat: float, lon: float, alt: float, yaw: float | None
+    seq: int,
+    command: int,
+    lat: float,
+    lon: float,
+    alt: float,
+    yaw: float | None,
+    accept_m: float = 0.0,
 ) -> dict[str, Any]:
     return {
         "AMSLAltAboveTerrain": None,
@@ -63,7 +72,7 @@ def _item(
         "command": command,
         "doJumpId": seq,
         "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        "params": [0, 0, 0, yaw, lat, lon, alt],
+        "params": [0, accept_m, 0, yaw, lat, lon, alt],
         "type": "SimpleItem",
     }
 
@@ -117,8 +126,19 @@ def plan_document(result: PlanResult) -> dict[str, Any]:
     pts = np.asarray(route.lonlat, dtype=np.float64)
     land_yaw = None if mission.approach_azimuth_deg is None else float(mission.approach_azimuth_deg)
     items = [_item(1, MAV_CMD_NAV_TAKEOFF, float(pts[0, 1]), float(pts[0, 0]), alt, None)]
-    for lon, lat in pts[1:-1]:
-        items.append(_item(len(items) + 1, MAV_CMD_NAV_WAYPOINT, float(lat), float(lon), alt, None))
+    tangents = route_track(result, route).tangent_lengths_m
+    for (lon, lat), accept in zip(pts[1:-1], tangents, strict=True):
+        items.append(
+            _item(
+                len(items) + 1,
+                MAV_CMD_NAV_WAYPOINT,
+                float(lat),
+                float(lon),
+                alt,
+                None,
+                float(accept),
+            )
+        )
     items.append(
         _item(len(items) + 1, MAV_CMD_NAV_LAND, float(pts[-1, 1]), float(pts[-1, 0]), 0.0, land_yaw)
     )

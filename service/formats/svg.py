@@ -10,7 +10,9 @@ marks) and the requested approach direction at F; with ``options.include`` conta
 ``"graph"`` the range ellipse (black dots) and the graph nodes by kind (regular blue,
 expanded-zone vertices cyan, manual waypoints magenta); the ranked routes (rank 1 red, 2 blue,
 3 black as in the paper, then more colours), legs drawn along their geodesics with the
-waypoints marked. A side panel holds the title, the weights, the legend (rank, cost,
+waypoints marked, each with its flown track over it (``id`` "track-<rank>": a thin line in
+the route colour on a white casing, the fillets of the turn radius at the waypoints,
+:mod:`planner_core.track`). A side panel holds the title, the weights, the legend (rank, cost,
 length, waypoints, AOIs) and the map key, so nothing covers the map; a scale bar and a north
 arrow sit under the map.
 """
@@ -30,6 +32,7 @@ import shapely
 from numpy.typing import NDArray
 
 from planner_core.geodesy import GEOD
+from planner_core.track import build_track
 
 from ._common import expanded_zone_polygons, weights_text, xml_text
 from ._geo import geodesic_circle, geodesic_ring, range_ellipse
@@ -128,7 +131,21 @@ def _route_width(rank: int, n_routes: int) -> float:
 
 
 def _route_line(route: Route, *, step_m: float) -> NDArray[np.float64]:
-    pts = np.asarray(route.lonlat, dtype=np.float64)
+    return _geodesic_line(np.asarray(route.lonlat, dtype=np.float64), step_m=step_m)
+
+
+def _track_line(mission: Mission, route: Route, *, step_m: float) -> NDArray[np.float64]:
+    """The flown track (``route.track``, else built with the vehicle's turn radius)."""
+    track = route.track or build_track(
+        np.asarray(route.lonlat, dtype=np.float64),
+        turn_radius_m=mission.vehicle.turn_radius_m,
+        densify_m=mission.options.densify_m,
+    )
+    return _geodesic_line(track.lonlat, step_m=step_m)
+
+
+def _geodesic_line(pts: NDArray[np.float64], *, step_m: float) -> NDArray[np.float64]:
+    """Vertices ``pts`` joined by geodesics, a point every ``step_m`` along them."""
     out: list[list[float]] = [[float(pts[0, 0]), float(pts[0, 1])]]
     for a, b in itertools.pairwise(pts):
         _, _, d = GEOD.inv(a[0], a[1], b[0], b[1])
@@ -179,6 +196,7 @@ class _Layers:
     ellipse: NDArray[np.float64]
     nodes: NDArray[np.float64]
     route_lines: list[NDArray[np.float64]]
+    track_lines: list[NDArray[np.float64]]
 
 
 def _layers(mission: Mission, graph: Any, routes: Sequence[Route], *, show_graph: bool) -> _Layers:
@@ -199,6 +217,7 @@ def _layers(mission: Mission, graph: Any, routes: Sequence[Route], *, show_graph
         ),
         nodes=np.asarray(graph.lonlat) if (show_graph and graph is not None) else np.zeros((0, 2)),
         route_lines=[_route_line(r, step_m=2000.0) for r in routes],
+        track_lines=[_track_line(mission, r, step_m=2000.0) for r in routes],
     )
 
 
@@ -264,14 +283,23 @@ def _draw_areas(svg: _Svg, view: _View, layers: _Layers, graph: Any) -> None:
 
 def _draw_routes(svg: _Svg, view: _View, routes: Sequence[Route], layers: _Layers) -> None:
     """Routes worst first (the best on top) with their waypoints."""
-    ranked = sorted(zip(routes, layers.route_lines, strict=True), key=lambda rl: -rl[0].rank)
-    for route, line in ranked:
+    ranked = sorted(
+        zip(routes, layers.route_lines, layers.track_lines, strict=True),
+        key=lambda rl: -rl[0].rank,
+    )
+    for route, line, track in ranked:
         colour = route_colour(route.rank)
         width_px = _route_width(route.rank, len(routes))
         svg.add(
             f'<path id="route-{route.rank}" d="{_path(view.px(line))}" fill="none" '
             f'stroke="{colour}" stroke-width="{width_px}" stroke-linejoin="round" '
             'stroke-linecap="round" stroke-opacity="0.9"/>'
+        )
+        d = _path(view.px(track))
+        svg.add(
+            f'<g id="track-{route.rank}" fill="none" stroke-linejoin="round">'
+            f'<path d="{d}" stroke="#ffffff" stroke-width="3"/>'
+            f'<path d="{d}" stroke="{colour}" stroke-width="1.4"/></g>'
         )
         for x, y in view.px(np.asarray(route.lonlat))[1:-1]:
             svg.add(
@@ -623,6 +651,12 @@ def _map_key(
                 '<circle cx="{cx}" cy="{cy}" r="3.2" fill="#fff" stroke="#555" '
                 'stroke-width="1.8"/>',
                 "route waypoint",
+            )
+        )
+        rows.append(
+            (
+                '<line x1="{x0}" y1="{cy}" x2="{x1}" y2="{cy}" stroke="#555" stroke-width="1.4"/>',
+                "flown track (turns at the turn radius)",
             )
         )
     if mission.approach_azimuth_deg is not None:

@@ -525,8 +525,11 @@ class OptionsModel(BaseModel):
         multiple_of=2,
         description="Regular nodes per ring (even, 2..1000).",
     )
-    include: list[Literal["graph"]] = Field(
-        default_factory=list, description='Extra response members: "graph" adds the graph.'
+    include: list[Literal["graph", "track"]] = Field(
+        default_factory=list,
+        description='Extra response members: "graph" adds the graph; "track" adds, per route, '
+        'a Feature with role "track" whose geometry is the flown path (fillets of '
+        "turn_radius_m at the waypoints).",
     )
     algorithm: Literal["exact", "paper"] = Field(
         default="exact",

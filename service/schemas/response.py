@@ -2,7 +2,8 @@
 
 Mirrors ``docs/architecture.md`` ("The response document"): a GeoJSON FeatureCollection of
 ranked route LineStrings with a ``plan`` member (and ``graph`` when
-``options.include`` contains ``"graph"``). Lengths in metres, times in seconds, angles in
+``options.include`` contains ``"graph"``; one flown-track Feature per route when it contains
+``"track"``). Lengths in metres, times in seconds, angles in
 degrees, coordinates ``[lon, lat]`` on WGS84. Extra members are allowed (forward compatible).
 """
 
@@ -21,6 +22,8 @@ __all__ = [
     "RouteFeature",
     "RouteGeometry",
     "RouteProperties",
+    "TrackFeature",
+    "TrackProperties",
 ]
 
 _OPEN = ConfigDict(extra="allow")
@@ -44,8 +47,27 @@ class RouteProperties(BaseModel):
     rank: int = Field(ge=1, description="1 = best.")
     cost: float = Field(description="Objective value of eq. 4 (lower is better).")
     cost_terms: CostTerms
-    length_m: float = Field(ge=0, description="Geodesic length (m).")
-    flight_time_s: float = Field(ge=0, description="length_m / cruise_speed_mps (s).")
+    length_m: float = Field(
+        ge=0,
+        description="Geodesic length of the legs between waypoints (m); the cost (eq. 4) and "
+        "the range check use it.",
+    )
+    track_length_m: float | None = Field(
+        default=None,
+        ge=0,
+        description="Length of the flown track (m): the legs trimmed by the tangent lengths "
+        "plus the fillet arcs of radius turn_radius_m at the waypoints.",
+    )
+    flight_time_s: float = Field(ge=0, description="track_length_m / cruise_speed_mps (s).")
+    turn_radius_m: float | None = Field(
+        default=None, ge=0, description="Turn radius the track is flown with (m)."
+    )
+    tangent_lengths_m: list[float] | None = Field(
+        default=None,
+        description="Per intermediate waypoint: distance (m) before and after it where its "
+        "arc starts and ends, turn_radius_m tan(turn / 2) (less where a leg is shorter "
+        "than its two tangents).",
+    )
     waypoint_count: int = Field(ge=0, description="Intermediate waypoints (start/end excluded).")
     turn_angles_deg: list[float] = Field(description="Heading change at each waypoint (deg).")
     aois_visited: list[str] = Field(description="Ids of the areas of interest on the route.")
@@ -54,9 +76,10 @@ class RouteProperties(BaseModel):
     )
     min_clearance_m: float | None = Field(
         default=None,
-        description="Least distance from the route to any original no-go zone (m): a "
-        "conservative lower bound (plane distance over the projection's scale bound; circles "
-        "as their circumscribed 32-gon). Null without zones.",
+        description="Least true (geodesic) distance from the flown track to any original "
+        "no-go zone (m): a conservative lower bound (plane distance of the densified track "
+        "over the projection's scale bound, less the arc chords' sagitta; circles as their "
+        "circumscribed polygon). Null without zones.",
     )
     waypoint_indices: list[int] | None = Field(
         default=None,
@@ -85,6 +108,26 @@ class RouteFeature(BaseModel):
     id: str = Field(examples=["route-1"])
     geometry: RouteGeometry
     properties: RouteProperties
+
+
+class TrackProperties(BaseModel):
+    """Properties of the flown track of one route."""
+
+    model_config = _OPEN
+    role: Literal["track"] = "track"
+    route_rank: int = Field(ge=1, description="Rank of the route it flies.")
+    turn_radius_m: float = Field(ge=0)
+    track_length_m: float = Field(ge=0)
+
+
+class TrackFeature(BaseModel):
+    """The flown path of one route (only with options.include = ["track"])."""
+
+    model_config = _OPEN
+    type: Literal["Feature"] = "Feature"
+    id: str = Field(examples=["track-1"])
+    geometry: RouteGeometry
+    properties: TrackProperties
 
 
 class PlanWarning(BaseModel):
@@ -127,6 +170,8 @@ class PlanResponse(BaseModel):
 
     model_config = _OPEN
     type: Literal["FeatureCollection"] = "FeatureCollection"
-    features: list[RouteFeature]
+    features: list[RouteFeature | TrackFeature] = Field(
+        description='The ranked routes, then (with options.include "track") their flown tracks.'
+    )
     plan: PlanMember
     graph: GraphMember | None = None

@@ -1,0 +1,336 @@
+"""The flown track: each intermediate waypoint flown as a fillet of the turn radius.
+
+A vehicle with minimum turn radius ``R`` does not fly the waypoint polyline: at an
+intermediate waypoint ``P`` where the heading changes by ``theta`` it flies a circular arc of
+radius ``R`` tangent to both legs. The arc starts ``t = R tan(theta / 2)`` before ``P`` on the
+arriving leg, ends ``t`` after it on the departing one, and passes
+``R (1 / cos(theta / 2) - 1)`` from ``P`` on the inside of the corner. The track is the legs
+trimmed by the tangents plus the arcs::
+
+    track_length = sum(L_j) - 2 sum(t_i) + sum(r_i theta_i)
+
+**Geodesic construction.** Each fillet is built in the WGS84 azimuthal-equidistant plane
+centred at its waypoint (``+proj=aeqd``): there both legs are *exactly* straight rays (a
+geodesic through the centre of that projection is a radial line with true length), so the
+tangent points lie on the geodesic legs exactly ``t`` from the waypoint; the arc is a circle
+of radius ``R`` in that plane, whose scale differs from 1 by less than ``(t / 6371 km)**2``
+(3e-6 at ``t`` = 10 km). The straight parts of the track are the geodesic legs between the
+tangent points.
+
+**Legs shorter than their turns.** When ``t_u + t_v > L`` on a leg, the fillets at its ends
+overlap and the route cannot be flown as planned with radius ``R``. The track is then still
+computed, consistently: both tangents of such a leg are scaled by ``L / (t_u + t_v)`` (a
+waypoint takes the smaller factor of its two legs) and the fillet is flown with the smaller
+radius ``r = t / tan(theta / 2) < R``; :attr:`Track.clamped` marks those waypoints (the
+planner warns ``leg-shorter-than-turns``).
+
+**Clearance.** :func:`track_clearance_m` measures the densified track against the original
+zones in the planning plane (shapely distance), divides by the plane's conservative scale
+bound (as the legs are measured, :meth:`~.zones.ExpandedZones.min_distance_to_original_m`)
+and subtracts the largest sagitta of the arc densification (a chord lies at most that far
+inside its arc): a lower bound of the true geodesic distance.
+
+Everything is numpy/pyproj; lon/lat in degrees, lengths in metres, angles in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pyproj
+import shapely
+from numpy.typing import NDArray
+
+from .geodesy import angle_difference_deg, geodesic_inverse
+
+if TYPE_CHECKING:
+    from .geodesy import LocalFrame
+    from .zones import ExpandedZones
+
+__all__ = [
+    "MAX_ARC_STEP_DEG",
+    "MAX_TRACK_VERTICES",
+    "MAX_TURN_DEG",
+    "MarginEntry",
+    "Track",
+    "build_track",
+    "margin_entries",
+    "track_clearance_m",
+]
+
+#: Turns are capped at this angle (deg): a reversal has no fillet (its tangent is infinite).
+MAX_TURN_DEG = 179.0
+#: Most arc angle (deg) one densified chord spans, whatever the tolerance.
+MAX_ARC_STEP_DEG = 6.0
+#: Most arc vertices of one track; beyond it the chords get longer (the sagitta reported grows).
+MAX_TRACK_VERTICES = 20_000
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """The flown path of one route.
+
+    Attributes
+    ----------
+    turn_radius_m : float
+        The vehicle's minimum turn radius R (m).
+    turn_angles_deg : ndarray, shape (n - 2,)
+        Heading change at each intermediate waypoint (deg, capped at :data:`MAX_TURN_DEG`).
+    tangent_lengths_m : ndarray, shape (n - 2,)
+        Distance (m) from each intermediate waypoint to where its arc starts (and ends):
+        ``R tan(theta / 2)``, smaller only where :attr:`clamped`.
+    arc_radii_m : ndarray, shape (n - 2,)
+        Radius flown at each waypoint (m): R, smaller where :attr:`clamped`.
+    clamped : ndarray of bool, shape (n - 2,)
+        Waypoints whose fillet had to shrink because a leg is shorter than its two tangents.
+    leg_lengths_m : ndarray, shape (n - 1,)
+        Geodesic leg lengths (m).
+    track_length_m : float
+        Length of the flown path (m): legs trimmed by the tangents plus the arcs.
+    lonlat : ndarray, shape (m, 2)
+        The flown path, ``(lon, lat)`` degrees in [-180, 180]: start, for each waypoint its
+        arc densified (first and last vertex the tangent points), end. Consecutive vertices
+        are joined by geodesics (exact on the straight parts, chords on the arcs).
+    arc_slices : tuple of (int, int)
+        ``lonlat[a:b]`` are the vertices of the arc of each intermediate waypoint.
+    max_sagitta_m : float
+        Largest distance (m) between an arc and its chords.
+    """
+
+    turn_radius_m: float
+    turn_angles_deg: NDArray[np.float64]
+    tangent_lengths_m: NDArray[np.float64]
+    arc_radii_m: NDArray[np.float64]
+    clamped: NDArray[np.bool_]
+    leg_lengths_m: NDArray[np.float64]
+    track_length_m: float
+    lonlat: NDArray[np.float64]
+    arc_slices: tuple[tuple[int, int], ...]
+    max_sagitta_m: float
+
+
+def _aeqd(lon: float, lat: float) -> pyproj.Transformer:
+    """Azimuthal-equidistant plane (m) centred at (lon, lat), x east, y north. O(1)."""
+    pipeline = (
+        "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+        f"+step +proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +ellps=WGS84"
+    )
+    return pyproj.Transformer.from_pipeline(pipeline)
+
+
+def _tangents(
+    turns_deg: NDArray[np.float64], legs_m: NDArray[np.float64], radius_m: float
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Tangent lengths ``R tan(theta / 2)``, scaled down on legs shorter than their two. O(n)."""
+    t = radius_m * np.tan(np.radians(turns_deg) / 2.0)
+    run = np.concatenate([[0.0], t, [0.0]])
+    need = run[:-1] + run[1:]
+    factor = np.ones_like(legs_m)
+    over = need > legs_m
+    factor[over] = legs_m[over] / need[over]
+    per_wp = np.minimum(factor[:-1], factor[1:])
+    return t * per_wp, per_wp < 1.0
+
+
+def _arc_steps(
+    turns_rad: NDArray[np.float64], radii_m: NDArray[np.float64], tol_m: float, budget: int
+) -> NDArray[np.int64]:
+    """Chords per arc: sagitta at most ``tol_m`` and at most :data:`MAX_ARC_STEP_DEG` each,
+    coarsened uniformly when the total exceeds ``budget``. O(n)."""
+    step = np.full(turns_rad.shape, math.radians(MAX_ARC_STEP_DEG))
+    ratio = np.clip(1.0 - tol_m / np.maximum(radii_m, 1e-300), -1.0, 1.0)
+    step = np.minimum(step, np.maximum(2.0 * np.arccos(ratio), 1e-6))
+    n = np.maximum(np.ceil(turns_rad / step), 1).astype(np.int64)
+    n[turns_rad <= 0.0] = 0
+    total = int(n.sum())
+    if total > budget:
+        n = np.maximum((n * (budget / total)).astype(np.int64), np.minimum(n, 1))
+    out: NDArray[np.int64] = n
+    return out
+
+
+def build_track(
+    lonlat: NDArray[np.float64],
+    *,
+    turn_radius_m: float,
+    densify_m: float | None = None,
+    max_vertices: int = MAX_TRACK_VERTICES,
+) -> Track:
+    """The flown path of a waypoint polyline (see the module docstring).
+
+    Parameters
+    ----------
+    lonlat : ndarray, shape (n, 2)
+        Waypoints ``(lon, lat)`` degrees, start first, end last (n >= 2).
+    turn_radius_m : float
+        Minimum turn radius R (m, >= 0; 0 gives the polyline itself).
+    densify_m : float, optional
+        Largest distance (m) between an arc and its chords; default ``R / 20``. Chords never
+        span more than :data:`MAX_ARC_STEP_DEG` of arc.
+    max_vertices : int, optional
+        Budget of arc vertices (chords are lengthened, uniformly, to fit it).
+
+    Returns
+    -------
+    Track
+
+    Notes
+    -----
+    Complexity O(n + m) for n waypoints and m output vertices (one geodesic inverse per leg,
+    one projection per waypoint).
+    """
+    pts = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+    n = pts.shape[0]
+    dep, arr, legs = geodesic_inverse(pts[:-1, 0], pts[:-1, 1], pts[1:, 0], pts[1:, 1])
+    legs = np.atleast_1d(np.asarray(legs, dtype=np.float64))
+    if n < 3 or turn_radius_m <= 0.0:
+        k = max(n - 2, 0)
+        return Track(
+            turn_radius_m=float(turn_radius_m),
+            turn_angles_deg=np.zeros(k)
+            if n < 3
+            else angle_difference_deg(np.atleast_1d(dep)[1:], np.atleast_1d(arr)[:-1]),
+            tangent_lengths_m=np.zeros(k),
+            arc_radii_m=np.zeros(k),
+            clamped=np.zeros(k, dtype=bool),
+            leg_lengths_m=legs,
+            track_length_m=float(legs.sum()),
+            lonlat=pts.copy(),
+            arc_slices=tuple((i + 1, i + 2) for i in range(k)),
+            max_sagitta_m=0.0,
+        )
+    a_in = np.asarray(arr, dtype=np.float64)[:-1]
+    a_out = np.asarray(dep, dtype=np.float64)[1:]
+    turns = np.minimum(angle_difference_deg(a_out, a_in), MAX_TURN_DEG)
+    tangents, clamped = _tangents(turns, legs, turn_radius_m)
+    theta = np.radians(turns)
+    half_tan = np.tan(theta / 2.0)
+    radii = np.where(half_tan > 0.0, tangents / np.where(half_tan > 0.0, half_tan, 1.0), 0.0)
+    radii = np.where(clamped, radii, turn_radius_m)
+    tol = turn_radius_m / 20.0 if densify_m is None else float(densify_m)
+    steps = _arc_steps(theta, radii, tol, max(max_vertices - n, n))
+    parts: list[NDArray[np.float64]] = [pts[:1]]
+    slices: list[tuple[int, int]] = []
+    count = 1
+    sagitta = 0.0
+    for i in range(n - 2):
+        p = pts[i + 1]
+        k = int(steps[i])
+        if k == 0 or tangents[i] <= 0.0:
+            parts.append(p[None, :])
+            slices.append((count, count + 1))
+            count += 1
+            continue
+        ai, ao = math.radians(float(a_in[i])), math.radians(float(a_out[i]))
+        u_in = np.array([math.sin(ai), math.cos(ai)])  # direction of travel arriving
+        u_out = np.array([math.sin(ao), math.cos(ao)])
+        t, r = float(tangents[i]), float(radii[i])
+        t1, t2 = -t * u_in, t * u_out  # tangent points (the waypoint is the origin)
+        side = math.copysign(1.0, float(u_in[0] * u_out[1] - u_in[1] * u_out[0]))
+        normal = side * np.array([-u_in[1], u_in[0]])  # towards the centre, from t1
+        centre = t1 + r * normal
+        phi1 = math.atan2(t1[1] - centre[1], t1[0] - centre[0])
+        phi = phi1 + side * float(theta[i]) * np.linspace(0.0, 1.0, k + 1)
+        xy = np.column_stack([centre[0] + r * np.cos(phi), centre[1] + r * np.sin(phi)])
+        xy[0], xy[-1] = t1, t2
+        lon, lat = _aeqd(float(p[0]), float(p[1])).transform(
+            xy[:, 0], xy[:, 1], direction="INVERSE"
+        )
+        arc = np.column_stack([np.asarray(lon, dtype=np.float64), np.asarray(lat)])
+        parts.append(arc)
+        slices.append((count, count + k + 1))
+        count += k + 1
+        sagitta = max(sagitta, r * (1.0 - math.cos(float(theta[i]) / k / 2.0)))
+    parts.append(pts[-1:])
+    out = np.concatenate(parts)
+    out[:, 0] = (out[:, 0] + 180.0) % 360.0 - 180.0
+    length = float(legs.sum() - 2.0 * tangents.sum() + np.sum(radii * theta))
+    return Track(
+        turn_radius_m=float(turn_radius_m),
+        turn_angles_deg=turns,
+        tangent_lengths_m=tangents,
+        arc_radii_m=radii,
+        clamped=clamped,
+        leg_lengths_m=legs,
+        track_length_m=length,
+        lonlat=out,
+        arc_slices=tuple(slices),
+        max_sagitta_m=sagitta,
+    )
+
+
+def _plane_xy(track: Track, frame: LocalFrame) -> NDArray[np.float64]:
+    x, y = frame.to_xy(track.lonlat[:, 0], track.lonlat[:, 1])
+    return np.column_stack([x, y])
+
+
+def track_clearance_m(track: Track, zones: ExpandedZones, frame: LocalFrame) -> float:
+    """Lower bound of the least geodesic distance (m) from the flown track to the original zones.
+
+    The densified track is projected to the planning plane; its shapely distance to the
+    original zones is divided by the scale bound over the track and the zones
+    (:meth:`~.zones.ExpandedZones.min_distance_to_original_m`), then the largest chord
+    sagitta :attr:`Track.max_sagitta_m` is subtracted (the arc lies at most that far from
+    its chords). 0 when the track touches or enters a zone; ``inf`` without zones.
+    Complexity O(m log S) for m track vertices and S zone vertices.
+    """
+    if zones.is_empty:
+        return math.inf
+    d = zones.min_distance_to_original_m(_plane_xy(track, frame))
+    return max(d - track.max_sagitta_m, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class MarginEntry:
+    """An arc entering a no-go zone or its drift margin.
+
+    Attributes
+    ----------
+    waypoint : int
+        1-based index of the intermediate waypoint whose arc it is.
+    depth_m : float
+        How far (m, > 0) the arc reaches inside the expanded zone's boundary.
+    zone_depth_m : float
+        How far (m) it reaches inside the original zone (0 when it stays outside).
+    """
+
+    waypoint: int
+    depth_m: float
+    zone_depth_m: float
+
+
+def _depth(geom: shapely.Geometry, xy: NDArray[np.float64], k: float) -> float:
+    """Deepest plane point of ``xy`` inside ``geom``, in true metres (lower bound). O(m log S)."""
+    if shapely.is_empty(geom):
+        return 0.0
+    inside = np.asarray(shapely.contains_xy(geom, xy[:, 0], xy[:, 1]), dtype=bool)
+    if not inside.any():
+        return 0.0
+    boundary = shapely.boundary(geom)
+    d = shapely.distance(shapely.points(xy[inside]), boundary)
+    return float(np.max(d)) / k
+
+
+def margin_entries(track: Track, zones: ExpandedZones, frame: LocalFrame) -> list[MarginEntry]:
+    """The arcs that enter a drift-expanded zone (the margin) or an original zone.
+
+    Each arc's vertices are tested in the planning plane; the depth is the plane distance of
+    the deepest vertex to the boundary divided by the scale bound (a lower bound of the true
+    depth, exact to the chord sagitta). Complexity O(m log S).
+    """
+    if zones.is_empty:
+        return []
+    xy = _plane_xy(track, frame)
+    k = max(zones.scale_bound, frame.scale_bound(np.hypot(xy[:, 0], xy[:, 1])))
+    out: list[MarginEntry] = []
+    for i, (a, b) in enumerate(track.arc_slices):
+        if b - a < 2:
+            continue
+        arc = xy[a:b]
+        depth = _depth(zones.merged, arc, k)
+        if depth > 0.0:
+            out.append(MarginEntry(i + 1, depth, _depth(zones.original_union, arc, k)))
+    return out
