@@ -143,7 +143,7 @@ def _arc_steps(
     step = np.full(turns_rad.shape, math.radians(MAX_ARC_STEP_DEG))
     ratio = np.clip(1.0 - tol_m / np.maximum(radii_m, 1e-300), -1.0, 1.0)
     step = np.minimum(step, np.maximum(2.0 * np.arccos(ratio), 1e-6))
-    n = np.maximum(np.ceil(turns_rad / step), 1).astype(np.int64)
+    n = np.maximum(np.ceil(turns_rad / step - 1e-9), 1).astype(np.int64)
     n[turns_rad <= 0.0] = 0
     total = int(n.sum())
     if total > budget:
@@ -303,23 +303,33 @@ class MarginEntry:
 
 
 def _depth(geom: shapely.Geometry, xy: NDArray[np.float64], k: float) -> float:
-    """Deepest plane point of ``xy`` inside ``geom``, in true metres (lower bound). O(m log S)."""
-    if shapely.is_empty(geom):
+    """Deepest point of the plane polyline ``xy`` inside ``geom``, in true metres.
+
+    The part of the polyline inside ``geom`` is resampled every ``h`` (0.05 m, or a
+    2000th of its length when longer) and the largest distance to the boundary taken: the
+    distance is 1-Lipschitz along the line, so this is within ``h / 2`` of the true depth
+    (whose maximum lies between vertices, where the nearest boundary edge changes); divided
+    by the scale bound ``k``. O(m log S + 2000).
+    """
+    if shapely.is_empty(geom) or xy.shape[0] < 2:
         return 0.0
-    inside = np.asarray(shapely.contains_xy(geom, xy[:, 0], xy[:, 1]), dtype=bool)
-    if not inside.any():
+    inside = shapely.intersection(shapely.linestrings(xy), geom)
+    length = float(shapely.length(inside))
+    if length <= 0.0:
         return 0.0
-    boundary = shapely.boundary(geom)
-    d = shapely.distance(shapely.points(xy[inside]), boundary)
-    return float(np.max(d)) / k
+    dense = shapely.segmentize(inside, max(0.05, length / 2000.0))
+    pts = shapely.points(shapely.get_coordinates(dense))
+    return float(np.max(shapely.distance(pts, shapely.boundary(geom)))) / k
 
 
 def margin_entries(track: Track, zones: ExpandedZones, frame: LocalFrame) -> list[MarginEntry]:
     """The arcs that enter a drift-expanded zone (the margin) or an original zone.
 
-    Each arc's vertices are tested in the planning plane; the depth is the plane distance of
-    the deepest vertex to the boundary divided by the scale bound (a lower bound of the true
-    depth, exact to the chord sagitta). Complexity O(m log S).
+    Each arc's chords are tested in the planning plane; the depth is the plane distance of
+    their deepest point to the boundary (resampled, see ``_depth``) divided by the scale
+    bound. The chords lie on the centre side of their arc, at most
+    :attr:`Track.max_sagitta_m` from it, so the depth is exact to that sagitta (and to
+    5 cm). Complexity O(m log S).
     """
     if zones.is_empty:
         return []
