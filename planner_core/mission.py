@@ -96,7 +96,8 @@ class Options:
     points_per_ring : int
         Regular nodes per semicircle, half on each side of the line start-end (even).
     include : frozenset of str
-        Extra response members; ``"graph"`` adds the search graph.
+        Extra response members; ``"graph"`` adds the search graph, ``"track"`` a flown-track
+        Feature per route (output only).
     algorithm : {"exact", "paper"}
         ``"exact"``: exact turn-constrained k-best search; ``"paper"``: the paper's algorithm.
     waypoint_constant : float

@@ -131,7 +131,8 @@ def _plan_warnings(
                     f"{int(short[0]) + 1}) are shorter than the turns at their ends need "
                     "with vehicle.turn_radius_m "
                     f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
-                    "path cuts those corners",
+                    "path cuts those corners (the track is computed with those tangents "
+                    "scaled to fit the leg and tighter arcs than turn_radius_m)",
                 )
             )
         if r.margin_entries:
