@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 from _missions import mission, square
 from _track_oracle import GEOD, oracle_track, signed_clearance_m
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from planner_core import plan
 from planner_core.mission import NoGoZone
@@ -309,3 +311,59 @@ def test_qgc_acceptance_radius_is_the_tangent_length() -> None:
     assert len(waypoints) == route.waypoint_count > 0
     assert [w["params"][1] for w in waypoints] == pytest.approx(route.tangent_lengths_m.tolist())
     assert items[0]["params"][1] == 0 and items[-1]["params"][1] == 0
+
+
+# --------------------------------------------------------------------------- generated
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    lon=st.floats(-180.0, 180.0),
+    lat=st.floats(-75.0, 75.0),
+    radius=st.sampled_from(RADII),
+    az0=st.floats(0.0, 360.0),
+    turns=st.lists(st.floats(-150.0, 150.0), min_size=1, max_size=4),
+    legs=st.lists(st.floats(3.0, 20.0), min_size=5, max_size=5),
+)
+def test_generated_polylines_agree_with_the_oracle(
+    lon: float,
+    lat: float,
+    radius: float,
+    az0: float,
+    turns: list[float],
+    legs: list[float],
+) -> None:
+    pts = [(lon, lat)]
+    az = az0
+    for k, turn in enumerate([0.0, *turns]):
+        az += turn
+        # legs of at least 3 R: no fillets overlap below 150 deg (t <= 3.73 R ... clamped then)
+        lo, la, _ = GEOD.fwd(pts[-1][0], pts[-1][1], az, legs[k] * radius)
+        pts.append((float(lo), float(la)))
+    ll = np.asarray(pts)
+    track = build_track(ll, turn_radius_m=radius)
+    oracle = oracle_track(ll, radius)
+    ok = ~track.clamped
+    tol = _tol(radius)
+    np.testing.assert_allclose(
+        track.tangent_lengths_m[ok], np.array(oracle.tangent_in_m)[ok], atol=tol
+    )
+    if ok.all():
+        assert track.track_length_m == pytest.approx(oracle.track_length_m, abs=tol * len(turns))
+    # the clamp keeps every leg's two tangents within it
+    run = np.concatenate([[0.0], track.tangent_lengths_m, [0.0]])
+    assert np.all(run[:-1] + run[1:] <= track.leg_lengths_m * (1 + 1e-12))
+
+
+def test_include_track_is_accepted_by_the_request_schema() -> None:
+    from _missions import EXAMPLES
+
+    from service.request import parse_request
+
+    doc = json.loads((EXAMPLES / "paper_scenario.json").read_text())
+    doc["options"]["include"] = ["track", "graph"]
+    m = parse_request(doc)
+    assert m.options.include == frozenset({"track", "graph"})
+    doc["options"]["include"] = ["tracks"]
+    with pytest.raises(Exception, match="include"):
+        parse_request(doc)
