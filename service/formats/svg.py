@@ -569,6 +569,16 @@ def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
         f"{route.flight_time_s / 60:.0f} min · arrives {route.approach_azimuth_deg:.0f}°",
         size=12,
     )
+    if route.track is not None:
+        y += 16
+        svg.text(
+            x + 40,
+            y,
+            f"flown {route.track_length_m / 1000:.1f} km (turns at R "
+            f"{route.turn_radius_m:g} m)",
+            size=12,
+            fill="#333",
+        )
     aois = ", ".join(route.aois_visited) if route.aois_visited else "none"
     n_aoi = len(route.aois_visited)
     for line in _wrap(f"{n_aoi} AOI{'' if n_aoi == 1 else 's'}: {aois}", 44):
