@@ -574,8 +574,7 @@ def _legend_route(svg: _Svg, x: float, y: float, route: Route) -> float:
         svg.text(
             x + 40,
             y,
-            f"flown {route.track_length_m / 1000:.1f} km (turns at R "
-            f"{route.turn_radius_m:g} m)",
+            f"flown {route.track_length_m / 1000:.1f} km (turns at R {route.turn_radius_m:g} m)",
             size=12,
             fill="#333",
         )
