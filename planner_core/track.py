@@ -24,11 +24,11 @@ waypoint takes the smaller factor of its two legs) and the fillet is flown with 
 radius ``r = t / tan(theta / 2) < R``; :attr:`Track.clamped` marks those waypoints (the
 planner warns ``leg-shorter-than-turns``).
 
-**Clearance.** :func:`track_clearance_m` measures the densified track against the original
-zones in the planning plane (shapely distance), divides by the plane's conservative scale
-bound (as the legs are measured, :meth:`~.zones.ExpandedZones.min_distance_to_original_m`)
-and subtracts the largest sagitta of the arc densification (a chord lies at most that far
-inside its arc): a lower bound of the true geodesic distance.
+**Clearance.** :func:`track_clearance_m` measures the track against the original zones in
+the planning plane (shapely distance), divided by the plane's conservative scale bound (as
+the legs are measured, :meth:`~.zones.ExpandedZones.min_distance_to_original_m`); for the
+densified arcs it also subtracts the largest chord sagitta (an arc lies at most that far
+from its chords): a lower bound of the true geodesic distance.
 
 Everything is numpy/pyproj; lon/lat in degrees, lengths in metres, angles in degrees.
 """
@@ -270,17 +270,33 @@ def _plane_xy(track: Track, frame: LocalFrame) -> NDArray[np.float64]:
 def track_clearance_m(track: Track, zones: ExpandedZones, frame: LocalFrame) -> float:
     """Lower bound of the least geodesic distance (m) from the flown track to the original zones.
 
-    The densified track is projected to the planning plane; its shapely distance to the
-    original zones is divided by the scale bound over the track and the zones
-    (:meth:`~.zones.ExpandedZones.min_distance_to_original_m`), then the largest chord
-    sagitta :attr:`Track.max_sagitta_m` is subtracted (the arc lies at most that far from
-    its chords). 0 when the track touches or enters a zone; ``inf`` without zones.
-    Complexity O(m log S) for m track vertices and S zone vertices.
+    The track is projected to the planning plane and split into its straight parts (the
+    geodesic legs between tangent points: straight lines of the gnomonic plane) and its
+    densified arcs. Each set's shapely distance to the original zones is divided by the
+    scale bound over the track and the zones
+    (:meth:`~.zones.ExpandedZones.min_distance_to_original_m`); from the arcs' the largest
+    chord sagitta :attr:`Track.max_sagitta_m` is subtracted as well (an arc lies at most
+    that far from its chords). The least of the two is returned: 0 when the track touches
+    or enters a zone; ``inf`` without zones. Complexity O(m log S) for m track vertices and
+    S zone vertices.
     """
     if zones.is_empty:
         return math.inf
-    d = zones.min_distance_to_original_m(_plane_xy(track, frame))
-    return max(d - track.max_sagitta_m, 0.0)
+    xy = _plane_xy(track, frame)
+    straight: list[NDArray[np.float64]] = []
+    arcs: list[NDArray[np.float64]] = []
+    prev = 0
+    for a, b in track.arc_slices:
+        straight.append(xy[[prev, a]])
+        if b - a >= 2:
+            arcs.append(xy[a:b])
+        prev = b - 1
+    straight.append(xy[[prev, xy.shape[0] - 1]])
+    d = min(zones.min_distance_to_original_m(seg) for seg in straight)
+    if arcs:
+        d_arc = min(zones.min_distance_to_original_m(arc) for arc in arcs)
+        d = min(d, max(d_arc - track.max_sagitta_m, 0.0))
+    return max(d, 0.0)
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,7 +4,8 @@ Tolerances (measured, see the oracle's docstring for how it differs): tangent le
 track lengths agree within 1e-5 R + 1 mm per turn (measured: 1.1 cm at R = 6 km and 120 deg,
 0.25 mm at R = 80 m); the flown track's ``min_clearance_m`` is a lower bound of the oracle's
 true clearance and within twice the arc chords' sagitta + 1 % + 0.1 m of it (measured:
-0.1 m at R = 80 m, 1.5 m at R = 600 m with a 0.8 m sagitta); the depth of a fillet cutting
+under 1 mm at R = 80 m where the nearest point is on a straight part, 1.5 m at R = 600 m
+where it is on an arc with a 0.8 m sagitta); the depth of a fillet cutting
 into a zone agrees with the oracle's within the sagitta (8.97 m against 8.76 m at R = 300 m).
 """
 
