@@ -128,10 +128,12 @@ def test_twenty_concurrent_requests_against_two_workers_and_queue_of_four(
     busy = [(t, r) for s, t, r in results if s == 503]
     assert len(ok) == 6, [s for s, _, _ in results]
     assert len(busy) == 14
-    for elapsed, r in busy:
+    for _, r in busy:
         assert problem_type(r) == "overloaded"
         assert r.headers["retry-after"] == "2"
-        assert elapsed < 0.5  # refused at once, not queued behind 0.6 s plans
+    # refused at once: every refusal came back before the first 0.6 s plan was done (one
+    # queued behind a plan would come back after it), whatever the machine's load
+    assert max(t for t, _ in busy) < min(ok)
     assert max(ok) < 10.0
 
 

@@ -289,7 +289,9 @@ def test_large_body_for_a_stopped_worker_does_not_block_the_server(single: Serve
         for sig in (signal.SIGCONT, signal.SIGKILL):
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, sig)
-    assert answered >= 5 and worst < 1.0, (answered, worst)
+    # a loop blocked by the write to the stopped worker would not answer at all until the
+    # heartbeat (seconds) ends it; a bound well below that, and loose for a busy machine
+    assert answered >= 5 and worst < 2.0, (answered, worst)
     assert r.status_code == 503, r.text
     assert problem_type(r) == "worker-lost"
     assert r.headers["retry-after"] == "3"

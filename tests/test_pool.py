@@ -167,10 +167,9 @@ def test_queue_is_bounded_and_excess_is_refused_at_once() -> None:
         await until(lambda: pool.queue_depth == 1, 5)
         assert pool.queue_depth == 1
         assert not pool.ready
-        t0 = time.monotonic()
         with pytest.raises(PoolFullError):
             await pool.submit({})
-        assert time.monotonic() - t0 < 0.1
+        assert not any(r.done() for r in running)  # refused while the plans still run
         results = await asyncio.gather(*running)
         assert len(results) == 2
         assert pool.ready

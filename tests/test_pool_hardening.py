@@ -159,7 +159,9 @@ def test_stopped_worker_with_a_large_request_does_not_block_the_loop() -> None:
             stop.set()
             await ticking
             assert exc.value.reason == "unresponsive"
-            assert max(gaps) < 0.5, max(gaps)
+            # a loop blocked by the pending write would stall until the worker is killed
+            # (heartbeat_missed intervals, seconds): any gap far below that shows it was not
+            assert max(gaps) < 2.0, max(gaps)
             assert len(gaps) > 20
             assert await full_capacity(pool)
             assert pid not in pool.worker_pids()
