@@ -105,6 +105,19 @@ def _loadgen(url: str, body: pathlib.Path, concurrency: int, duration_s: float) 
     return result
 
 
+def _wait_ready(base: str, timeout_s: float = 60.0) -> None:
+    """Poll ``/readyz`` until the service answers 200 (or raise after ``timeout_s``)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(base + "/readyz", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    raise RuntimeError("service did not become ready")
+
+
 def run() -> dict[str, Any]:
     """Run both phases and return the figures (``ok`` says whether the criteria hold)."""
     from service.schemas.request import MINIMAL_EXAMPLE
@@ -133,16 +146,7 @@ def run() -> dict[str, Any]:
         )
         sampler = _Sampler(proc.pid)
         try:
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline:
-                try:
-                    if httpx.get(base + "/readyz", timeout=1).status_code == 200:
-                        break
-                except httpx.HTTPError:
-                    pass
-                time.sleep(0.1)
-            else:
-                raise RuntimeError("service did not become ready")
+            _wait_ready(base)
             for _ in range(3):  # warm both workers
                 httpx.post(base + "/v1/plans", json=MINIMAL_EXAMPLE, timeout=30)
             sampler.start()
