@@ -17,6 +17,7 @@ import os
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import overload
 
 import numpy as np
 import pyproj
@@ -191,8 +192,12 @@ def angle_difference_deg(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
-def wrap_longitude_deg(lon_deg: float) -> float:
-    """A longitude (deg) brought into [-180, 180). O(1)."""
+@overload
+def wrap_longitude_deg(lon_deg: float) -> float: ...
+@overload
+def wrap_longitude_deg(lon_deg: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def wrap_longitude_deg(lon_deg: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
+    """Longitudes (deg, a number or an array) brought into [-180, 180). O(size)."""
     return (lon_deg + 180.0) % 360.0 - 180.0
 
 

@@ -36,7 +36,13 @@ from .errors import (
     MissionValidationError,
     PlanWarning,
 )
-from .geodesy import MAX_FRAME_RADIUS_M, LocalFrame, geodesic_forward, geodesic_inverse
+from .geodesy import (
+    MAX_FRAME_RADIUS_M,
+    LocalFrame,
+    angle_difference_deg,
+    geodesic_forward,
+    geodesic_inverse,
+)
 from .mission import AreaOfInterest, ManualWaypoint, Mission
 from .zones import ExpandedZones
 
@@ -205,7 +211,7 @@ def ring_bearings_deg(
     bearings = end_to_start_deg + (np.arange(p, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
     if approach_azimuth_deg is not None:
         line = (approach_azimuth_deg + 180.0) % 360.0
-        gap = np.abs((bearings - line + 180.0) % 360.0 - 180.0)
+        gap = angle_difference_deg(bearings, line)
         if not np.any(gap < 1e-6):
             bearings = np.append(bearings, line)
     return bearings

@@ -76,9 +76,7 @@ def _plan_warnings(
     mission: Mission, routes: tuple[Route, ...], result: SearchResult, *, exhaustive: bool
 ) -> list[PlanWarning]:
     """What the user should know about the routes: fewer than asked, an uncertified
-    ranking, waypoints beyond N_max, legs shorter than their turns need, flown arcs that
-    enter a drift margin or a zone (``track-enters-margin``, the deepest entry of each
-    route with its waypoint)."""
+    ranking, and each route's own (:func:`_route_warnings`)."""
     o = mission.options
     warnings: list[PlanWarning] = []
     if len(routes) < o.routes:
@@ -111,49 +109,58 @@ def _plan_warnings(
             )
         )
     for r in routes:
-        if r.waypoint_count > o.max_waypoints:
-            warnings.append(
-                PlanWarning(
-                    "max-waypoints-exceeded",
-                    ("options", "max_waypoints"),
-                    f"route {r.rank} has {r.waypoint_count} waypoints, more than "
-                    f"options.max_waypoints {o.max_waypoints} (N_max normalizes the waypoint "
-                    "term; it is not a hard limit)",
-                )
+        warnings += _route_warnings(mission, r)
+    return warnings
+
+
+def _route_warnings(mission: Mission, r: Route) -> list[PlanWarning]:
+    """One route's warnings: waypoints beyond N_max, legs shorter than their turns need,
+    flown arcs entering a drift margin or a zone (the deepest entry, with its waypoint)."""
+    o = mission.options
+    warnings: list[PlanWarning] = []
+    if r.waypoint_count > o.max_waypoints:
+        warnings.append(
+            PlanWarning(
+                "max-waypoints-exceeded",
+                ("options", "max_waypoints"),
+                f"route {r.rank} has {r.waypoint_count} waypoints, more than "
+                f"options.max_waypoints {o.max_waypoints} (N_max normalizes the waypoint "
+                "term; it is not a hard limit)",
             )
-        short = short_legs(r, turn_radius_m=mission.vehicle.turn_radius_m)
-        if short.size:
-            warnings.append(
-                PlanWarning(
-                    "leg-shorter-than-turns",
-                    ("vehicle", "turn_radius_m"),
-                    f"route {r.rank}: {short.size} leg(s) (first: leg "
-                    f"{int(short[0]) + 1}) are shorter than the turns at their ends need "
-                    "with vehicle.turn_radius_m "
-                    f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
-                    "path cuts those corners (the track is computed with those tangents "
-                    "scaled to fit the leg and tighter arcs than turn_radius_m)",
-                )
+        )
+    short = short_legs(r, turn_radius_m=mission.vehicle.turn_radius_m)
+    if short.size:
+        warnings.append(
+            PlanWarning(
+                "leg-shorter-than-turns",
+                ("vehicle", "turn_radius_m"),
+                f"route {r.rank}: {short.size} leg(s) (first: leg "
+                f"{int(short[0]) + 1}) are shorter than the turns at their ends need "
+                "with vehicle.turn_radius_m "
+                f"{mission.vehicle.turn_radius_m:g} (R tan(turn/2) at each end); the flown "
+                "path cuts those corners (the track is computed with those tangents "
+                "scaled to fit the leg and tighter arcs than turn_radius_m)",
             )
-        if r.margin_entries:
-            worst = max(r.margin_entries, key=lambda e: (e.zone_depth_m, e.depth_m))
-            where = (
-                f"{worst.zone_depth_m:.1f} m inside the no-go zone itself"
-                if worst.zone_depth_m > 0.0
-                else "into the drift margin (outside the zone itself)"
+        )
+    if r.margin_entries:
+        worst = max(r.margin_entries, key=lambda e: (e.zone_depth_m, e.depth_m))
+        where = (
+            f"{worst.zone_depth_m:.1f} m inside the no-go zone itself"
+            if worst.zone_depth_m > 0.0
+            else "into the drift margin (outside the zone itself)"
+        )
+        wps = ", ".join(str(e.waypoint) for e in r.margin_entries)
+        warnings.append(
+            PlanWarning(
+                "track-enters-margin",
+                ("vehicle", "turn_radius_m"),
+                f"route {r.rank}: the turn at waypoint {worst.waypoint} flown with "
+                f"vehicle.turn_radius_m {mission.vehicle.turn_radius_m:g} enters the "
+                f"expanded no-go zone by {worst.depth_m:.1f} m, {where}; "
+                f"{len(r.margin_entries)} turn(s) do (waypoints {wps}); "
+                f"min_clearance_m of the flown track is {r.min_clearance_m or 0.0:.1f} m",
             )
-            wps = ", ".join(str(e.waypoint) for e in r.margin_entries)
-            warnings.append(
-                PlanWarning(
-                    "track-enters-margin",
-                    ("vehicle", "turn_radius_m"),
-                    f"route {r.rank}: the turn at waypoint {worst.waypoint} flown with "
-                    f"vehicle.turn_radius_m {mission.vehicle.turn_radius_m:g} enters the "
-                    f"expanded no-go zone by {worst.depth_m:.1f} m, {where}; "
-                    f"{len(r.margin_entries)} turn(s) do (waypoints {wps}); "
-                    f"min_clearance_m of the flown track is {r.min_clearance_m or 0.0:.1f} m",
-                )
-            )
+        )
     return warnings
 
 

@@ -44,7 +44,7 @@ import pyproj
 import shapely
 from numpy.typing import NDArray
 
-from .geodesy import angle_difference_deg, geodesic_inverse
+from .geodesy import angle_difference_deg, geodesic_inverse, wrap_longitude_deg
 
 if TYPE_CHECKING:
     from .geodesy import LocalFrame
@@ -186,24 +186,10 @@ def build_track(
     n = pts.shape[0]
     dep, arr, legs = geodesic_inverse(pts[:-1, 0], pts[:-1, 1], pts[1:, 0], pts[1:, 1])
     legs = np.atleast_1d(np.asarray(legs, dtype=np.float64))
+    dep, arr = np.atleast_1d(dep), np.atleast_1d(arr)
     if n < 3 or turn_radius_m <= 0.0:
-        k = max(n - 2, 0)
-        return Track(
-            turn_radius_m=float(turn_radius_m),
-            turn_angles_deg=np.zeros(k)
-            if n < 3
-            else angle_difference_deg(np.atleast_1d(dep)[1:], np.atleast_1d(arr)[:-1]),
-            tangent_lengths_m=np.zeros(k),
-            arc_radii_m=np.zeros(k),
-            clamped=np.zeros(k, dtype=bool),
-            leg_lengths_m=legs,
-            track_length_m=float(legs.sum()),
-            lonlat=pts.copy(),
-            arc_slices=tuple((i + 1, i + 2) for i in range(k)),
-            max_sagitta_m=0.0,
-        )
-    a_in = np.asarray(arr, dtype=np.float64)[:-1]
-    a_out = np.asarray(dep, dtype=np.float64)[1:]
+        return _polyline_track(pts, dep, arr, legs, turn_radius_m)
+    a_in, a_out = np.asarray(arr, dtype=np.float64)[:-1], np.asarray(dep, dtype=np.float64)[1:]
     turns = np.minimum(angle_difference_deg(a_out, a_in), MAX_TURN_DEG)
     tangents, clamped = _tangents(turns, legs, turn_radius_m)
     theta = np.radians(turns)
@@ -217,37 +203,26 @@ def build_track(
     count = 1
     sagitta = 0.0
     for i in range(n - 2):
-        p = pts[i + 1]
         k = int(steps[i])
         if k == 0 or tangents[i] <= 0.0:
-            parts.append(p[None, :])
-            slices.append((count, count + 1))
-            count += 1
-            continue
-        ai, ao = math.radians(float(a_in[i])), math.radians(float(a_out[i]))
-        u_in = np.array([math.sin(ai), math.cos(ai)])  # direction of travel arriving
-        u_out = np.array([math.sin(ao), math.cos(ao)])
-        t, r = float(tangents[i]), float(radii[i])
-        t1, t2 = -t * u_in, t * u_out  # tangent points (the waypoint is the origin)
-        side = math.copysign(1.0, float(u_in[0] * u_out[1] - u_in[1] * u_out[0]))
-        normal = side * np.array([-u_in[1], u_in[0]])  # towards the centre, from t1
-        centre = t1 + r * normal
-        phi1 = math.atan2(t1[1] - centre[1], t1[0] - centre[0])
-        phi = phi1 + side * float(theta[i]) * np.linspace(0.0, 1.0, k + 1)
-        xy = np.column_stack([centre[0] + r * np.cos(phi), centre[1] + r * np.sin(phi)])
-        xy[0], xy[-1] = t1, t2
-        lon, lat = _aeqd(float(p[0]), float(p[1])).transform(
-            xy[:, 0], xy[:, 1], direction="INVERSE"
-        )
-        arc = np.column_stack([np.asarray(lon, dtype=np.float64), np.asarray(lat)])
+            arc = pts[i + 1][None, :]
+        else:
+            arc = _fillet_lonlat(
+                pts[i + 1],
+                float(a_in[i]),
+                float(a_out[i]),
+                float(tangents[i]),
+                float(radii[i]),
+                float(theta[i]),
+                k,
+            )
+            sagitta = max(sagitta, float(radii[i]) * (1.0 - math.cos(float(theta[i]) / k / 2.0)))
         parts.append(arc)
-        slices.append((count, count + k + 1))
-        count += k + 1
-        sagitta = max(sagitta, r * (1.0 - math.cos(float(theta[i]) / k / 2.0)))
+        slices.append((count, count + arc.shape[0]))
+        count += arc.shape[0]
     parts.append(pts[-1:])
     out = np.concatenate(parts)
-    out[:, 0] = (out[:, 0] + 180.0) % 360.0 - 180.0
-    length = float(legs.sum() - 2.0 * tangents.sum() + np.sum(radii * theta))
+    out[:, 0] = wrap_longitude_deg(out[:, 0])
     return Track(
         turn_radius_m=float(turn_radius_m),
         turn_angles_deg=turns,
@@ -255,11 +230,60 @@ def build_track(
         arc_radii_m=radii,
         clamped=clamped,
         leg_lengths_m=legs,
-        track_length_m=length,
+        track_length_m=float(legs.sum() - 2.0 * tangents.sum() + np.sum(radii * theta)),
         lonlat=out,
         arc_slices=tuple(slices),
         max_sagitta_m=sagitta,
     )
+
+
+def _polyline_track(
+    pts: NDArray[np.float64],
+    dep: NDArray[np.float64],
+    arr: NDArray[np.float64],
+    legs: NDArray[np.float64],
+    turn_radius_m: float,
+) -> Track:
+    """The track of a polyline flown with point turns (no radius, or no intermediate point)."""
+    k = max(pts.shape[0] - 2, 0)
+    return Track(
+        turn_radius_m=float(turn_radius_m),
+        turn_angles_deg=angle_difference_deg(dep[1:], arr[:-1]) if k else np.zeros(0),
+        tangent_lengths_m=np.zeros(k),
+        arc_radii_m=np.zeros(k),
+        clamped=np.zeros(k, dtype=bool),
+        leg_lengths_m=legs,
+        track_length_m=float(legs.sum()),
+        lonlat=pts.copy(),
+        arc_slices=tuple((i + 1, i + 2) for i in range(k)),
+        max_sagitta_m=0.0,
+    )
+
+
+def _fillet_lonlat(
+    p: NDArray[np.float64],
+    a_in_deg: float,
+    a_out_deg: float,
+    t: float,
+    r: float,
+    theta: float,
+    k: int,
+) -> NDArray[np.float64]:
+    """The k + 1 vertices (lon, lat) of the fillet at waypoint ``p``: tangent t, radius r,
+    turn theta (rad), built in the azimuthal-equidistant plane centred at ``p`` where both
+    geodesic legs are straight lines through the origin."""
+    ai, ao = math.radians(a_in_deg), math.radians(a_out_deg)
+    u_in = np.array([math.sin(ai), math.cos(ai)])  # direction of travel arriving
+    u_out = np.array([math.sin(ao), math.cos(ao)])
+    t1, t2 = -t * u_in, t * u_out  # tangent points (the waypoint is the origin)
+    side = math.copysign(1.0, float(u_in[0] * u_out[1] - u_in[1] * u_out[0]))
+    centre = t1 + r * side * np.array([-u_in[1], u_in[0]])  # towards the centre, from t1
+    phi1 = math.atan2(t1[1] - centre[1], t1[0] - centre[0])
+    phi = phi1 + side * theta * np.linspace(0.0, 1.0, k + 1)
+    xy = np.column_stack([centre[0] + r * np.cos(phi), centre[1] + r * np.sin(phi)])
+    xy[0], xy[-1] = t1, t2
+    lon, lat = _aeqd(float(p[0]), float(p[1])).transform(xy[:, 0], xy[:, 1], direction="INVERSE")
+    return np.column_stack([np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)])
 
 
 def _plane_xy(track: Track, frame: LocalFrame) -> NDArray[np.float64]:

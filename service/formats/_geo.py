@@ -69,7 +69,7 @@ def _unwrap_lon(lon: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.asarray(lon, dtype=np.float64).copy()
     if out.size > 1:
         d = np.diff(out)
-        d = (d + 180.0) % 360.0 - 180.0
+        d = wrap_longitude_deg(d)
         out[1:] = out[0] + np.cumsum(d)
     return out
 
@@ -106,7 +106,7 @@ def _densify_leg(
         s0, s1 = pending[:, 0], pending[:, 1]
         ends = _leg_points(a[0], a[1], float(az), np.concatenate([s0, s1]))
         p0, p1 = ends[: s0.shape[0]], ends[s0.shape[0] :]
-        lon1u = p0[:, 0] + ((p1[:, 0] - p0[:, 0] + 180.0) % 360.0 - 180.0)
+        lon1u = p0[:, 0] + wrap_longitude_deg(p1[:, 0] - p0[:, 0])
         worst = np.zeros(s0.shape[0])
         for f in _PROBES:
             geo = _leg_points(a[0], a[1], float(az), s0 + f * (s1 - s0))
@@ -229,7 +229,7 @@ def cut_antimeridian(
             for _ in range(80):
                 mid = 0.5 * (lo + hi)
                 m_lon, m_lat, _ = GEOD.fwd(pts[j, 0], pts[j, 1], az, mid)
-                m_lon_u = lon_start + ((float(m_lon) - lon_start + 180.0) % 360.0 - 180.0)
+                m_lon_u = lon_start + wrap_longitude_deg(float(m_lon) - lon_start)
                 lat_cross = float(m_lat)
                 if abs(m_lon_u - edge) < 1e-10:
                     break

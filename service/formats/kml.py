@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from planner_core.geodesy import wrap_longitude_deg
+
 from ._common import (
     densify_budget,
     expanded_zone_polygons,
@@ -109,7 +111,7 @@ def _route_folder(doc: ET.Element, result: PlanResult) -> None:
             max_vertices=densify_budget(result),
         )
         wrapped = dense.lonlat.copy()
-        wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
+        wrapped[:, 0] = wrap_longitude_deg(wrapped[:, 0])
         _sub(ls, "coordinates", _coords(wrapped, alt))
     for route in result.routes:
         track = route_track(result, route)
@@ -131,7 +133,7 @@ def _route_folder(doc: ET.Element, result: PlanResult) -> None:
             max_vertices=densify_budget(result),
         )
         wrapped = dense.lonlat.copy()
-        wrapped[:, 0] = (wrapped[:, 0] + 180.0) % 360.0 - 180.0
+        wrapped[:, 0] = wrap_longitude_deg(wrapped[:, 0])
         _sub(ls, "coordinates", _coords(wrapped, alt))
     for label, (lon, lat) in (("I (start)", mission.start), ("F (end)", mission.end)):
         pm = _sub(routes, "Placemark")

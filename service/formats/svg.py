@@ -617,6 +617,25 @@ def _fmt(v: object) -> str:
     return str(v)
 
 
+def _graph_key_rows(graph: Any) -> list[tuple[str, str]]:
+    """Map-key rows of the graph's node kinds (with their counts) and the range ellipse."""
+    kinds = np.asarray(graph.kinds)
+    rows = [
+        (f'<circle cx="{{cx}}" cy="{{cy}}" r="{r + 0.8}" fill="{colour}"/>', f"{label} ({n})")
+        for kind, (colour, r, label) in _NODE_STYLE.items()
+        if (n := int(np.count_nonzero(kinds == kind)))
+    ]
+    rows.append(
+        (
+            '<circle cx="{x0}" cy="{cy}" r="1.6" fill="#000"/>'
+            '<circle cx="{cx}" cy="{cy}" r="1.6" fill="#000"/>'
+            '<circle cx="{x1}" cy="{cy}" r="1.6" fill="#000"/>',
+            "range ellipse (max range)",
+        )
+    )
+    return rows
+
+
 def _map_key(
     svg: _Svg,
     x: float,
@@ -677,24 +696,7 @@ def _map_key(
             )
         )
     if show_graph and graph is not None:
-        kinds = np.asarray(graph.kinds)
-        for kind, (colour, r, label) in _NODE_STYLE.items():
-            count = int(np.count_nonzero(kinds == kind))
-            if count:
-                rows.append(
-                    (
-                        f'<circle cx="{{cx}}" cy="{{cy}}" r="{r + 0.8}" fill="{colour}"/>',
-                        f"{label} ({count})",
-                    )
-                )
-        rows.append(
-            (
-                '<circle cx="{x0}" cy="{cy}" r="1.6" fill="#000"/>'
-                '<circle cx="{cx}" cy="{cy}" r="1.6" fill="#000"/>'
-                '<circle cx="{x1}" cy="{cy}" r="1.6" fill="#000"/>',
-                "range ellipse (max range)",
-            )
-        )
+        rows += _graph_key_rows(graph)
     for k, (shape, label) in enumerate(rows):
         yy = y + 20 * k
         star = _star(x + 15, yy, 8)

@@ -22,7 +22,6 @@ from .pointers import dotted
 
 __all__ = ["check_polygon", "has_altitude", "ring_array", "unwrap_ring"]
 
-_wrap_all = np.vectorize(wrap_longitude_deg, otypes=[np.float64])
 _REASON = re.compile(r"^(?P<what>.*?)\[(?P<x>\S+) (?P<y>\S+)\]$")
 
 
@@ -47,7 +46,7 @@ def has_altitude(geometry: BaseModel) -> bool:
 def unwrap_ring(ring: NDArray[np.float64], ref_lon: float) -> NDArray[np.float64]:
     """Longitudes made continuous (steps in [-180, 180)) starting within 180 of ``ref_lon``."""
     lon = ring[:, 0]
-    steps = _wrap_all(np.diff(lon))
+    steps = wrap_longitude_deg(np.diff(lon))
     first = ref_lon + wrap_longitude_deg(float(lon[0]) - ref_lon)
     continuous = first + np.concatenate(([0.0], np.cumsum(steps)))
     # Shift each original longitude by a whole number of turns, so values stay exact
