@@ -104,7 +104,7 @@ class NodeSet:
     lonlat, xy : ndarray, shape (N, 2)
         Positions (deg; plane m).
     kinds : ndarray of int8
-        :class:`~.graph.NodeKind` values.
+        :class:`NodeKind` values.
     aoi_index, waypoint_index : ndarray of int64
         Index into ``Mission.aois`` / ``Mission.waypoints``, else -1.
     removed : dict of str to int

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
             retry_after_s=settings.retry_after_s,
         ),
         timeout_keep_alive=settings.keep_alive_timeout_s,
-        timeout_graceful_shutdown=int(settings.plan_time_budget_s + settings.kill_grace_s + 5),
+        timeout_graceful_shutdown=settings.shutdown_timeout_s,
         server_header=False,
     )
 

@@ -119,17 +119,7 @@ class Settings(BaseSettings):
         """Whether API keys are required (any hash configured)."""
         return bool(self.api_key_sha256)
 
-    def limits_kwargs(self) -> dict[str, int]:
-        """The ``RequestLimits`` fields (``service.request``) as keyword arguments."""
-        return {
-            "max_features": self.max_features,
-            "max_vertices": self.max_vertices,
-            "max_routes": self.max_routes,
-            "max_nodes": self.max_nodes,
-            "max_response_bytes": self.max_response_bytes,
-        }
-
-    # --- HTTP edge hardening (docs/security.md "Limits at the HTTP edge") ---------------
+    # limits at the HTTP edge (docs/security.md "Limits at the HTTP edge")
     max_json_depth: int = Field(default=64, ge=8, le=512)
     """Deepest nesting of arrays/objects in a request body (levels) -> 400 malformed-json."""
 
@@ -161,19 +151,7 @@ class Settings(BaseSettings):
     """Repeats of one event-loop error (e.g. accept() out of file descriptors) are logged once
     per this many seconds, with a count of those suppressed."""
 
-    def edge_limits_kwargs(self) -> dict[str, int]:
-        """The structural limits of :func:`service.request.check_structure`."""
-        return {
-            "max_depth": self.max_json_depth,
-            "max_keys": self.max_json_keys,
-            "max_object_keys": self.max_object_keys,
-            "max_key_chars": self.max_key_chars,
-            "max_string_chars": self.max_string_chars,
-        }
-
-    # --- end of HTTP edge hardening -------------------------------------------------------
-
-    # --- worker pool hardening (service/pool; documented in docs/service.md) ---
+    # worker supervision (docs/service.md "Worker pool")
     queue_timeout_s: float = Field(default=30.0, gt=0)
     """Longest wait (s) of a queued request for a free worker -> 503 ``overloaded``."""
 
@@ -189,4 +167,34 @@ class Settings(BaseSettings):
 
     worker_memory_floor_mb: int = Field(default=1024, ge=64)
     """The default ``worker_memory_mb`` is never below this (MiB)."""
-    # --- end of worker pool hardening
+
+    @property
+    def drain_timeout_s(self) -> float:
+        """Longest drain of in-flight plans on shutdown (s): a plan's budget and kill grace."""
+        return self.plan_time_budget_s + self.kill_grace_s
+
+    @property
+    def shutdown_timeout_s(self) -> int:
+        """The server's graceful-shutdown bound (s): the drain plus 5 s to close connections;
+        a container's stop timeout must exceed it."""
+        return int(self.drain_timeout_s + 5)
+
+    def limits_kwargs(self) -> dict[str, int]:
+        """The ``RequestLimits`` fields (``service.request``) as keyword arguments."""
+        return {
+            "max_features": self.max_features,
+            "max_vertices": self.max_vertices,
+            "max_routes": self.max_routes,
+            "max_nodes": self.max_nodes,
+            "max_response_bytes": self.max_response_bytes,
+        }
+
+    def edge_limits_kwargs(self) -> dict[str, int]:
+        """The structural limits of :func:`service.request.check_structure`."""
+        return {
+            "max_depth": self.max_json_depth,
+            "max_keys": self.max_json_keys,
+            "max_object_keys": self.max_object_keys,
+            "max_key_chars": self.max_key_chars,
+            "max_string_chars": self.max_string_chars,
+        }

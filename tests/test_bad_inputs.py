@@ -874,7 +874,7 @@ CATALOGUE: list[Bad] = [
         edit(set_at("options", value={"ring_spacing_m": 10, "points_per_ring": 200})),
         members={"limit": "max_nodes"},
     ),
-    # ---- hostile shapes (issue 15: F1, F4, F5): refused before any worker sees them
+    # ---- hostile shapes: refused before any worker sees them
     Bad(
         "nested-65",
         "arrays nested to level 65 (one over max_json_depth 64)",
@@ -886,7 +886,7 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "nested-600",
-        "arrays nested 600 deep in 1.2 kB (parses, but froze a worker when pickled: F1)",
+        "arrays nested 600 deep in 1.2 kB (parses; too deep to send to a worker)",
         400,
         "malformed-json",
         "/options/x" + "/0" * 62,
@@ -895,7 +895,7 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "unknown-options-100k",
-        "100,000 unknown keys in options (1.09 MB; was a 25.4 MB answer: F4)",
+        "100,000 unknown keys in options (1.09 MB; the answer stays small)",
         400,
         "malformed-json",
         "/options",
@@ -925,7 +925,7 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "huge-key",
-        "a 1.9 MB unknown key in options (was echoed as 5.7 MB: F4)",
+        "a 1.9 MB unknown key in options (not echoed)",
         400,
         "malformed-json",
         "/options",
@@ -935,7 +935,7 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "huge-duplicate-key",
-        "a 0.9 MB key given twice (was echoed whole: F4)",
+        "a 0.9 MB key given twice (not echoed whole)",
         400,
         "malformed-json",
         "",
@@ -954,7 +954,7 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "max-waypoints-1e309",
-        "`options.max_waypoints: 10**309` (was a 500 in cost.py: F5)",
+        "`options.max_waypoints: 10**309` (beyond every float)",
         422,
         "invalid-request",
         "/options/max_waypoints",
@@ -970,7 +970,7 @@ CATALOGUE: list[Bad] = [
         edit(set_at("mission", "features", 2, "id", value=2**53 + 1)),
         members={"limit": "max_safe_integer"},
     ),
-    # ---- an upper bound on every number of the schema (F5)
+    # ---- an upper bound on every number of the schema
     *(
         Bad(
             f"unbounded-{'-'.join(path).replace('_', '-')}",
@@ -1019,10 +1019,10 @@ CATALOGUE: list[Bad] = [
         "/mission/bbox/3",
         edit(set_at("mission", "bbox", value=[0, 0, 1, 1e300])),
     ),
-    # ---- output amplification (F8): the densify floor and vertex budget (service/formats)
+    # ---- output amplification: the densify floor and vertex budget (service/formats)
     Bad(
         "densify-1e-6",
-        "`options.densify_m: 1e-6`: finer than its floor (1e-6 of the longest route; F8)",
+        "`options.densify_m: 1e-6`: finer than its floor (1e-6 of the longest route)",
         422,
         "invalid-request",
         "/options/densify_m",
@@ -1030,13 +1030,13 @@ CATALOGUE: list[Bad] = [
     ),
     Bad(
         "densify-5e-324",
-        "`options.densify_m: 5e-324`: finer than its floor (F8)",
+        "`options.densify_m: 5e-324`: finer than its floor",
         422,
         "invalid-request",
         "/options/densify_m",
         edit(set_at("options", "densify_m", value=5e-324)),
     ),
-    # ---- HTTP envelope rules (F9, F3)
+    # ---- HTTP envelope rules and metrics labels
     Bad(
         "content-encoding-gzip",
         "`Content-Encoding: gzip` on the body",

@@ -109,6 +109,13 @@ def test_request_that_is_a_bare_number_is_exit_2_with_a_message(
     assert f"request must be an object, got the number {text.strip()}" in err, err
 
 
+def test_integer_over_the_digit_limit_is_exit_2_with_a_message(
+    tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["validate", write(tmp_path, '{"a": ' + "1" * 5000 + "}")]) == 2
+    assert "4300 digits" in capsys.readouterr().err
+
+
 def test_every_error_class_has_one_exit_code() -> None:
     from planner_core import MissionValidationError, PlannerError
     from service.cli import EXIT_CODES, InputError, OutputError, exit_code_of

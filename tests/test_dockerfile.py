@@ -109,13 +109,13 @@ def test_tini_from_debian_is_pid_1() -> None:
 def _drain_s() -> float:
     from service.settings import Settings
 
-    s = Settings()
-    return s.plan_time_budget_s + s.kill_grace_s + 5  # service/__main__.py's graceful timeout
+    # the defaults (no UAV_PLANNER_* from the environment), as the image runs them
+    return float(Settings.model_construct().shutdown_timeout_s)
 
 
 def test_stop_timeout_and_grace_period_exceed_the_drain_time() -> None:
     main_src = (ROOT / "service" / "__main__.py").read_text()
-    assert "plan_time_budget_s + settings.kill_grace_s + 5" in main_src
+    assert "timeout_graceful_shutdown=settings.shutdown_timeout_s" in main_src
     stop = re.search(r"--stop-timeout (\d+)", TEXT)
     grace = re.search(r"terminationGracePeriodSeconds: (\d+)", TEXT)
     assert stop is not None and grace is not None

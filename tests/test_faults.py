@@ -6,7 +6,7 @@ mid-plan (its worker is killed and replaced, the slot frees), a stalled body (40
 SIGTERM draining one plan. Here: a plan over its memory cap, a body trickled too slowly,
 SIGTERM under load (every accepted request answered, none reset), a short overload run
 at 10x capacity (every answer 200, or 503 with Retry-After; no resets), and the hostile cases
-of issue 15 that reach the pool: a deeply nested body (a clean 4xx, full capacity after), a
+that reach the pool: a deeply nested body (a clean 4xx, full capacity after), a
 large body for a SIGSTOPped worker (the loop keeps answering /healthz), a SIGSTOPped busy
 worker (503 worker-lost with Retry-After within seconds, not 422), and no ``pymp-*``
 directory left in TMPDIR after a start and stop.

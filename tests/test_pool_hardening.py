@@ -1,4 +1,4 @@
-"""Hostile cases against the worker pool itself (issue 15: F1, F2, F6, memory cap, leftovers).
+"""Hostile cases against the worker pool itself (nesting, blocked pipes, hung workers, leftovers).
 
 The pool is driven directly, not through HTTP validation, so it must be safe on its own: a
 document that cannot be pickled (nested too deeply) is a clean 422-class error and costs no

@@ -369,8 +369,6 @@ def test_invalid_inputs_raise() -> None:
         run(k_best_routes, g, k=0)
     with pytest.raises(ValueError, match="max_turn_deg"):
         run(k_best_routes, {**g, "max_turn_deg": math.nan}, k=1)
-    with pytest.raises(TypeError):  # the edge-identity share rule left the search
-        run(k_best_routes, g, k=1, max_share=0.5)
     with pytest.raises(ValueError, match="cost"):
         run(k_best_routes, {**g, "cost": np.array([np.nan, 1, 1, 1, 1, 1.0])}, k=1)
     with pytest.raises(ValueError, match="same length"):

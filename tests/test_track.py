@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner_core import plan
+from planner_core.errors import MissionValidationError
 from planner_core.mission import NoGoZone
 from planner_core.track import build_track, margin_entries, track_clearance_m
 from service.formats import render
@@ -350,7 +351,10 @@ def test_generated_polylines_agree_with_the_oracle(
         track.tangent_lengths_m[ok], np.array(oracle.tangent_in_m)[ok], atol=tol
     )
     if ok.all():
-        assert track.track_length_m == pytest.approx(oracle.track_length_m, abs=tol * len(turns))
+        # the per-waypoint plane is exact at the waypoint; its distortion grows with the
+        # square of the distance, so tangent points 3.7 R away (150 deg turns) add ~2e-6 t
+        slack = tol * len(turns) + 4e-6 * float(np.sum(track.tangent_lengths_m))
+        assert track.track_length_m == pytest.approx(oracle.track_length_m, abs=slack)
     # the clamp keeps every leg's two tangents within it
     run = np.concatenate([[0.0], track.tangent_lengths_m, [0.0]])
     assert np.all(run[:-1] + run[1:] <= track.leg_lengths_m * (1 + 1e-12))
@@ -366,5 +370,6 @@ def test_include_track_is_accepted_by_the_request_schema() -> None:
     m = parse_request(doc)
     assert m.options.include == frozenset({"track", "graph"})
     doc["options"]["include"] = ["tracks"]
-    with pytest.raises(Exception, match="include"):
+    with pytest.raises(MissionValidationError) as info:
         parse_request(doc)
+    assert info.value.errors[0].field[:2] == ("options", "include")

@@ -1,6 +1,8 @@
 """The ASGI application: :func:`create_app` (factory) and ``app`` (built from the environment).
 
-``uvicorn service.http.app:app`` (or ``python -m service``) serves it. The worker pool starts
+``python -m service`` serves it with the guarded h11 protocol of :mod:`service.http.server`
+(connection limit, header timeout; a bare ``uvicorn service.http.app:app`` has neither).
+The worker pool starts
 in the lifespan and drains in-flight plans on shutdown. Every error is an RFC 9457 problem
 (:mod:`service.http.problems`); a true bug still answers problem+json (500) and is logged
 with its traceback (:mod:`service.http.middleware.context`).
@@ -19,6 +21,7 @@ from fastapi.responses import Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from ..pool import WorkerPool
+from ..request.pointers import to_pointer
 from ..settings import Settings
 from . import routers
 from .middleware.context import RequestContextMiddleware
@@ -61,7 +64,7 @@ def _install_handlers(app: FastAPI) -> None:
         for err in exc.errors():
             loc = [str(p) for p in err.get("loc", ())]
             where, rest = (loc[0], loc[1:]) if loc else ("body", [])
-            entry = {"pointer": "/" + "/".join(rest) if where == "body" else "", "detail": ""}
+            entry = {"pointer": to_pointer(rest) if where == "body" else "", "detail": ""}
             if where != "body":
                 entry["parameter"] = ".".join(rest)
             entry["detail"] = f"{'.'.join(rest) or where}: {err.get('msg', 'invalid')}"
@@ -100,9 +103,7 @@ def _lifespan(
                 log.info(
                     "draining in-flight plans", extra={"fields": {"in_flight": pool.in_flight}}
                 )
-                await pool.close(
-                    drain_timeout_s=settings.plan_time_budget_s + settings.kill_grace_s
-                )
+                await pool.close(drain_timeout_s=settings.drain_timeout_s)
                 app.state.pool = None
                 metrics.attach_pool(None)
 

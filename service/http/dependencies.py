@@ -196,10 +196,6 @@ def read_json_object(body: bytes) -> dict[str, Any]:
     except RequestBodyError as exc:
         extra = {} if exc.limit is None else {"limit": exc.limit}
         raise ProblemError(Problem.at("malformed-json", str(exc), **extra)) from None
-    except (ValueError, RecursionError) as exc:  # e.g. integer string too long
-        raise ProblemError(
-            Problem.at("malformed-json", f"request is not acceptable JSON: {exc}")
-        ) from None
     if not isinstance(doc, dict):
         kind = "an array" if isinstance(doc, list) else f"a {type(doc).__name__} value"
         raise ProblemError(

@@ -232,9 +232,8 @@ class Problem:
             "type": kind.uri,
             "title": kind.title,
             "status": kind.status,
-            "detail": self.detail,
+            "detail": clip(self.detail, MAX_DETAIL_CHARS),
         }
-        doc["detail"] = clip(self.detail, MAX_DETAIL_CHARS)
         if instance:
             doc["instance"] = instance
         entries = list(self.errors) or [{"pointer": "", "detail": self.detail}]
@@ -253,7 +252,7 @@ class Problem:
         except (TypeError, ValueError):
             for key in self.extra:
                 doc.pop(key, None)
-            return json.dumps(doc, ensure_ascii=False, default=str).encode()
+            return json.dumps(doc, allow_nan=False, ensure_ascii=False, default=str).encode()
 
 
 def _bounded_entry(entry: dict[str, str]) -> dict[str, str]:

@@ -192,7 +192,8 @@ class RateLimitedLog(logging.Filter):
             return
         exc = context.get("exception")
         first = message not in self._seen and len(self._seen) < self.max_keys
-        self._seen.add(message)
+        if first:
+            self._seen.add(message)
         log.error(
             "%s%s",
             message,

@@ -425,6 +425,9 @@ class WorkerPool:
             "memory_mb": settings.worker_memory_mb,
             "start_timeout_s": settings.worker_start_timeout_s,
             "queue_timeout_s": settings.queue_timeout_s,
+            # an answer is at most max_response_bytes (checked before rendering) plus its
+            # plan member and framing
+            "max_message_bytes": settings.max_response_bytes + (1 << 20),
             "heartbeat_interval_s": settings.worker_heartbeat_interval_s,
             "heartbeat_missed": settings.worker_heartbeat_missed,
             "memory_share": settings.worker_memory_share,
@@ -827,6 +830,13 @@ class WorkerPool:
                     "worker start (and replacement) compiles them again, 10-20 s; set "
                     "NUMBA_CACHE_DIR to a writable directory (now %s)",
                     os.environ.get("NUMBA_CACHE_DIR", "unset"),
+                )
+            if len(msg) > 3 and msg[3]:
+                log.warning(
+                    "planner worker %s runs without its memory cap (%s MiB): %s",
+                    w.pid,
+                    self.memory_mb,
+                    msg[3],
                 )
             self._transition(w, _State.IDLE)
             return

@@ -1,7 +1,8 @@
 """Code that runs inside a planner worker process (never imports the web framework).
 
-A worker imports the planner once at start-up (warm), reports ``("ready", pid, cached)`` on
-its pipe (``cached``: whether the compiled kernels have a writable on-disk cache), then
+A worker imports the planner once at start-up (warm), reports ``("ready", pid, cached,
+cap_error)`` on its pipe (``cached``: whether the compiled kernels have a writable on-disk
+cache; ``cap_error``: why the memory cap could not be set, ``""`` when it was), then
 loops: receive a job ``(job_id, doc, time_budget_s, fmt)``, call the task
 (``fn(doc, limits=, time_budget_s=, fmt=)``, by default
 :func:`service.planning.plan_rendered`), send back a *tagged result* -- never a raw
@@ -26,7 +27,6 @@ go through one lock, so heartbeats never interleave with a result on the pipe.
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import json
 import os
@@ -182,14 +182,18 @@ def run_job(
         return ("bug", job_id, "".join(traceback.format_exception(exc))[-8000:])
 
 
-def _cap_memory(memory_mb: int | None) -> None:
+def _cap_memory(memory_mb: int | None) -> str:
+    """Apply the address-space cap; ``""`` when applied (or none asked), else why not."""
     if not memory_mb:
-        return
+        return ""
     import resource
 
     cap = int(memory_mb) * 1024 * 1024
-    with contextlib.suppress(ValueError, OSError):
+    try:
         resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+    except (ValueError, OSError) as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return ""
 
 
 def kernel_cache_writable() -> bool:
@@ -262,8 +266,8 @@ def worker_main(
         threading.Thread(
             target=channel.beat, args=(heartbeat_interval_s,), name="heartbeat", daemon=True
         ).start()
-    _cap_memory(memory_mb)  # after the thread: its stack is already mapped
-    channel.send(("ready", os.getpid(), cached))
+    cap_failed = _cap_memory(memory_mb)  # after the thread: its stack is already mapped
+    channel.send(("ready", os.getpid(), cached, cap_failed))
     while True:
         try:
             data = conn.recv_bytes()

@@ -79,3 +79,7 @@ def load_json_strict(data: bytes | str) -> object:
         raise RequestBodyError(
             "request is not acceptable JSON: nested too deeply", limit="max_json_depth"
         ) from None
+    except ValueError as exc:  # an integer literal over Python's digit limit
+        raise RequestBodyError(
+            f"request is not acceptable JSON: {exc}", limit="max_safe_integer"
+        ) from None

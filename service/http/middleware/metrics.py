@@ -23,6 +23,9 @@ from prometheus_client.registry import Collector
 
 from ...pool import RESTART_REASONS
 
+#: The ``phase`` labels of ``uav_planner_plan_phase_seconds`` (the plan's ``timings_ms``).
+PLAN_PHASES = frozenset({"zones", "nodes", "edges", "cost", "search", "routes", "total"})
+
 if TYPE_CHECKING:
     from ...pool import WorkerPool
 
@@ -120,7 +123,8 @@ class Metrics:
     def observe_plan(self, timings_ms: Mapping[str, float], queue_wait_s: float) -> None:
         """Record the phase timings (ms) of one plan and its queue wait (s)."""
         for phase, ms in timings_ms.items():
-            self.phases.labels(phase).observe(ms / 1000.0)
+            if phase in PLAN_PHASES:  # a closed label set, whatever a task reports
+                self.phases.labels(phase).observe(ms / 1000.0)
         self.queue_wait.observe(queue_wait_s)
 
     def render(self) -> bytes:
