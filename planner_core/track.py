@@ -40,11 +40,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pyproj
 import shapely
 from numpy.typing import NDArray
 
-from .geodesy import angle_difference_deg, geodesic_inverse, wrap_longitude_deg
+from .geodesy import angle_difference_deg, geodesic_forward, geodesic_inverse, wrap_longitude_deg
 
 if TYPE_CHECKING:
     from .geodesy import LocalFrame
@@ -110,15 +109,6 @@ class Track:
     lonlat: NDArray[np.float64]
     arc_slices: tuple[tuple[int, int], ...]
     max_sagitta_m: float
-
-
-def _aeqd(lon: float, lat: float) -> pyproj.Transformer:
-    """Azimuthal-equidistant plane (m) centred at (lon, lat), x east, y north. O(1)."""
-    pipeline = (
-        "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
-        f"+step +proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +ellps=WGS84"
-    )
-    return pyproj.Transformer.from_pipeline(pipeline)
 
 
 def _tangents(
@@ -205,10 +195,9 @@ def build_track(
     for i in range(n - 2):
         k = int(steps[i])
         if k == 0 or tangents[i] <= 0.0:
-            arc = pts[i + 1][None, :]
+            arc = np.array([[math.nan, math.nan]])  # the waypoint itself, at (0, 0) below
         else:
-            arc = _fillet_lonlat(
-                pts[i + 1],
+            arc = _fillet_xy(
                 float(a_in[i]),
                 float(a_out[i]),
                 float(tangents[i]),
@@ -217,12 +206,11 @@ def build_track(
                 k,
             )
             sagitta = max(sagitta, float(radii[i]) * (1.0 - math.cos(float(theta[i]) / k / 2.0)))
-        parts.append(arc)
+        parts.append(np.column_stack([arc, np.full((arc.shape[0], 2), pts[i + 1])]))
         slices.append((count, count + arc.shape[0]))
         count += arc.shape[0]
     parts.append(pts[-1:])
-    out = np.concatenate(parts)
-    out[:, 0] = wrap_longitude_deg(out[:, 0])
+    out = _unproject(parts)
     return Track(
         turn_radius_m=float(turn_radius_m),
         turn_angles_deg=turns,
@@ -260,17 +248,11 @@ def _polyline_track(
     )
 
 
-def _fillet_lonlat(
-    p: NDArray[np.float64],
-    a_in_deg: float,
-    a_out_deg: float,
-    t: float,
-    r: float,
-    theta: float,
-    k: int,
+def _fillet_xy(
+    a_in_deg: float, a_out_deg: float, t: float, r: float, theta: float, k: int
 ) -> NDArray[np.float64]:
-    """The k + 1 vertices (lon, lat) of the fillet at waypoint ``p``: tangent t, radius r,
-    turn theta (rad), built in the azimuthal-equidistant plane centred at ``p`` where both
+    """The k + 1 vertices of a fillet (tangent t, radius r, turn theta in rad) in the
+    azimuthal-equidistant plane centred at its waypoint (x east, y north, m), where both
     geodesic legs are straight lines through the origin."""
     ai, ao = math.radians(a_in_deg), math.radians(a_out_deg)
     u_in = np.array([math.sin(ai), math.cos(ai)])  # direction of travel arriving
@@ -282,8 +264,26 @@ def _fillet_lonlat(
     phi = phi1 + side * theta * np.linspace(0.0, 1.0, k + 1)
     xy = np.column_stack([centre[0] + r * np.cos(phi), centre[1] + r * np.sin(phi)])
     xy[0], xy[-1] = t1, t2
-    lon, lat = _aeqd(float(p[0]), float(p[1])).transform(xy[:, 0], xy[:, 1], direction="INVERSE")
-    return np.column_stack([np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)])
+    return xy
+
+
+def _unproject(parts: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """The track's lon/lat: the start, each waypoint's fillet, the end.
+
+    ``parts[1:-1]`` hold rows ``(x, y, lon0, lat0)``: a point of the azimuthal-equidistant
+    plane centred at (lon0, lat0), or NaN for the centre itself. The ellipsoidal aeqd
+    inverse is the direct geodesic problem from the centre (azimuth ``atan2(x, y)``,
+    distance ``hypot(x, y)``), so every fillet is unprojected in one vectorized call.
+    """
+    rows = np.concatenate(parts[1:-1])
+    x, y, lon0, lat0 = rows.T
+    centre = np.isnan(x)
+    x, y = np.where(centre, 0.0, x), np.where(centre, 0.0, y)
+    lon, lat = geodesic_forward(lon0, lat0, np.degrees(np.arctan2(x, y)), np.hypot(x, y))
+    lonlat = np.column_stack([np.where(centre, lon0, lon), np.where(centre, lat0, lat)])
+    out = np.concatenate([parts[0], lonlat, parts[-1]])
+    out[:, 0] = wrap_longitude_deg(out[:, 0])
+    return out
 
 
 def _plane_xy(track: Track, frame: LocalFrame) -> NDArray[np.float64]:
