@@ -259,7 +259,7 @@ def geodesic_circle(lon: float, lat: float, radius_m: float, *, n: int = 72) -> 
 
 
 def geodesic_ring(ring: NDArray[np.float64], *, step_m: float) -> NDArray[np.float64]:
-    """A closed lon/lat ring with points added along its geodesic edges every ``step_m``."""
+    """A lon/lat ring or polyline with points added along its geodesic edges every ``step_m``."""
     pts = np.asarray(ring, dtype=np.float64)
     out: list[list[float]] = []
     for j in range(pts.shape[0] - 1):

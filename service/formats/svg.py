@@ -19,7 +19,6 @@ arrow sit under the map.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -131,7 +130,7 @@ def _route_width(rank: int, n_routes: int) -> float:
 
 
 def _route_line(route: Route, *, step_m: float) -> NDArray[np.float64]:
-    return _geodesic_line(np.asarray(route.lonlat, dtype=np.float64), step_m=step_m)
+    return geodesic_ring(np.asarray(route.lonlat, dtype=np.float64), step_m=step_m)
 
 
 def _track_line(mission: Mission, route: Route, *, step_m: float) -> NDArray[np.float64]:
@@ -141,19 +140,7 @@ def _track_line(mission: Mission, route: Route, *, step_m: float) -> NDArray[np.
         turn_radius_m=mission.vehicle.turn_radius_m,
         densify_m=mission.options.densify_m,
     )
-    return _geodesic_line(track.lonlat, step_m=step_m)
-
-
-def _geodesic_line(pts: NDArray[np.float64], *, step_m: float) -> NDArray[np.float64]:
-    """Vertices ``pts`` joined by geodesics, a point every ``step_m`` along them."""
-    out: list[list[float]] = [[float(pts[0, 0]), float(pts[0, 1])]]
-    for a, b in itertools.pairwise(pts):
-        _, _, d = GEOD.inv(a[0], a[1], b[0], b[1])
-        n = int(float(d) // step_m)
-        if n > 0:
-            out.extend([q[0], q[1]] for q in GEOD.npts(a[0], a[1], b[0], b[1], n))
-        out.append([float(b[0]), float(b[1])])
-    return np.asarray(out)
+    return geodesic_ring(track.lonlat, step_m=step_m)
 
 
 class _Svg:
