@@ -90,51 +90,60 @@ def _styles(doc: ET.Element, result: PlanResult) -> None:
         _sub(poly, "color", _kml_colour(fill_hex, fill_alpha))
 
 
+def _line_placemark(
+    parent: ET.Element,
+    result: PlanResult,
+    lonlat: NDArray[np.float64],
+    style: str,
+    name: str,
+    description: str,
+) -> None:
+    """A line placemark (id and style ``style``) densified along its geodesic legs, at the
+    mission altitude above ground."""
+    o = result.mission.options
+    pm = _sub(parent, "Placemark", id=style)
+    _sub(pm, "name", name)
+    _sub(pm, "description", description)
+    _sub(pm, "styleUrl", f"#{style}")
+    ls = _sub(pm, "LineString")
+    _sub(ls, "tessellate", "1")
+    _sub(ls, "altitudeMode", "relativeToGround")
+    dense = densify_route(
+        np.asarray(lonlat, dtype=np.float64),
+        densify_m=o.densify_m,
+        max_vertices=densify_budget(result),
+    )
+    wrapped = dense.lonlat.copy()
+    wrapped[:, 0] = wrap_longitude_deg(wrapped[:, 0])
+    _sub(ls, "coordinates", _coords(wrapped, float(o.altitude_m)))
+
+
 def _route_folder(doc: ET.Element, result: PlanResult) -> None:
     """Routes densified along their geodesics at the mission altitude, start and end."""
     mission = result.mission
-    alt = float(mission.options.altitude_m)
     routes = _sub(doc, "Folder")
     _sub(routes, "name", "Routes")
     for route in result.routes:
-        pm = _sub(routes, "Placemark", id=f"route-{route.rank}")
-        _sub(pm, "name", f"Route {route.rank} (cost {route.cost:.4f})")
         names = " - ".join(waypoint_names(result, route))
-        _sub(pm, "description", f"{summary(route)}; waypoints {names}")
-        _sub(pm, "styleUrl", f"#route-{route.rank}")
-        ls = _sub(pm, "LineString")
-        _sub(ls, "tessellate", "1")
-        _sub(ls, "altitudeMode", "relativeToGround")
-        dense = densify_route(
-            np.asarray(route.lonlat, dtype=np.float64),
-            densify_m=mission.options.densify_m,
-            max_vertices=densify_budget(result),
+        _line_placemark(
+            routes,
+            result,
+            route.lonlat,
+            f"route-{route.rank}",
+            f"Route {route.rank} (cost {route.cost:.4f})",
+            f"{summary(route)}; waypoints {names}",
         )
-        wrapped = dense.lonlat.copy()
-        wrapped[:, 0] = wrap_longitude_deg(wrapped[:, 0])
-        _sub(ls, "coordinates", _coords(wrapped, alt))
     for route in result.routes:
         track = route_track(result, route)
-        pm = _sub(routes, "Placemark", id=f"track-{route.rank}")
-        _sub(pm, "name", f"Route {route.rank} flown track")
-        _sub(
-            pm,
-            "description",
+        _line_placemark(
+            routes,
+            result,
+            track.lonlat,
+            f"track-{route.rank}",
+            f"Route {route.rank} flown track",
             f"turn radius {track.turn_radius_m:g} m; track length "
             f"{track.track_length_m / 1000:.3f} km",
         )
-        _sub(pm, "styleUrl", f"#track-{route.rank}")
-        ls = _sub(pm, "LineString")
-        _sub(ls, "tessellate", "1")
-        _sub(ls, "altitudeMode", "relativeToGround")
-        dense = densify_route(
-            np.asarray(track.lonlat, dtype=np.float64),
-            densify_m=mission.options.densify_m,
-            max_vertices=densify_budget(result),
-        )
-        wrapped = dense.lonlat.copy()
-        wrapped[:, 0] = wrap_longitude_deg(wrapped[:, 0])
-        _sub(ls, "coordinates", _coords(wrapped, alt))
     for label, (lon, lat) in (("I (start)", mission.start), ("F (end)", mission.end)):
         pm = _sub(routes, "Placemark")
         _sub(pm, "name", label)
