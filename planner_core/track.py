@@ -169,8 +169,8 @@ def build_track(
 
     Notes
     -----
-    Complexity O(n + m) for n waypoints and m output vertices (one geodesic inverse per leg,
-    one projection per waypoint).
+    Complexity O(n + m) for n waypoints and m output vertices (one inverse geodesic per leg,
+    one vectorized direct geodesic call for every fillet vertex).
     """
     pts = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
     n = pts.shape[0]
@@ -188,11 +188,38 @@ def build_track(
     radii = np.where(clamped, radii, turn_radius_m)
     tol = turn_radius_m / 20.0 if densify_m is None else float(densify_m)
     steps = _arc_steps(theta, radii, tol, max(max_vertices - n, n))
+    out, slices, sagitta = _fillets(pts, a_in, a_out, tangents, radii, theta, steps)
+    return Track(
+        turn_radius_m=float(turn_radius_m),
+        turn_angles_deg=turns,
+        tangent_lengths_m=tangents,
+        arc_radii_m=radii,
+        clamped=clamped,
+        leg_lengths_m=legs,
+        track_length_m=float(legs.sum() - 2.0 * tangents.sum() + np.sum(radii * theta)),
+        lonlat=out,
+        arc_slices=slices,
+        max_sagitta_m=sagitta,
+    )
+
+
+def _fillets(
+    pts: NDArray[np.float64],
+    a_in: NDArray[np.float64],
+    a_out: NDArray[np.float64],
+    tangents: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    theta: NDArray[np.float64],
+    steps: NDArray[np.int64],
+) -> tuple[NDArray[np.float64], tuple[tuple[int, int], ...], float]:
+    """The track's vertices (lon, lat), each waypoint's slice of them and the largest chord
+    sagitta (m): per intermediate waypoint its fillet of ``steps`` chords, or the waypoint
+    itself where there is no turn. O(n + m)."""
     parts: list[NDArray[np.float64]] = [pts[:1]]
     slices: list[tuple[int, int]] = []
     count = 1
     sagitta = 0.0
-    for i in range(n - 2):
+    for i in range(pts.shape[0] - 2):
         k = int(steps[i])
         if k == 0 or tangents[i] <= 0.0:
             arc = np.array([[math.nan, math.nan]])  # the waypoint itself, at (0, 0) below
@@ -210,19 +237,7 @@ def build_track(
         slices.append((count, count + arc.shape[0]))
         count += arc.shape[0]
     parts.append(pts[-1:])
-    out = _unproject(parts)
-    return Track(
-        turn_radius_m=float(turn_radius_m),
-        turn_angles_deg=turns,
-        tangent_lengths_m=tangents,
-        arc_radii_m=radii,
-        clamped=clamped,
-        leg_lengths_m=legs,
-        track_length_m=float(legs.sum() - 2.0 * tangents.sum() + np.sum(radii * theta)),
-        lonlat=out,
-        arc_slices=tuple(slices),
-        max_sagitta_m=sagitta,
-    )
+    return _unproject(parts), tuple(slices), sagitta
 
 
 def _polyline_track(
