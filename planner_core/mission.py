@@ -35,6 +35,7 @@ __all__ = [
 LonLat = tuple[float, float]
 
 Algorithm = Literal["exact", "paper"]
+TurnModel = Literal["fillet", "point"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +108,11 @@ class Options:
         Feature per route (output only).
     algorithm : {"exact", "paper"}
         ``"exact"``: exact turn-constrained k-best search; ``"paper"``: the paper's algorithm.
+    turn_model : {"fillet", "point"}
+        ``"fillet"``: every intermediate waypoint is flown as an arc of ``turn_radius_m``
+        and the search keeps those arcs feasible (they fit their legs and stay out of the
+        expanded zones); ``"point"``: the paper's polyline semantics (turns on the point).
+        ``algorithm="paper"`` always plans in point mode.
     waypoint_constant : float
         c of the waypoint term C3 = c / N_max.
     max_waypoints : int
@@ -130,6 +136,7 @@ class Options:
     points_per_ring: int = 6
     include: frozenset[str] = frozenset()
     algorithm: Algorithm = "exact"
+    turn_model: TurnModel = "fillet"
     waypoint_constant: float = 1.0
     max_waypoints: int = 20
     max_share: float = 1.0
@@ -137,6 +144,11 @@ class Options:
     densify_m: float | None = None
     altitude_m: float = 100.0
     route_rank: int = 1
+
+    @property
+    def fillet_turns(self) -> bool:
+        """Whether routes are planned to be flown with fillets (``"fillet"``, exact search)."""
+        return self.turn_model == "fillet" and self.algorithm == "exact"
 
 
 @dataclass(frozen=True, eq=False)

@@ -550,6 +550,13 @@ class OptionsModel(BaseModel):
         description='"exact": exact turn-constrained k-best search; "paper": the paper\'s '
         "forward/reverse algorithm.",
     )
+    turn_model: Literal["fillet", "point"] = Field(
+        default="fillet",
+        description='"fillet": the vehicle flies every intermediate waypoint as an arc of '
+        "turn_radius_m; every returned route is flyable that way (the arcs fit their legs "
+        'and stay out of the expanded zones). "point": the paper\'s polyline semantics, '
+        'turns on the point (kept for reproduction; algorithm "paper" always uses it).',
+    )
     waypoint_constant: Number = Field(
         default=1.0, gt=0, le=MAX_WEIGHT, description="c of the waypoint term C3 = c / N_max."
     )
