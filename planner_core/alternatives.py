@@ -26,6 +26,7 @@ from .mission import Mission
 from .routes import SAME_PATH_TOLERANCE_M, shared_fraction
 from .search import (
     DEFAULT_MAX_LABELS,
+    FilletTurns,
     RouteCandidate,
     SearchProblem,
     SearchResult,
@@ -100,11 +101,13 @@ class _Searches:
         costs: EdgeCosts,
         mission: Mission,
         *,
+        turns: FilletTurns | None,
         deadline: Deadline | None,
     ) -> None:
         self.graph = graph
         self.costs = costs
-        self.problem = SearchProblem.from_graph(graph, costs)
+        self.turns = turns
+        self.problem = SearchProblem.from_graph(graph, costs, turns=turns)
         self.paper = mission.options.algorithm == "paper"
         self.turn = mission.vehicle.max_turn_deg
         self.range_m = mission.vehicle.max_range_m
@@ -126,7 +129,11 @@ class _Searches:
 
         ``max_labels`` None means ``k`` (no widening).
         """
-        problem = self.problem if cost is None else SearchProblem.from_graph(self.graph, cost)
+        problem = (
+            self.problem
+            if cost is None
+            else SearchProblem.from_graph(self.graph, cost, turns=self.turns)
+        )
         if self.paper:
             return paper_routes(
                 problem,
@@ -197,6 +204,7 @@ def select_routes(
     costs: EdgeCosts,
     mission: Mission,
     *,
+    turns: FilletTurns | None = None,
     deadline: Deadline | None = None,
 ) -> tuple[list[RouteCandidate], SearchResult, bool]:
     """The k best distinct routes (k = ``options.routes``) of a mission.
@@ -216,6 +224,8 @@ def select_routes(
     mission : Mission
         ``options.routes``, ``options.max_share``, ``options.algorithm`` and the vehicle's
         turn limit and range are used.
+    turns : FilletTurns, optional
+        Fillet constraints of every search (None: point turns).
     deadline : Deadline, optional
         Checked by every search (phase ``"search"``).
 
@@ -236,7 +246,7 @@ def select_routes(
     o = mission.options
     k = o.routes
     tol = _same_corridor_m(mission)
-    searches = _Searches(graph, costs, mission, deadline=deadline)
+    searches = _Searches(graph, costs, mission, turns=turns, deadline=deadline)
     result = searches.best(None, k)
     fallback = not result.routes and not result.exhaustive
     if fallback:

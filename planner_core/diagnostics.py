@@ -33,10 +33,11 @@ from numpy.typing import NDArray
 
 from .cost import CostModel, EdgeCosts
 from .errors import Deadline, FieldPath, InfeasibleMissionError, PlannerError
+from .fillets import fillet_turns
 from .geodesy import angle_difference_deg, geodesic_inverse
 from .graph import Graph, build_graph
 from .mission import Mission
-from .search import SearchProblem, SearchResult, k_best_routes
+from .search import FilletTurns, SearchProblem, SearchResult, k_best_routes
 
 __all__ = ["diagnose_infeasible"]
 
@@ -49,6 +50,7 @@ CONSTRAINT_FIELDS: dict[str, FieldPath] = {
     "turn_limit": ("vehicle", "max_turn_deg"),
     "zones": ("nogo_zones",),
     "approach_tolerance": ("approach_tolerance_deg",),
+    "turn_radius": ("vehicle", "turn_radius_m"),
 }
 
 
@@ -59,9 +61,10 @@ def _found(
     turn: float,
     length: float,
     deadline: Deadline | None,
+    turns: FilletTurns | None = None,
 ) -> SearchResult:
     return k_best_routes(
-        SearchProblem.from_graph(graph, cost),
+        SearchProblem.from_graph(graph, cost, turns=turns),
         max_turn_deg=turn,
         max_length_m=length,
         k=1,
@@ -93,6 +96,7 @@ class _Diagnosis:
     deadline: Deadline | None
     diagnostics: dict[str, Any]
     checks: dict[str, str]
+    turns: FilletTurns | None = None  # fillet constraints of ``g`` (None: point turns)
 
     def error(self, constraint: str, detail: str) -> InfeasibleMissionError:
         return InfeasibleMissionError(
@@ -108,7 +112,12 @@ class _Diagnosis:
 
 
 def diagnose_infeasible(
-    mission: Mission, graph: Graph, costs: EdgeCosts, *, deadline: Deadline | None = None
+    mission: Mission,
+    graph: Graph,
+    costs: EdgeCosts,
+    *,
+    turns: FilletTurns | None = None,
+    deadline: Deadline | None = None,
 ) -> InfeasibleMissionError:
     """Explain why no route exists, naming the blocking constraint with numbers.
 
@@ -119,12 +128,15 @@ def diagnose_infeasible(
         The graph the failed search ran on (carried by the returned error).
     costs : EdgeCosts
         Its edge costs (``feasible`` marks legs into F within the approach tolerance).
+    turns : FilletTurns, optional
+        The fillet constraints the failed search kept (None: point turns).
     deadline : Deadline, optional
 
     Returns
     -------
     InfeasibleMissionError
-        ``constraint`` one of ``range``, ``zones``, ``approach_tolerance``, ``turn_limit``.
+        ``constraint`` one of ``range``, ``zones``, ``approach_tolerance``, ``turn_limit``,
+        ``turn_radius`` (flyable only with point turns).
 
     Notes
     -----
@@ -156,6 +168,7 @@ def diagnose_infeasible(
         deadline,
         diagnostics,
         diagnostics["checks"],
+        turns,
     )
     if d_if > v.max_range_m:
         d.checks["range"] = f"blocks: straight line {_km(d_if)} > max_range_m {_km(v.max_range_m)}"
@@ -165,7 +178,7 @@ def diagnose_infeasible(
             f"vehicle.max_range_m {_km(v.max_range_m)}",
         )
     _relax_range(d)
-    for check in (_zones_block, _approach_blocks, _turn_limit_blocks):
+    for check in (_zones_block, _approach_blocks, _turn_limit_blocks, _fillets_block):
         err = check(d)
         if err is not None:
             return err
@@ -187,6 +200,7 @@ def _relax_range(d: _Diagnosis) -> None:
             g2 = None
         if g2 is not None:
             d.g, d.c, d.relaxed = g2, _costs(wide, g2), True
+            d.turns = fillet_turns(g2, wide) if d.turns is not None else None
             d.diagnostics["relaxed_range_m"] = wide.vehicle.max_range_m
             d.diagnostics["relaxed_node_count"] = g2.n_nodes
     into = d.g.dst == d.g.n_nodes - 1
@@ -288,11 +302,71 @@ def _turn_limit_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
     )
 
 
+def _fillets_block(d: _Diagnosis) -> InfeasibleMissionError | None:
+    """Fillets (fillet mode only): routes within the turn limit exist with point turns; is
+    any flyable with arcs of the turn radius? If not, the shortest point-turn route names
+    the corner it cannot fly."""
+    if d.turns is None:
+        return None
+    v = d.mission.vehicle
+    by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
+    kw: dict[str, Any] = {"turn": v.max_turn_deg, "length": math.inf, "deadline": d.deadline}
+    if _found(d.g, by_length, turns=d.turns, **kw).routes:
+        d.checks["turn_radius"] = (
+            f"passes: routes flown with arcs of turn_radius_m {v.turn_radius_m:g} exist"
+        )
+        return None
+    point = _found(d.g, by_length, **kw).routes[0]
+    why = _unflyable_corner(d, point.edges)
+    d.checks["turn_radius"] = f"blocks: {why}"
+    return d.error(
+        "turn_radius",
+        "the mission is flyable only with point turns: no route within vehicle.max_turn_deg "
+        f"{v.max_turn_deg:g} can be flown with arcs of vehicle.turn_radius_m "
+        f"{v.turn_radius_m:g} m that fit their legs and stay out of the expanded zones; "
+        f"the shortest point-turn route fails so: {why} (a smaller turn_radius_m, a finer "
+        'options.ring_spacing_m, or options.turn_model "point" for polyline routes)',
+    )
+
+
+def _unflyable_corner(d: _Diagnosis, edges: NDArray[np.int64]) -> str:
+    """The first leg of a point-turn route too short for its fillets, else its first fillet
+    that enters an expanded zone, as a sentence with the numbers. O(route + zones)."""
+    from .track import build_track, margin_entries
+
+    g, r = d.g, d.mission.vehicle.turn_radius_m
+    nodes = np.concatenate((g.src[edges[:1]], g.dst[edges]))
+    turns = angle_difference_deg(
+        g.azimuth_departure_deg[edges[1:]], g.azimuth_arrival_deg[edges[:-1]]
+    )
+    t = np.concatenate(([0.0], r * np.tan(np.radians(np.minimum(turns, 179.0)) / 2.0), [0.0]))
+    need = t[:-1] + t[1:]
+    short = np.flatnonzero(g.length_m[edges] < need)
+    if short.size:
+        i = int(short[0])
+        return (
+            f"leg {i + 1} (waypoint {i} to {i + 1}) is {g.length_m[edges[i]]:.0f} m long but "
+            f"its turns need {t[i]:.0f} m + {t[i + 1]:.0f} m"
+        )
+    track = build_track(g.lonlat[nodes], turn_radius_m=r)
+    entries = margin_entries(track, g.zones, g.frame)
+    if entries:
+        e = entries[0]
+        lon, lat = g.lonlat[nodes[e.waypoint]]
+        return (
+            f"the {turns[e.waypoint - 1]:.1f} deg turn at waypoint {e.waypoint} "
+            f"({lon:.5f}, {lat:.5f}) flies {e.depth_m:.1f} m into an expanded no-go zone"
+        )
+    return "its turns need arcs the graph cannot place"
+
+
 def _range_blocks(d: _Diagnosis) -> InfeasibleMissionError:
     """Range: the shortest route meeting every other constraint is too long."""
     v = d.mission.vehicle
     by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
-    shortest = _found(d.g, by_length, turn=v.max_turn_deg, length=math.inf, deadline=d.deadline)
+    shortest = _found(
+        d.g, by_length, turn=v.max_turn_deg, length=math.inf, deadline=d.deadline, turns=d.turns
+    )
     length = float(shortest.routes[0].length_m)
     d.diagnostics["shortest_feasible_length_m"] = length
     d.checks["range"] = (

@@ -16,6 +16,7 @@ from .alternatives import select_routes
 from .cost import CostModel, EdgeCosts
 from .diagnostics import diagnose_infeasible
 from .errors import Deadline, PlanWarning
+from .fillets import fillet_turns
 from .graph import Graph, build_graph
 from .mission import Mission
 from .routes import Route, build_route, short_legs
@@ -204,10 +205,15 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         deadline.check("cost")
 
     t0 = time.perf_counter()
-    chosen, result, exhaustive = select_routes(graph, costs, mission, deadline=deadline)
+    turns = fillet_turns(graph, mission)
+    timings["fillets"] = _ms(t0)
+    t0 = time.perf_counter()
+    chosen, result, exhaustive = select_routes(
+        graph, costs, mission, turns=turns, deadline=deadline
+    )
     timings["search"] = _ms(t0)
     if not chosen:
-        raise diagnose_infeasible(mission, graph, costs, deadline=deadline)
+        raise diagnose_infeasible(mission, graph, costs, turns=turns, deadline=deadline)
 
     t0 = time.perf_counter()
     routes = tuple(

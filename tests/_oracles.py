@@ -16,7 +16,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["QUANTUM", "Path", "all_paths", "as_problem", "k_best", "random_dag", "shared", "turn"]
+__all__ = [
+    "QUANTUM",
+    "Path",
+    "all_paths",
+    "as_problem",
+    "flyable",
+    "k_best",
+    "random_dag",
+    "shared",
+    "turn",
+]
 
 QUANTUM = 1e-9
 
@@ -88,12 +98,71 @@ def shared(a: Path, b: Path, length: list[float]) -> float:
     return sum(length[j] for j in common) / a.length
 
 
+def _arc_points(
+    xy: tuple[float, float], a_in: float, a_out: float, radius: float, n: int = 2000
+) -> list[tuple[float, float]]:
+    """The fillet at a plane point ``xy`` (arrival ``a_in``, departure ``a_out``, deg from
+    north), densified: the circle of ``radius`` tangent to both legs, walked by angle."""
+    ui = (math.sin(math.radians(a_in)), math.cos(math.radians(a_in)))
+    uo = (math.sin(math.radians(a_out)), math.cos(math.radians(a_out)))
+    theta = math.radians(turn(a_out, a_in))
+    t = radius * math.tan(theta / 2.0)
+    left = ui[0] * uo[1] - ui[1] * uo[0] > 0.0  # counter-clockwise turn (x east, y north)
+    normal = (-ui[1], ui[0]) if left else (ui[1], -ui[0])
+    start = (xy[0] - t * ui[0], xy[1] - t * ui[1])
+    centre = (start[0] + radius * normal[0], start[1] + radius * normal[1])
+    phi0 = math.atan2(start[1] - centre[1], start[0] - centre[0])
+    sign = 1.0 if left else -1.0
+    return [
+        (
+            centre[0] + radius * math.cos(phi0 + sign * theta * i / n),
+            centre[1] + radius * math.sin(phi0 + sign * theta * i / n),
+        )
+        for i in range(n + 1)
+    ]
+
+
+def flyable(g: dict[str, Any], path: Path, *, tolerance_m: float = 1e-3) -> bool:
+    """Whether a path can be flown with fillets of ``g["turn_radius_m"]``: every leg at
+    least as long as the tangents ``R tan(turn / 2)`` of its two ends (none at the source
+    and the target), and every fillet farther than ``tolerance_m`` from the plane segments
+    ``g["obstacles"]`` (shapely on the densified arcs; node positions ``g["xy"]``)."""
+    import shapely
+
+    radius = float(g["turn_radius_m"])
+    edges = path.edges
+    dep = [float(g["azimuth_departure_deg"][j]) for j in edges]
+    arr = [float(g["azimuth_arrival_deg"][j]) for j in edges]
+    ends = [0.0] + [radius * math.tan(math.radians(turn(d, a)) / 2.0) for a, d in zip(arr, dep[1:])]
+    ends.append(0.0)
+    for i, j in enumerate(edges):
+        if ends[i] + ends[i + 1] > float(g["length_m"][j]) * (1.0 + 1e-12):
+            return False
+    obstacles = g.get("obstacles") or []
+    if not obstacles:
+        return True
+    walls = shapely.MultiLineString([[(x0, y0), (x1, y1)] for x0, y0, x1, y1 in obstacles])
+    for i in range(len(edges) - 1):
+        if turn(dep[i + 1], arr[i]) <= 0.0:
+            continue
+        v = int(g["dst"][edges[i]])
+        xy = (float(g["xy"][v][0]), float(g["xy"][v][1]))
+        arc = shapely.LineString(_arc_points(xy, arr[i], dep[i + 1], radius))
+        if shapely.distance(arc, walls) <= tolerance_m:
+            return False
+    return True
+
+
 def k_best(
     g: dict[str, Any], *, k: int, max_length_m: float = math.inf, max_share: float = 1.0
 ) -> list[Path]:
-    """The ranked answer the exact search must give."""
+    """The ranked answer the exact search must give (flyable paths only when ``g`` has a
+    ``turn_radius_m``, see :func:`flyable`)."""
     length = [float(x) for x in g["length_m"]]
-    ranked = sorted((p for p in all_paths(g) if p.length <= max_length_m), key=lambda p: p.rank_key)
+    paths = all_paths(g)
+    if "turn_radius_m" in g:
+        paths = [p for p in paths if flyable(g, p)]
+    ranked = sorted((p for p in paths if p.length <= max_length_m), key=lambda p: p.rank_key)
     chosen: list[Path] = []
     for p in ranked:
         if len(chosen) == k:
@@ -147,6 +216,7 @@ def random_dag(
         "azimuth_departure_deg": dep,
         "azimuth_arrival_deg": arr,
         "max_turn_deg": 60.0,
+        **({"xy": xy} if planar else {}),
     }
 
 
@@ -157,6 +227,7 @@ def as_problem(g: dict[str, Any]) -> Any:
     """
     from planner_core.search import SearchProblem
 
+    turns = _turns(g) if "turn_radius_m" in g else None
     return SearchProblem.from_arrays(
         g["n_nodes"],
         g["src"],
@@ -167,4 +238,30 @@ def as_problem(g: dict[str, Any]) -> Any:
         g["azimuth_arrival_deg"],
         source=g.get("source", 0),
         target=g.get("target"),
+        turns=turns,
+    )
+
+
+def _turns(g: dict[str, Any]) -> Any:
+    """The search's fillet input for ``g``: each node's obstacle segments shifted into its
+    own frame, its clearance (shapely distance) in every direction."""
+    import shapely
+
+    from planner_core.search import FilletTurns
+    from planner_core.search.problem import DIR_BINS
+
+    n = int(g["n_nodes"])
+    obstacles = np.asarray(g.get("obstacles") or np.zeros((0, 4)), dtype=np.float64).reshape(-1, 4)
+    if obstacles.shape[0] == 0:
+        return FilletTurns.without_obstacles(n, float(g["turn_radius_m"]))
+    xy = np.asarray(g["xy"], dtype=np.float64)
+    walls = shapely.MultiLineString([[(a, b), (c, d)] for a, b, c, d in obstacles])
+    clearance = np.array([shapely.distance(shapely.Point(*p), walls) for p in xy])
+    seg = np.concatenate([obstacles - np.tile(p, 2) for p in xy])
+    return FilletTurns(
+        turn_radius_m=float(g["turn_radius_m"]),
+        clearance_m=clearance,
+        dir_clearance_m=np.repeat(clearance[:, None], DIR_BINS, axis=1),
+        seg_ptr=np.arange(n + 1, dtype=np.int64) * obstacles.shape[0],
+        seg=np.ascontiguousarray(seg),
     )

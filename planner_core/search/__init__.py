@@ -10,7 +10,8 @@ The public API: build a :class:`SearchProblem` (:meth:`SearchProblem.from_graph`
 - :func:`warm_up`: compile the kernels at process start.
 
 Modules: :mod:`.problem` (the types), :mod:`.exact` (the exact search), :mod:`.paper`,
-:mod:`._kernels` (numba), :mod:`._reference` (numpy references for tests and benchmarks
+:mod:`._kernels` (numba; :mod:`._fillet` and :mod:`._arc` in fillet mode),
+:mod:`._reference` (numpy references for tests and benchmarks
 only; never imported by the planner).
 """
 
@@ -18,12 +19,20 @@ from __future__ import annotations
 
 from .exact import DEFAULT_MAX_LABELS, LABEL_BUDGET, k_best_routes, ranked_routes, warm_up
 from .paper import PaperLabels, paper_labels, paper_routes
-from .problem import COST_QUANTUM, RouteCandidate, SearchProblem, SearchResult, rank_key
+from .problem import (
+    COST_QUANTUM,
+    FilletTurns,
+    RouteCandidate,
+    SearchProblem,
+    SearchResult,
+    rank_key,
+)
 
 __all__ = [
     "COST_QUANTUM",
     "DEFAULT_MAX_LABELS",
     "LABEL_BUDGET",
+    "FilletTurns",
     "PaperLabels",
     "RouteCandidate",
     "SearchProblem",

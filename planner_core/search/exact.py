@@ -33,9 +33,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Deadline
-from . import _kernels
+from . import _fillet, _kernels
 from ._kernels import BIG
-from .problem import RouteCandidate, SearchProblem, SearchResult, check_options
+from .problem import (
+    DIR_BINS,
+    FilletTurns,
+    RouteCandidate,
+    SearchProblem,
+    SearchResult,
+    check_options,
+)
 
 __all__ = [
     "DEFAULT_MAX_LABELS",
@@ -81,11 +88,18 @@ class Labels:
         Route length (m); garbage where the key is ``BIG``.
     pred : ndarray of int32 or int64, shape (E, K)
         Previous label as ``edge * K + rank``, -1 at the source.
+    tangent : ndarray of float64, shape (E, K), or None
+        Fillet mode: tangent length (m) each label spends on the turn at its edge's start.
+    lost : ndarray of int64, shape (E,), or None
+        Fillet mode: per edge, a lower bound of the key of every route into it that its
+        labels may have dropped (:mod:`._fillet`); ``BIG`` where none can be missing.
     """
 
     key: IntArray
     length: FloatArray
     pred: NDArray[np.signedinteger[Any]]
+    tangent: FloatArray | None = None
+    lost: IntArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,7 +142,11 @@ def source_labels(p: SearchProblem, k: int) -> Labels:
     s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
     key[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], BIG)
     length[s0:s1, 0] = p.length_m[s0:s1]
-    return Labels(key=key, length=length, pred=pred)
+    if p.turns is None:
+        return Labels(key=key, length=length, pred=pred)
+    tangent = np.zeros((n_edges, k), dtype=np.float64)
+    lost = np.full(n_edges, BIG, dtype=np.int64)
+    return Labels(key=key, length=length, pred=pred, tangent=tangent, lost=lost)
 
 
 def _run_dp_kernel(
@@ -142,7 +160,11 @@ def _run_dp_kernel(
     for v0, v1 in _node_chunks(p, k):
         if deadline is not None:
             deadline.check("search")
-        _kernels.dp_nodes(p, v0, v1, alpha, lab.key, lab.length, lab.pred, prune)
+        if lab.tangent is not None and lab.lost is not None:
+            arrays = (lab.key, lab.length, lab.pred, lab.tangent, lab.lost)
+            _fillet.dp_nodes_fillet(p, v0, v1, alpha, arrays, prune)
+        else:
+            _kernels.dp_nodes(p, v0, v1, alpha, lab.key, lab.length, lab.pred, prune)
     return lab
 
 
@@ -193,7 +215,8 @@ class _TargetRanking:
 
     @classmethod
     def of(cls, p: SearchProblem, lab: Labels) -> _TargetRanking:
-        """Sort the target's labels; O(L log L) for L target labels."""
+        """Sort the target's labels; O(L log L) for L target labels (plus O(E) with
+        fillets: routes ranking after a dropped label's bound are not certified)."""
         k = lab.key.shape[1]
         in_e = p.in_order[p.in_ptr[p.target] : p.in_ptr[p.target + 1]]
         in_e = in_e[lab.key[in_e, 0] < BIG]
@@ -207,7 +230,10 @@ class _TargetRanking:
             position = np.empty(f_key.size, dtype=np.int64)
             position[order] = np.arange(order.size)
             exact_prefix = int(position[np.flatnonzero(full) * k + (k - 1)].min()) + 1
-        return cls(in_e, order, f_len, exact_prefix, not bool(full.any()))
+        bound = _loss_bound(p, lab)
+        if bound < BIG:
+            exact_prefix = min(exact_prefix, int(np.count_nonzero(f_key[order] < bound)))
+        return cls(in_e, order, f_len, exact_prefix, not bool(full.any()) and bound >= BIG)
 
     def routes(
         self,
@@ -232,6 +258,23 @@ class _TargetRanking:
                 continue
             edge = int(self.in_e[flat // k])
             yield _trace(p, lab, edge, flat % k, certified=i < self.exact_prefix)
+
+
+def _loss_bound(p: SearchProblem, lab: Labels) -> int:
+    """Lowest key a route through a dropped fillet-mode label can have (``BIG``: none).
+
+    Each edge's ``lost`` key plus the least key sum from its end to the target. O(E).
+    """
+    if lab.lost is None:
+        return BIG
+    edges = np.flatnonzero(lab.lost < BIG)
+    if edges.size == 0:
+        return BIG
+    rest = _fillet.remaining_key_bound(p)[p.dst[edges]]
+    reach = rest < BIG
+    if not reach.any():
+        return BIG
+    return int(np.min(lab.lost[edges][reach] + rest[reach]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -519,6 +562,17 @@ def warm_up() -> float:
         lb = _length_bound_kernel(p)
         _run_dp_kernel(p, 30.0, 2, None, None)
         _run_dp_kernel(p, 30.0, 4, None, (lb, 4.0))
+        seg = np.array([[-1.0, 0.2, 1.0, 0.2]])  # one obstacle at node 1, for the arc test
+        turns = FilletTurns(
+            turn_radius_m=0.5,
+            clearance_m=np.array([np.inf, 0.2, np.inf, np.inf]),
+            dir_clearance_m=np.full((4, DIR_BINS), np.inf),
+            seg_ptr=np.array([0, 0, 1, 1, 1]),
+            seg=seg,
+        )
+        pf = replace(p, turns=turns)
+        _run_dp_kernel(pf, 30.0, 2, None, None)
+        _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan
     return time.perf_counter() - t0

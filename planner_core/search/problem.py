@@ -17,6 +17,7 @@ route's float cost (equal unless two costs lie within about ``n_edges / 2`` quan
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -30,6 +31,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COST_QUANTUM",
+    "DIR_BINS",
+    "FilletTurns",
     "RouteCandidate",
     "SearchProblem",
     "SearchResult",
@@ -39,6 +42,8 @@ __all__ = [
 
 #: Absolute cost resolution of the ranking: edge costs are rounded to multiples of this.
 COST_QUANTUM: float = 1e-9
+#: Angular bins of :attr:`FilletTurns.dir_clearance_m` (360 / DIR_BINS deg each).
+DIR_BINS: int = 64
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -112,6 +117,66 @@ class SearchResult:
     stats: dict[str, float | int] = field(default_factory=dict)
 
 
+@dataclass(frozen=True, eq=False)
+class FilletTurns:
+    """What a search needs to keep every intermediate waypoint flyable as a fillet.
+
+    A route turning by ``theta`` at a node flies an arc of radius ``R`` tangent to both
+    legs, starting ``t = R tan(theta / 2)`` before the node and ending ``t`` after it. The
+    search keeps (a) every leg long enough for the tangents at its two ends
+    (``t_u + t_v <= L``, the source and the target have none) and (b) every arc out of the
+    obstacles: the arc lies within ``t`` of its node, in the triangle of its tangent
+    points and the node, so a transition is clear when ``t`` is at most the node's
+    clearance (or the clearance of every direction of that triangle); only the others
+    are tested exactly against the node's local boundary segments.
+
+    Attributes
+    ----------
+    turn_radius_m : float
+        R (m), >= 0 (0: point turns, only the turn limit applies).
+    clearance_m : ndarray of float64, shape (N,)
+        Lower bound of the distance (m) from each node to the nearest obstacle within its
+        reach; ``inf`` when none.
+    dir_clearance_m : ndarray of float64, shape (N, DIR_BINS)
+        The same per bin of azimuth from the node (bin ``j`` covers
+        ``[j, j + 1) * 360 / DIR_BINS`` deg).
+    seg_ptr : ndarray of int64, shape (N + 1,)
+        Node ``v``'s local obstacle segments are ``seg[seg_ptr[v]:seg_ptr[v + 1]]``.
+    seg : ndarray of float64, shape (S, 4)
+        Segment endpoints ``(x0, y0, x1, y1)`` (m) in the node's azimuthal-equidistant
+        plane (x east, y north), where legs through the node are straight rays.
+    tolerance_m : float
+        Least distance (m) an arc keeps from the segments (covers the plane's curvature).
+    """
+
+    turn_radius_m: float
+    clearance_m: FloatArray
+    dir_clearance_m: FloatArray
+    seg_ptr: IntArray
+    seg: FloatArray
+    tolerance_m: float = 1e-3
+
+    def __post_init__(self) -> None:
+        n = self.clearance_m.size
+        if not (math.isfinite(self.turn_radius_m) and self.turn_radius_m >= 0.0):
+            raise ValueError("turn_radius_m must be finite and >= 0")
+        if self.dir_clearance_m.shape != (n, DIR_BINS) or self.seg_ptr.shape != (n + 1,):
+            raise ValueError("clearance_m, dir_clearance_m and seg_ptr disagree on N")
+        if self.seg.ndim != 2 or self.seg.shape[1] != 4 or self.seg_ptr[-1] != self.seg.shape[0]:
+            raise ValueError("seg must be (S, 4) with S = seg_ptr[-1]")
+
+    @classmethod
+    def without_obstacles(cls, n_nodes: int, turn_radius_m: float) -> FilletTurns:
+        """Fillets that only have to fit their legs (no obstacle anywhere); O(N)."""
+        return cls(
+            turn_radius_m=float(turn_radius_m),
+            clearance_m=np.full(n_nodes, np.inf),
+            dir_clearance_m=np.full((n_nodes, DIR_BINS), np.inf),
+            seg_ptr=np.zeros(n_nodes + 1, dtype=np.int64),
+            seg=np.zeros((0, 4)),
+        )
+
+
 def _flat(values: ArrayLike, dtype: type[np.generic]) -> NDArray[np.generic]:
     return np.ascontiguousarray(values, dtype=dtype).ravel()
 
@@ -137,6 +202,8 @@ class SearchProblem:
         Direction of travel leaving ``src`` / arriving at ``dst`` (deg clockwise from north).
     source, target : int
         Start and end node, ``0 <= source < target < n_nodes``.
+    turns : FilletTurns or None
+        Fillet constraints of the turns (None: turns on the point, the paper's model).
     """
 
     n_nodes: int
@@ -148,6 +215,7 @@ class SearchProblem:
     azimuth_arrival_deg: FloatArray
     source: int
     target: int
+    turns: FilletTurns | None = None
 
     def __post_init__(self) -> None:
         s, d, c, ln = self.src, self.dst, self.cost, self.length_m
@@ -172,6 +240,8 @@ class SearchProblem:
             raise ValueError("cost must be finite or +inf")
         if (ln < 0).any() or not np.isfinite(ln).all():
             raise ValueError("length_m must be finite and >= 0")
+        if self.turns is not None and self.turns.clearance_m.size != self.n_nodes:
+            raise ValueError("turns must have one clearance per node")
 
     @classmethod
     def from_arrays(
@@ -186,6 +256,7 @@ class SearchProblem:
         *,
         source: int = 0,
         target: int | None = None,
+        turns: FilletTurns | None = None,
     ) -> SearchProblem:
         """Convert (contiguous int64 / float64 copies where needed) and validate; O(E).
 
@@ -201,14 +272,17 @@ class SearchProblem:
             azimuth_arrival_deg=_flat(azimuth_arrival_deg, np.float64),  # type: ignore[arg-type]
             source=int(source),
             target=int(n_nodes) - 1 if target is None else int(target),
+            turns=turns,
         )
 
     @classmethod
-    def from_graph(cls, graph: Graph, costs: EdgeCosts | ArrayLike) -> SearchProblem:
+    def from_graph(
+        cls, graph: Graph, costs: EdgeCosts | ArrayLike, *, turns: FilletTurns | None = None
+    ) -> SearchProblem:
         """The problem of a planning graph from start (node 0) to end (node N-1).
 
         ``costs`` is an :class:`~planner_core.cost.EdgeCosts` (its ``total`` is used) or a
-        per-edge cost array of shape (E,). O(E).
+        per-edge cost array of shape (E,); ``turns`` the fillet constraints, if any. O(E).
         """
         from ..cost import EdgeCosts
 
@@ -221,6 +295,7 @@ class SearchProblem:
             graph.length_m,
             graph.azimuth_departure_deg,
             graph.azimuth_arrival_deg,
+            turns=turns,
         )
 
     @property
