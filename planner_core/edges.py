@@ -292,8 +292,9 @@ class _Wedges:
     legs with squared length below ``near2`` cannot reach the part; legs strictly inside
     the wedge with squared length above ``far2`` cross the part's interior. ``delta``:
     absolute rounding allowance (m) of a leg's cross products. ``own``, shape (N, 3): for a
-    vertex node, its part and the boundary segments ending and starting at its vertex (else
-    -1); a leg properly crossing one of them is blocked.
+    vertex node, its part and the boundary segments ending and starting at its vertex
+    (``ExpandedZones.vertex_ring_index``; else -1); a leg properly crossing one of them is
+    blocked (tested before the full segment test, which would find the same crossing).
     """
 
     cert: NDArray[np.float64]
@@ -424,7 +425,9 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
         guard,
         cert,
     )
-    # vertex nodes (exactly a zones.vertex_xy point): the two boundary segments at the vertex
+    # vertex nodes (exactly a zones.vertex_xy point): the two boundary segments at their
+    # vertex (zones.vertex_ring_index; in fillet mode a node may be far from it). Only a
+    # shortcut: a proper crossing of any boundary segment blocks a leg, wherever it starts
     own_in = np.full(n, -1, dtype=np.int64)
     own_out = np.full(n, -1, dtype=np.int64)
     own_part = np.full(n, -1, dtype=np.int64)
@@ -433,7 +436,7 @@ def _part_wedges(xy: NDArray[np.float64], zones: ExpandedZones) -> _Wedges:
     order = np.argsort(kv, kind="stable")
     pos = np.minimum(np.searchsorted(kv[order], kn), kv.shape[0] - 1)
     hit = kv[order][pos] == kn
-    vid = order[pos][hit]
+    vid = zones.vertex_ring_index[order[pos][hit]]
     spart = np.repeat(np.arange(n_parts), np.diff(ps))
     seg_out = np.empty(verts.shape[0], dtype=np.int64)
     seg_in = np.empty(verts.shape[0], dtype=np.int64)

@@ -95,9 +95,16 @@ class ExpandedZones:
         its segments likewise in ``seg_a``/``seg_b`` (segments are grouped by part).
     seg_v0, seg_v1 : ndarray of int64, shape (S,)
         Endpoints of each segment as indices into its part's vertices.
-    vertex_xy : ndarray, shape (V, 2)
-        Expanded-zone vertex nodes: each vertex of ``merged`` moved ``vertex_offset_m``
-        outward along its bisector (outside the expanded zone, so legs touch but never cross).
+    vertex_xy : ndarray, shape (V', 2)
+        Expanded-zone vertex nodes, ``V' >= V`` (:func:`_ring_nodes`). Point mode: each
+        vertex of ``merged`` moved ``vertex_offset_m`` outward along its bisector (outside
+        the expanded zone, so legs touch but never cross), ``V' = V``. Fillet mode: the same
+        at reflex vertices; at a convex vertex one or more nodes placed so that a route
+        wrapping the corner with fillets of the turn radius clears the vertex by
+        ``vertex_offset_m`` (possibly far from the vertex, possibly inside another zone:
+        node generation removes those).
+    vertex_ring_index : ndarray of int64, shape (V',)
+        For each vertex node, the index of its vertex in ``ring_xy`` (non-decreasing).
     scale_bound : float
         Upper bound of the gnomonic scale factor over the zones' neighbourhood.
     """
@@ -114,6 +121,7 @@ class ExpandedZones:
     seg_v0: NDArray[np.int64]
     seg_v1: NDArray[np.int64]
     vertex_xy: NDArray[np.float64]
+    vertex_ring_index: NDArray[np.int64]
     scale_bound: float = 1.0
 
     @property
@@ -273,6 +281,146 @@ def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
     return [shapely.orient_polygons(p) for p in parts]  # exterior CCW, holes CW
 
 
+#: A single corner node farther than this many turn radii from its vertex is split in two.
+_MAX_NODE_DISTANCE_R = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class _CornerModel:
+    """How vertex nodes are placed (:func:`_ring_nodes`), in plane units.
+
+    Attributes
+    ----------
+    offset_m : float
+        Clearance (m) of a wrapping route (fillet mode) or of the node (point mode) from
+        the vertex.
+    radius_m : float
+        Plane fillet radius (m): the turn radius times the scale bound (a true radius R
+        is at most that long in the plane), at least ``offset_m``; 0 in point mode.
+    max_turn_rad : float
+        Largest plane turn at one corner node (rad): ``alpha (1 - 1e-9)`` less the
+        gnomonic angle distortion allowance ``scale_bound - 1`` (a plane angle differs from
+        the true one by at most about half that).
+    distortion : float
+        ``scale_bound - 1``: relative plane/true distortion allowance.
+    """
+
+    offset_m: float
+    radius_m: float
+    max_turn_rad: float
+    distortion: float
+
+    @staticmethod
+    def build(
+        offset_m: float, *, scale_bound: float, turn_radius_m: float, max_turn_deg: float
+    ) -> _CornerModel:
+        """The model of a turn radius (m; <= 0 or not finite: point mode) and alpha (deg)."""
+        dist = max(scale_bound - 1.0, 0.0)
+        alpha = math.radians(min(max(max_turn_deg, 0.0), 180.0))
+        turn = max(alpha * (1.0 - 1e-9) - dist, 0.5 * alpha)
+        if not (math.isfinite(turn_radius_m) and turn_radius_m > 0.0 and turn > 0.0):
+            return _CornerModel(offset_m, 0.0, turn, dist)
+        return _CornerModel(offset_m, max(turn_radius_m * scale_bound, offset_m), turn, dist)
+
+
+def _ring_nodes(
+    v: NDArray[np.float64], corner: _CornerModel
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Vertex nodes of one ring (interior on the left) and the ring index of their vertex.
+
+    Point mode (``corner.radius_m == 0``) and reflex vertices: the vertex moved
+    ``offset_m`` outward along its bisector. Fillet mode, convex vertex of exterior angle
+    ``phi`` (the ring turns left by ``phi``), with plane radius ``R`` and offset ``o``:
+    ``n = ceil(phi / max_turn)`` nodes (2 when a single node would lie beyond
+    :data:`_MAX_NODE_DISTANCE_R` ``R``), the vertices of the polygon circumscribing the
+    circle of radius ``R`` (``n >= 2``: ``R (1 + s) + 1 mm``, ``s = 1e-7 + 2 (k - 1) /
+    sin(phi / n)``, so that consecutive nodes are farther apart than their two fillet
+    tangents even after the plane's length and angle distortion) centred ``R - o`` inside
+    the vertex on its bisector, with first and last sides parallel to the adjacent
+    edges. A route arriving along the incoming edge and leaving along the outgoing one
+    turns ``phi / n <= alpha`` at each node and its fillets (radius at most ``R``) stay
+    outside that circle, hence ``o`` from the vertex and outside the adjacent edges. For
+    ``n = 1`` the node is ``R (1 / cos(phi / 2) - 1) + o`` out along the bisector.
+    Complexity O(m + nodes).
+    """
+    m = v.shape[0]
+    e_in = v - np.roll(v, 1, axis=0)
+    e_out = np.roll(v, -1, axis=0) - v
+    n_in = np.column_stack([e_in[:, 1], -e_in[:, 0]])
+    n_out = np.column_stack([e_out[:, 1], -e_out[:, 0]])
+    n_in /= np.maximum(np.hypot(n_in[:, 0], n_in[:, 1]), 1e-300)[:, None]
+    n_out /= np.maximum(np.hypot(n_out[:, 0], n_out[:, 1]), 1e-300)[:, None]
+    bis = n_in + n_out
+    norm = np.hypot(bis[:, 0], bis[:, 1])
+    degenerate = norm < 1e-9
+    bis[degenerate] = n_in[degenerate]
+    norm[degenerate] = 1.0
+    nodes = v + corner.offset_m * bis / norm[:, None]  # (the point-mode expression, exactly)
+    bis /= norm[:, None]
+    own = np.arange(m, dtype=np.int64)
+    r = corner.radius_m
+    if r <= 0.0:
+        return nodes, own
+    phi = np.arctan2(
+        e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0],
+        e_in[:, 0] * e_out[:, 0] + e_in[:, 1] * e_out[:, 1],
+    )
+    convex = phi > 0.0
+    with np.errstate(divide="ignore", over="ignore"):
+        lift = r * 2.0 * np.sin(phi / 4.0) ** 2 / np.cos(phi / 2.0)  # R (1/cos(phi/2) - 1)
+    count = np.where(convex, np.maximum(np.ceil(phi / corner.max_turn_rad), 1.0), 1.0)
+    far = convex & (count == 1.0) & ~(lift + corner.offset_m <= _MAX_NODE_DISTANCE_R * r)
+    count[far] = 2.0
+    single = convex & (count == 1.0)
+    nodes[single] = v[single] + (lift[single] + corner.offset_m)[:, None] * bis[single]
+    multi = np.flatnonzero(count > 1.0)
+    if multi.shape[0] == 0:
+        return nodes, own
+    xy, at = _wrap_nodes(v[multi], n_in[multi], bis[multi], phi[multi], count[multi], corner)
+    return _splice(nodes, own, multi, xy, at)
+
+
+def _wrap_nodes(
+    v: NDArray[np.float64],
+    n_in: NDArray[np.float64],
+    bis: NDArray[np.float64],
+    phi: NDArray[np.float64],
+    count: NDArray[np.float64],
+    corner: _CornerModel,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The ``count`` nodes of each multi-node convex corner (see :func:`_ring_nodes`) and
+    the row of their corner; unit outward normal ``n_in`` of the incoming edge, unit
+    bisector ``bis``, exterior angle ``phi`` (rad). O(nodes)."""
+    r = corner.radius_m
+    n = count.astype(np.int64)
+    beta = phi / count
+    surplus = 1e-7 + 2.0 * corner.distortion / np.sin(beta)
+    rho = (r * (1.0 + surplus) + 1e-3) / np.cos(beta / 2.0)
+    centre = v - (r - corner.offset_m) * bis
+    at = np.repeat(np.arange(n.shape[0], dtype=np.int64), n)
+    k = np.arange(at.shape[0], dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
+    ang = np.arctan2(n_in[at, 1], n_in[at, 0]) + (k + 0.5) * beta[at]
+    xy = centre[at] + rho[at, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+    return xy, at
+
+
+def _splice(
+    nodes: NDArray[np.float64],
+    own: NDArray[np.int64],
+    rows: NDArray[np.int64],
+    extra: NDArray[np.float64],
+    extra_row: NDArray[np.int64],
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """``nodes``/``own`` with each row in ``rows`` replaced by its ``extra`` nodes (those of
+    ``extra_row`` ``j`` belong to ``rows[j]``), vertex order kept. O(nodes)."""
+    keep = np.ones(nodes.shape[0], dtype=bool)
+    keep[rows] = False
+    all_own = np.concatenate([own[keep], own[rows][extra_row]])
+    all_xy = np.concatenate([nodes[keep], extra])
+    order = np.argsort(all_own, kind="stable")
+    return all_xy[order], all_own[order]
+
+
 def _with_boundary(
     geoms: tuple[ZoneGeometry, ...],
     merged: shapely.Geometry,
@@ -281,12 +429,23 @@ def _with_boundary(
     *,
     scale_bound: float,
     vertex_offset_m: float,
+    turn_radius_m: float = 0.0,
+    max_turn_deg: float = 180.0,
+    fillet_turns: bool = False,
 ) -> ExpandedZones:
     """The zones with their boundary arrays: segments (by part), boxes, ring vertices and
-    offset vertex nodes of the oriented ``parts`` of ``merged``. O(S)."""
+    vertex nodes (:func:`_ring_nodes`) of the oriented ``parts`` of ``merged``. O(S)."""
+    corner = _CornerModel.build(
+        vertex_offset_m,
+        scale_bound=scale_bound,
+        turn_radius_m=turn_radius_m if fillet_turns else 0.0,
+        max_turn_deg=max_turn_deg,
+    )
     seg_a: list[NDArray[np.float64]] = []
     seg_b: list[NDArray[np.float64]] = []
     verts: list[NDArray[np.float64]] = []
+    owner: list[NDArray[np.int64]] = []
+    n_ring = 0
     ring_v: list[NDArray[np.float64]] = []
     v0s: list[NDArray[np.int64]] = []
     v1s: list[NDArray[np.int64]] = []
@@ -308,19 +467,10 @@ def _with_boundary(
             v1s.append(local + (idx + 1) % m)
             local += m
             n_seg += m
-            # outward vertex nodes: interior on the left of every ring after orientation
-            e_in = v - np.roll(v, 1, axis=0)
-            e_out = b - v
-            n_in = np.column_stack([e_in[:, 1], -e_in[:, 0]])
-            n_out = np.column_stack([e_out[:, 1], -e_out[:, 0]])
-            n_in /= np.maximum(np.hypot(n_in[:, 0], n_in[:, 1]), 1e-300)[:, None]
-            n_out /= np.maximum(np.hypot(n_out[:, 0], n_out[:, 1]), 1e-300)[:, None]
-            bis = n_in + n_out
-            norm = np.hypot(bis[:, 0], bis[:, 1])
-            degenerate = norm < 1e-9
-            bis[degenerate] = n_in[degenerate]
-            norm[degenerate] = 1.0
-            verts.append(v + vertex_offset_m * bis / norm[:, None])
+            xy, own = _ring_nodes(v, corner)
+            verts.append(xy)
+            owner.append(n_ring + own)
+            n_ring += m
             seg_a.append(a)
             seg_b.append(b)
         pv_off.append(pv_off[-1] + local)
@@ -340,6 +490,7 @@ def _with_boundary(
         seg_v0=np.concatenate(v0s) if v0s else zi,
         seg_v1=np.concatenate(v1s) if v1s else zi,
         vertex_xy=np.concatenate(verts) if verts else z2,
+        vertex_ring_index=np.concatenate(owner) if owner else zi,
         scale_bound=scale_bound,
     )
 
@@ -357,8 +508,9 @@ def expand_zones(
     Parameters
     ----------
     mission : Mission
-        Uses ``nogo_zones``, ``start`` and the vehicle's drift, speed, safety factor and
-        ``min_clearance_m``.
+        Uses ``nogo_zones``, ``start``, the vehicle's drift, speed, safety factor and
+        ``min_clearance_m``, and for the vertex nodes ``options.fillet_turns``,
+        ``vehicle.turn_radius_m`` and ``vehicle.max_turn_deg`` (see :func:`assemble_zones`).
     frame : LocalFrame
         The local plane.
     circle_vertices : int
@@ -366,7 +518,8 @@ def expand_zones(
     mitre_limit : float
         Mitre limit of the polygon buffer (ratio of spike length to buffer distance).
     vertex_offset_m : float
-        Distance (m, plane) the vertex nodes sit outside the expanded boundary.
+        Distance (m, plane) the vertex nodes (point mode) or the fillets of routes wrapping
+        a convex corner (fillet mode) keep from the expanded boundary's vertices.
 
     Returns
     -------
@@ -401,7 +554,12 @@ def expand_zones(
         empty = shapely.GeometryCollection()
         return _with_boundary((), empty, empty, [], scale_bound=1.0, vertex_offset_m=0.0)
     return assemble_zones(
-        geoms, scale_bound=frame.scale_bound(max_r), vertex_offset_m=vertex_offset_m
+        geoms,
+        scale_bound=frame.scale_bound(max_r),
+        vertex_offset_m=vertex_offset_m,
+        turn_radius_m=v.turn_radius_m,
+        max_turn_deg=v.max_turn_deg,
+        fillet_turns=mission.options.fillet_turns,
     )
 
 
@@ -510,10 +668,36 @@ def assemble_zones(
     *,
     scale_bound: float = 1.0,
     vertex_offset_m: float = 0.5,
+    turn_radius_m: float = 0.0,
+    max_turn_deg: float = 180.0,
+    fillet_turns: bool = False,
 ) -> ExpandedZones:
     """Merge per-zone plane geometry into an :class:`ExpandedZones` (union, arrays, nodes).
 
     Used by :func:`expand_zones`; also lets tests build zones directly in the plane.
+
+    Parameters
+    ----------
+    geoms : sequence of ZoneGeometry
+        The zones, original and expanded, in the plane (m).
+    scale_bound : float
+        Upper bound of the plane's scale factor over the zones.
+    vertex_offset_m : float
+        Clearance (m, plane) of the vertex nodes (point mode) or of wrapping fillets.
+    turn_radius_m : float
+        Vehicle turn radius R (m, true); used in fillet mode only.
+    max_turn_deg : float
+        Largest turn alpha at one waypoint (deg); used in fillet mode only.
+    fillet_turns : bool
+        Place the vertex nodes of convex corners for routes flown with fillets
+        (``Options.fillet_turns``); False (the default): the point-mode nodes.
+
+    Returns
+    -------
+    ExpandedZones
+
+    Notes
+    -----
     Complexity O(V log V).
     """
     geoms = tuple(geoms)
@@ -530,4 +714,7 @@ def assemble_zones(
         parts,
         scale_bound=scale_bound,
         vertex_offset_m=vertex_offset_m,
+        turn_radius_m=turn_radius_m,
+        max_turn_deg=max_turn_deg,
+        fillet_turns=fillet_turns,
     )
