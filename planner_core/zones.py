@@ -297,16 +297,20 @@ class _CornerModel:
     radius_m : float
         Plane fillet radius (m): the turn radius times the scale bound (a true radius R
         is at most that long in the plane), at least ``offset_m``; 0 in point mode.
+    single_turn_rad : float
+        Largest corner (rad) wrapped with one node: ``alpha`` less the gnomonic angle
+        distortion allowance ``scale_bound - 1`` (a plane angle differs from the true one by
+        at most about half that).
     max_turn_rad : float
-        Largest plane turn at one corner node (rad): ``alpha (1 - 1e-9)`` less the
-        gnomonic angle distortion allowance ``scale_bound - 1`` (a plane angle differs from
-        the true one by at most about half that).
+        Largest plane turn at each node of a corner wrapped with several (rad):
+        ``alpha (1 - 1e-9)`` less the same allowance.
     distortion : float
         ``scale_bound - 1``: relative plane/true distortion allowance.
     """
 
     offset_m: float
     radius_m: float
+    single_turn_rad: float
     max_turn_rad: float
     distortion: float
 
@@ -317,10 +321,12 @@ class _CornerModel:
         """The model of a turn radius (m; <= 0 or not finite: point mode) and alpha (deg)."""
         dist = max(scale_bound - 1.0, 0.0)
         alpha = math.radians(min(max(max_turn_deg, 0.0), 180.0))
+        single = max(alpha - dist, 0.5 * alpha)
         turn = max(alpha * (1.0 - 1e-9) - dist, 0.5 * alpha)
+        radius = max(turn_radius_m * scale_bound, offset_m)
         if not (math.isfinite(turn_radius_m) and turn_radius_m > 0.0 and turn > 0.0):
-            return _CornerModel(offset_m, 0.0, turn, dist)
-        return _CornerModel(offset_m, max(turn_radius_m * scale_bound, offset_m), turn, dist)
+            radius = 0.0
+        return _CornerModel(offset_m, radius, single, turn, dist)
 
 
 def _ring_nodes(
@@ -331,7 +337,7 @@ def _ring_nodes(
     Point mode (``corner.radius_m == 0``) and reflex vertices: the vertex moved
     ``offset_m`` outward along its bisector. Fillet mode, convex vertex of exterior angle
     ``phi`` (the ring turns left by ``phi``), with plane radius ``R`` and offset ``o``:
-    ``n = ceil(phi / max_turn)`` nodes (2 when a single node would lie beyond
+    one node if ``phi <= alpha``, else ``n = ceil(phi / max_turn)`` (2 when one would lie beyond
     :data:`_MAX_NODE_DISTANCE_R` ``R``), the vertices of the polygon circumscribing the
     circle of radius ``R`` (``n >= 2``: ``R (1 + s) + 1 mm``, ``s = 1e-7 + 2 (k - 1) /
     sin(phi / n)``, so that consecutive nodes are farther apart than their two fillet
@@ -368,7 +374,8 @@ def _ring_nodes(
     convex = phi > 0.0
     with np.errstate(divide="ignore", over="ignore"):
         lift = r * 2.0 * np.sin(phi / 4.0) ** 2 / np.cos(phi / 2.0)  # R (1/cos(phi/2) - 1)
-    count = np.where(convex, np.maximum(np.ceil(phi / corner.max_turn_rad), 1.0), 1.0)
+    count = np.where(phi > corner.single_turn_rad, np.ceil(phi / corner.max_turn_rad), 1.0)
+    count = np.maximum(count, 1.0 + (phi > corner.single_turn_rad))
     far = convex & (count == 1.0) & ~(lift + corner.offset_m <= _MAX_NODE_DISTANCE_R * r)
     count[far] = 2.0
     single = convex & (count == 1.0)
