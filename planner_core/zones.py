@@ -284,6 +284,10 @@ def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
 #: A single corner node farther than this many turn radii from its vertex is split in two.
 _MAX_NODE_DISTANCE_R = 3.0
 
+#: Least distance (m, plane) between consecutive nodes of one corner: above
+#: ``nodes.DUPLICATE_M`` (1 m), so that node generation does not merge them.
+_MIN_CORNER_SPACING_M = 1.5
+
 
 @dataclass(frozen=True, slots=True)
 class _CornerModel:
@@ -341,7 +345,8 @@ def _ring_nodes(
     :data:`_MAX_NODE_DISTANCE_R` ``R``), the vertices of the polygon circumscribing the
     circle of radius ``R`` (``n >= 2``: ``R (1 + s) + 1 mm``, ``s = 1e-7 + 2 (k - 1) /
     sin(phi / n)``, so that consecutive nodes are farther apart than their two fillet
-    tangents even after the plane's length and angle distortion) centred ``R - o`` inside
+    tangents even after the plane's length and angle distortion; larger if needed to keep
+    them :data:`_MIN_CORNER_SPACING_M` apart) centred ``R - o`` inside
     the vertex on its bisector, with first and last sides parallel to the adjacent
     edges. A route arriving along the incoming edge and leaving along the outgoing one
     turns ``phi / n <= alpha`` at each node and its fillets (radius at most ``R``) stay
@@ -402,7 +407,8 @@ def _wrap_nodes(
     n = count.astype(np.int64)
     beta = phi / count
     surplus = 1e-7 + 2.0 * corner.distortion / np.sin(beta)
-    rho = (r * (1.0 + surplus) + 1e-3) / np.cos(beta / 2.0)
+    spaced = _MIN_CORNER_SPACING_M / (2.0 * np.tan(beta / 2.0))  # radius of nodes 1.5 m apart
+    rho = np.maximum(r * (1.0 + surplus) + 1e-3, spaced) / np.cos(beta / 2.0)
     centre = v - (r - corner.offset_m) * bis
     at = np.repeat(np.arange(n.shape[0], dtype=np.int64), n)
     k = np.arange(at.shape[0], dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)

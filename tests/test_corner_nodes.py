@@ -9,10 +9,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import shapely
-from _missions import circle_zone, mission, polygon_zone
+from _missions import GEOD, circle_zone, mission, polygon_zone
 
 from planner_core.edges import candidate_pairs, feasible_pairs, feasible_pairs_reference
 from planner_core.geodesy import LocalFrame
+from planner_core.graph import build_graph
+from planner_core.nodes import DUPLICATE_M, NodeKind
 from planner_core.zones import ExpandedZones, ZoneGeometry, assemble_zones, expand_zones
 
 OFFSET = 0.5  # vertex_offset_m
@@ -20,7 +22,7 @@ TOL = 1e-3  # the test's allowance (m)
 SAGITTA = 1e-4  # largest chord sagitta of the densified arcs (m)
 
 #: (R m, alpha deg): the three scales of the brief, plus a 60-degree small vehicle
-SCALES = [(6000.0, 60.0), (6000.0, 90.0), (80.0, 90.0), (5.0, 90.0), (5.0, 60.0)]
+SCALES = [(6000.0, 60.0), (6000.0, 90.0), (80.0, 90.0), (5.0, 90.0), (5.0, 60.0), (5.0, 8.0)]
 
 
 def _triangle(apex_deg: float, size: float) -> shapely.Polygon:
@@ -149,9 +151,11 @@ def _check_corners(zones: ExpandedZones, r: float, alpha_deg: float, *, paths: b
             continue
         line = shapely.LineString(path)
         assert float(shapely.distance(line, zones.merged)) >= OFFSET - TOL
-        # tight: it does not fly wide (beyond the surplus for the plane's distortion k - 1)
-        wide = 2e-3 + (2e-6 + 10.0 * (zones.scale_bound - 1.0)) * r
-        assert float(shapely.distance(line, shapely.Point(v))) <= OFFSET + wide
+        assert min(legs, default=math.inf) > DUPLICATE_M  # node generation keeps them all
+        if min(legs, default=math.inf) > 3.0:
+            # tight: it does not fly wide (beyond the surplus for the plane's distortion k - 1)
+            wide = 2e-3 + (2e-6 + 10.0 * (zones.scale_bound - 1.0)) * r
+            assert float(shapely.distance(line, shapely.Point(v))) <= OFFSET + wide
         if nodes.shape[0] == 1:
             _check_fillet_circle(prev, v, nxt, nodes[0], phi, r, zones.scale_bound)
     return seen
@@ -310,3 +314,20 @@ def test_feasibility_with_far_vertex_nodes_matches_reference_and_shapely(
         shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)), zones.merged, "T********"
     )
     assert np.array_equal(src, i[~crosses]) and np.array_equal(dst, j[~crosses])
+
+
+@pytest.mark.parametrize(("r", "alpha"), [(5.0, 8.0), (80.0, 20.0), (6000.0, 60.0)])
+def test_graph_keeps_every_corner_node_outside_the_zones_and_in_range(
+    r: float, alpha: float
+) -> None:
+    m = mission(START, END, zones=ZONES, turn_radius_m=r, ring_spacing_m=20000.0)
+    m = replace(m, vehicle=replace(m.vehicle, max_turn_deg=alpha))
+    g = build_graph(m)
+    vx = g.zones.vertex_xy
+    lon, lat = g.frame.to_lonlat(vx[:, 0], vx[:, 1])
+    d_start = GEOD.inv(np.full(lon.shape, START[0]), np.full(lon.shape, START[1]), lon, lat)[2]
+    d_end = GEOD.inv(lon, lat, np.full(lon.shape, END[0]), np.full(lon.shape, END[1]))[2]
+    usable = ~g.zones.contains_xy(vx) & (d_start + d_end <= m.vehicle.max_range_m)
+    usable &= d_start >= m.vehicle.takeoff_clearance
+    assert int(np.count_nonzero(g.kinds == NodeKind.NOGO_VERTEX)) == int(np.count_nonzero(usable))
+    assert int(np.count_nonzero(usable)) > g.zones.ring_xy.shape[0] // 2
