@@ -24,7 +24,10 @@ distance from every zone. The expanded boundary keeps at least
 
 Overlapping expanded zones merge (shapely union). The merged boundary is kept as arrays of
 segments grouped by part, for the vectorized leg tests in :mod:`.edges`; its vertices, moved
-0.5 m outward along the bisector, are the paper's "expanded no-go nodes".
+0.5 m outward along the bisector, are the paper's "expanded no-go nodes". In fillet mode
+(``Options.fillet_turns``) a convex vertex gets instead the node(s) a vehicle of turn radius
+R and turn limit alpha can wrap the corner through, its fillets 0.5 m clear of the vertex
+(:func:`_ring_nodes`).
 """
 
 from __future__ import annotations
@@ -340,19 +343,18 @@ def _ring_nodes(
 
     Point mode (``corner.radius_m == 0``) and reflex vertices: the vertex moved
     ``offset_m`` outward along its bisector. Fillet mode, convex vertex of exterior angle
-    ``phi`` (the ring turns left by ``phi``), with plane radius ``R`` and offset ``o``:
-    one node if ``phi <= alpha``, else ``n = ceil(phi / max_turn)`` (2 when one would lie beyond
-    :data:`_MAX_NODE_DISTANCE_R` ``R``), the vertices of the polygon circumscribing the
-    circle of radius ``R`` (``n >= 2``: ``R (1 + s) + 1 mm``, ``s = 1e-7 + 2 (k - 1) /
+    ``phi`` (the ring turns left by ``phi``), with plane radius ``R`` and offset ``o``: one
+    node if ``phi <= alpha``, else ``n = ceil(phi / max_turn)`` (and 2 when one would lie
+    beyond :data:`_MAX_NODE_DISTANCE_R` ``R``): the vertices of the polygon circumscribing
+    the circle of radius ``R`` (``n >= 2``: ``R (1 + s) + 1 mm``, ``s = 1e-7 + 2 (k - 1) /
     sin(phi / n)``, so that consecutive nodes are farther apart than their two fillet
     tangents even after the plane's length and angle distortion; larger if needed to keep
-    them :data:`_MIN_CORNER_SPACING_M` apart) centred ``R - o`` inside
-    the vertex on its bisector, with first and last sides parallel to the adjacent
-    edges. A route arriving along the incoming edge and leaving along the outgoing one
-    turns ``phi / n <= alpha`` at each node and its fillets (radius at most ``R``) stay
-    outside that circle, hence ``o`` from the vertex and outside the adjacent edges. For
-    ``n = 1`` the node is ``R (1 / cos(phi / 2) - 1) + o`` out along the bisector.
-    Complexity O(m + nodes).
+    them :data:`_MIN_CORNER_SPACING_M` apart) centred ``R - o`` inside the vertex on its
+    bisector, with first and last sides parallel to the adjacent edges. A route arriving
+    along the incoming edge and leaving along the outgoing one turns ``phi / n <= alpha``
+    at each node and its fillets (radius at most ``R``) stay outside that circle, hence
+    ``o`` from the vertex and outside the adjacent edges near it. For ``n = 1`` the node
+    is ``R (1 / cos(phi / 2) - 1) + o`` out along the bisector. Complexity O(m + nodes).
     """
     m = v.shape[0]
     e_in = v - np.roll(v, 1, axis=0)
@@ -388,31 +390,33 @@ def _ring_nodes(
     multi = np.flatnonzero(count > 1.0)
     if multi.shape[0] == 0:
         return nodes, own
-    xy, at = _wrap_nodes(v[multi], n_in[multi], bis[multi], phi[multi], count[multi], corner)
+    xy, at = _wrap_nodes(v[multi], n_in[multi], phi[multi], count[multi], corner)
     return _splice(nodes, own, multi, xy, at)
 
 
 def _wrap_nodes(
     v: NDArray[np.float64],
     n_in: NDArray[np.float64],
-    bis: NDArray[np.float64],
     phi: NDArray[np.float64],
     count: NDArray[np.float64],
     corner: _CornerModel,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The ``count`` nodes of each multi-node convex corner (see :func:`_ring_nodes`) and
-    the row of their corner; unit outward normal ``n_in`` of the incoming edge, unit
-    bisector ``bis``, exterior angle ``phi`` (rad). O(nodes)."""
+    the row of their corner; unit outward normal ``n_in`` of the incoming edge, exterior
+    angle ``phi`` (rad). The bisector is ``n_in`` turned by ``phi / 2`` (also at a spike,
+    ``phi = pi``, where the normals cancel). O(nodes)."""
     r = corner.radius_m
     n = count.astype(np.int64)
     beta = phi / count
     surplus = 1e-7 + 2.0 * corner.distortion / np.sin(beta)
     spaced = _MIN_CORNER_SPACING_M / (2.0 * np.tan(beta / 2.0))  # radius of nodes 1.5 m apart
     rho = np.maximum(r * (1.0 + surplus) + 1e-3, spaced) / np.cos(beta / 2.0)
+    a_in = np.arctan2(n_in[:, 1], n_in[:, 0])
+    bis = np.column_stack([np.cos(a_in + phi / 2.0), np.sin(a_in + phi / 2.0)])
     centre = v - (r - corner.offset_m) * bis
     at = np.repeat(np.arange(n.shape[0], dtype=np.int64), n)
     k = np.arange(at.shape[0], dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
-    ang = np.arctan2(n_in[at, 1], n_in[at, 0]) + (k + 0.5) * beta[at]
+    ang = a_in[at] + (k + 0.5) * beta[at]
     xy = centre[at] + rho[at, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     return xy, at
 
