@@ -27,21 +27,25 @@ sphere of radius ``Re`` a geodesic whose great circle passes ``p`` from ``v`` ha
 bent towards ``v`` by ``p rho^2 / (3 Re^2)`` at distance ``rho`` (from the right triangle
 ``tan p = tan rho cos psi``: ``x = rho tan p / tan rho ~ p (1 - rho^2 / (3 Re^2))``), so it
 lies within ``delta = p rho_max^2 / (3 Re^2)`` of its chord, ``rho_max`` the farther
-endpoint's distance. (This is the ``L^2 d / (8 Re^2)`` of a segment of length ``L`` at
-distance ``d``, in its worst placement; ``rho_max >= L / 2``.) We use three times that with
-``Re`` = 6 300 km (below WGS84's least radius of curvature, 6 335 km) — measured on the
-ellipsoid at latitudes 0..80 deg the deviation stays below a third of the bound — and
-``p <= d_chord + delta`` with ``d_chord`` the chord's distance from ``v``::
+endpoint's distance. (The ``L^2 d / (8 Re^2)`` of a segment of length ``L`` at distance
+``d`` is the same order: ``rho_max >= L / 2``, so ``p rho_max^2 / Re^2 >= L^2 p / (4 Re^2)``.)
+We use 1.5 times the spherical term with ``Re`` = 6 300 km (below WGS84's least radius of
+curvature, 6 335 km): measured on the ellipsoid (latitudes 0..80 deg, ``p`` 1 m..100 km,
+``L`` 1..300 km) the deviation stays below 0.69 of that bound. With ``p <= d_chord + delta``,
+``d_chord`` the chord's distance from ``v``::
 
-    q = (rho_max / 6 300 km)**2,   delta = d_chord q / (1 - q)
+    q = 0.5 (rho_max / 6 300 km)**2,   delta = d_chord q / (1 - q)
 
 The gnomonic segment itself departs from the true geodesic by at most about
 ``(r L / 1.34e12 m^2)^2`` for a plane segment of length ``L`` whose endpoints are at most
 ``r`` from the plane's centre (measured; 1.4 mm for 100 km at 500 km); ``2e-24 r^2 L^2`` is
-added. With 1e-6 m for rounding and 1e-9 relative to ``rho_max``, the tolerance of a pair is
-``tol = delta + 2e-24 r^2 L^2 + 1e-6 + 1e-9 rho_max`` and the pair's lower bound
+added. With 1e-6 m for rounding (the geodesic solver is good to 15 nm) and 1e-10 relative to
+``rho_max``, the tolerance of a pair is ``tol = delta + 2e-24 r^2 L^2 + 1e-6 + 1e-10 rho_max``
+and the pair's lower bound
 ``max(d_chord - tol, 0)``. A segment's chord is widened by ``asin(tol / d_chord)`` in
-azimuth for the bins (all bins when ``d_chord <= 2 tol``).
+azimuth for the bins (all bins when ``d_chord <= 2 tol``); in each bin it meets, its bound is
+the chord's least distance over the part of its (widened) azimuth range in the bin, less
+``tol``.
 
 Everything is numpy/shapely/pyproj; lon/lat in degrees, lengths in metres, azimuths in
 degrees clockwise from north.
@@ -72,12 +76,12 @@ BIN_DEG = 360.0 / N_BINS
 #: Earth radius (m) of the aeqd chord-deviation bound (below WGS84's least, 6 335 439 m).
 _DEV_RADIUS_M = 6_300_000.0
 #: Safety factor on the spherical leading term ``p rho^2 / (3 Re^2)``.
-_DEV_FACTOR = 3.0
+_DEV_FACTOR = 1.5
 #: Coefficient (1/m^2) of the gnomonic straightness bound ``c r^2 L^2``.
 _GNOMONIC_COEF = 2e-24
 #: Absolute (m) and relative tolerance for rounding.
 _ABS_TOL_M = 1e-6
-_REL_TOL = 1e-9
+_REL_TOL = 1e-10
 #: Relative margin on each node's local radius.
 _RADIUS_REL_MARGIN = 1e-3
 
@@ -99,8 +103,9 @@ class NodeObstacles:
     dir_clearance_m : ndarray of float64, shape (N, B)
         ``B =`` :data:`N_BINS`. Lower bound of the distance (m) to any local boundary point
         whose azimuth from the node lies in ``[j BIN_DEG, (j + 1) BIN_DEG)``; ``inf`` for
-        bins no local segment reaches. A segment counts, with its overall lower bound, in
-        every bin its (widened) azimuth range meets.
+        bins no local segment reaches. A segment counts in every bin its azimuth range
+        (widened by ``asin(tol / d)``) meets, with the least distance of its chord over the
+        part of the range in that bin (widened likewise) less ``tol``.
     seg_ptr : ndarray of int64, shape (N + 1,)
         The local segments of node ``i`` are ``seg[seg_ptr[i]:seg_ptr[i + 1]]``.
     seg : ndarray of float64, shape (S, 4)
@@ -227,26 +232,76 @@ def _chord_bounds(
     return d_chord, tol, np.maximum(d_chord - tol, 0.0)
 
 
-def _bin_ranges(
+@dataclass(frozen=True, eq=False)
+class _Wedges:
+    """Each pair's azimuth range (deg, unwrapped from its first endpoint's azimuth): the
+    chord's ``[lo, hi]``, its widening ``w`` and its first bin and bin count."""
+
+    lo: NDArray[np.float64]
+    hi: NDArray[np.float64]
+    w: NDArray[np.float64]
+    full: NDArray[np.bool_]
+    b0: NDArray[np.int64]
+    count: NDArray[np.int64]
+
+
+def _wedges(
     rows: NDArray[np.float64], d_chord: NDArray[np.float64], tol: NDArray[np.float64]
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """First bin (may be negative: taken mod B) and bin count of each pair's widened azimuth
-    range. The chord sweeps the signed angle from its first endpoint to its second (less
-    than 180 deg in magnitude, as it misses the node); the true segment lies within ``tol``
-    of it, so within ``asin(tol / d_chord)`` of its azimuths. O(pairs)."""
+) -> _Wedges:
+    """The bins of each pair's widened azimuth range. The chord sweeps the signed angle from
+    its first endpoint to its second (less than 180 deg in magnitude, as it misses the node);
+    the true segment lies within ``tol`` of it, so within ``asin(tol / d_chord)`` of its
+    azimuths; all bins when ``d_chord <= 2 tol``. O(pairs)."""
     x0, y0, x1, y1 = rows.T
     az0 = np.degrees(np.arctan2(x0, y0))
     span = np.degrees(np.arctan2(y0 * x1 - x0 * y1, x0 * x1 + y0 * y1))  # clockwise
     full = d_chord <= 2.0 * tol
     w = np.degrees(np.arcsin(np.clip(tol / np.where(full, 1.0, d_chord), 0.0, 1.0))) + 1e-9
-    lo = az0 + np.minimum(span, 0.0) - w
-    hi = az0 + np.maximum(span, 0.0) + w
-    b0 = np.floor(lo / BIN_DEG).astype(np.int64)
-    b1 = np.floor(hi / BIN_DEG).astype(np.int64)
+    lo = az0 + np.minimum(span, 0.0)
+    hi = az0 + np.maximum(span, 0.0)
+    b0 = np.floor((lo - w) / BIN_DEG).astype(np.int64)
+    b1 = np.floor((hi + w) / BIN_DEG).astype(np.int64)
     count = np.minimum(b1 - b0 + 1, N_BINS)
     count[full] = N_BINS
     b0[full] = 0
-    return b0, count
+    return _Wedges(lo, hi, w, full, b0, count)
+
+
+def _bin_distances(
+    rows: NDArray[np.float64],
+    d_chord: NDArray[np.float64],
+    wedges: _Wedges,
+    pair: NDArray[np.int64],
+    ubin: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """Distance (m) from the node to the part of each pair's chord seen in one bin (``ubin``
+    unwrapped) widened by ``w``: ``p / cos(delta)`` for the line's distance ``p`` and the
+    least angle ``delta`` between the foot of the perpendicular and that part of the chord's
+    azimuth range, never below the chord's own distance; the chord's distance where the
+    part is seen within 0.57 deg of the line's direction (``cos(delta) < 0.01``: ill
+    conditioned) or the chord passes the node. O(entries)."""
+    x0, y0, x1, y1 = (c[pair] for c in rows.T)
+    dx, dy = x1 - x0, y1 - y0
+    den = dx * dx + dy * dy
+    safe = np.where(den > 0.0, den, 1.0)
+    s = -(x0 * dx + y0 * dy) / safe
+    fx, fy = x0 + s * dx, y0 + s * dy  # foot on the line
+    p_line = np.abs(x0 * dy - y0 * dx) / np.sqrt(safe)
+    lo_c, hi_c, w = wedges.lo[pair], wedges.hi[pair], wedges.w[pair]
+    phi_n = np.degrees(np.arctan2(fx, fy))
+    phi_n = lo_c + np.mod(phi_n - lo_c + 180.0, 360.0) - 180.0  # unwrapped like lo_c
+    a = np.maximum(lo_c, ubin * BIN_DEG - w)
+    b = np.minimum(hi_c, (ubin + 1) * BIN_DEG + w)
+    empty = a > b  # a bin only the widening reaches: the chord's nearer end
+    end = np.where(a > hi_c, hi_c, lo_c)
+    a, b = np.where(empty, end, a), np.where(empty, end, b)
+    delta = np.maximum(np.maximum(a - phi_n, phi_n - b), 0.0)
+    cos = np.cos(np.radians(delta))
+    d = np.where(cos >= 0.01, p_line / np.maximum(cos, 0.01), 0.0)
+    d = np.maximum(d, d_chord[pair])
+    ok = (den > 0.0) & ~wedges.full[pair]
+    out: NDArray[np.float64] = np.where(ok, d, d_chord[pair])
+    return out
 
 
 def node_obstacles(
@@ -293,13 +348,15 @@ def node_obstacles(
     d_chord, tol, lower = _chord_bounds(rows, dists, gnomonic)
     clearance = np.full(n, math.inf)
     np.minimum.at(clearance, node, lower)
-    b0, count = _bin_ranges(rows, d_chord, tol)
+    wedges = _wedges(rows, d_chord, tol)
+    count = wedges.count
     pair = np.repeat(np.arange(node.size, dtype=np.int64), count)
     start = np.cumsum(count) - count
-    offs = np.arange(pair.size, dtype=np.int64) - np.repeat(start, count)
-    bins = np.mod(b0[pair] + offs, N_BINS)
+    ubin = wedges.b0[pair] + np.arange(pair.size, dtype=np.int64) - np.repeat(start, count)
+    d_bin = _bin_distances(rows, d_chord, wedges, pair, ubin)
+    lower_bin = np.maximum(d_bin - tol[pair], 0.0)
     dir_flat = np.full(n * N_BINS, math.inf)
-    np.minimum.at(dir_flat, node[pair] * N_BINS + bins, lower[pair])
+    np.minimum.at(dir_flat, node[pair] * N_BINS + np.mod(ubin, N_BINS), lower_bin)
     seg_ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(node, minlength=n), out=seg_ptr[1:])
     return NodeObstacles(

@@ -314,7 +314,8 @@ def _check_obstacles(g, ob: NodeObstacles, n_sample: int) -> None:  # type: igno
         az, _, d = GEOD.inv(np.full(len(pts), lon), np.full(len(pts), lat), pts[:, 0], pts[:, 1])
         bins = np.floor(np.mod(az, 360.0) / BIN_DEG).astype(int) % N_BINS
         assert np.all(ob.dir_clearance_m[i, bins] <= d)
-        assert ob.clearance_m[i] == ob.dir_clearance_m[i].min()
+        # the overall bound is the least of the bins (each bin's is at least the overall one)
+        assert ob.clearance_m[i] <= ob.dir_clearance_m[i].min() <= ob.clearance_m[i] + 1e-9
     assert checked >= min(n_sample, finite.size) // 2
 
 
