@@ -188,22 +188,34 @@ def _pairs(
     return node[order], seg[order]
 
 
+def _segment_vertices(graph: Graph, seg: NDArray[np.int64]) -> tuple[NDArray[np.int64], ...]:
+    """Indices into ``zones.ring_xy`` of the two endpoints of each boundary segment. O(n)."""
+    z = graph.zones
+    part = np.searchsorted(z.part_segment_offsets, seg, side="right") - 1
+    base = z.part_vertex_offsets[part]
+    return base + z.seg_v0[seg], base + z.seg_v1[seg]
+
+
 def _aeqd_pairs(
     graph: Graph, node: NDArray[np.int64], seg: NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Each pair's segment in its node's aeqd plane, rows ``(x0, y0, x1, y1)``, with the
-    endpoint distances ``(d0, d1)`` (m) and each segment's gnomonic bound term (m). O(pairs)."""
+    endpoint distances ``(d0, d1)`` (m) and each segment's gnomonic bound term (m).
+
+    Consecutive segments share a vertex, so the inverse geodesics are solved once per
+    distinct (node, vertex) pair. O(P log P) for P pairs.
+    """
     z = graph.zones
-    ends = np.concatenate([z.seg_a, z.seg_b])
-    lon, lat = graph.frame.to_lonlat(ends[:, 0], ends[:, 1])
-    n_seg = z.n_segments
+    n_vert = z.ring_xy.shape[0]
+    lon, lat = graph.frame.to_lonlat(z.ring_xy[:, 0], z.ring_xy[:, 1])
     m = node.shape[0]
-    lon_v = np.tile(graph.lonlat[node, 0], 2)
-    lat_v = np.tile(graph.lonlat[node, 1], 2)
-    idx = np.concatenate([seg, seg + n_seg])
-    az, _, d = geodesic_inverse(lon_v, lat_v, lon[idx], lat[idx])
-    a = np.radians(az)
-    x, y = d * np.sin(a), d * np.cos(a)
+    v0, v1 = _segment_vertices(graph, seg)
+    key = np.concatenate([node * n_vert + v0, node * n_vert + v1])
+    uniq, inverse = np.unique(key, return_inverse=True)
+    un, uv = uniq // n_vert, uniq % n_vert
+    az_u, _, d_u = geodesic_inverse(graph.lonlat[un, 0], graph.lonlat[un, 1], lon[uv], lat[uv])
+    a = np.radians(az_u)
+    x, y, d = (d_u * np.sin(a))[inverse], (d_u * np.cos(a))[inverse], d_u[inverse]
     rows = np.column_stack([x[:m], y[:m], x[m:], y[m:]])
     dists = np.column_stack([d[:m], d[m:]])
     r_plane = np.maximum(
