@@ -347,6 +347,17 @@ def test_node_obstacles_paper_scenario() -> None:
     _check_transitions(ob, v.turn_radius_m, v.max_turn_deg)
 
 
+def test_node_obstacles_wide_turns_many_segments() -> None:
+    """Large local radii: every node sees many segments over many bins (per-bin bounds)."""
+    m = load_example("paper_scenario.json")
+    g = build_graph(m)
+    ob = node_obstacles(g, turn_radius_m=m.vehicle.turn_radius_m, max_turn_deg=170.0)
+    assert np.diff(ob.seg_ptr).max() > 50
+    assert np.isfinite(ob.dir_clearance_m).sum(axis=1).max() == N_BINS
+    _check_obstacles(g, ob, 12)
+    _check_transitions(ob, m.vehicle.turn_radius_m, 170.0)
+
+
 def test_node_obstacles_high_latitude_long_legs() -> None:
     start, end = (5.0, 65.0), (15.5, 65.0)
     zones = (
