@@ -21,31 +21,32 @@ through ``v`` are straight. A segment's endpoints are placed there with one vect
 inverse geodesic (:func:`.geodesy.geodesic_inverse`), no projection object per node.
 
 **Error budget.** The expanded boundary segments are straight in the gnomonic planning
-plane, i.e. geodesics (to the gnomonic's accuracy, below). The image of a geodesic in the
+plane, i.e. geodesics (to the gnomonic's accuracy, below); each is cut into equal plane
+pieces of at most :data:`MAX_PIECE_M`, sub-geodesics of it. The image of a geodesic in the
 aeqd plane of ``v`` is not exactly the straight chord between its endpoints' images. On a
-sphere of radius ``Re`` a geodesic whose great circle passes ``p`` from ``v`` has its image
-bent towards ``v`` by ``p rho^2 / (3 Re^2)`` at distance ``rho`` (from the right triangle
-``tan p = tan rho cos psi``: ``x = rho tan p / tan rho ~ p (1 - rho^2 / (3 Re^2))``), so it
-lies within ``delta = p rho_max^2 / (3 Re^2)`` of its chord, ``rho_max`` the farther
-endpoint's distance. (The ``L^2 d / (8 Re^2)`` of a segment of length ``L`` at distance
-``d`` is the same order: ``rho_max >= L / 2``, so ``p rho_max^2 / Re^2 >= L^2 p / (4 Re^2)``.)
-We use 1.5 times the spherical term with ``Re`` = 6 300 km (below WGS84's least radius of
+sphere of radius ``Re``, for a geodesic whose great circle passes ``p`` from ``v``, the
+right triangle ``tan p = tan rho cos psi`` gives the image
+``x = rho tan p / tan rho ~ p (1 - rho^2 / (3 Re^2))``, ``y ~ s`` (arc length ``s`` from the
+closest point, ``rho^2 ~ p^2 + s^2``): a curve of curvature ``2 p / (3 Re^2)``, whose sagitta
+over a chord of length ``L`` is ``p L^2 / (12 Re^2)``. We bound the deviation by
+``L^2 d / (8 Re^2)`` (1.5 times that) with ``Re`` = 6 300 km (below WGS84's least radius of
 curvature, 6 335 km): measured on the ellipsoid (latitudes 0..80 deg, ``p`` 1 m..100 km,
-``L`` 1..300 km) the deviation stays below 0.69 of that bound. With ``p <= d_chord + delta``,
-``d_chord`` the chord's distance from ``v``::
+``L`` 1..300 km, any placement) the deviation stays below 0.66 of the bound (above
+nanometre rounding). With ``p <= d = d_chord + delta``, ``d_chord`` the chord's distance from
+``v``, and ``L`` the piece's plane length (at least its true length)::
 
-    q = 0.5 (rho_max / 6 300 km)**2,   delta = d_chord q / (1 - q)
+    q = L^2 / (8 (6 300 km)^2),   delta = d_chord q / (1 - q)
 
-The gnomonic segment itself departs from the true geodesic by at most about
-``(r L / 1.34e12 m^2)^2`` for a plane segment of length ``L`` whose endpoints are at most
-``r`` from the plane's centre (measured; 1.4 mm for 100 km at 500 km); ``2e-24 r^2 L^2`` is
-added. With 1e-6 m for rounding (the geodesic solver is good to 15 nm) and 1e-10 relative to
-``rho_max``, the tolerance of a pair is ``tol = delta + 2e-24 r^2 L^2 + 1e-6 + 1e-10 rho_max``
-and the pair's lower bound
-``max(d_chord - tol, 0)``. A segment's chord is widened by ``asin(tol / d_chord)`` in
-azimuth for the bins (all bins when ``d_chord <= 2 tol``); in each bin it meets, its bound is
-the chord's least distance over the part of its (widened) azimuth range in the bin, less
-``tol``.
+(``delta <= 3.2e-7 d_chord`` for 5 km pieces.) A gnomonic piece itself departs from the true
+geodesic by at most about ``(r L / 1.34e12 m^2)^2`` for a plane length ``L`` and endpoints
+at most ``r`` from the plane's centre (measured; 1.4 mm for 100 km at 500 km);
+``2e-24 r^2 L^2`` is added. With 1e-6 m for rounding (the geodesic solver is good to 15 nm)
+and 1e-10 relative to ``rho_max`` (the farther endpoint's distance), the tolerance of a pair
+is ``tol = delta + 2e-24 r^2 L^2 + 1e-6 + 1e-10 rho_max`` (:attr:`NodeObstacles.seg_tol_m`)
+and the pair's lower bound ``max(d_chord - tol, 0)``. A piece's chord is widened by
+``asin(tol / d_chord)`` in azimuth for the bins (all bins when ``d_chord <= 2 tol``); in each
+bin it meets, its bound is the chord's least distance over the part of its (widened) azimuth
+range in the bin, less ``tol``.
 
 Everything is numpy/shapely/pyproj; lon/lat in degrees, lengths in metres, azimuths in
 degrees clockwise from north.
@@ -67,16 +68,16 @@ from .track import MAX_TURN_DEG
 if TYPE_CHECKING:
     from .graph import Graph
 
-__all__ = ["BIN_DEG", "N_BINS", "NodeObstacles", "node_obstacles"]
+__all__ = ["BIN_DEG", "MAX_PIECE_M", "N_BINS", "NodeObstacles", "node_obstacles"]
 
 #: Azimuth bins B of :attr:`NodeObstacles.dir_clearance_m`.
 N_BINS = 64
 #: Width (deg) of one bin: bin ``j`` covers azimuths ``[j BIN_DEG, (j + 1) BIN_DEG)``.
 BIN_DEG = 360.0 / N_BINS
+#: Longest piece (m, plane) of a boundary segment in :attr:`NodeObstacles.seg`.
+MAX_PIECE_M = 5000.0
 #: Earth radius (m) of the aeqd chord-deviation bound (below WGS84's least, 6 335 439 m).
 _DEV_RADIUS_M = 6_300_000.0
-#: Safety factor on the spherical leading term ``p rho^2 / (3 Re^2)``.
-_DEV_FACTOR = 1.5
 #: Coefficient (1/m^2) of the gnomonic straightness bound ``c r^2 L^2``.
 _GNOMONIC_COEF = 2e-24
 #: Absolute (m) and relative tolerance for rounding.
@@ -112,8 +113,19 @@ class NodeObstacles:
         Endpoints ``(x0, y0, x1, y1)`` (m) in the node's azimuthal-equidistant plane (x
         east, y north): ``x = d sin(az)``, ``y = d cos(az)`` for the geodesic azimuth and
         distance from the node to the endpoint.
+    seg_plane : ndarray of float64, shape (S, 4)
+        The same pieces in the graph's gnomonic planning plane (m).
     seg_source : ndarray of int64, shape (S,)
-        Index of each local segment in ``graph.zones.seg_a`` / ``seg_b``.
+        Index in ``graph.zones.seg_a`` / ``seg_b`` of the boundary segment each local
+        segment is a piece of (segments longer than :data:`MAX_PIECE_M` are cut into equal
+        pieces).
+    seg_tol_m : ndarray of float64, shape (S,)
+        How far (m) the true boundary segment may lie from its row's straight chord in the
+        node's plane (the error budget of the module docstring).
+    tol_m : ndarray of float64, shape (N,)
+        The largest :attr:`seg_tol_m` of each node (0 without local segments): an arc is
+        clear of the boundary when :func:`.search._arc.arc_clearance` over the node's rows
+        exceeds it (and its tangent is at most :attr:`radius_m`).
     """
 
     radius_m: NDArray[np.float64]
@@ -121,7 +133,10 @@ class NodeObstacles:
     dir_clearance_m: NDArray[np.float64]
     seg_ptr: NDArray[np.int64]
     seg: NDArray[np.float64]
+    seg_plane: NDArray[np.float64]
     seg_source: NDArray[np.int64]
+    seg_tol_m: NDArray[np.float64]
+    tol_m: NDArray[np.float64]
 
     @property
     def n_nodes(self) -> int:
@@ -157,23 +172,71 @@ def _empty(radius: NDArray[np.float64]) -> NodeObstacles:
         dir_clearance_m=np.full((n, N_BINS), math.inf),
         seg_ptr=np.zeros(n + 1, dtype=np.int64),
         seg=np.zeros((0, 4)),
+        seg_plane=np.zeros((0, 4)),
         seg_source=np.zeros(0, dtype=np.int64),
+        seg_tol_m=np.zeros(0),
+        tol_m=np.zeros(n),
     )
 
 
+@dataclass(frozen=True, eq=False)
+class _Pieces:
+    """The boundary segments cut into pieces of at most :data:`MAX_PIECE_M` (plane), with
+    endpoints as indices into ``vertex_xy`` (ring vertices first, then the cut points)."""
+
+    a: NDArray[np.float64]
+    b: NDArray[np.float64]
+    source: NDArray[np.int64]
+    va: NDArray[np.int64]
+    vb: NDArray[np.int64]
+    vertex_xy: NDArray[np.float64]
+
+
+def _pieces(graph: Graph) -> _Pieces:
+    """Cut every boundary segment into equal plane pieces no longer than
+    :data:`MAX_PIECE_M`: straight pieces of the gnomonic plane are sub-geodesics, and short
+    ones keep the chord deviation small. O(S + pieces)."""
+    z = graph.zones
+    n_seg = z.n_segments
+    seg = np.arange(n_seg, dtype=np.int64)
+    part = np.searchsorted(z.part_segment_offsets, seg, side="right") - 1
+    base = z.part_vertex_offsets[part]
+    v0, v1 = base + z.seg_v0, base + z.seg_v1
+    d = z.seg_b - z.seg_a
+    k = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / MAX_PIECE_M), 1.0).astype(np.int64)
+    src = np.repeat(seg, k)
+    first = np.cumsum(k) - k
+    j = np.arange(src.size, dtype=np.int64) - first[src]
+    kk = k[src]
+    a = z.seg_a[src] + (j / kk)[:, None] * d[src]
+    b = np.where(
+        (j + 1 == kk)[:, None], z.seg_b[src], z.seg_a[src] + ((j + 1) / kk)[:, None] * d[src]
+    )
+    # cut points: the start of every piece but the first of its segment
+    n_vert = z.ring_xy.shape[0]
+    inner = j > 0
+    cut_id = np.full(src.size, -1, dtype=np.int64)
+    cut_id[inner] = n_vert + np.arange(int(inner.sum()), dtype=np.int64)
+    va = np.where(inner, cut_id, v0[src])
+    nxt = np.empty_like(cut_id)
+    nxt[:-1] = cut_id[1:]
+    nxt[-1:] = -1
+    vb = np.where(j + 1 == kk, v1[src], nxt)
+    return _Pieces(a, b, src, va, vb, np.concatenate([z.ring_xy, a[inner]]))
+
+
 def _pairs(
-    graph: Graph, radius: NDArray[np.float64]
+    graph: Graph, pieces: _Pieces, radius: NDArray[np.float64]
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """(node, segment) pairs with the segment possibly within ``radius`` of the node, sorted.
+    """(node, piece) pairs with the piece possibly within ``radius`` of the node, sorted.
 
     STRtree ``dwithin`` in the gnomonic plane at ``radius k``: the geodesic from a node to a
     boundary point is a plane segment whose plane length is at most ``k`` times its true
     length, ``k`` the scale bound over the plane disc holding the nodes and the zones.
-    O((N + S) log S + pairs).
+    O((N + S) log S + pairs) for S pieces.
     """
     z = graph.zones
-    lines = shapely.linestrings(np.stack([z.seg_a, z.seg_b], axis=1))
-    tree = shapely.STRtree(lines)
+    tree = shapely.STRtree(shapely.linestrings(np.stack([pieces.a, pieces.b], axis=1)))
     reach = float(
         max(
             np.max(np.hypot(graph.xy[:, 0], graph.xy[:, 1])),
@@ -188,29 +251,21 @@ def _pairs(
     return node[order], seg[order]
 
 
-def _segment_vertices(graph: Graph, seg: NDArray[np.int64]) -> tuple[NDArray[np.int64], ...]:
-    """Indices into ``zones.ring_xy`` of the two endpoints of each boundary segment. O(n)."""
-    z = graph.zones
-    part = np.searchsorted(z.part_segment_offsets, seg, side="right") - 1
-    base = z.part_vertex_offsets[part]
-    return base + z.seg_v0[seg], base + z.seg_v1[seg]
-
-
 def _aeqd_pairs(
-    graph: Graph, node: NDArray[np.int64], seg: NDArray[np.int64]
+    graph: Graph, pieces: _Pieces, node: NDArray[np.int64], seg: NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Each pair's segment in its node's aeqd plane, rows ``(x0, y0, x1, y1)``, with the
-    endpoint distances ``(d0, d1)`` (m) and each segment's gnomonic bound term (m).
+    """Each pair's piece in its node's aeqd plane, rows ``(x0, y0, x1, y1)``, with the
+    endpoint distances ``(d0, d1)`` (m) and the piece's gnomonic and chord terms
+    (``(r L)^2`` and ``L^2``, m^4 and m^2, L its plane length).
 
-    Consecutive segments share a vertex, so the inverse geodesics are solved once per
+    Consecutive pieces share a vertex, so the inverse geodesics are solved once per
     distinct (node, vertex) pair. O(P log P) for P pairs.
     """
-    z = graph.zones
-    n_vert = z.ring_xy.shape[0]
-    lon, lat = graph.frame.to_lonlat(z.ring_xy[:, 0], z.ring_xy[:, 1])
+    vxy = pieces.vertex_xy
+    n_vert = vxy.shape[0]
+    lon, lat = graph.frame.to_lonlat(vxy[:, 0], vxy[:, 1])
     m = node.shape[0]
-    v0, v1 = _segment_vertices(graph, seg)
-    key = np.concatenate([node * n_vert + v0, node * n_vert + v1])
+    key = np.concatenate([node * n_vert + pieces.va[seg], node * n_vert + pieces.vb[seg]])
     uniq, inverse = np.unique(key, return_inverse=True)
     un, uv = uniq // n_vert, uniq % n_vert
     az_u, _, d_u = geodesic_inverse(graph.lonlat[un, 0], graph.lonlat[un, 1], lon[uv], lat[uv])
@@ -218,16 +273,14 @@ def _aeqd_pairs(
     x, y, d = (d_u * np.sin(a))[inverse], (d_u * np.cos(a))[inverse], d_u[inverse]
     rows = np.column_stack([x[:m], y[:m], x[m:], y[m:]])
     dists = np.column_stack([d[:m], d[m:]])
-    r_plane = np.maximum(
-        np.hypot(z.seg_a[:, 0], z.seg_a[:, 1]), np.hypot(z.seg_b[:, 0], z.seg_b[:, 1])
-    )
-    length = np.hypot(z.seg_b[:, 0] - z.seg_a[:, 0], z.seg_b[:, 1] - z.seg_a[:, 1])
-    gnomonic = _GNOMONIC_COEF * (r_plane * length) ** 2
-    return rows, dists, gnomonic[seg]
+    pa, pb = pieces.a[seg], pieces.b[seg]
+    r_plane = np.maximum(np.hypot(pa[:, 0], pa[:, 1]), np.hypot(pb[:, 0], pb[:, 1]))
+    length2 = (pb[:, 0] - pa[:, 0]) ** 2 + (pb[:, 1] - pa[:, 1]) ** 2
+    return rows, dists, np.column_stack([r_plane**2 * length2, length2])
 
 
 def _chord_bounds(
-    rows: NDArray[np.float64], dists: NDArray[np.float64], gnomonic: NDArray[np.float64]
+    rows: NDArray[np.float64], dists: NDArray[np.float64], terms: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Per pair: the chord's distance from the node, the tolerance and the lower bound (m).
     O(pairs)."""
@@ -238,9 +291,9 @@ def _chord_bounds(
     s = np.where(den > 0.0, np.clip(-(x0 * dx + y0 * dy) / safe, 0.0, 1.0), 0.0)
     d_chord = np.hypot(x0 + s * dx, y0 + s * dy)
     rho = np.max(dists, axis=1)
-    q = _DEV_FACTOR * (rho / _DEV_RADIUS_M) ** 2 / 3.0
+    q = terms[:, 1] / (8.0 * _DEV_RADIUS_M**2)
     delta = d_chord * q / np.maximum(1.0 - q, 1e-3)
-    tol = delta + gnomonic + _ABS_TOL_M + _REL_TOL * rho
+    tol = delta + _GNOMONIC_COEF * terms[:, 0] + _ABS_TOL_M + _REL_TOL * rho
     return d_chord, tol, np.maximum(d_chord - tol, 0.0)
 
 
@@ -346,20 +399,29 @@ def node_obstacles(
     (an arc lies within its tangent of the node, and a tangent longer than its legs is
     clamped by the track), times ``1 + 1e-3``, plus ``margin_m``. Complexity
     O((N + S) log S) for the STRtree query of N nodes against S boundary segments, plus
-    O(P) for the P (node, segment) pairs found (two inverse geodesics each) and O(P B) at
-    most for the bins; no Python loop over nodes or segments.
+    O(P log P) for the P (node, segment) pairs found (one inverse geodesic per distinct
+    (node, vertex) pair, about P) and O(P B) at most for the bins; no Python loop over
+    nodes or segments.
+
+    **Use in the search.** A transition at ``v`` with tangent ``t <= radius_m[v]`` is clear
+    when ``t <= clearance_m[v]``, else when :func:`.search._arc.dir_safe` passes on
+    ``dir_clearance_m[v]``, else exactly when
+    ``arc_clearance(az_in, az_out, R, seg, seg_ptr[v], seg_ptr[v + 1]) > tol_m[v]``.
     """
     radius = _local_radius(graph, turn_radius_m, max_turn_deg, margin_m)
     n = graph.n_nodes
     if graph.zones.is_empty or graph.zones.n_segments == 0 or n == 0:
         return _empty(radius)
-    node, seg = _pairs(graph, radius)
+    pieces = _pieces(graph)
+    node, seg = _pairs(graph, pieces, radius)
     if node.size == 0:
         return _empty(radius)
-    rows, dists, gnomonic = _aeqd_pairs(graph, node, seg)
-    d_chord, tol, lower = _chord_bounds(rows, dists, gnomonic)
+    rows, dists, terms = _aeqd_pairs(graph, pieces, node, seg)
+    d_chord, tol, lower = _chord_bounds(rows, dists, terms)
     clearance = np.full(n, math.inf)
     np.minimum.at(clearance, node, lower)
+    tol_node = np.zeros(n)
+    np.maximum.at(tol_node, node, tol)
     wedges = _wedges(rows, d_chord, tol)
     count = wedges.count
     pair = np.repeat(np.arange(node.size, dtype=np.int64), count)
@@ -377,5 +439,8 @@ def node_obstacles(
         dir_clearance_m=dir_flat.reshape(n, N_BINS),
         seg_ptr=seg_ptr,
         seg=np.ascontiguousarray(rows),
-        seg_source=seg,
+        seg_plane=np.column_stack([pieces.a[seg], pieces.b[seg]]),
+        seg_source=pieces.source[seg],
+        seg_tol_m=tol,
+        tol_m=tol_node,
     )

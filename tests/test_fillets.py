@@ -270,6 +270,9 @@ def _check_obstacles(g, ob: NodeObstacles, n_sample: int) -> None:  # type: igno
     assert ob.seg.dtype == np.float64 and ob.seg_ptr.dtype == np.int64
     has = np.diff(ob.seg_ptr) > 0
     assert np.array_equal(np.isfinite(ob.clearance_m), has)
+    assert ob.seg_tol_m.shape == (len(ob.seg),) and np.all(ob.seg_tol_m >= 1e-6)
+    assert np.all(ob.tol_m[has] >= 1e-6) and np.all(ob.tol_m[~has] == 0.0)
+    assert np.all(ob.tol_m <= 1e-5 + 1e-7 * ob.radius_m)  # 5 km pieces, a few hundred km
     a, b = _segment_lonlat(g)
     z = g.zones
     lines = shapely.linestrings(np.stack([z.seg_a, z.seg_b], axis=1))
@@ -295,25 +298,44 @@ def _check_obstacles(g, ob: NodeObstacles, n_sample: int) -> None:  # type: igno
         if nearest <= r:
             assert ob.clearance_m[i] <= nearest
             checked += 1
-        # every segment within the radius is local (geodesic, and shapely in the plane)
-        assert set(np.flatnonzero(true <= r)) <= set(local.tolist())
-        plane = shapely.distance(shapely.points(g.xy[i]), lines)
-        assert set(np.flatnonzero(plane <= r)) <= set(local.tolist())
+        sl = slice(ob.seg_ptr[i], ob.seg_ptr[i + 1])
+        rows, plane_rows = ob.seg[sl], ob.seg_plane[sl]
         if local.size == 0:
+            assert not np.any(true <= r)
             assert np.all(np.isinf(ob.dir_clearance_m[i]))
             continue
-        # the rows are the endpoints in PROJ's aeqd plane of the node
+        # the pieces lie on their segments, in the plane
+        assert np.all(shapely.distance(lines[local], shapely.points(plane_rows[:, :2])) < 1e-6)
+        assert np.all(shapely.distance(lines[local], shapely.points(plane_rows[:, 2:])) < 1e-6)
+        pa = np.column_stack(g.frame.to_lonlat(plane_rows[:, 0], plane_rows[:, 1]))
+        pb = np.column_stack(g.frame.to_lonlat(plane_rows[:, 2], plane_rows[:, 3]))
+        # every segment within the radius is covered: its local pieces reach its nearest
+        # point (geodesic distances, and shapely in the plane)
+        piece_true = _true_segment_distances(lon, lat, pa, pb)
+        for j in np.flatnonzero(true <= r):
+            assert j in local
+            assert piece_true[local == j].min() <= true[j] + 1e-4
+        plane = shapely.distance(shapely.points(g.xy[i]), lines)
+        pieces = shapely.linestrings(plane_rows.reshape(-1, 2, 2))
+        piece_plane = shapely.distance(shapely.points(g.xy[i]), pieces)
+        for j in np.flatnonzero(plane <= r):
+            assert j in local
+            assert piece_plane[local == j].min() <= plane[j] + 1e-6
+        # the rows are the pieces' endpoints in PROJ's aeqd plane of the node
         aeqd = pyproj.Proj(f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +ellps=WGS84")
-        x0, y0 = aeqd(a[local, 0], a[local, 1])
-        x1, y1 = aeqd(b[local, 0], b[local, 1])
-        rows = ob.seg[ob.seg_ptr[i] : ob.seg_ptr[i + 1]]
+        x0, y0 = aeqd(pa[:, 0], pa[:, 1])
+        x1, y1 = aeqd(pb[:, 0], pb[:, 1])
         tol = 1e-6 + 1e-9 * np.abs(rows).max()
         assert np.allclose(rows, np.column_stack([x0, y0, x1, y1]), rtol=0.0, atol=tol)
-        # directional bins bound every boundary point of the local segments
-        pts = np.concatenate([np.array([a[j], *GEOD.npts(*a[j], *b[j], 300), b[j]]) for j in local])
+        # directional bins bound every boundary point of the local pieces
+        pts = np.concatenate(
+            [np.array([pa[k], *GEOD.npts(*pa[k], *pb[k], 300), pb[k]]) for k in range(len(pa))]
+        )
         az, _, d = GEOD.inv(np.full(len(pts), lon), np.full(len(pts), lat), pts[:, 0], pts[:, 1])
         bins = np.floor(np.mod(az, 360.0) / BIN_DEG).astype(int) % N_BINS
         assert np.all(ob.dir_clearance_m[i, bins] <= d)
+        # and the pieces' own true distances
+        assert np.all(ob.clearance_m[i] <= piece_true)
         # the overall bound is the least of the bins (each bin's is at least the overall one)
         assert ob.clearance_m[i] <= ob.dir_clearance_m[i].min() <= ob.clearance_m[i] + 1e-9
     assert checked >= min(n_sample, finite.size) // 2
@@ -334,7 +356,7 @@ def _check_transitions(ob: NodeObstacles, radius: float, max_turn: float) -> Non
                 continue
             exact = _arc.arc_clearance(az_in, az_out, radius, ob.seg, s0, s1)
             if t <= ob.clearance_m[i] or _arc.dir_safe(ob.dir_clearance_m[i], az_in, az_out, t):
-                assert exact > 0.0
+                assert exact > ob.tol_m[i]
 
 
 def test_node_obstacles_paper_scenario() -> None:
