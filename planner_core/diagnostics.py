@@ -303,38 +303,43 @@ def _turn_limit_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
 
 
 def _fillets_block(d: _Diagnosis) -> InfeasibleMissionError | None:
-    """Fillets (fillet mode only): routes within the turn limit exist with point turns; is
-    any flyable with arcs of the turn radius? If not, the shortest point-turn route names
-    the corner it cannot fly."""
+    """Fillets (fillet mode only): the shortest point-turn route within the range, or if
+    none, without it; when no route flown with arcs of the turn radius replaces it, that
+    route names the corner it cannot fly."""
     if d.turns is None:
         return None
     v = d.mission.vehicle
-    by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
-    kw: dict[str, Any] = {"turn": v.max_turn_deg, "length": math.inf, "deadline": d.deadline}
-    if _found(d.g, by_length, turns=d.turns, **kw).routes:
-        d.checks["turn_radius"] = (
-            f"passes: routes flown with arcs of turn_radius_m {v.turn_radius_m:g} exist"
-        )
-        return None
-    point = _found(d.g, by_length, **kw).routes[0]
-    why = _unflyable_corner(d, point.edges)
+    kw: dict[str, Any] = {"turn": v.max_turn_deg, "deadline": d.deadline}
+    own = np.where(np.isfinite(d.costs.total), d.graph.length_m, np.inf)
+    point = _found(d.graph, own, length=v.max_range_m, **kw).routes
+    graph = d.graph
+    if not point:  # then fillets must not fail where the point turns only miss the range
+        by_length = np.where(np.isfinite(d.c.total), d.g.length_m, np.inf)
+        if _found(d.g, by_length, length=math.inf, turns=d.turns, **kw).routes:
+            d.checks["turn_radius"] = (
+                f"passes: routes flown with arcs of turn_radius_m {v.turn_radius_m:g} exist"
+            )
+            return None
+        point, graph = _found(d.g, by_length, length=math.inf, **kw).routes, d.g
+    why = _unflyable_corner(d, graph, point[0].edges)
     d.checks["turn_radius"] = f"blocks: {why}"
     return d.error(
         "turn_radius",
         "the mission is flyable only with point turns: no route within vehicle.max_turn_deg "
-        f"{v.max_turn_deg:g} can be flown with arcs of vehicle.turn_radius_m "
-        f"{v.turn_radius_m:g} m that fit their legs and stay out of the expanded zones; "
-        f"the shortest point-turn route fails so: {why} (a smaller turn_radius_m, a finer "
-        'options.ring_spacing_m, or options.turn_model "point" for polyline routes)',
+        f"{v.max_turn_deg:g} and vehicle.max_range_m {_km(v.max_range_m)} can be flown with "
+        f"arcs of vehicle.turn_radius_m {v.turn_radius_m:g} m that fit their legs and stay "
+        f"out of the expanded zones; the shortest point-turn route fails so: {why} (a smaller "
+        'turn_radius_m, a finer options.ring_spacing_m, or options.turn_model "point" for '
+        "polyline routes)",
     )
 
 
-def _unflyable_corner(d: _Diagnosis, edges: NDArray[np.int64]) -> str:
-    """The first leg of a point-turn route too short for its fillets, else its first fillet
-    that enters an expanded zone, as a sentence with the numbers. O(route + zones)."""
+def _unflyable_corner(d: _Diagnosis, g: Graph, edges: NDArray[np.int64]) -> str:
+    """The first leg of a point-turn route of ``g`` too short for its fillets, else its
+    first fillet entering an expanded zone, as a sentence with the numbers. O(route)."""
     from .track import build_track, margin_entries
 
-    g, r = d.g, d.mission.vehicle.turn_radius_m
+    r = d.mission.vehicle.turn_radius_m
     nodes = np.concatenate((g.src[edges[:1]], g.dst[edges]))
     turns = angle_difference_deg(
         g.azimuth_departure_deg[edges[1:]], g.azimuth_arrival_deg[edges[:-1]]

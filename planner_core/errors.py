@@ -116,7 +116,8 @@ class InfeasibleMissionError(PlannerError):
     ----------
     constraint : str
         The blocking constraint: ``"range"``, ``"approach_tolerance"``, ``"turn_limit"``,
-        ``"zones"`` (no-go zones seal off the end) or ``"max_length"``.
+        ``"turn_radius"`` (flyable only with point turns), ``"zones"`` (no-go zones seal
+        off the end) or ``"max_length"``.
     detail : str
         A sentence with numbers, e.g. ``straight-line distance 312 km exceeds max_range_m 300 km``.
     field : tuple of str or int, optional

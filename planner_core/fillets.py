@@ -63,15 +63,18 @@ import shapely
 from numpy.typing import NDArray
 
 from .geodesy import LocalFrame, geodesic_inverse
+from .search import FilletTurns
+from .search.problem import DIR_BINS
 from .track import MAX_TURN_DEG
 
 if TYPE_CHECKING:
     from .graph import Graph
+    from .mission import Mission
 
-__all__ = ["BIN_DEG", "MAX_PIECE_M", "N_BINS", "NodeObstacles", "node_obstacles"]
+__all__ = ["BIN_DEG", "MAX_PIECE_M", "N_BINS", "NodeObstacles", "fillet_turns", "node_obstacles"]
 
-#: Azimuth bins B of :attr:`NodeObstacles.dir_clearance_m`.
-N_BINS = 64
+#: Azimuth bins B of :attr:`NodeObstacles.dir_clearance_m` (those of the search's input).
+N_BINS = DIR_BINS
 #: Width (deg) of one bin: bin ``j`` covers azimuths ``[j BIN_DEG, (j + 1) BIN_DEG)``.
 BIN_DEG = 360.0 / N_BINS
 #: Longest piece (m, plane) of a boundary segment in :attr:`NodeObstacles.seg`.
@@ -443,4 +446,27 @@ def node_obstacles(
         seg_source=pieces.source[seg],
         seg_tol_m=tol,
         tol_m=tol_node,
+    )
+
+
+def fillet_turns(graph: Graph, mission: Mission) -> FilletTurns | None:
+    """The search's fillet constraints for a mission's graph; None in point mode.
+
+    The vehicle's turn radius and the graph's :func:`node_obstacles` (local boundary of
+    the drift-expanded zones, clearance by node and by direction); the arcs keep
+    ``tol_m`` of the worst node (the plane's curvature, micrometres to millimetres) plus
+    1 mm from it. O(N + S) after the obstacle query.
+    """
+    if not mission.options.fillet_turns:
+        return None
+    v = mission.vehicle
+    obstacles = node_obstacles(graph, turn_radius_m=v.turn_radius_m, max_turn_deg=v.max_turn_deg)
+    tol = float(np.max(obstacles.tol_m)) if obstacles.tol_m.size else 0.0
+    return FilletTurns(
+        turn_radius_m=float(v.turn_radius_m),
+        clearance_m=obstacles.clearance_m,
+        dir_clearance_m=obstacles.dir_clearance_m,
+        seg_ptr=obstacles.seg_ptr,
+        seg=obstacles.seg,
+        tolerance_m=tol + 1e-3,
     )

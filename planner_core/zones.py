@@ -287,6 +287,11 @@ def _oriented_parts(merged: shapely.Geometry) -> list[shapely.Polygon]:
 #: A single corner node farther than this many turn radii from its vertex is split in two.
 _MAX_NODE_DISTANCE_R = 3.0
 
+#: Most nodes of one corner: a corner needing more turns than this (``phi > 24 alpha``, e.g.
+#: a right angle with ``max_turn_deg`` below 3.75) is not wrapped on its own nodes, so that
+#: tiny turn limits do not multiply the graph.
+_MAX_CORNER_NODES = 24.0
+
 #: Least distance (m, plane) between consecutive nodes of one corner: above
 #: ``nodes.DUPLICATE_M`` (1 m), so that node generation does not merge them.
 _MIN_CORNER_SPACING_M = 1.5
@@ -382,7 +387,7 @@ def _ring_nodes(
     with np.errstate(divide="ignore", over="ignore"):
         lift = r * 2.0 * np.sin(phi / 4.0) ** 2 / np.cos(phi / 2.0)  # R (1/cos(phi/2) - 1)
     count = np.where(phi > corner.single_turn_rad, np.ceil(phi / corner.max_turn_rad), 1.0)
-    count = np.maximum(count, 1.0 + (phi > corner.single_turn_rad))
+    count = np.minimum(np.maximum(count, 1.0 + (phi > corner.single_turn_rad)), _MAX_CORNER_NODES)
     far = convex & (count == 1.0) & ~(lift + corner.offset_m <= _MAX_NODE_DISTANCE_R * r)
     count[far] = 2.0
     single = convex & (count == 1.0)

@@ -133,8 +133,8 @@ def flyable(g: dict[str, Any], path: Path, *, tolerance_m: float = 1e-3) -> bool
     edges = path.edges
     dep = [float(g["azimuth_departure_deg"][j]) for j in edges]
     arr = [float(g["azimuth_arrival_deg"][j]) for j in edges]
-    ends = [0.0] + [radius * math.tan(math.radians(turn(d, a)) / 2.0) for a, d in zip(arr, dep[1:])]
-    ends.append(0.0)
+    turns = [turn(d, a) for a, d in zip(arr[:-1], dep[1:], strict=True)]
+    ends = [0.0, *(radius * math.tan(math.radians(t) / 2.0) for t in turns), 0.0]
     for i, j in enumerate(edges):
         if ends[i] + ends[i + 1] > float(g["length_m"][j]) * (1.0 + 1e-12):
             return False

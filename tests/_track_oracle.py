@@ -140,9 +140,15 @@ def _dense_ring(ring: np.ndarray, step_m: float) -> np.ndarray:
     return np.asarray(out, dtype=np.float64)
 
 
-def signed_clearance_m(points: np.ndarray, ring: np.ndarray, *, candidates: int = 40) -> float:
-    """Least true distance (m) from track points to a polygon zone; minus the depth inside."""
-    zone = _dense_ring(np.asarray(ring, dtype=np.float64), 1.0)
+def signed_clearance_m(
+    points: np.ndarray, ring: np.ndarray, *, candidates: int = 40, step_m: float = 1.0
+) -> float:
+    """Least true distance (m) from track points to a polygon zone; minus the depth inside.
+
+    The zone's geodesic edges are sampled every ``step_m`` (their chords in the local plane
+    of a track point at distance d are off by about step^2 d / (8 Re^2): 0.3 mm for 1 km
+    steps 100 km away)."""
+    zone = _dense_ring(np.asarray(ring, dtype=np.float64), step_m)
     # a first pass in one aeqd plane picks the candidates, then each is measured exactly
     lon0, lat0 = float(np.mean(zone[:, 0])), float(np.mean(zone[:, 1]))
     proj = pyproj.Proj(proj="aeqd", lon_0=lon0, lat_0=lat0, ellps="WGS84")

@@ -93,7 +93,15 @@ def test_approach_no_leg_can_meet() -> None:
 
 
 def test_turn_limit_so_tight_no_route_exists() -> None:
-    mission = replace(BASE, nogo_zones=(BLOCK,), vehicle=replace(BASE.vehicle, max_turn_deg=2.0))
+    # point turns: in fillet mode the corner nodes depend on the turn limit (a 2 deg limit
+    # gets dozens of nodes a corner, and a route around the block)
+    point = replace(BASE.options, turn_model="point")
+    mission = replace(
+        BASE,
+        nogo_zones=(BLOCK,),
+        vehicle=replace(BASE.vehicle, max_turn_deg=2.0),
+        options=point,
+    )
     err = diagnose(mission)
     assert err.constraint == "turn_limit"
     needed = err.diagnostics["min_turn_limit_needed_deg"]

@@ -42,7 +42,9 @@ def _keys(g: dict[str, Any], routes: Any) -> list[tuple[int, int]]:
 
 def _check(g: dict[str, Any], k: int, max_labels: int) -> bool:
     """The search's certified prefix equals brute force; returns whether it was exhaustive."""
-    result = k_best_routes(as_problem(g), max_turn_deg=g["max_turn_deg"], k=k, max_labels=max_labels)
+    result = k_best_routes(
+        as_problem(g), max_turn_deg=g["max_turn_deg"], k=k, max_labels=max_labels
+    )
     expected = k_best(g, k=k)
     got = result.routes
     n_cert = next((i for i, r in enumerate(got) if not r.certified), len(got))

@@ -153,6 +153,8 @@ def test_vertex_budget_coarsens_the_arcs() -> None:
 
 
 def _box_mission(*, drift: float, radius: float = 300.0, **options: object):  # type: ignore[no-untyped-def]
+    """A box the route wraps; point turns unless asked (the arcs then cut its corners)."""
+    options.setdefault("turn_model", "point")
     zone = NoGoZone("box", ("zones", "box"), polygons=((square(0.0, 0.0, 0.01),),))
     m = mission(
         (-0.03, -0.004),

@@ -203,9 +203,11 @@ def test_circle_polygon_contains_true_circle() -> None:
 
 
 def test_overlapping_zones_merge_and_vertex_nodes_sit_outside() -> None:
+    """Point mode: every vertex node 0.5 m outside its corner (fillet mode moves them out
+    by what the arcs need, tests/test_corner_nodes.py)."""
     a = circle_zone("a", 11.5, 45.7, 10000.0)
     b = polygon_zone("b", [(11.55, 45.65), (11.9, 45.65), (11.9, 45.8), (11.55, 45.8)])
-    m = mission(START, END, zones=(a, b))
+    m = mission(START, END, zones=(a, b), turn_model="point")
     frame = LocalFrame.for_endpoints(START, END)
     zones = expand_zones(m, frame)
     assert len(shapely.get_parts(zones.merged)) == 1

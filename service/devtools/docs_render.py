@@ -9,8 +9,15 @@ writes, into the output directory:
 - ``paper-fig3.svg``: W = 0/1/0/0 (AOIs only), figure 3;
 - ``paper-fig4.svg``: W = 0/1/0/10 with a 120 deg approach azimuth at the end, figure 4;
 - ``paper-fig5.svg``: W = 1/1/20/0 (few waypoints, short), figure 5;
-- ``paper-results.md``: the three ranked routes of each setting (cost, length, waypoints,
-  AOIs visited) next to what the paper reports.
+- ``paper-results.md``: the three ranked routes of each setting (cost, length, flown
+  track, waypoints, AOIs visited) in fillet mode (the default: every route flyable with
+  arcs of the turn radius) and in point mode (the paper's polylines), next to what the
+  paper reports;
+- ``turn-models.md``: the best route of every example mission in both turn models side by
+  side (legs, flown track, flight time, clearance of the flown track, deepest entry of a
+  flown arc into an expanded zone).
+
+The figures show fillet mode.
 
 The output is deterministic (no timings, no dates), so regenerated files only change when
 the planner's results do.
@@ -75,8 +82,11 @@ SETTINGS: tuple[Setting, ...] = (
 )
 
 
-def _request(setting: Setting | None, *, include_graph: bool = False) -> dict[str, Any]:
+def _request(
+    setting: Setting | None, *, include_graph: bool = False, turn_model: str = "fillet"
+) -> dict[str, Any]:
     doc: dict[str, Any] = copy.deepcopy(json.loads(SCENARIO.read_text()))
+    doc.setdefault("options", {})["turn_model"] = turn_model
     if setting is not None:
         w_l, w_d, w_n, w_h = setting.weights
         doc["weights"] = {"length": w_l, "aoi": w_d, "waypoints": w_n, "heading": w_h}
@@ -94,7 +104,8 @@ def _w(setting: Setting) -> str:
     return "/".join(f"{w:g}" for w in setting.weights)
 
 
-def _results_table(setting: Setting, result: PlanResult) -> list[str]:
+def _results_table(setting: Setting, results: dict[str, PlanResult]) -> list[str]:
+    """The ranked routes of one setting, fillet mode then point mode."""
     w_l, w_d, w_n, w_h = setting.weights
     head = f"W_L={w_l:g}, W_D={w_d:g}, W_N={w_n:g}, W_H={w_h:g}"
     if setting.approach_azimuth_deg is not None:
@@ -106,21 +117,24 @@ def _results_table(setting: Setting, result: PlanResult) -> list[str]:
         "",
         f"The paper: {setting.paper_says}.",
         "",
-        "| rank | cost | length (km) | waypoints | arrival azimuth (deg) | AOIs visited |",
-        "|---:|---:|---:|---:|---:|---|",
+        "| turns | rank | cost | length (km) | flown track (km) | waypoints | "
+        "arrival azimuth (deg) | AOIs visited |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
     ]
-    for r in result.routes:
-        aois = ", ".join(r.aois_visited) if r.aois_visited else "none"
-        lines.append(
-            f"| {r.rank} | {r.cost:.4f} | {r.length_m / 1000:.1f} | {r.waypoint_count} | "
-            f"{r.approach_azimuth_deg:.1f} | {len(r.aois_visited)}: {aois} |"
-        )
-    if len(result.routes) < result.mission.options.routes:
-        lines.append("")
-        lines.append(
-            f"Only {len(result.routes)} of {result.mission.options.routes} routes exist "
-            "under the constraints."
-        )
+    for mode, result in results.items():
+        for r in result.routes:
+            aois = ", ".join(r.aois_visited) if r.aois_visited else "none"
+            flyable = "" if mode == "fillet" or not r.margin_entries else " (arcs cut a zone)"
+            lines.append(
+                f"| {mode}{flyable} | {r.rank} | {r.cost:.4f} | {r.length_m / 1000:.1f} | "
+                f"{r.track_length_m / 1000:.1f} | {r.waypoint_count} | "
+                f"{r.approach_azimuth_deg:.1f} | {len(r.aois_visited)}: {aois} |"
+            )
+        if len(result.routes) < result.mission.options.routes:
+            lines.append(
+                f"| {mode} | | only {len(result.routes)} of {result.mission.options.routes} "
+                "routes exist under the constraints | | | | | |"
+            )
     return [*lines, ""]
 
 
@@ -167,11 +181,14 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
     ]
     tables: list[str] = []
     for setting in SETTINGS:
-        mission = parse_request(_request(setting))
-        result = plan(mission)
+        results = {
+            mode: plan(parse_request(_request(setting, turn_model=mode)))
+            for mode in ("fillet", "point")
+        }
+        result = results["fillet"]
         tables.extend(
             line.replace("](paper-fig", "](docs/paper-fig")
-            for line in _results_table(setting, result)
+            for line in _results_table(setting, results)
         )
         path = out_dir / f"paper-fig{setting.figure}.svg"
         w_l, w_d, w_n, w_h = setting.weights
@@ -182,14 +199,71 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
         )
         path.write_bytes(body)
         written.append(path)
-        md.extend(_results_table(setting, result))
-    results = out_dir / "paper-results.md"
-    results.write_text("\n".join(md))
-    written.append(results)
+        md.extend(_results_table(setting, results))
+    out = out_dir / "paper-results.md"
+    out.write_text("\n".join(md))
+    written.append(out)
+    out = out_dir / "turn-models.md"
+    out.write_text("\n".join(turn_models_table()))
+    written.append(out)
     readme = out_dir.resolve().parent / "README.md"
     if readme.exists() and update_readme(readme, tables):
         written.append(readme)
     return written
+
+
+#: The example missions of ``turn-models.md``: (label, file, weights or None, approach azimuth).
+EXAMPLES: tuple[tuple[str, str, tuple[float, float, float, float] | None, float | None], ...] = (
+    ("paper, W=0/1/0/0", "paper_scenario.json", (0.0, 1.0, 0.0, 0.0), None),
+    ("paper, W=0/1/0/10, approach 120 deg", "paper_scenario.json", (0.0, 1.0, 0.0, 10.0), 120.0),
+    ("paper, W=1/1/20/0", "paper_scenario.json", (1.0, 1.0, 20.0, 0.0), None),
+    ("dense (2,000 nodes)", "dense_scenario.json", None, None),
+    ("drone hop (R = 5 m, 3 km)", "drone_scenario.json", None, None),
+)
+
+
+def _example(name: str, weights: Any, approach: float | None, turn_model: str) -> dict[str, Any]:
+    doc: dict[str, Any] = copy.deepcopy(json.loads((ROOT / "examples" / name).read_text()))
+    if weights is not None:
+        doc["weights"] = dict(zip(("length", "aoi", "waypoints", "heading"), weights, strict=True))
+    if approach is not None:
+        for feature in doc["mission"]["features"]:
+            if feature["properties"].get("role") == "end":
+                feature["properties"]["approach_azimuth_deg"] = approach
+    doc.setdefault("options", {})["turn_model"] = turn_model
+    return doc
+
+
+def turn_models_table() -> list[str]:
+    """``turn-models.md``: the best route of each example in both turn models."""
+    lines = [
+        "# Fillet mode beside point mode",
+        "",
+        "Generated by `make docs`. The best route of each example mission planned with",
+        '`options.turn_model` `"fillet"` (the default: every intermediate waypoint flown as an',
+        "arc of `vehicle.turn_radius_m`, the search keeping the arcs on their legs and out of the",
+        'expanded zones) and `"point"` (the paper\'s polylines). Length and cost are on the legs',
+        "between waypoints (eq. 4 and the range check use them in both modes); the flown track",
+        "trims each leg by the tangents and adds the arcs; clearance is measured on the flown",
+        "track to the original zones (a lower bound); the arc entry is the deepest point of a",
+        "flown arc inside an expanded zone (drift margin included).",
+        "",
+        "| mission | turns | cost | legs (km) | flown track (km) | flight time (s) | "
+        "clearance (m) | arc entry (m) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, name, weights, approach in EXAMPLES:
+        for mode in ("fillet", "point"):
+            result = plan(parse_request(_example(name, weights, approach, mode)))
+            r = result.routes[0]
+            entry = max((e.depth_m for e in r.margin_entries), default=0.0)
+            clearance = "-" if r.min_clearance_m is None else f"{r.min_clearance_m:.1f}"
+            lines.append(
+                f"| {label} | {mode} | {r.cost:.4f} | {r.length_m / 1000:.3f} | "
+                f"{r.track_length_m / 1000:.3f} | {r.flight_time_s:.0f} | {clearance} | "
+                f"{entry:.1f} |"
+            )
+    return [*lines, ""]
 
 
 README_START = "<!-- paper-results:start (make docs writes this block) -->"

@@ -56,8 +56,8 @@ class Problem(BaseModel):
     )
     constraint: str | None = Field(
         default=None,
-        description="no-feasible-route only: range, approach_tolerance, turn_limit, zones or "
-        "max_length.",
+        description="no-feasible-route only: range, approach_tolerance, turn_limit, "
+        "turn_radius (flyable only with point turns), zones or max_length.",
     )
     diagnostics: dict[str, Any] | None = Field(
         default=None, description="no-feasible-route only: figures backing the detail."
