@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Deadline
-from . import _fillet, _kernels
+from . import _constrained, _fillet, _kernels
 from ._kernels import BIG
 from .problem import (
     DIR_BINS,
@@ -361,6 +361,17 @@ def _stream(
                 prune = (engine.length_bound(p), max_length_m)
                 lab = engine.run(p, alpha, k, deadline, prune)
                 ranking = _TargetRanking.of(p, lab)
+                exact = _within_range(p, lab, ranking, prune, alpha=alpha, k=k, deadline=deadline)
+                if exact is not None:  # the k best within the range, certified
+                    stats["constrained"] = int(stats.get("constrained", 0)) + 1
+                    yield from fresh(iter(exact))
+                    if len(exact) < k:
+                        stats["complete"] = 1
+                        return
+                    if k >= cap:
+                        return
+                    k = min(2 * k, cap)
+                    continue
                 start = 0
                 stats["pruned_by_length"] = 1
             else:
@@ -377,6 +388,47 @@ def _stream(
         if k >= cap:
             return
         k = min(2 * k, cap)
+
+
+#: Most labels of a range-constrained pass (about 40 bytes each) before it gives up.
+CONSTRAINED_LABELS: int = 2**21
+
+
+def _within_range(
+    p: SearchProblem,
+    lab: Labels,
+    ranking: _TargetRanking,
+    prune: Prune,
+    *,
+    alpha: float,
+    k: int,
+    deadline: Deadline | None,
+) -> list[RouteCandidate] | None:
+    """The exact ``k`` best routes within the range (:mod:`._constrained`), or None when
+    its label budget runs out.
+
+    The best-effort labels of the length-pruned pass ``lab`` bound the search: the key of
+    their ``k``-th route within the range (a feasible route) caps every label kept.
+    """
+    lb_len, max_length_m = prune
+    f_key = lab.key[ranking.in_e].ravel()[ranking.order]
+    within = f_key[ranking.length[ranking.order] <= max_length_m]
+    ub = int(within[k - 1]) if within.size >= k else BIG
+    edges = _constrained.constrained_routes(
+        p,
+        alpha=alpha,
+        k=k,
+        max_length_m=max_length_m,
+        ub=ub,
+        lb_len=lb_len,
+        lbk=_fillet.remaining_key_bound(p),
+        capacity=min(CONSTRAINED_LABELS, max(64 * p.n_edges, 1024)),
+        chunks=_node_chunks(p, 4 * k),
+        check=None if deadline is None else lambda: deadline.check("search"),
+    )
+    if edges is None:
+        return None
+    return [p.route(e, certified=True) for e in edges]
 
 
 def ranked_routes(
@@ -572,6 +624,18 @@ def warm_up() -> float:
         )
         pf = replace(p, turns=turns)
         _run_dp_kernel(pf, 30.0, 2, None, None)
+        for q in (p, pf):  # the range-constrained pass, point and fillet mode
+            _constrained.constrained_routes(
+                q,
+                alpha=30.0,
+                k=2,
+                max_length_m=4.0,
+                ub=BIG,
+                lb_len=lb,
+                lbk=_fillet.remaining_key_bound(q),
+                capacity=64,
+                chunks=[(1, 3)],
+            )
         _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan

@@ -49,6 +49,7 @@ LAYERS: tuple[Layer, ...] = (
             ("planner_core/search/_kernels.py", "compiled per-node label propagation"),
             ("planner_core/search/_fillet.py", "the same with fillets: fit and clearance"),
             ("planner_core/search/_arc.py", "compiled fillet-arc clearance tests"),
+            ("planner_core/search/_constrained.py", "exact k-best within the range (cost, length)"),
             ("planner_core/search/paper.py", "the paper's forward/reverse algorithm"),
             ("planner_core/search/_reference.py", "numpy oracles (tests, benchmarks only)"),
             ("planner_core/alternatives.py", "k distinct routes from the ranked stream"),

@@ -1,0 +1,309 @@
+"""Compiled kernel of the range-constrained exact search: labels with cost *and* length.
+
+When ``max_length_m`` binds, the ``K`` cheapest labels of an edge may all be too long to
+finish while a dearer, shorter one would: keeping ``K`` labels by cost is then best effort.
+This pass keeps, per edge, every label that fewer than ``K`` others dominate (cheaper or
+equal in key, no longer, and in fillet mode no larger effective start tangent), so the
+``K`` best routes within the range are exact. Labels are pruned when they cannot finish
+within the range (length plus the turn-free remaining length ``lb_m`` of their end node) or
+cannot beat a known ``K``-th best feasible route (key plus the least key sum ``lbk`` to the
+target above the bound ``ub``).
+
+All labels of an edge are made while its tail node is processed (nodes in topological
+order), so each edge's labels are one contiguous run of a pool. Per node every incoming
+edge is checked against every outgoing one (the turn window and, in fillet mode, the fit
+and the arc clearance as in :mod:`._fillet`), then each outgoing edge's candidates are
+sorted and filtered by ``K``-dominance: O(sum over nodes of in x out x labels) time. The
+pass stops (returns -1) when the pool is full; the caller then falls back to best effort.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._numba import jit as _jit
+from ._fillet import FIT_REL, _clear, _fit_deg, _tangent
+from ._kernels import _turn
+from .problem import DIR_BINS
+
+if TYPE_CHECKING:
+    from .problem import SearchProblem
+
+__all__ = ["constrained_routes"]
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+
+
+def _dominated_py(
+    kept_len: FloatArray, kept_s: FloatArray, n_kept: int, ln: float, s: float, k: int
+) -> bool:
+    """Whether ``k`` of the kept labels (all ranking before) are no longer and no larger
+    in effective tangent than ``(ln, s)``. O(n_kept)."""
+    count = 0
+    for i in range(n_kept):
+        if kept_len[i] <= ln and kept_s[i] <= s:
+            count += 1
+            if count >= k:
+                return True
+    return False
+
+
+_dominated = _jit(_dominated_py, inline=True)
+
+
+def _sort_candidates_py(c_key: IntArray, c_len: FloatArray, n: int, order: IntArray) -> None:
+    """``order[:n]`` = candidate indices by (key, length); insertion sort (small n) or two
+    stable merge sorts. O(n log n)."""
+    if n > 32:
+        by_len = np.argsort(c_len[:n], kind="mergesort")
+        by_key = np.argsort(c_key[:n][by_len], kind="mergesort")
+        for i in range(n):
+            order[i] = by_len[by_key[i]]
+        return
+    for i in range(n):
+        order[i] = i
+    for i in range(1, n):
+        x = order[i]
+        j = i - 1
+        while j >= 0 and (
+            c_key[order[j]] > c_key[x]
+            or (c_key[order[j]] == c_key[x] and c_len[order[j]] > c_len[x])
+        ):
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = x
+
+
+_sort_candidates = _jit(_sort_candidates_py, inline=True)
+
+
+def _source_labels_py(
+    source: int,
+    target: int,
+    max_length: float,
+    ub: int,
+    lb_len: FloatArray,
+    lbk: IntArray,
+    g: tuple[Any, ...],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    e_start: IntArray,
+    e_count: IntArray,
+) -> int:
+    """The source's outgoing edges' labels (one each, if it can finish); the count."""
+    (_, dst, ekey, usable, length, _, _, out_ptr, _, _) = g
+    p_key, p_len, p_s, p_pred, p_edge = pool
+    cap = p_key.size
+    used = 0
+    for b in range(out_ptr[source], out_ptr[source + 1]):
+        e_start[b] = used
+        e_count[b] = 0
+        ok = usable[b] and dst[b] <= target and used < cap
+        if ok and length[b] + lb_len[dst[b]] <= max_length and ekey[b] + lbk[dst[b]] <= ub:
+            p_key[used] = ekey[b]
+            p_len[used] = length[b]
+            p_s[used] = 0.0
+            p_pred[used] = -1
+            p_edge[used] = b
+            used += 1
+            e_count[b] = 1
+    return used
+
+
+_source_labels = _jit(_source_labels_py)
+
+
+def _constrained_py(
+    v_begin: int,
+    v_end: int,
+    used: int,
+    k: int,
+    target: int,
+    max_length: float,
+    ub: int,
+    lb_len: FloatArray,
+    lbk: IntArray,
+    g: tuple[Any, ...],
+    f: tuple[Any, ...],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    e_start: IntArray,
+    e_count: IntArray,
+) -> int:
+    """The labels of the edges leaving nodes ``v_begin .. v_end - 1``, appended to the
+    pool after its first ``used``; returns the labels used, -1 when the pool is full.
+
+    ``g = (src, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr)``;
+    ``f = (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet)``;
+    ``pool = (key, length, tangent, pred, edge)`` with capacity ``key.size``.
+    """
+    (_, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr) = g
+    (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet) = f
+    p_key, p_len, p_s, p_pred, p_edge = pool
+    cap = p_key.size
+    n_c_cap = 1024
+    c_key = np.empty(n_c_cap, dtype=np.int64)
+    c_len = np.empty(n_c_cap, dtype=np.float64)
+    c_s = np.empty(n_c_cap, dtype=np.float64)
+    c_pred = np.empty(n_c_cap, dtype=np.int64)
+    order = np.empty(n_c_cap, dtype=np.int64)
+    kept_len = np.empty(n_c_cap, dtype=np.float64)
+    kept_s = np.empty(n_c_cap, dtype=np.float64)
+    for v in range(v_begin, v_end):
+        for b in range(out_ptr[v], out_ptr[v + 1]):
+            e_start[b] = used
+            e_count[b] = 0
+            if not usable[b] or dst[b] > target:
+                continue
+            w = dst[b]
+            lnb = length[b]
+            alpha_b = min(alpha, _fit_deg(lnb, radius)) if fillet else alpha
+            floor = max(0.0, lnb - t_alpha) if w != target else np.inf  # s is free into F
+            n_c = 0
+            for q in range(in_ptr[v], in_ptr[v + 1]):
+                a = in_order[q]
+                if e_count[a] == 0:
+                    continue
+                theta = _turn(dep[b], arr[a])
+                if theta > alpha_b:
+                    continue
+                t = 0.0
+                if fillet:
+                    t = _tangent(theta, radius)
+                    if t > clear[v] and not _clear(
+                        v, arr[a], dep[b], t, radius, dirc, seg_ptr, seg, tol
+                    ):
+                        continue
+                room = length[a] * (1.0 + FIT_REL) - t
+                for i in range(e_start[a], e_start[a] + e_count[a]):
+                    if fillet and p_s[i] > room:
+                        continue
+                    nk = p_key[i] + ekey[b]
+                    nl = p_len[i] + lnb
+                    if nl + lb_len[w] > max_length or nk + lbk[w] > ub:
+                        continue
+                    if n_c == c_key.size:  # grow the candidate buffers
+                        c_key = np.concatenate((c_key, np.empty(n_c, dtype=np.int64)))
+                        c_len = np.concatenate((c_len, np.empty(n_c, dtype=np.float64)))
+                        c_s = np.concatenate((c_s, np.empty(n_c, dtype=np.float64)))
+                        c_pred = np.concatenate((c_pred, np.empty(n_c, dtype=np.int64)))
+                        order = np.empty(2 * n_c, dtype=np.int64)
+                        kept_len = np.empty(2 * n_c, dtype=np.float64)
+                        kept_s = np.empty(2 * n_c, dtype=np.float64)
+                    c_key[n_c] = nk
+                    c_len[n_c] = nl
+                    c_s[n_c] = max(t, floor) if fillet else 0.0
+                    c_pred[n_c] = i
+                    n_c += 1
+            if n_c == 0:
+                continue
+            _sort_candidates(c_key, c_len, n_c, order)
+            n_kept = 0
+            for r in range(n_c):
+                c = order[r]
+                if _dominated(kept_len, kept_s, n_kept, c_len[c], c_s[c], k):
+                    continue
+                if used >= cap:
+                    return -1
+                kept_len[n_kept] = c_len[c]
+                kept_s[n_kept] = c_s[c]
+                n_kept += 1
+                p_key[used] = c_key[c]
+                p_len[used] = c_len[c]
+                p_s[used] = (
+                    _tangent(_turn(dep[b], arr[p_edge[c_pred[c]]]), radius) if fillet else 0.0
+                )
+                p_pred[used] = c_pred[c]
+                p_edge[used] = b
+                used += 1
+            e_count[b] = n_kept
+    return used
+
+
+_constrained = _jit(_constrained_py)
+
+
+def constrained_routes(
+    problem: SearchProblem,
+    *,
+    alpha: float,
+    k: int,
+    max_length_m: float,
+    ub: int,
+    lb_len: FloatArray,
+    lbk: IntArray,
+    capacity: int,
+    chunks: list[tuple[int, int]],
+    check: Callable[[], None] | None = None,
+) -> list[IntArray] | None:
+    """The ``k`` best routes within ``max_length_m`` (edge sequences, best first), exact;
+    None when more than ``capacity`` labels would be needed.
+
+    ``ub``: the key of a known ``k``-th best feasible route (``BIG``: none known);
+    ``lb_len``, ``lbk``: turn-free lower bounds of the remaining length and key sum;
+    ``chunks``: node ranges processed between calls of ``check`` (the deadline).
+    """
+    p = problem
+    turns = p.turns
+    radius = 0.0 if turns is None else float(turns.turn_radius_m)
+    n = p.n_nodes
+    f = (
+        radius,
+        float(alpha),
+        float(radius * np.tan(np.radians(min(float(alpha), 180.0)) * 0.5)),
+        np.full(n, np.inf) if turns is None else turns.clearance_m,
+        np.full((n, DIR_BINS), np.inf) if turns is None else turns.dir_clearance_m,
+        np.zeros(n + 1, dtype=np.int64) if turns is None else turns.seg_ptr,
+        np.zeros((0, 4)) if turns is None else turns.seg,
+        1e-3 if turns is None else float(turns.tolerance_m),
+        turns is not None,
+    )
+    g = (
+        p.src, p.dst, p.ekey, p.usable, p.length_m, p.azimuth_departure_deg,
+        p.azimuth_arrival_deg, p.out_ptr, p.in_order, p.in_ptr,
+    )  # fmt: skip
+    pool = (
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.float64),
+        np.empty(capacity, dtype=np.float64),
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.int64),
+    )
+    e_start = np.zeros(p.n_edges, dtype=np.int64)
+    e_count = np.zeros(p.n_edges, dtype=np.int64)
+    args = (float(max_length_m), int(ub), lb_len, lbk, g)
+    used = _source_labels(int(p.source), int(p.target), *args, pool, e_start, e_count)
+    for v0, v1 in chunks:
+        if check is not None:
+            check()
+        used = _constrained(v0, v1, used, int(k), int(p.target), *args, f, pool, e_start, e_count)
+        if used < 0:
+            return None
+    return _best_at_target(p, pool, e_start, e_count, k)
+
+
+def _best_at_target(
+    p: SearchProblem,
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    e_start: IntArray,
+    e_count: IntArray,
+    k: int,
+) -> list[IntArray]:
+    """The ``k`` best labels on the edges into the target, traced back to the source."""
+    key, length, _, pred, edge = pool
+    into = p.in_order[p.in_ptr[p.target] : p.in_ptr[p.target + 1]]
+    labels = np.concatenate(
+        [np.arange(e_start[b], e_start[b] + e_count[b]) for b in into] or [np.zeros(0, np.int64)]
+    ).astype(np.int64)
+    labels = labels[np.lexsort((length[labels], key[labels]))][:k]
+    routes = []
+    for i in labels.tolist():
+        edges = []
+        while i >= 0:
+            edges.append(int(edge[i]))
+            i = int(pred[i])
+        routes.append(np.array(edges[::-1], dtype=np.int64))
+    return routes
