@@ -19,8 +19,8 @@ from .errors import Deadline, PlanWarning
 from .fillets import fillet_turns
 from .graph import Graph, build_graph
 from .mission import Mission
-from .routes import Route, build_route, short_legs
-from .search import SearchResult
+from .routes import Route, build_route, merge_straight_waypoints, short_legs
+from .search import FilletTurns, RouteCandidate, SearchResult, rank_key
 
 __all__ = ["PlanResult", "plan", "warm_up"]
 
@@ -39,7 +39,8 @@ class PlanResult:
     search : SearchResult
         The last search run (the candidates the routes were chosen from).
     exhaustive : bool
-        True when the routes are provably the best distinct feasible ones.
+        True when the routes are provably the best distinct feasible ones (false whenever
+        a useless waypoint was merged out of a route, see :func:`_merged_routes`).
     timings_ms : dict of str to float
         Phase timings: ``zones``, ``nodes``, ``edges``, ``cost``, ``search``, ``routes``, ``total``.
     warnings : list of PlanWarning
@@ -73,11 +74,65 @@ def _ms(t0: float) -> float:
     return (time.perf_counter() - t0) * 1000.0
 
 
+def _merged_routes(
+    chosen: list[RouteCandidate],
+    *,
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+    turns: FilletTurns | None,
+) -> tuple[list[RouteCandidate], bool]:
+    """The chosen routes without useless waypoints, re-ranked: ``(routes, changed)``.
+
+    Every route goes through :func:`~.routes.merge_straight_waypoints`; when one changes,
+    the routes are sorted again by :func:`~planner_core.search.rank_key` (stable) and a
+    route that became the same edge sequence as a better one is dropped. ``changed`` tells
+    whether any route changed.
+
+    Why ``plan`` then reports ``exhaustive: false``: a merged route ``R'`` is a path of the
+    graph that keeps every rule of the search, so the search considered it. It ranks
+    before the route ``R`` it came from unless the heading term grows: its length term is
+    not larger (the geodesic ``(u, x)`` is at most ``(u, w)`` plus ``(w, x)``), its
+    waypoint term is one edge smaller, its AOI term is the same (``w`` is no AOI; the term
+    sits on the far node), and on equal cost it has fewer edges; only a merge into the end
+    changes the arrival azimuth, hence the heading term, by up to half a degree. If ``R``
+    was certified, ``R'`` was therefore yielded before it and not kept by the selection
+    (it is, or flies the corridor of, a better chosen route); so merging cannot make a
+    route better than the search's certified best (the first route merges only when its
+    heading term grows), but the merged set is not the set the search certified: the
+    duplicates dropped leave fewer routes than distinct ones may exist, a merged route may
+    fly a chosen one's corridor, and one whose heading term grew ranks after routes the
+    search did not examine. The certificate covers the search's routes, not these, so it
+    is dropped whenever a route changed (a certified search rarely returns a mergeable
+    route, for the reasons above). O(k n^2 log E) for k routes of n waypoints.
+    """
+    merged = [
+        merge_straight_waypoints(c, graph=graph, costs=costs, mission=mission, turns=turns)
+        for c in chosen
+    ]
+    if all(m is c for m, c in zip(merged, chosen, strict=True)):
+        return chosen, False
+    out: list[RouteCandidate] = []
+    seen: set[tuple[int, ...]] = set()
+    for c in sorted(merged, key=rank_key):
+        key = tuple(c.edges.tolist())
+        if key not in seen:
+            seen.add(key)
+            out.append(c)
+    return out, True
+
+
 def _plan_warnings(
-    mission: Mission, routes: tuple[Route, ...], result: SearchResult, *, exhaustive: bool
+    mission: Mission,
+    routes: tuple[Route, ...],
+    result: SearchResult,
+    *,
+    exhaustive: bool,
+    merged: bool = False,
 ) -> list[PlanWarning]:
     """What the user should know about the routes: fewer than asked, an uncertified
-    ranking, and each route's own (:func:`_route_warnings`)."""
+    ranking, and each route's own (:func:`_route_warnings`). ``merged``: the search's
+    ranking was certified but waypoints were merged out of its routes afterwards."""
     o = mission.options
     warnings: list[PlanWarning] = []
     if len(routes) < o.routes:
@@ -94,6 +149,11 @@ def _plan_warnings(
     if not exhaustive:
         if o.algorithm == "paper":
             why = "the paper's multiple-route procedure does not certify its ranking"
+        elif merged:
+            why = (
+                "waypoints on straight legs were merged out of the routes after the "
+                "search, and its certificate covers the routes it ranked, not the merged ones"
+            )
         elif result.stats.get("pruned_by_length"):
             why = (
                 "with vehicle.max_range_m binding, the search could not certify that no "
@@ -191,6 +251,12 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     Notes
     -----
     Complexity: graph O(N^2) candidate legs, search O(E log E) (exact algorithm).
+
+    The chosen routes lose their useless waypoints (a turn below 0.5 deg, no AOI centre, no
+    manual waypoint, not needed for clearance; :func:`~.routes.merge_straight_waypoints`)
+    before they become :class:`Route` objects: cost terms, length and everything reported
+    are those of the routes as returned, re-ranked by
+    :func:`~planner_core.search.rank_key` (equal costs: fewer waypoints first).
     """
     t_total = time.perf_counter()
     graph = build_graph(mission, deadline=deadline)
@@ -216,6 +282,9 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         raise diagnose_infeasible(mission, graph, costs, turns=turns, deadline=deadline)
 
     t0 = time.perf_counter()
+    chosen, merged = _merged_routes(chosen, graph=graph, costs=costs, mission=mission, turns=turns)
+    uncertified = merged and exhaustive
+    exhaustive = exhaustive and not merged
     routes = tuple(
         build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
         for i, c in enumerate(chosen)
@@ -223,7 +292,10 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     timings["routes"] = _ms(t0)
     timings["total"] = _ms(t_total)
 
-    warnings = [*graph.warnings, *_plan_warnings(mission, routes, result, exhaustive=exhaustive)]
+    warnings = [
+        *graph.warnings,
+        *_plan_warnings(mission, routes, result, exhaustive=exhaustive, merged=uncertified),
+    ]
     return PlanResult(
         mission=mission,
         graph=graph,

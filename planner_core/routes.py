@@ -6,11 +6,16 @@ checks: geodesic length (what cost and range use), the flown track (each interme
 waypoint flown as a fillet of the turn radius, :mod:`.track`) with its length, flight time
 and least clearance from the original no-go zones, turn angles, the AOIs visited and the
 arrival azimuth.
+
+:func:`merge_straight_waypoints` removes the useless waypoints of a search's route before it
+becomes a :class:`Route`: a waypoint turning less than :data:`MERGE_TURN_DEG` that is no AOI
+centre, no manual waypoint and not needed for clearance.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,19 +24,35 @@ from numpy.typing import NDArray
 
 from .cost import TERM_NAMES
 from .geodesy import angle_difference_deg
+from .nodes import NodeKind
+from .search import RouteCandidate
+from .search._arc import arc_clearance, dir_safe
+from .search._fillet import FIT_REL, tangent_m
 from .track import MarginEntry, Track, build_track, margin_entries, track_clearance_m
 
 if TYPE_CHECKING:
     from .cost import EdgeCosts
     from .graph import Graph
     from .mission import Mission
-    from .search import RouteCandidate
+    from .search import FilletTurns
 
-__all__ = ["SAME_PATH_TOLERANCE_M", "Route", "build_route", "shared_fraction", "short_legs"]
+__all__ = [
+    "MERGE_TURN_DEG",
+    "SAME_PATH_TOLERANCE_M",
+    "Route",
+    "build_route",
+    "merge_straight_waypoints",
+    "shared_fraction",
+    "short_legs",
+]
 
 #: Two legs closer than this (m, in the planning plane) fly the same path; the planner widens
 #: it to a tenth of the turn radius for the corridor test of alternatives.
 SAME_PATH_TOLERANCE_M = 10.0
+
+#: A waypoint turning by less than this (deg) is useless unless it is an AOI centre, a manual
+#: waypoint or needed for clearance: :func:`merge_straight_waypoints` removes it.
+MERGE_TURN_DEG = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,4 +239,149 @@ def build_route(
         min_clearance_m=None if clearance is None else float(clearance),
         track=track,
         margin_entries=entries,
+    )
+
+
+def _edge_between(graph: Graph, u: int, x: int) -> int:
+    """Index of the graph's edge ``(u, x)``, -1 when there is none; O(log E).
+
+    The edges are sorted by ``(src, dst)``: the range of ``src == u``, then ``x`` in its
+    ``dst``.
+    """
+    lo, hi = (int(i) for i in np.searchsorted(graph.src, (u, u + 1)))
+    j = lo + int(np.searchsorted(graph.dst[lo:hi], x))
+    return j if j < hi and int(graph.dst[j]) == x else -1
+
+
+def _keeps_rules(
+    edges: NDArray[np.int64],
+    nodes: NDArray[np.int64],
+    at: int,
+    *,
+    graph: Graph,
+    mission: Mission,
+    turns: FilletTurns | None,
+) -> bool:
+    """Whether the route ``edges`` (whose leg ``at`` is a merged one) keeps every rule the
+    search enforces around that leg.
+
+    The turns at the merged leg's ends within ``vehicle.max_turn_deg`` (the start and the end
+    have none); the route within ``vehicle.max_range_m``; with fillets (``turns``), each of
+    the legs ``at - 1 .. at + 1`` long enough for the tangents ``R tan(turn / 2)`` at its two
+    ends (``t_a + t_b <= L``, the search's relative slack) and the fillets at the merged
+    leg's ends clear of the obstacles, tested as the search tests them: the tangent within
+    the node's clearance, else the directional clearances
+    (:func:`~planner_core.search._arc.dir_safe`), else the exact arc distance
+    (:func:`~planner_core.search._arc.arc_clearance`) above ``turns.tolerance_m``.
+    O(len(edges)) plus the segments of two nodes.
+    """
+    if float(graph.length_m[edges].sum()) > mission.vehicle.max_range_m:
+        return False
+    dep, arr = graph.azimuth_departure_deg, graph.azimuth_arrival_deg
+    # turn[i]: at nodes[i + 1], between edges[i] and edges[i + 1]
+    turn = angle_difference_deg(dep[edges[1:]], arr[edges[:-1]])
+    ends = [j for j in (at - 1, at) if 0 <= j < turn.shape[0]]
+    if any(float(turn[j]) > mission.vehicle.max_turn_deg for j in ends):
+        return False
+    if turns is None:
+        return True
+    radius = float(turns.turn_radius_m)
+    tangent = np.zeros(edges.shape[0] + 1)
+    tangent[1:-1] = tangent_m(turn, radius)
+    for leg in range(max(at - 1, 0), min(at + 2, edges.shape[0])):
+        fit = float(graph.length_m[edges[leg]]) * (1.0 + FIT_REL)
+        if float(tangent[leg] + tangent[leg + 1]) > fit:
+            return False
+    for j in ends:
+        v, t = int(nodes[j + 1]), float(tangent[j + 1])
+        if t <= float(turns.clearance_m[v]):
+            continue
+        a_in, a_out = float(arr[edges[j]]), float(dep[edges[j + 1]])
+        if dir_safe(turns.dir_clearance_m[v], a_in, a_out, t):
+            continue
+        s0, s1 = int(turns.seg_ptr[v]), int(turns.seg_ptr[v + 1])
+        if not arc_clearance(a_in, a_out, radius, turns.seg, s0, s1) > turns.tolerance_m:
+            return False
+    return True
+
+
+def merge_straight_waypoints(
+    candidate: RouteCandidate,
+    *,
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+    turns: FilletTurns | None,
+) -> RouteCandidate:
+    """The route without its useless waypoints, costed as returned.
+
+    Repeatedly, the intermediate waypoint ``w`` (between ``u`` and ``x``) of least turn
+    below :data:`MERGE_TURN_DEG` is removed when it is neither an AOI centre nor a manual
+    waypoint, the graph has the edge ``(u, x)`` of finite cost (then the merged leg is a
+    feasible leg by construction: clear of the expanded zones, within the range ellipse,
+    within the approach tolerance into the end; without that edge ``w`` is needed for
+    clearance) and the merged route keeps every rule of the search (:func:`_keeps_rules`:
+    turn limit, range, fillet fit and clearance); the next candidate is tried when one
+    fails. The result is a path of the graph: its cost and length are the sums of its edges'
+    (:attr:`EdgeCosts.total`, :attr:`Graph.length_m`), with the candidate's quantum.
+
+    Parameters
+    ----------
+    candidate : RouteCandidate
+        A route of the search on ``graph`` with ``costs``.
+    graph : Graph
+    costs : EdgeCosts
+    mission : Mission
+        The vehicle's turn limit and range.
+    turns : FilletTurns or None
+        The search's fillet constraints (None: point turns, only the turn limit applies).
+
+    Returns
+    -------
+    RouteCandidate
+        ``candidate`` itself when no waypoint is removed; otherwise a new candidate
+        (``certified`` False: the search did not rank it).
+
+    Notes
+    -----
+    Complexity O(n^2 log E) for n waypoints at worst (each removal rescans the turns), a few
+    microseconds a waypoint; no work over the graph's edges.
+    """
+    edges = np.asarray(candidate.edges, dtype=np.int64)
+    nodes = np.asarray(candidate.nodes, dtype=np.int64)
+    kinds = graph.kinds
+    dep, arr = graph.azimuth_departure_deg, graph.azimuth_arrival_deg
+    changed = False
+    while edges.shape[0] >= 2:
+        turn = angle_difference_deg(dep[edges[1:]], arr[edges[:-1]])
+        merged = False
+        for i in np.argsort(turn, kind="stable").tolist():
+            if not float(turn[i]) < MERGE_TURN_DEG:
+                break
+            w = int(nodes[i + 1])
+            if (
+                int(kinds[w]) in (NodeKind.AOI, NodeKind.WAYPOINT)
+                or graph.aoi_index[w] >= 0
+                or graph.waypoint_index[w] >= 0
+            ):
+                continue
+            e = _edge_between(graph, int(nodes[i]), int(nodes[i + 2]))
+            if e < 0 or not math.isfinite(float(costs.total[e])):
+                continue
+            trial = np.concatenate((edges[:i], [e], edges[i + 2 :])).astype(np.int64)
+            trial_nodes = np.delete(nodes, i + 1)
+            if _keeps_rules(trial, trial_nodes, i, graph=graph, mission=mission, turns=turns):
+                edges, nodes, merged, changed = trial, trial_nodes, True, True
+                break
+        if not merged:
+            break
+    if not changed:
+        return candidate
+    return replace(
+        candidate,
+        edges=edges,
+        nodes=nodes,
+        cost=float(costs.total[edges].sum()),
+        length_m=float(graph.length_m[edges].sum()),
+        certified=False,
     )
