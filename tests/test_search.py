@@ -185,7 +185,36 @@ def test_max_length_filters_and_widens(fn: Any) -> None:
     assert result.stats["widenings"] >= 1
     assert result.stats["rejected_length"] > 0
     assert all(r.length_m <= lmax for r in result.routes)
-    # capped widening: best effort, reported as not exhaustive
+    # capped widening: the range-constrained pass (cost and length labels) is still exact
+    capped = run(fn, g, k=3, max_length_m=lmax, max_labels=3)
+    assert capped.exhaustive and capped.stats["constrained"] >= 1
+    assert capped.labels_per_edge == 3
+    assert_matches(capped, expected, every=all_paths(g))
+
+
+@pytest.mark.parametrize("fn", SEARCHES)
+def test_constrained_pass_over_budget_falls_back_to_best_effort(
+    fn: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import planner_core.search.exact as search
+
+    monkeypatch.setattr(search, "CONSTRAINED_LABELS", 1)
+    rng = np.random.default_rng(3)
+    n = 9
+    src, dst = np.triu_indices(n, 1)
+    length = (dst - src).astype(np.float64) ** 2
+    g = {
+        "n_nodes": n,
+        "src": src,
+        "dst": dst,
+        "cost": -length + rng.uniform(0, 0.01, src.size),
+        "length_m": length,
+        "azimuth_departure_deg": np.zeros(src.size),
+        "azimuth_arrival_deg": np.zeros(src.size),
+        "max_turn_deg": 10.0,
+    }
+    lmax = 30.0
+    expected = k_best(g, k=3, max_length_m=lmax)
     capped = run(fn, g, k=3, max_length_m=lmax, max_labels=3)
     assert not capped.exhaustive
     assert capped.labels_per_edge == 3
@@ -215,6 +244,10 @@ def test_label_budget_caps_widening(monkeypatch: pytest.MonkeyPatch) -> None:
     free = run(k_best_routes, g, k=3, max_length_m=20.0, max_labels=128)
     assert free.exhaustive and free.labels_per_edge > 4
     monkeypatch.setattr(search, "LABEL_BUDGET", 4 * src.size)
+    capped = run(k_best_routes, g, k=3, max_length_m=20.0, max_labels=128)
+    assert capped.labels_per_edge == 4
+    assert capped.exhaustive and capped.stats["constrained"] >= 1  # exact within the range
+    monkeypatch.setattr(search, "CONSTRAINED_LABELS", 1)
     capped = run(k_best_routes, g, k=3, max_length_m=20.0, max_labels=128)
     assert capped.labels_per_edge == 4
     assert not capped.exhaustive

@@ -148,7 +148,8 @@ def test_stream_widens_only_on_demand() -> None:
     rest = list(itertools.islice(stream, 40))
     assert stats["runs"] > 1 and stats["widenings"] == stats["runs"] - 1
     assert len(rest) == 40 and all(r.certified for r in rest)
-    # the best-effort variant offers uncertified routes before widening
+    # the variant that does not widen first certifies within the range at once (the
+    # range-constrained pass) instead of widening
     stats2: dict[str, float | int] = {}
     lazy = ranked_routes(
         as_problem(g),
@@ -160,8 +161,8 @@ def test_stream_widens_only_on_demand() -> None:
         stats=stats2,
     )
     got = list(itertools.islice(lazy, 2))
-    assert stats2["labels_per_edge"] == 2 and stats2["pruned_by_length"] == 1
-    assert len(got) == 2 and all(r.length_m <= 20.0 for r in got)
+    assert stats2["labels_per_edge"] == 2 and stats2["constrained"] == 1
+    assert len(got) == 2 and all(r.length_m <= 20.0 and r.certified for r in got)
 
 
 def test_stream_validates_at_once() -> None:
