@@ -18,6 +18,17 @@ between chunks (:func:`warm_up` compiles it at process start).
 
 :func:`ranked_routes` yields routes in rank order (:func:`~.problem.rank_key`), widening
 the labels per edge on demand; :func:`k_best_routes` takes its first ``k``.
+
+**Fillet mode** (``problem.turns``): the same pass by the kernel of :mod:`._fillet`, whose
+labels also carry the tangent length spent at their edge's start; where it had to drop a
+label that might have been needed, the certified prefix stops below the dropped label's
+key plus a lower bound of the rest (:func:`_loss_bound`).
+
+**Within the range.** When ``max_length_m`` leaves the certified ranking short, the
+stream runs the range-constrained pass of :mod:`._constrained` (labels carrying cost and
+length, kept unless ``K`` others dominate them), which gives the ``K`` best routes within
+the range exactly; only when its label budget (:data:`CONSTRAINED_LABELS`) runs out does
+the stream offer best-effort routes.
 """
 
 from __future__ import annotations
@@ -452,12 +463,15 @@ def ranked_routes(
     :data:`LABEL_BUDGET` / E) and the pass repeated; no route is yielded twice (same edge
     sequence). The stream ends when every route has been yielded.
 
-    Where ``K`` labels cannot certify more, the stream continues with best-effort routes
-    (``certified=False``) of the same ``K``: with a finite ``max_length_m`` the routes of a
-    length-pruned pass (labels longer than the limit minus a turn-free remaining-length
-    bound are dropped: every such route is feasible, the ranking is not certain), otherwise
-    the uncertified rest of the target's labels; up to ``K`` routes in all, then ``K`` is
-    doubled as above (and the stream ends when fewer than ``K`` were found). With
+    Where ``K`` labels cannot certify more and ``max_length_m`` is finite, the exact ``K``
+    best within the range come from the range-constrained pass (certified; ``K`` doubled
+    when the consumer asks for more). Otherwise, or when that pass exceeds its label
+    budget, the stream continues with best-effort routes (``certified=False``) of the same
+    ``K``: with a finite ``max_length_m`` the routes of a length-pruned pass (labels longer
+    than the limit minus a turn-free remaining-length bound are dropped: every such route
+    is feasible, the ranking is not certain), otherwise the uncertified rest of the
+    target's labels; up to ``K`` routes in all, then ``K`` is doubled as above (and the
+    stream ends when fewer than ``K`` were found). With
     ``certify=True`` ``K`` is first doubled up to its cap to certify as far as possible;
     with ``certify=False`` each ``K`` offers its best-effort routes before widening (cheaper
     when the range limit binds: a doubling costs two passes and rarely certifies more).
