@@ -3,27 +3,34 @@
 The search ranks routes by cost; many of the best can fly the same corridor (they differ
 by waypoints on straight legs). :func:`select_routes` walks the ranked stream of the search
 (:func:`~planner_core.search.ranked_routes`) and keeps a route only when it differs enough
-from the better ones kept (``options.max_share``, measured geometrically by
-:func:`~planner_core.routes.shared_fraction` within a corridor of a tenth of a turn
-radius). When near-identical variants flood the stream, alternatives are sought by
-penalising the legs along the routes already chosen (the penalty method of
-alternative-route planners).
+from the better ones kept: at most ``options.max_share`` (default 0.6, GraphHopper's
+``max_share_factor``) of its length flies within the corridor of :func:`corridor_m`
+(``max(30 m, 1 % of the start-end geodesic distance)``) around any of them, measured
+geometrically by :func:`~planner_core.routes.shared_fraction`; and, with
+``options.max_length_factor``, it is at most that many times as long as the best route.
+When near-identical variants flood the stream, alternatives are sought by penalising the
+legs along the routes already chosen (the penalty method of alternative-route planners).
+
+Fewer than k routes may come back; :func:`selection_warnings` says why (from the figures
+:func:`select_routes` leaves in ``SearchResult.stats``), and when the time budget runs out
+after a first route was found the routes found so far are returned (``time-budget``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import replace
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 
 from .cost import EdgeCosts
-from .errors import Deadline
+from .errors import ComputeBudgetExceededError, Deadline, PlanWarning
+from .geodesy import geodesic_inverse
 from .graph import Graph
 from .mission import Mission
-from .routes import SAME_PATH_TOLERANCE_M, shared_fraction
+from .routes import shared_fraction
 from .search import (
     DEFAULT_MAX_LABELS,
     FilletTurns,
@@ -36,47 +43,100 @@ from .search import (
     ranked_routes,
 )
 
-__all__ = ["MAX_CANDIDATES", "SAME_PATH_SHARE", "select_routes"]
+__all__ = [
+    "CORRIDOR_FRACTION",
+    "MAX_CANDIDATES",
+    "MIN_CORRIDOR_M",
+    "SAME_PATH_SHARE",
+    "corridor_m",
+    "fewer_routes_reason",
+    "select_routes",
+    "selection_warnings",
+]
 
-#: A route sharing more than this fraction of its length with a better one flies the same
-#: path (it differs only by waypoints on straight legs): it is never reported twice.
+#: A route sharing more than this fraction of its length with a better one (within the
+#: corridor) flies the same path (it differs only by waypoints on straight legs): it is never
+#: reported twice, whatever ``options.max_share``.
 SAME_PATH_SHARE = 0.999
 
 #: Most ranked candidates examined for distinct routes before the penalty method.
 MAX_CANDIDATES = 16
 
+#: Sharing is measured within this fraction of the start-end geodesic distance ...
+CORRIDOR_FRACTION = 0.01
+#: ... and never within less than this (m).
+MIN_CORRIDOR_M = 30.0
 
-def _same_corridor_m(mission: Mission) -> float:
-    """Distance (m) within which two routes fly the same corridor: a tenth of a turn radius."""
-    return max(SAME_PATH_TOLERANCE_M, 0.1 * mission.vehicle.turn_radius_m)
 
+def corridor_m(mission: Mission) -> float:
+    """Half-width (m) of the corridor within which two routes fly the same way.
 
-def _distinct(
-    candidates: tuple[RouteCandidate, ...] | list[RouteCandidate],
-    graph: Graph,
-    *,
-    k: int,
-    max_share: float,
-    tolerance_m: float,
-    kept: list[RouteCandidate] | None = None,
-) -> list[RouteCandidate]:
-    """Extend ``kept`` with candidates (in rank order) that differ enough from the ones kept.
-
-    A candidate is kept when at most ``min(max_share, SAME_PATH_SHARE)`` of its length flies
-    within ``tolerance_m`` of each kept one (:func:`~.routes.shared_fraction`). Stops at
-    ``k``. O(c k) overlap tests.
+    ``max(MIN_CORRIDOR_M, CORRIDOR_FRACTION * d(I, F))``: 30 m, or 1 % of the start-end
+    geodesic distance on missions longer than 3 km (850 m on the README example, 3 km on a
+    300 km mission). It scales with the mission, not with the turn radius (0.5 m for a
+    multirotor). O(1).
     """
-    limit = min(max_share, SAME_PATH_SHARE)
-    out: list[RouteCandidate] = list(kept or [])
-    out_xy = [graph.xy[c.nodes] for c in out]
-    for cand in candidates:
-        if len(out) == k:
-            break
-        xy = graph.xy[cand.nodes]
-        if all(shared_fraction(b, xy, tolerance_m=tolerance_m) <= limit for b in out_xy):
-            out.append(cand)
-            out_xy.append(xy)
-    return out
+    (lon1, lat1), (lon2, lat2) = mission.start, mission.end
+    _, _, d = geodesic_inverse(lon1, lat1, lon2, lat2)
+    return max(MIN_CORRIDOR_M, CORRIDOR_FRACTION * float(np.asarray(d).reshape(-1)[0]))
+
+
+@dataclass
+class _Pick:
+    """The routes chosen so far and why candidates were turned down.
+
+    A candidate (offered in rank order) is kept when it is at most ``max_length_factor``
+    times as long as the best route kept and at most ``min(max_share, SAME_PATH_SHARE)``
+    of its length flies within ``tolerance_m`` of each route kept
+    (:func:`~.routes.shared_fraction`). O(k) overlap tests per candidate.
+    """
+
+    graph: Graph
+    k: int
+    max_share: float
+    tolerance_m: float
+    max_length_factor: float | None = None
+    chosen: list[RouteCandidate] = field(default_factory=list)
+    xy: list[NDArray[np.float64]] = field(default_factory=list)
+    seen: set[tuple[int, ...]] = field(default_factory=set)
+    excluded_length: int = 0
+    excluded_share: int = 0
+
+    @property
+    def full(self) -> bool:
+        return len(self.chosen) >= self.k
+
+    @property
+    def examined(self) -> int:
+        """Distinct candidates offered."""
+        return len(self.seen)
+
+    def offer(self, cand: RouteCandidate) -> bool:
+        """Keep ``cand`` if it qualifies; whether it was kept."""
+        if self.full:
+            return False
+        edges = tuple(cand.edges.tolist())
+        if edges in self.seen:
+            return False
+        self.seen.add(edges)
+        factor = self.max_length_factor
+        if self.chosen and factor is not None and cand.length_m > factor * self.chosen[0].length_m:
+            self.excluded_length += 1
+            return False
+        xy = self.graph.xy[cand.nodes]
+        limit = min(self.max_share, SAME_PATH_SHARE)
+        if any(shared_fraction(b, xy, tolerance_m=self.tolerance_m) > limit for b in self.xy):
+            self.excluded_share += 1
+            return False
+        self.chosen.append(cand)
+        self.xy.append(xy)
+        return True
+
+    def offer_all(self, candidates: Iterable[RouteCandidate]) -> None:
+        for cand in candidates:
+            if self.full:
+                break
+            self.offer(cand)
 
 
 def _corridor_edges(
@@ -212,18 +272,29 @@ def select_routes(
     The first k candidates come from :func:`~planner_core.search.k_best_routes` (the exact
     search without widening) or the paper's algorithm; when they hold fewer than k distinct
     routes the ranked stream continues (:func:`~planner_core.search.ranked_routes`,
-    doubling its labels) until k
-    distinct routes are found, the candidates run out or :data:`MAX_CANDIDATES` were
-    examined. If that still leaves fewer than k, the penalty method adds alternatives (true
-    costs, not certified). The routes come sorted by :func:`~planner_core.search.rank_key`.
+    doubling its labels) until k distinct routes are found, the candidates run out or
+    :data:`MAX_CANDIDATES` were examined. If that still leaves fewer than k, the penalty
+    method adds alternatives (true costs, not certified). The routes come sorted by
+    :func:`~planner_core.search.rank_key`.
+
+    A candidate is distinct when at most ``min(options.max_share, SAME_PATH_SHARE)`` of its
+    length lies within :func:`corridor_m` of each better route kept; with
+    ``options.max_length_factor`` F it must also be at most F times as long as the best
+    route (legs, ``length_m``). With ``max_share`` 1 and no length factor this is the exact
+    k-best ranking without repeats of the same path.
+
+    When the deadline runs out (``time_budget_s``) after at least one route was chosen, the
+    routes chosen so far are returned (not exhaustive) and ``stats["time_budget_exhausted"]``
+    is 1; before any route the :class:`~planner_core.errors.ComputeBudgetExceededError`
+    propagates.
 
     Parameters
     ----------
     graph : Graph
     costs : EdgeCosts
     mission : Mission
-        ``options.routes``, ``options.max_share``, ``options.algorithm`` and the vehicle's
-        turn limit and range are used.
+        ``options.routes``, ``options.max_share``, ``options.max_length_factor``,
+        ``options.algorithm`` and the vehicle's turn limit and range are used.
     turns : FilletTurns, optional
         Fillet constraints of every search (None: point turns).
     deadline : Deadline, optional
@@ -234,7 +305,13 @@ def select_routes(
     routes : list of RouteCandidate
         Best first; empty when no feasible route exists.
     search : SearchResult
-        The candidates examined, with the stats of the last search (``pruned_by_length``...).
+        The candidates examined, with the stats of the last search (``pruned_by_length``...)
+        and of the selection: ``distinct_routes`` (routes returned), ``selection_examined``
+        (distinct candidates examined), ``excluded_share`` and ``excluded_length``
+        (candidates turned down by ``max_share`` and by ``max_length_factor``),
+        ``candidates_ran_out`` (1 when every feasible route was examined) and
+        ``time_budget_exhausted`` (1 when the deadline cut the selection short, with
+        ``time_budget_s``); :func:`selection_warnings` turns them into sentences.
     exhaustive : bool
         True when the routes are provably the best distinct feasible ones.
 
@@ -245,40 +322,61 @@ def select_routes(
     """
     o = mission.options
     k = o.routes
-    tol = _same_corridor_m(mission)
+    pick = _Pick(
+        graph,
+        k=k,
+        max_share=o.max_share,
+        tolerance_m=corridor_m(mission),
+        max_length_factor=o.max_length_factor,
+    )
     searches = _Searches(graph, costs, mission, turns=turns, deadline=deadline)
-    result = searches.best(None, k)
-    fallback = not result.routes and not result.exhaustive
-    if fallback:
-        result = _fallback(searches, k)
-    chosen = _distinct(result.routes, graph, k=k, max_share=o.max_share, tolerance_m=tol)
-    ran_out = len(result.routes) < k
-    if len(chosen) < k and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
-        result, chosen, ran_out = _continue(searches, result, chosen, mission)
-    exhaustive = bool(result.exhaustive) and (len(chosen) == k or ran_out)
-    if not chosen or len(chosen) == k or ran_out:
-        return chosen, result, exhaustive
-    chosen = _penalised(searches, chosen, k=k, max_share=o.max_share, tol=tol)
-    chosen.sort(key=rank_key)
-    return chosen, result, False
+    result: SearchResult | None = None
+    ran_out = False
+    exhaustive = False
+    timed_out = False
+    try:
+        result = searches.best(None, k)
+        fallback = not result.routes and not result.exhaustive
+        if fallback:
+            result = _fallback(searches, k)
+        pick.offer_all(result.routes)
+        ran_out = len(result.routes) < k
+        if not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
+            result, ran_out = _continue(searches, result, pick)
+        exhaustive = bool(result.exhaustive) and (pick.full or ran_out)
+        if pick.chosen and not pick.full and not ran_out:
+            exhaustive = False
+            _penalised(searches, pick)
+    except ComputeBudgetExceededError as exc:
+        if exc.limit != "time_budget_s" or not pick.chosen:
+            raise
+        timed_out, exhaustive = True, False
+    if result is None:  # pragma: no cover - the first search returned or raised
+        raise AssertionError("unreachable")
+    chosen = sorted(pick.chosen, key=rank_key)
+    stats: dict[str, float | int] = {
+        **result.stats,
+        "distinct_routes": len(chosen),
+        "selection_examined": pick.examined,
+        "excluded_share": pick.excluded_share,
+        "excluded_length": pick.excluded_length,
+        "candidates_ran_out": int(ran_out),
+        "time_budget_exhausted": int(timed_out),
+    }
+    if timed_out and deadline is not None and deadline.budget_s is not None:
+        stats["time_budget_s"] = float(deadline.budget_s)
+    return chosen, replace(result, stats=stats), exhaustive
 
 
-def _continue(
-    searches: _Searches,
-    first: SearchResult,
-    chosen: list[RouteCandidate],
-    mission: Mission,
-) -> tuple[SearchResult, list[RouteCandidate], bool]:
-    """Walk the ranked stream after the first batch: ``(candidates, chosen, ran_out)``.
+def _continue(searches: _Searches, first: SearchResult, pick: _Pick) -> tuple[SearchResult, bool]:
+    """Walk the ranked stream after the first batch: ``(candidates, ran_out)``.
 
-    Stops at k distinct routes, at :data:`MAX_CANDIDATES` candidates, or when the stream
-    ends (``ran_out``). The candidates are certified when every one of them is, including
-    a first-batch route the wider stream certifies later. O(candidates) overlap tests.
+    Offers each new candidate to ``pick``; stops at k distinct routes, at
+    :data:`MAX_CANDIDATES` candidates, or when the stream ends (``ran_out``). The candidates
+    are certified when every one of them is, including a first-batch route the wider stream
+    certifies later. O(candidates) overlap tests.
     """
-    o = mission.options
-    tol = _same_corridor_m(mission)
     stats: dict[str, float | int] = dict(first.stats)
-    graph = searches.graph
     examined = list(first.routes)
     uncertified = {tuple(c.edges.tolist()) for c in examined if not c.certified}
     seen = {tuple(c.edges.tolist()) for c in examined}
@@ -293,10 +391,8 @@ def _continue(
         examined.append(cand)
         if not cand.certified:
             uncertified.add(edges)
-        chosen = _distinct(
-            [cand], graph, k=o.routes, max_share=o.max_share, tolerance_m=tol, kept=chosen
-        )
-        if len(chosen) == o.routes or len(examined) >= MAX_CANDIDATES:
+        pick.offer(cand)
+        if pick.full or len(examined) >= MAX_CANDIDATES:
             ran_out = False
             break
     result = SearchResult(
@@ -305,30 +401,88 @@ def _continue(
         labels_per_edge=int(stats.get("labels_per_edge", first.labels_per_edge)),
         stats=stats,
     )
-    return result, chosen, ran_out
+    return result, ran_out
 
 
-def _penalised(
-    searches: _Searches,
-    chosen: list[RouteCandidate],
-    *,
-    k: int,
-    max_share: float,
-    tol: float,
-) -> list[RouteCandidate]:
-    """Add alternatives found with the legs along the chosen routes penalised (O(k) searches)."""
+def _penalised(searches: _Searches, pick: _Pick) -> None:
+    """Offer alternatives found with the legs along the chosen routes penalised (O(k) searches)."""
     graph, total = searches.graph, searches.costs.total
     finite = total[np.isfinite(total)]
     penalty = float(np.ptp(finite)) + 1.0 if finite.size else 1.0
-    for _ in range(2 * k):
-        along = _corridor_edges(graph, chosen, tolerance_m=tol)
+    for _ in range(2 * pick.k):
+        along = _corridor_edges(graph, pick.chosen, tolerance_m=pick.tolerance_m)
         penalised = np.where(along, total + penalty, total)
         # true costs of the alternatives, from the unpenalised edge costs
-        alternatives = searches.recosted(searches.best(penalised, k).routes)
-        before = len(chosen)
-        chosen = _distinct(
-            alternatives, graph, k=before + 1, max_share=max_share, tolerance_m=tol, kept=chosen
-        )
-        if len(chosen) == before or len(chosen) == k:
+        alternatives = searches.recosted(searches.best(penalised, pick.k).routes)
+        before = len(pick.chosen)
+        for cand in alternatives:
+            if pick.offer(cand):
+                break  # one at a time: the next search avoids it too
+        if len(pick.chosen) == before or pick.full:
             break
-    return chosen
+
+
+# --------------------------------------------------------------------------------------------
+# what the plan tells the user about the selection
+
+
+def fewer_routes_reason(mission: Mission, result: SearchResult) -> str:
+    """Why :func:`select_routes` returned fewer than ``options.routes`` routes, a sentence
+    built from the selection's ``result.stats``. O(1)."""
+    s, o = result.stats, mission.options
+    n = int(s.get("distinct_routes", len(result.routes)))
+    c = int(s.get("selection_examined", len(result.routes)))
+    parts = [
+        f"only {n} distinct route{'s' if n != 1 else ''} within max_share {o.max_share:g} "
+        f"exist among the {c} candidate{'s' if c != 1 else ''} examined"
+    ]
+    excluded = int(s.get("excluded_length", 0))
+    if excluded and o.max_length_factor is not None:
+        parts.append(f"the max_length_factor {o.max_length_factor:g} excluded {excluded}")
+    if s.get("time_budget_exhausted"):
+        parts.append("the time budget ran out")
+    elif s.get("candidates_ran_out"):
+        parts.append("the candidates ran out")
+    else:
+        parts.append(
+            f"the search stops after {MAX_CANDIDATES} ranked candidates and the penalty "
+            "method found no further distinct route"
+        )
+    return "; ".join(parts)
+
+
+def selection_warnings(
+    mission: Mission, n_routes: int, result: SearchResult, *, exhaustive: bool
+) -> list[PlanWarning]:
+    """The plan warnings of the selection: ``fewer-routes`` (with why) and ``time-budget``.
+
+    ``n_routes`` is the number of routes returned; ``result`` and ``exhaustive`` are what
+    :func:`select_routes` returned. O(1).
+    """
+    o = mission.options
+    warnings: list[PlanWarning] = []
+    if n_routes < o.routes:
+        warnings.append(
+            PlanWarning(
+                "fewer-routes",
+                ("options", "routes"),
+                f"options.routes asked for {o.routes} distinct routes; only {n_routes} "
+                + ("exist" if exhaustive else "were found within the search bounds")
+                + " under the constraints: "
+                + fewer_routes_reason(mission, result),
+            )
+        )
+    if result.stats.get("time_budget_exhausted"):
+        budget = result.stats.get("time_budget_s")
+        of = f" of {float(budget):g} s" if budget is not None else ""
+        warnings.append(
+            PlanWarning(
+                "time-budget",
+                ("options", "timeout_ms"),
+                f"the time budget{of} ran out during the search for alternatives; these are "
+                f"the {n_routes} route{'s' if n_routes != 1 else ''} found by then "
+                "(plan.exhaustive is false; raise options.timeout_ms up to the server's "
+                "budget, or lower options.routes)",
+            )
+        )
+    return warnings

@@ -193,6 +193,21 @@ class Deadline:
             return cls()
         return cls(time.monotonic() + budget_s, budget_s)
 
+    def capped(self, budget_s: float | None) -> Deadline:
+        """This deadline, or ``budget_s`` seconds after its start when that is sooner.
+
+        The start is ``at - budget_s`` of this deadline (now for one that never expires), so
+        capping twice with the same budget changes nothing. ``None``: this deadline. O(1).
+        Used for ``options.timeout_ms``, capped by the server's budget.
+        """
+        if budget_s is None:
+            return self
+        if self.at is None or self.budget_s is None:
+            return type(self).after(budget_s)
+        if budget_s >= self.budget_s:
+            return self
+        return type(self)(self.at - self.budget_s + budget_s, budget_s)
+
     def check(self, phase: str = "") -> None:
         """Raise :class:`ComputeBudgetExceededError` when the deadline has passed. O(1)."""
         if self.at is None:

@@ -118,9 +118,21 @@ class Options:
     max_waypoints : int
         N_max, normalisation of the waypoint term.
     max_share : float
-        0 < s <= 1: a returned route flies at most this fraction of its length along any
-        better-ranked returned route (geometrically); a route flying the same path as a
-        better one is never returned, whatever the value.
+        0 < s <= 1 (default 0.6, GraphHopper's ``max_share_factor``): a returned route flies
+        at most this fraction of its length within the corridor of
+        :func:`~planner_core.alternatives.corridor_m` (``max(30 m, 1 % of the start-end
+        geodesic distance)``) around any better-ranked returned route. 1 keeps the exact
+        k-best ranking; a route flying the same path as a better one (more than 99.9 % of
+        it in the corridor, e.g. extra waypoints on straight legs) is never returned,
+        whatever the value.
+    max_length_factor : float or None
+        > 1: a returned route is at most this many times as long as the best one (legs,
+        ``length_m``); ``None`` (default): no limit.
+    timeout_ms : int or None
+        > 0: this request's time budget (ms), capped by the server's; ``None`` (default):
+        the server's budget. Applied by the caller's :class:`~planner_core.errors.Deadline`
+        (:meth:`~planner_core.errors.Deadline.capped`). When it runs out after a first route
+        was found the routes found so far are returned (warning ``time-budget``).
     max_nodes : int
         Guard against absurd grids; more nodes is a :class:`ComputeBudgetExceededError`.
     densify_m : float or None
@@ -139,7 +151,9 @@ class Options:
     turn_model: TurnModel = "fillet"
     waypoint_constant: float = 1.0
     max_waypoints: int = 20
-    max_share: float = 1.0
+    max_share: float = 0.6
+    max_length_factor: float | None = None
+    timeout_ms: int | None = None
     max_nodes: int = 5000
     densify_m: float | None = None
     altitude_m: float = 100.0

@@ -15,7 +15,22 @@ from .formats import DEFAULT_FORMAT, Rendered, render, render_failure
 from .formats.geojson import plan_member
 from .request import DEFAULT_LIMITS, RequestLimits, parse_request
 
-__all__ = ["PlanOutput", "plan_rendered"]
+__all__ = ["RENDER_ALLOWANCE_S", "PlanOutput", "plan_rendered"]
+
+#: Time (s) a plan whose search was cut short by its budget (``time-budget``) still gets to
+#: render its routes; the pool's hard kill (budget + ``kill_grace_s``, 2 s by default) stays
+#: the backstop.
+RENDER_ALLOWANCE_S = 1.0
+
+
+def _render_deadline(server: Deadline, stats: dict[str, float | int]) -> Deadline:
+    """The server's deadline, at least :data:`RENDER_ALLOWANCE_S` from now after a
+    ``time-budget`` cut (the routes found by then are the answer)."""
+    if not stats.get("time_budget_exhausted") or server.at is None:
+        return server
+    import time
+
+    return Deadline(max(server.at, time.monotonic() + RENDER_ALLOWANCE_S), server.budget_s)
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,7 +71,10 @@ def plan_rendered(
     limits : RequestLimits
         Server limits checked during validation.
     time_budget_s : float or None
-        Compute budget in seconds, measured from this call; ``None`` is unlimited.
+        Compute budget in seconds, measured from this call; ``None`` is unlimited. A
+        request's ``options.timeout_ms`` lowers it for the plan (never raises it); rendering
+        keeps the server's budget, and a plan cut short by its budget after a first route
+        (warning ``time-budget``) still gets :data:`RENDER_ALLOWANCE_S` to render.
 
     Raises
     ------
@@ -67,8 +85,10 @@ def plan_rendered(
     planner_core.ComputeBudgetExceededError
         A node or time limit was exceeded.
     """
-    deadline = Deadline.after(time_budget_s)
+    server = Deadline.after(time_budget_s)
     mission = parse_request(doc, limits=limits)
+    timeout_ms = mission.options.timeout_ms
+    deadline = server.capped(None if timeout_ms is None else timeout_ms / 1000.0)
     from planner_core.planner import plan  # lazy: keeps this module light to import
 
     try:
@@ -78,5 +98,10 @@ def plan_rendered(
             raise
         # the diagnosed graph; none when the end is beyond range: the mission alone is drawn
         return PlanOutput(render_failure(mission, exc.graph, exc, fmt=fmt), error=exc)
-    rendered = render(result, fmt=fmt, deadline=deadline, max_bytes=limits.max_response_bytes)
+    rendered = render(
+        result,
+        fmt=fmt,
+        deadline=_render_deadline(server, result.search.stats),
+        max_bytes=limits.max_response_bytes,
+    )
     return PlanOutput(rendered, plan_member(result))

@@ -84,6 +84,10 @@ MAX_SPEED_MPS = 10_000.0
 MAX_WEIGHT = 1_000_000.0
 #: Largest count-like option (routes, points per ring, route rank).
 MAX_COUNT = 1000
+#: Largest options.max_length_factor.
+MAX_LENGTH_FACTOR = 100.0
+#: Largest options.timeout_ms (one hour; the server's budget caps it anyway).
+MAX_TIMEOUT_MS = 3_600_000
 #: Largest magnitude of an (ignored) altitude or a bbox member (m): 10,000 km.
 MAX_ALTITUDE_M = 10_000_000.0
 #: Largest integer anywhere in a request: 2**53 (RFC 7493, exactly representable as a double).
@@ -521,7 +525,9 @@ class OptionsModel(BaseModel):
         ge=1,
         le=MAX_COUNT,
         description="k: ranked routes wanted (default 3; at most the server limit "
-        "UAV_PLANNER_MAX_ROUTES, default 20).",
+        "UAV_PLANNER_MAX_ROUTES, default 20). Fewer than k routes may come back: only "
+        "routes distinct by max_share (and within max_length_factor) are returned, and the "
+        "candidates or the time budget may run out first; the fewer-routes warning says why.",
     )
     ring_spacing_m: Number | None = Field(
         default=None,
@@ -567,14 +573,33 @@ class OptionsModel(BaseModel):
         description="N_max, normalisation of the waypoint term (1..1,000,000).",
     )
     max_share: Number = Field(
-        default=1.0,
+        default=0.6,
         gt=0,
         le=1,
         description="Largest fraction of its length a route may fly along any better-ranked "
-        "returned route (0 < s <= 1), measured geometrically: the part of the route within "
-        "a corridor of a tenth of the turn radius (at least 10 m) around the better route. "
-        "Whatever the value, a route sharing more than 99.9 % of its length that way (the same "
-        "path, e.g. with extra waypoints on straight legs) is not reported twice.",
+        "returned route (0 < s <= 1, default 0.6 as GraphHopper's max_share_factor), measured "
+        "geometrically: the part of the route within a corridor of max(30 m, 1 % of the "
+        "start-end geodesic distance) around the better route. 1 keeps the exact k-best "
+        "ranking. Whatever the value, a route sharing more than 99.9 % of its length that way "
+        "(the same path, e.g. with extra waypoints on straight legs) is not reported twice.",
+    )
+    max_length_factor: Number | None = Field(
+        default=None,
+        gt=1,
+        le=MAX_LENGTH_FACTOR,
+        description="An alternative is at most this many times as long as the best route "
+        f"(geodesic legs, length_m; > 1, at most {MAX_LENGTH_FACTOR:g}); none (default): no "
+        "limit. Alternatives it excludes are counted in the fewer-routes warning.",
+    )
+    timeout_ms: Integer | None = Field(
+        default=None,
+        gt=0,
+        le=MAX_TIMEOUT_MS,
+        description="This request's time budget (ms), capped by the server's "
+        "(UAV_PLANNER_PLAN_TIME_BUDGET_S); none (default): the server's budget. When it runs "
+        "out after a first route was found, the routes found so far are returned "
+        '(plan.exhaustive false, warning "time-budget"); before any route, the answer is '
+        "the 422 compute-budget-exceeded problem.",
     )
     max_nodes: Integer = Field(
         default=5000,
