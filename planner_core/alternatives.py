@@ -434,7 +434,7 @@ def fewer_routes_reason(mission: Mission, result: SearchResult) -> str:
     c = int(s.get("selection_examined", len(result.routes)))
     parts = [
         f"only {n} distinct route{'s' if n != 1 else ''} within max_share {o.max_share:g} "
-        f"exist among the {c} candidate{'s' if c != 1 else ''} examined"
+        f"exist{'s' if n == 1 else ''} among the {c} candidate{'s' if c != 1 else ''} examined"
     ]
     excluded = int(s.get("excluded_length", 0))
     if excluded and o.max_length_factor is not None:
