@@ -200,7 +200,7 @@ def _sampled_share(better: np.ndarray, route: np.ndarray, tol: float = 10.0) -> 
     return float(np.mean(shapely.distance(samples, shapely.LineString(better)) <= tol))
 
 
-@pytest.mark.parametrize("max_share", [1.0, 0.7])
+@pytest.mark.parametrize("max_share", [1.0, 0.7, 0.6])
 def test_returned_routes_are_distinct_paths(max_share: float) -> None:
     m = small_mission(
         weights=Weights(length=0.0, aoi=1.0),
@@ -227,20 +227,23 @@ def test_equal_cost_collinear_duplicates_are_reported_once() -> None:
 
 def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> None:
     # W = 0/1/0/0 on the paper scenario: length and waypoints are free, so thousands of
-    # equal-cost variants of the best route exist; max_share 0.7 still yields 3 alternatives.
+    # equal-cost variants of the best route exist; the default max_share (0.6, within a
+    # corridor of 1 % of d(I, F)) still yields 3 alternatives.
+    from planner_core.alternatives import corridor_m
     from service.request import parse_request
 
     doc = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
-    doc["options"] = {**doc.get("options", {}), "max_share": 0.7, "routes": 3}
+    doc["options"] = {**doc.get("options", {}), "routes": 3}
     mission = parse_request(doc)
+    assert mission.options.max_share == 0.6
     result = plan(mission)
     assert len(result.routes) == 3
     check_route_constraints(result, mission)
-    corridor = 0.1 * mission.vehicle.turn_radius_m
+    corridor = corridor_m(mission)
     xy = [result.graph.xy[r.nodes] for r in result.routes]
     for i in range(3):
         for j in range(i):
-            assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.7 + 0.01
+            assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.6 + 0.01
     assert document(result)["plan"]["exhaustive"] is False
 
 

@@ -108,7 +108,8 @@ def missions(draw: st.DrawFn) -> Generated:
         routes=draw(st.integers(1, 3)),
         points_per_ring=draw(st.sampled_from([2, 4, 6])),
         algorithm=draw(st.sampled_from(["exact", "paper"])),
-        max_share=draw(st.sampled_from([1.0, 0.8])),
+        max_share=draw(st.sampled_from([1.0, 0.8, 0.6])),
+        max_length_factor=draw(st.sampled_from([None, 1.1])),
         max_nodes=draw(st.sampled_from([40, 3000])),
     )
     mission = Mission(
