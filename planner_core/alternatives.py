@@ -83,12 +83,16 @@ def corridor_m(mission: Mission) -> float:
 
 @dataclass
 class _Pick:
-    """The routes chosen so far and why candidates were turned down.
+    """The candidates examined and the routes chosen among them.
 
-    A candidate (offered in rank order) is kept when it is at most ``max_length_factor``
-    times as long as the best route kept and at most ``min(max_share, SAME_PATH_SHARE)``
-    of its length flies within ``tolerance_m`` of each route kept
-    (:func:`~.routes.shared_fraction`). O(k) overlap tests per candidate.
+    The choice is greedy in rank order (:func:`~planner_core.search.rank_key`) over every
+    candidate examined: a candidate is kept when it is at most ``max_length_factor`` times
+    as long as the best route kept and at most ``min(max_share, SAME_PATH_SHARE)`` of its
+    length flies within ``tolerance_m`` of each better route kept
+    (:func:`~.routes.shared_fraction`). Best-effort streams can offer a better route after
+    a worse one; the choice is then made again in rank order, so a better route is never
+    turned down for sharing with a worse one. Overlaps are computed once per pair: O(c k)
+    tests for c candidates in rank order, O(c^2) at worst.
     """
 
     graph: Graph
@@ -96,11 +100,14 @@ class _Pick:
     max_share: float
     tolerance_m: float
     max_length_factor: float | None = None
+    pool: list[RouteCandidate] = field(default_factory=list)
     chosen: list[RouteCandidate] = field(default_factory=list)
-    xy: list[NDArray[np.float64]] = field(default_factory=list)
-    seen: set[tuple[int, ...]] = field(default_factory=set)
     excluded_length: int = 0
     excluded_share: int = 0
+    _xy: list[NDArray[np.float64]] = field(default_factory=list)
+    _seen: set[tuple[int, ...]] = field(default_factory=set)
+    _picked: list[int] = field(default_factory=list)
+    _shares: dict[tuple[int, int], float] = field(default_factory=dict)
 
     @property
     def full(self) -> bool:
@@ -109,28 +116,51 @@ class _Pick:
     @property
     def examined(self) -> int:
         """Distinct candidates offered."""
-        return len(self.seen)
+        return len(self.pool)
+
+    def _share(self, better: int, worse: int) -> float:
+        key = (better, worse)
+        if key not in self._shares:
+            self._shares[key] = shared_fraction(
+                self._xy[better], self._xy[worse], tolerance_m=self.tolerance_m
+            )
+        return self._shares[key]
+
+    def _choose(self) -> None:
+        """The greedy choice over the pool in rank order."""
+        order = sorted(range(len(self.pool)), key=lambda i: rank_key(self.pool[i]))
+        limit = min(self.max_share, SAME_PATH_SHARE)
+        factor = self.max_length_factor
+        picked: list[int] = []
+        by_length = by_share = 0
+        for i in order:
+            if len(picked) == self.k:
+                break
+            cand = self.pool[i]
+            best = self.pool[picked[0]] if picked else None
+            if best is not None and factor is not None and cand.length_m > factor * best.length_m:
+                by_length += 1
+                continue
+            if any(self._share(b, i) > limit for b in picked):
+                by_share += 1
+                continue
+            picked.append(i)
+        self._picked = picked
+        self.chosen = [self.pool[i] for i in picked]
+        self.excluded_length, self.excluded_share = by_length, by_share
 
     def offer(self, cand: RouteCandidate) -> bool:
-        """Keep ``cand`` if it qualifies; whether it was kept."""
+        """Examine ``cand`` (ignored when full or seen before); whether it was chosen."""
         if self.full:
             return False
         edges = tuple(cand.edges.tolist())
-        if edges in self.seen:
+        if edges in self._seen:
             return False
-        self.seen.add(edges)
-        factor = self.max_length_factor
-        if self.chosen and factor is not None and cand.length_m > factor * self.chosen[0].length_m:
-            self.excluded_length += 1
-            return False
-        xy = self.graph.xy[cand.nodes]
-        limit = min(self.max_share, SAME_PATH_SHARE)
-        if any(shared_fraction(b, xy, tolerance_m=self.tolerance_m) > limit for b in self.xy):
-            self.excluded_share += 1
-            return False
-        self.chosen.append(cand)
-        self.xy.append(xy)
-        return True
+        self._seen.add(edges)
+        self.pool.append(cand)
+        self._xy.append(self.graph.xy[cand.nodes])
+        self._choose()
+        return any(c is cand for c in self.chosen)
 
     def offer_all(self, candidates: Iterable[RouteCandidate]) -> None:
         for cand in candidates:

@@ -33,7 +33,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from planner_core.alternatives import CORRIDOR_FRACTION, MIN_CORRIDOR_M
 from planner_core.graph import build_graph
+from planner_core.mission import Options
 from planner_core.planner import PlanResult, plan
 
 from ..formats.svg import render_scenario_svg, render_svg
@@ -43,10 +45,6 @@ __all__ = ["SETTINGS", "Setting", "main", "render_docs", "update_readme"]
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "examples" / "paper_scenario.json"
-
-#: The figures ask for visibly different alternatives, as the paper's figures show them:
-#: a route may fly at most this fraction of its length along a better one.
-FIGURE_MAX_SHARE = 0.7
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,7 +88,6 @@ def _request(
     if setting is not None:
         w_l, w_d, w_n, w_h = setting.weights
         doc["weights"] = {"length": w_l, "aoi": w_d, "waypoints": w_n, "heading": w_h}
-        doc.setdefault("options", {})["max_share"] = FIGURE_MAX_SHARE
         if setting.approach_azimuth_deg is not None:
             for feature in doc["mission"]["features"]:
                 if feature["properties"].get("role") == "end":
@@ -166,10 +163,13 @@ def render_docs(out_dir: pathlib.Path) -> list[pathlib.Path]:
         f"(8 no-go zones, 20 AOIs, turn limit {scenario.vehicle.max_turn_deg:g} deg, "
         f"turn radius {scenario.vehicle.turn_radius_m / 1000:g} km, "
         f"max range {scenario.vehicle.max_range_m / 1000:g} km), with the exact "
-        "turn-constrained k-best search and `options.max_share` "
-        f"{FIGURE_MAX_SHARE:g} (each alternative flies at most {FIGURE_MAX_SHARE:.0%} of its",
-        "length along a better one; with the default 1, the alternatives of figures 3 and 4",
-        "differ from the best route only by a corner). Costs are eq. 4 normalised by the weight",
+        "turn-constrained k-best search and the default options: `options.max_share` "
+        f"{Options().max_share:g}",
+        f"(each alternative flies at most {Options().max_share:.0%} of its length within "
+        f"{CORRIDOR_FRACTION:.0%} of the start-end distance, at least {MIN_CORRIDOR_M:g} m,",
+        "of a better one; the paper's figures show three visibly different routes; with",
+        "`max_share: 1`, the exact k-best, the alternatives of figures 3 and 4 differ from the",
+        "best route only by a corner). Costs are eq. 4 normalised by the weight",
         "sum, so they compare within a setting, not across settings. Waypoints count",
         "intermediate turn points (start and end excluded).",
         "",

@@ -167,9 +167,15 @@ class PlanMember(BaseModel):
     )
     nodes_removed: dict[str, int]
     max_waypoints: int
-    routes_requested: int
-    routes_found: int
-    exhaustive: bool
+    routes_requested: int = Field(description="options.routes (k).")
+    routes_found: int = Field(
+        description="Routes returned: at most k, fewer when only that many distinct routes "
+        "(options.max_share, options.max_length_factor) were found or the time budget ran out "
+        "(warnings fewer-routes and time-budget say why)."
+    )
+    exhaustive: bool = Field(
+        description="True when the routes are provably the best distinct feasible ones."
+    )
     timings_ms: dict[str, float] = Field(description="Phase timings (ms), including total.")
     warnings: list[PlanWarning] = Field(default_factory=list)
 
@@ -189,7 +195,11 @@ class PlanResponse(BaseModel):
     model_config = _OPEN
     type: Literal["FeatureCollection"] = "FeatureCollection"
     features: list[RouteFeature | TrackFeature] = Field(
-        description='The ranked routes, then (with options.include "track") their flown tracks.'
+        description='The ranked routes, best first, then (with options.include "track") '
+        "their flown tracks. Fewer than options.routes (k) routes may come back: only distinct "
+        "routes are returned (options.max_share, options.max_length_factor), and the "
+        "candidates or the time budget (options.timeout_ms) may run out first; the "
+        "fewer-routes warning in plan.warnings says why."
     )
     plan: PlanMember
     graph: GraphMember | None = None
