@@ -476,3 +476,19 @@ def test_selection_stats_when_nothing_is_missing() -> None:
     assert s["selection_examined"] >= 3
     assert selection_warnings(mission, 3, result.search, exhaustive=result.exhaustive) == []
     assert replace(result.search, stats={}).stats == {}
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="planner.py (not this branch's to edit) must call alternatives.selection_warnings "
+    "in _plan_warnings; remove this marker when it does",
+)
+def test_plan_warnings_say_why_fewer_routes_came_back(monkeypatch: pytest.MonkeyPatch) -> None:
+    mission = readme_mission(max_length_factor=1.01)
+    result = plan(mission)
+    (fewer,) = [w for w in result.warnings if w.code == "fewer-routes"]
+    assert "the max_length_factor 1.01 excluded" in fewer.detail
+    deadline = ExpiresWhenArmed()
+    _arm_after_first_streamed_route(monkeypatch, deadline)
+    cut = plan(readme_mission(), deadline=deadline)
+    assert "time-budget" in {w.code for w in cut.warnings}

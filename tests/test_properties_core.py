@@ -202,6 +202,7 @@ def test_plan_succeeds_with_checked_routes_or_fails_as_documented(gen: Generated
                 "range",
                 "approach_tolerance",
                 "turn_limit",
+                "turn_radius",
                 "zones",
                 "max_length",
             }

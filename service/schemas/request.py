@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from annotated_types import Ge, Le
+from annotated_types import Ge, Gt, Le
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -111,6 +111,16 @@ def _integral(value: Any) -> Any:
 
 #: A JSON integer (``3`` or ``3.0``, as JSON Schema says; booleans and ``2.5`` rejected).
 Integer = Annotated[int, Strict(), BeforeValidator(_integral)]
+#: options.timeout_ms: a JSON integer in 1..MAX_TIMEOUT_MS (the schema spelled out: pydantic
+#: leaves gt/le of an optional BeforeValidator type as non-standard keys).
+TimeoutMs = Annotated[
+    int,
+    Strict(),
+    BeforeValidator(_integral),
+    Gt(0),
+    Le(MAX_TIMEOUT_MS),
+    WithJsonSchema({"type": "integer", "exclusiveMinimum": 0, "maximum": MAX_TIMEOUT_MS}),
+]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
     Annotated[str, Strict(), Field(min_length=1)]
@@ -591,10 +601,8 @@ class OptionsModel(BaseModel):
         f"(geodesic legs, length_m; > 1, at most {MAX_LENGTH_FACTOR:g}); none (default): no "
         "limit. Alternatives it excludes are counted in the fewer-routes warning.",
     )
-    timeout_ms: Integer | None = Field(
+    timeout_ms: TimeoutMs | None = Field(
         default=None,
-        gt=0,
-        le=MAX_TIMEOUT_MS,
         description="This request's time budget (ms), capped by the server's "
         "(UAV_PLANNER_PLAN_TIME_BUDGET_S); none (default): the server's budget. When it runs "
         "out after a first route was found, the routes found so far are returned "
