@@ -374,8 +374,9 @@ def select_routes(
         if not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
             result, ran_out = _continue(searches, result, pick)
         exhaustive = bool(result.exhaustive) and (pick.full or ran_out)
-        if pick.chosen and not pick.full and not ran_out:
-            exhaustive = False
+        if pick.chosen and not pick.full and not exhaustive:
+            # a best-effort stream may end early (the range binding): not proof that no
+            # further distinct route exists
             _penalised(searches, pick)
     except ComputeBudgetExceededError as exc:
         if exc.limit != "time_budget_s" or not pick.chosen:
