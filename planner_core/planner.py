@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .alternatives import select_routes
+from .alternatives import select_routes, selection_warnings
 from .cost import CostModel, EdgeCosts
 from .diagnostics import diagnose_infeasible
 from .errors import Deadline, PlanWarning
@@ -134,21 +134,12 @@ def _plan_warnings(
     ranking, and each route's own (:func:`_route_warnings`). ``merged``: the search's
     ranking was certified but waypoints were merged out of its routes afterwards."""
     o = mission.options
-    warnings: list[PlanWarning] = []
-    if len(routes) < o.routes:
-        warnings.append(
-            PlanWarning(
-                "fewer-routes",
-                ("options", "routes"),
-                f"options.routes asked for {o.routes} distinct routes; only "
-                f"{len(routes)} "
-                + ("exist" if exhaustive else "were found within the search bounds")
-                + " under the constraints",
-            )
-        )
+    warnings = selection_warnings(mission, len(routes), result, exhaustive=exhaustive)
     if not exhaustive:
         if o.algorithm == "paper":
             why = "the paper's multiple-route procedure does not certify its ranking"
+        elif result.stats.get("time_budget_exhausted"):
+            why = "the time budget ran out before the search could certify it"
         elif merged:
             why = (
                 "waypoints on straight legs were merged out of the routes after the "
@@ -259,6 +250,9 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     :func:`~planner_core.search.rank_key` (equal costs: fewer waypoints first).
     """
     t_total = time.perf_counter()
+    if mission.options.timeout_ms is not None:
+        base = deadline if deadline is not None else Deadline()
+        deadline = base.capped(mission.options.timeout_ms / 1000.0)
     graph = build_graph(mission, deadline=deadline)
     timings = dict(graph.timings_ms)
 

@@ -46,8 +46,8 @@ __all__ = [
     "short_legs",
 ]
 
-#: Two legs closer than this (m, in the planning plane) fly the same path; the planner widens
-#: it to a tenth of the turn radius for the corridor test of alternatives.
+#: Two legs closer than this (m, in the planning plane) fly the same path: the default corridor
+#: of :func:`shared_fraction` (the alternatives use :func:`~.alternatives.corridor_m`).
 SAME_PATH_TOLERANCE_M = 10.0
 
 #: A waypoint turning by less than this (deg) is useless unless it is an AOI centre, a manual

@@ -303,6 +303,7 @@ def ranked_with(
     certify: bool,
     deadline: Deadline | None,
     stats: dict[str, float | int],
+    within_range: bool = True,
 ) -> Iterator[RouteCandidate]:
     """:func:`ranked_routes` with a given :class:`Engine` (the reference engine in the tests).
 
@@ -319,6 +320,7 @@ def ranked_with(
         certify=certify,
         deadline=deadline,
         stats=stats,
+        within_range=within_range,
     )
 
 
@@ -333,6 +335,7 @@ def _stream(
     certify: bool,
     deadline: Deadline | None,
     stats: dict[str, float | int],
+    within_range: bool = True,
 ) -> Iterator[RouteCandidate]:
     """The generator of :func:`ranked_with`."""
     cap = max(labels, min(int(max_labels), LABEL_BUDGET // max(p.n_edges, 1)))
@@ -372,7 +375,11 @@ def _stream(
                 prune = (engine.length_bound(p), max_length_m)
                 lab = engine.run(p, alpha, k, deadline, prune)
                 ranking = _TargetRanking.of(p, lab)
-                exact = _within_range(p, lab, ranking, prune, alpha=alpha, k=k, deadline=deadline)
+                exact = (
+                    _within_range(p, lab, ranking, prune, alpha=alpha, k=k, deadline=deadline)
+                    if within_range
+                    else None
+                )
                 if exact is not None:  # the k best within the range, certified
                     stats["constrained"] = int(stats.get("constrained", 0)) + 1
                     yield from fresh(iter(exact))
@@ -404,6 +411,10 @@ def _stream(
 #: Most labels of a range-constrained pass (about 40 bytes each) before it gives up.
 CONSTRAINED_LABELS: int = 2**21
 
+#: The range-constrained pass checks every (incoming, outgoing) pair of each node: graphs
+#: with more pairs than this (the 2,000-node dense scenario has 3.4e8) skip it (best effort).
+CONSTRAINED_PAIRS: int = 30_000_000
+
 
 def _within_range(
     p: SearchProblem,
@@ -416,11 +427,15 @@ def _within_range(
     deadline: Deadline | None,
 ) -> list[RouteCandidate] | None:
     """The exact ``k`` best routes within the range (:mod:`._constrained`), or None when
-    its label budget runs out.
+    its label budget runs out or the graph has more than :data:`CONSTRAINED_PAIRS`
+    transitions.
 
     The best-effort labels of the length-pruned pass ``lab`` bound the search: the key of
     their ``k``-th route within the range (a feasible route) caps every label kept.
     """
+    pairs = int(np.dot(np.diff(p.in_ptr).astype(np.float64), np.diff(p.out_ptr)))
+    if pairs > CONSTRAINED_PAIRS:
+        return None
     lb_len, max_length_m = prune
     f_key = lab.key[ranking.in_e].ravel()[ranking.order]
     within = f_key[ranking.length[ranking.order] <= max_length_m]
@@ -452,6 +467,7 @@ def ranked_routes(
     certify: bool = True,
     deadline: Deadline | None = None,
     stats: dict[str, float | int] | None = None,
+    within_range: bool = True,
 ) -> Iterator[RouteCandidate]:
     """Turn-feasible source-target routes in rank order, widening the search on demand.
 
@@ -494,6 +510,9 @@ def ranked_routes(
     deadline : Deadline, optional
         Checked between chunks of nodes (a few milliseconds of work each; phase
         ``"search"``).
+    within_range : bool, optional
+        Run the range-constrained exact pass where the range binds (False: best effort
+        there, e.g. for searches on penalised costs that certify nothing anyway).
     stats : dict, optional
         Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``
         (``runs - 1``), ``labels_per_edge`` (of the last pass), ``labels`` (labels created
@@ -522,6 +541,7 @@ def ranked_routes(
         certify=certify,
         deadline=deadline,
         stats={} if stats is None else stats,
+        within_range=within_range,
     )
 
 
@@ -551,6 +571,7 @@ def k_best_routes(
     max_length_m: float = math.inf,
     max_labels: int = DEFAULT_MAX_LABELS,
     deadline: Deadline | None = None,
+    within_range: bool = True,
 ) -> SearchResult:
     """Exact k cheapest turn-feasible routes from source to target of a DAG.
 
@@ -577,6 +598,8 @@ def k_best_routes(
         Upper bound of the labels per edge when widening for the length limit.
     deadline : Deadline, optional
         Checked between chunks of nodes (phase ``"search"``).
+    within_range : bool, optional
+        As :func:`ranked_routes`.
 
     Returns
     -------
@@ -597,6 +620,7 @@ def k_best_routes(
         max_labels=max_labels,
         deadline=deadline,
         stats=stats,
+        within_range=within_range,
     )
     return first_k(stream, k, stats)
 
