@@ -151,6 +151,8 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
             "(application/problem+json) with stable `type` URNs."
         ),
         lifespan=_lifespan(settings, metrics, start_pool=start_pool),
+        docs_url=None,  # FastAPI's pages load their assets from CDNs: routers.docs serves them
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.metrics = metrics
@@ -158,6 +160,7 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.include_router(routers.plans.router)
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
+    routers.docs.install_docs(app)
     _install_handlers(app)
     _add_middleware(app, settings, metrics)
 

@@ -7,7 +7,8 @@
 - ``Content-Encoding`` other than ``identity`` on a request: the service does not inflate
   bodies (nor would it risk a decompression bomb): 415 ``unsupported-media-type``.
 - Every answer carries ``X-Content-Type-Options: nosniff`` and ``Cache-Control: no-store``
-  (plans and problems are per-request; the interactive docs are as cheap to re-fetch).
+  (plans and problems are per-request; the interactive docs are as cheap to re-fetch),
+  unless the route set its own ``Cache-Control`` (the vendored viewer assets do).
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""HTTP routers: plans (``/v1/plans``), health (``/healthz``, ``/readyz``), ``/metrics``."""
+"""HTTP routers: plans (``/v1/plans``), health (``/healthz``, ``/readyz``), ``/metrics``, and
+the offline viewers ``/docs`` and ``/redoc`` (:mod:`.docs`)."""
 
-from . import health, metrics, plans
+from . import docs, health, metrics, plans
 
-__all__ = ["health", "metrics", "plans"]
+__all__ = ["docs", "health", "metrics", "plans"]
