@@ -167,3 +167,79 @@ def test_antimeridian_response_matches_the_documented_schema() -> None:
     geometries = {f["geometry"]["type"] for f in response["features"]}
     assert "MultiLineString" in geometries
     PlanResponse.model_validate(response)
+
+
+@pytest.mark.parametrize(
+    ("accept", "media_type"),
+    [
+        ("application/json", "application/json"),
+        ("application/geo+json", "application/geo+json"),
+        ("application/json;q=0.5, application/geo+json", "application/geo+json"),
+        ("*/*", "application/geo+json"),
+    ],
+)
+def test_accept_json_is_the_response_document_labelled_as_asked(
+    client: TestClient, accept: str, media_type: str
+) -> None:
+    # the contract lists application/json with the PlanResponse schema: GeoJSON is JSON
+    r = client.post("/v1/plans", json=SMALL, headers={"accept": accept})
+    assert r.status_code == 200
+    assert r.headers["content-type"] == media_type
+    assert "content-disposition" not in r.headers
+    PlanResponse.model_validate(r.json())
+    # ?format wins: geojson asked for by name is application/geo+json
+    r = client.post("/v1/plans?format=geojson", json=SMALL, headers={"accept": accept})
+    assert r.headers["content-type"] == "application/geo+json"
+
+
+def test_plan_file_has_its_own_media_type_and_accept_selects_it(client: TestClient) -> None:
+    qgc = "application/vnd.qgroundcontrol.plan+json"
+    for query, headers in (("?format=qgc-plan", {}), ("", {"accept": qgc})):
+        r = client.post(f"/v1/plans{query}", json=SMALL, headers=headers)
+        assert r.status_code == 200
+        assert r.headers["content-type"] == qgc
+        assert r.json()["fileType"] == "Plan"
+        assert r.headers["content-disposition"].endswith('.plan"')
+
+
+FIXED = {
+    "geojson": "application/geo+json",
+    "qgc-plan": "application/vnd.qgroundcontrol.plan+json",
+    "gpx": "application/gpx+xml",
+    "kml": "application/vnd.google-earth.kml+xml",
+    "svg": "image/svg+xml",
+}
+
+
+@pytest.mark.parametrize(("fmt", "media_type"), sorted(FIXED.items()))
+def test_fixed_format_operations(client: TestClient, fmt: str, media_type: str) -> None:
+    # Accept does not change the answer of a fixed-format path
+    r = client.post(f"/v1/plans/{fmt}", json=SMALL, headers={"accept": "application/json"})
+    assert r.status_code == 200, r.text[:500]
+    assert r.headers["content-type"].split(";")[0] == media_type
+    same = client.post(f"/v1/plans?format={fmt}", json=SMALL)
+    # the same rendering as the negotiated operation (the GeoJSON has per-run timings)
+    if fmt == "geojson":
+        assert same.json()["features"] == r.json()["features"]
+    else:
+        assert same.content == r.content
+    assert client.post(f"/v1/plans/{fmt}?format={fmt}", json=SMALL).status_code == 200
+    geo = client.post(
+        f"/v1/plans/{fmt}",
+        content=json.dumps(SMALL).encode(),
+        headers={"content-type": "application/geo+json"},
+    )
+    assert geo.status_code == 200
+    other = "gpx" if fmt != "gpx" else "kml"
+    bad = client.post(f"/v1/plans/{fmt}?format={other}", json=SMALL)
+    assert bad.status_code == 422
+    assert bad.json()["errors"][0]["parameter"] == "format"
+
+
+def test_fixed_svg_operation_answers_a_failure_with_the_problem(client: TestClient) -> None:
+    request = json.loads(json.dumps(SMALL))
+    request["vehicle"]["max_turn_deg"] = 1
+    r = client.post("/v1/plans/svg", json=request)
+    assert r.status_code == 422
+    assert r.headers["content-type"].startswith("application/problem+json")
+    assert r.json()["type"] == "urn:uav-mission-planner:problem:no-feasible-route"

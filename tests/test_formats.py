@@ -35,7 +35,14 @@ from planner_core import (
     Weights,
 )
 from planner_core.routes import Route
-from service.formats import FORMATS, MEDIA_TYPES, negotiate, render, render_failure
+from service.formats import (
+    FORMATS,
+    MEDIA_TYPES,
+    answer_media_type,
+    negotiate,
+    render,
+    render_failure,
+)
 from service.formats.geojson import route_geometry
 
 GEOD = pyproj.Geod(ellps="WGS84")
@@ -143,6 +150,7 @@ def test_unknown_format_names_the_accepted_values() -> None:
         ("", "geojson"),
         ("*/*", "geojson"),
         ("application/json", "geojson"),
+        ("application/vnd.qgroundcontrol.plan+json", "qgc-plan"),
         ("application/gpx+xml", "gpx"),
         ("image/svg+xml, */*;q=0.1", "svg"),
         ("application/geo+json;q=0.5, application/vnd.google-earth.kml+xml", "kml"),
@@ -152,6 +160,20 @@ def test_unknown_format_names_the_accepted_values() -> None:
 )
 def test_accept_negotiation(accept: str | None, expected: str) -> None:
     assert negotiate(None, accept) == expected
+    # the answer is labelled with the format's media type, or application/json when the
+    # client asked for JSON (GeoJSON is JSON)
+    labelled = answer_media_type(None, accept)
+    assert labelled == (
+        "application/json" if accept == "application/json" else MEDIA_TYPES[expected]
+    )
+
+
+def test_answer_media_type_with_the_format_parameter() -> None:
+    assert answer_media_type("geojson", "application/json") == "application/geo+json"
+    assert answer_media_type("qgc-plan", None) == "application/vnd.qgroundcontrol.plan+json"
+    assert answer_media_type(None, "text/html, application/json;q=0.1") == "application/json"
+    with pytest.raises(ValueError, match="accepted values"):
+        answer_media_type("pdf", None)
 
 
 def test_render_media_types_and_filenames() -> None:

@@ -35,10 +35,65 @@ def test_stable_operation_ids(doc: dict[str, Any]) -> None:
     }
     assert ids == {
         ("/v1/plans", "post"): "createPlan",
+        ("/v1/plans/geojson", "post"): "createPlanGeojson",
+        ("/v1/plans/qgc-plan", "post"): "createPlanQgcPlan",
+        ("/v1/plans/gpx", "post"): "createPlanGpx",
+        ("/v1/plans/kml", "post"): "createPlanKml",
+        ("/v1/plans/svg", "post"): "createPlanSvg",
         ("/healthz", "get"): "getHealth",
         ("/readyz", "get"): "getReadiness",
         ("/metrics", "get"): "getMetrics",
     }
+
+
+BINARY = {"schema": {"type": "string", "format": "binary"}}
+FIXED_FORMATS = {
+    "geojson": ("application/geo+json", {"$ref": "#/components/schemas/PlanResponse"}),
+    "qgc-plan": (
+        "application/vnd.qgroundcontrol.plan+json",
+        {"$ref": "#/components/schemas/QgcPlan"},
+    ),
+    "gpx": ("application/gpx+xml", BINARY["schema"]),
+    "kml": ("application/vnd.google-earth.kml+xml", BINARY["schema"]),
+    "svg": ("image/svg+xml", BINARY["schema"]),
+}
+
+
+@pytest.mark.parametrize("fmt", sorted(FIXED_FORMATS))
+def test_fixed_format_operations_have_one_media_type_per_status(
+    doc: dict[str, Any], fmt: str
+) -> None:
+    op = doc["paths"][f"/v1/plans/{fmt}"]["post"]
+    negotiated = doc["paths"]["/v1/plans"]["post"]
+    assert op["requestBody"]["content"] == {
+        "application/json": negotiated["requestBody"]["content"]["application/json"]
+    }
+    assert set(op["responses"]) == set(negotiated["responses"])
+    assert "parameters" not in op  # the path is the format
+    media_type, schema = FIXED_FORMATS[fmt]
+    for code, response in op["responses"].items():
+        if code == "200":
+            assert response["content"] == {media_type: {"schema": schema}}
+            assert ("Content-Disposition" in response.get("headers", {})) == (fmt != "geojson")
+        else:
+            assert response["content"] == {
+                "application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}
+            }
+    assert op["security"] == negotiated["security"]
+
+
+def test_qgc_plan_schema_matches_a_rendered_plan(doc: dict[str, Any]) -> None:
+    from service.planning import plan_rendered
+
+    example = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
+    example.setdefault("options", {})["routes"] = 1
+    plan = json.loads(plan_rendered(example, fmt="qgc-plan").rendered.body)
+    schema = doc["components"]["schemas"]["QgcPlan"]
+    assert set(schema["required"]) <= set(plan)
+    kinds = {"string": str, "integer": int, "object": dict}
+    for name, sub in schema["properties"].items():
+        assert isinstance(plan[name], kinds[sub["type"]]), name
+        assert plan[name] in sub.get("enum", [plan[name]])
 
 
 def test_every_plan_status_is_documented_with_the_problem_schema(doc: dict[str, Any]) -> None:
@@ -53,19 +108,21 @@ def test_every_plan_status_is_documented_with_the_problem_schema(doc: dict[str, 
             assert content["application/geo+json"] == {
                 "schema": {"$ref": "#/components/schemas/PlanResponse"}
             }
-            # every rendering the server can send is documented (schemathesis found KML missing)
-            assert set(content) == {
-                "application/geo+json",
-                "application/json",
-                "application/gpx+xml",
-                "application/vnd.google-earth.kml+xml",
-                "image/svg+xml",
+            # every rendering the server can send is documented (schemathesis found KML
+            # missing), each with its own schema; application/json is the GeoJSON document
+            # (what Accept: application/json gets)
+            assert content == {
+                "application/geo+json": {"schema": {"$ref": "#/components/schemas/PlanResponse"}},
+                "application/json": {"schema": {"$ref": "#/components/schemas/PlanResponse"}},
+                "application/vnd.qgroundcontrol.plan+json": {
+                    "schema": {"$ref": "#/components/schemas/QgcPlan"}
+                },
+                "application/gpx+xml": BINARY,
+                "application/vnd.google-earth.kml+xml": BINARY,
+                "image/svg+xml": BINARY,
             }
         elif code == "422":  # problem+json, or the svg picture of a failed plan
-            assert response["content"] == {
-                **problem_only,
-                "image/svg+xml": {"schema": {"type": "string"}},
-            }
+            assert response["content"] == {**problem_only, "image/svg+xml": BINARY}
             assert "X-Problem-Type" in response["headers"]
         else:
             assert response["content"] == problem_only

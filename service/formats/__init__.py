@@ -6,7 +6,7 @@ format         media type                              what
 ``geojson``    ``application/geo+json``                the response document (default); legs
                                                        densified with ``options.densify_m``,
                                                        antimeridian cut (RFC 7946)
-``qgc-plan``   ``application/json``                    QGroundControl ``.plan`` of route
+``qgc-plan``   ``application/vnd.qgroundcontrol.plan+json`` QGroundControl ``.plan`` of route
                                                        ``options.route_rank`` with the no-go
                                                        zones as an exclusion geofence
 ``gpx``        ``application/gpx+xml``                 GPX 1.1, one ``<rte>`` per ranked route
@@ -16,7 +16,8 @@ format         media type                              what
                                                        figures 2-5
 =============  ======================================  ==========================================
 
-:func:`negotiate` picks the format from ``?format=`` (wins) or the ``Accept`` header;
+:func:`negotiate` picks the format from ``?format=`` (wins) or the ``Accept`` header, and
+:func:`answer_media_type` the ``Content-Type`` of the answer;
 :func:`render` renders a :class:`~planner_core.planner.PlanResult`; :func:`render_failure`
 draws a mission for which no route exists, with the reason.
 """
@@ -38,6 +39,7 @@ __all__ = [
     "FORMATS",
     "MEDIA_TYPES",
     "Rendered",
+    "answer_media_type",
     "negotiate",
     "render",
     "render_failure",
@@ -48,7 +50,10 @@ DEFAULT_FORMAT = "geojson"
 
 MEDIA_TYPES: dict[str, str] = {
     "geojson": "application/geo+json",
-    "qgc-plan": "application/json",
+    # QGroundControl registers no media type for .plan files; a vendor type with the +json
+    # suffix says what it is (JSON) without claiming application/json, which is the response
+    # document's (see answer_media_type).
+    "qgc-plan": "application/vnd.qgroundcontrol.plan+json",
     "gpx": "application/gpx+xml",
     "kml": "application/vnd.google-earth.kml+xml",
     "svg": "image/svg+xml",
@@ -63,12 +68,13 @@ FILE_EXTENSIONS: dict[str, str] = {
 }
 
 #: Media ranges of ``Accept`` naming a format. ``application/json`` selects ``geojson``
-#: (the response document is JSON, and generic JSON clients send it by default); the
-#: .plan file, whose media type is also ``application/json``, needs ``?format=qgc-plan``.
+#: (the response document is JSON, and generic JSON clients send it by default), answered
+#: as ``application/json`` (:func:`answer_media_type`).
 _ACCEPT_ALIASES: dict[str, str] = {
     "application/geo+json": "geojson",
     "application/vnd.geo+json": "geojson",
     "application/json": "geojson",
+    "application/vnd.qgroundcontrol.plan+json": "qgc-plan",
     "application/gpx+xml": "gpx",
     "application/vnd.google-earth.kml+xml": "kml",
     "application/vnd.google-earth.kml": "kml",
@@ -109,6 +115,28 @@ def _parse_accept(accept: str) -> list[tuple[float, int, str]]:
     return out
 
 
+def _negotiate(format_param: str | None, accept: str | None) -> tuple[str, str | None]:
+    """``(format, the Accept media range that chose it or None)``."""
+    if format_param is not None:
+        fmt = format_param.strip().lower()
+        if fmt not in FORMATS:
+            raise ValueError(
+                f"format {format_param!r} is not supported; accepted values: {_accepted()}"
+            )
+        return fmt, None
+    if not accept:
+        return DEFAULT_FORMAT, None
+    ranked = sorted(_parse_accept(accept), key=lambda e: (-e[0], e[1]))
+    for q, _, media in ranked:
+        if q <= 0:
+            continue
+        if media in _ACCEPT_ALIASES:
+            return _ACCEPT_ALIASES[media], media
+        if media in ("*/*", "application/*"):
+            return DEFAULT_FORMAT, None
+    return DEFAULT_FORMAT, None
+
+
 def negotiate(format_param: str | None, accept: str | None) -> str:
     """The output format of a request.
 
@@ -120,7 +148,8 @@ def negotiate(format_param: str | None, accept: str | None) -> str:
         The ``Accept`` header. The highest-q media range naming a format is used (ties:
         first listed); ``*/*``, ``application/*``, a missing header, or one naming no format
         give ``geojson``. ``application/json`` selects ``geojson`` too (generic JSON
-        clients send it); ``qgc-plan`` needs ``?format=qgc-plan``.
+        clients send it; see :func:`answer_media_type`); ``qgc-plan`` is
+        ``application/vnd.qgroundcontrol.plan+json`` or ``?format=qgc-plan``.
 
     Returns
     -------
@@ -133,24 +162,27 @@ def negotiate(format_param: str | None, accept: str | None) -> str:
         ``format_param`` is not one of :data:`FORMATS` (the message names the accepted
         values).
     """
-    if format_param is not None:
-        fmt = format_param.strip().lower()
-        if fmt not in FORMATS:
-            raise ValueError(
-                f"format {format_param!r} is not supported; accepted values: {_accepted()}"
-            )
-        return fmt
-    if not accept:
-        return DEFAULT_FORMAT
-    ranked = sorted(_parse_accept(accept), key=lambda e: (-e[0], e[1]))
-    for q, _, media in ranked:
-        if q <= 0:
-            continue
-        if media in _ACCEPT_ALIASES:
-            return _ACCEPT_ALIASES[media]
-        if media in ("*/*", "application/*"):
-            return DEFAULT_FORMAT
-    return DEFAULT_FORMAT
+    return _negotiate(format_param, accept)[0]
+
+
+def answer_media_type(format_param: str | None, accept: str | None) -> str:
+    """The ``Content-Type`` of the answer to a request (:func:`negotiate` for the format).
+
+    :data:`MEDIA_TYPES` of the format, except that a GeoJSON answer chosen by
+    ``Accept: application/json`` is labelled ``application/json``: the client asked for
+    JSON, GeoJSON is JSON, and the OpenAPI document lists ``application/json`` with the
+    response document's schema. ``?format=geojson`` (and everything else) gives
+    ``application/geo+json``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`negotiate`.
+    """
+    fmt, chosen_by = _negotiate(format_param, accept)
+    if chosen_by == "application/json":
+        return "application/json"
+    return MEDIA_TYPES[fmt]
 
 
 def _renderers() -> dict[str, Callable[[Any], bytes]]:

@@ -3,6 +3,8 @@
 The plan body is read by hand (size and strict-JSON guards), so its schema is injected from
 :class:`service.schemas.request.PlanRequest`; every error answer is declared as
 ``application/problem+json``; the API-key schemes are added to every operation but the probes.
+Each rendering has its media type: GeoJSON and .plan with their schemas, GPX, KML and SVG as
+binary strings; ``POST /v1/plans`` lists them all, each ``POST /v1/plans/{format}`` its own.
 """
 
 from __future__ import annotations
@@ -13,11 +15,12 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from ..formats import MEDIA_TYPES
+from ..formats import FORMATS, MEDIA_TYPES
 from ..schemas.request import PlanRequest, paper_example
 from .dependencies import ACCEPTED_MEDIA_TYPES
 from .middleware.security import OPEN_PATHS, SECURITY_REQUIREMENT, SECURITY_SCHEMES
 from .problems import PROBLEM_MEDIA_TYPE, PROBLEM_TYPES
+from .routers.plans import FORMAT_PATHS
 
 __all__ = ["build_openapi"]
 
@@ -39,21 +42,81 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
         description=app.description,
         routes=app.routes,
     )
-    doc.setdefault("components", {}).setdefault("schemas", {})
+    doc.setdefault("components", {}).setdefault("schemas", {})["QgcPlan"] = copy.deepcopy(
+        QGC_PLAN_SCHEMA
+    )
     plan_op = doc["paths"]["/v1/plans"]["post"]
-    _add_plan_body(doc, plan_op)
+    fixed_ops = {fmt: doc["paths"][path]["post"] for fmt, path in FORMAT_PATHS.items()}
+    _add_plan_body(doc, plan_op, ACCEPTED_MEDIA_TYPES)
+    for op in fixed_ops.values():
+        # one request media type too: generators build one body argument per media type
+        # (openapi-python-client emits broken code for two of the same schema); the server
+        # accepts application/geo+json on these paths as well
+        _add_plan_body(doc, op, ACCEPTED_MEDIA_TYPES[:1])
     for path_item in doc["paths"].values():
         for op in path_item.values():
             for code, response in op.get("responses", {}).items():
                 if code.isdigit() and int(code) >= 400:
                     response["content"] = {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}}
     _add_plan_answers(plan_op)
+    for fmt, op in fixed_ops.items():
+        _add_fixed_format_answer(op, fmt)
     _add_security(doc)
     return doc
 
 
-def _add_plan_body(doc: dict[str, Any], plan_op: dict[str, Any]) -> None:
-    """The request body of ``POST /v1/plans``: the PlanRequest schema and the paper example."""
+#: The ``.plan`` document (QGroundControl's file format, docs/formats.md): the members the
+#: renderer always writes; QGroundControl's own sub-objects are left open.
+QGC_PLAN_SCHEMA: dict[str, Any] = {
+    "title": "QgcPlan",
+    "type": "object",
+    "description": "QGroundControl .plan file of one route (docs/formats.md): the route as a "
+    "mission of MAVLink items, the no-go zones as an exclusion geofence.",
+    "required": ["fileType", "version", "groundStation", "mission", "geoFence", "rallyPoints"],
+    "properties": {
+        "fileType": {"type": "string", "enum": ["Plan"]},
+        "version": {"type": "integer"},
+        "groundStation": {"type": "string"},
+        "mission": {"type": "object", "additionalProperties": True},
+        "geoFence": {"type": "object", "additionalProperties": True},
+        "rallyPoints": {"type": "object", "additionalProperties": True},
+    },
+    "additionalProperties": True,
+}
+
+#: The 200 media of each format: JSON with a schema, XML and SVG as (binary) strings -- their
+#: encoding is the one their XML declaration names, so clients take them as bytes.
+_BYTES = {"schema": {"type": "string", "format": "binary"}}
+
+
+def _format_media(fmt: str) -> dict[str, Any]:
+    if fmt == "geojson":
+        return {"schema": _schema_ref("PlanResponse")}
+    if fmt == "qgc-plan":
+        return {"schema": _schema_ref("QgcPlan")}
+    return copy.deepcopy(_BYTES)
+
+
+_DISPOSITION = {
+    "Content-Disposition": {
+        "description": "attachment with a file name (formats other than geojson)",
+        "schema": {"type": "string"},
+    }
+}
+
+
+def _add_fixed_format_answer(op: dict[str, Any], fmt: str) -> None:
+    """``POST /v1/plans/{fmt}``: one media type for the 200, problems for the errors."""
+    op["responses"]["200"]["content"] = {MEDIA_TYPES[fmt]: _format_media(fmt)}
+    if fmt != "geojson":
+        op["responses"]["200"]["headers"] = copy.deepcopy(_DISPOSITION)
+
+
+def _add_plan_body(
+    doc: dict[str, Any], plan_op: dict[str, Any], media_types: tuple[str, ...]
+) -> None:
+    """The request body of a plan operation: the PlanRequest schema and the paper example,
+    as each of ``media_types``."""
     schemas = doc["components"]["schemas"]
     body_schema = PlanRequest.model_json_schema(ref_template="#/components/schemas/{model}")
     for name, sub in body_schema.pop("$defs", {}).items():
@@ -75,29 +138,22 @@ def _add_plan_body(doc: dict[str, Any], plan_op: dict[str, Any]) -> None:
         media["examples"] = {"paper_scenario": {"$ref": "#/components/examples/paper_scenario"}}
     plan_op["requestBody"] = {
         "required": True,
-        "description": "The mission request document (UTF-8 JSON object).",
-        "content": {mt: copy.deepcopy(media) for mt in ACCEPTED_MEDIA_TYPES},
+        "description": "The mission request document (UTF-8 JSON object)."
+        + ("" if len(media_types) > 1 else " application/geo+json is accepted as well."),
+        "content": {mt: copy.deepcopy(media) for mt in media_types},
     }
 
 
 def _add_plan_answers(plan_op: dict[str, Any]) -> None:
-    """The rendered formats of a 200, and the svg failure picture of a 422."""
-    text = {"schema": {"type": "string"}}
-    plan_op["responses"]["200"]["content"] = {
-        MEDIA_TYPES["geojson"]: {"schema": _schema_ref("PlanResponse")},
-        MEDIA_TYPES["qgc-plan"]: {
-            "schema": {"type": "object", "description": "QGroundControl .plan document"}
-        },
-        **{MEDIA_TYPES[f]: copy.deepcopy(text) for f in ("gpx", "kml", "svg")},
-    }
-    plan_op["responses"]["200"]["headers"] = {
-        "Content-Disposition": {
-            "description": "attachment with a file name (formats other than geojson)",
-            "schema": {"type": "string"},
-        }
-    }
+    """The rendered formats of a 200 (``application/json`` too: GeoJSON asked for as JSON),
+    and the svg failure picture of a 422."""
+    content = {MEDIA_TYPES["geojson"]: _format_media("geojson")}
+    content["application/json"] = _format_media("geojson")
+    content.update({MEDIA_TYPES[f]: _format_media(f) for f in FORMATS if f != "geojson"})
+    plan_op["responses"]["200"]["content"] = content
+    plan_op["responses"]["200"]["headers"] = copy.deepcopy(_DISPOSITION)
     failed = plan_op["responses"]["422"]
-    failed["content"][MEDIA_TYPES["svg"]] = copy.deepcopy(text)
+    failed["content"][MEDIA_TYPES["svg"]] = copy.deepcopy(_BYTES)
     failed["description"] += (
         "\n\nWith `format=svg`, a mission without a route is answered 422 with the picture "
         "(image/svg+xml) and the problem type in X-Problem-Type."

@@ -1,23 +1,29 @@
-"""``POST /v1/plans``: plan a mission in a worker and return the response document."""
+"""``POST /v1/plans``: plan a mission in a worker and return the response document.
+
+``POST /v1/plans`` renders the format chosen by ``?format=`` or ``Accept``; ``POST
+/v1/plans/{format}`` (one operation per format: :data:`FORMAT_PATHS`) always renders that one,
+so that each operation of the contract has one media type per status -- what generated clients
+need (openapi-python-client parses a 200 by the first media type it lists).
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import logging
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import Response
 
-from ...formats import FORMATS, MEDIA_TYPES
+from ...formats import FORMATS, MEDIA_TYPES, answer_media_type
 from ...pool import PlanOutcome, RenderedFailureError, WorkerPool
 from ...schemas.problem import Problem as ProblemModel
 from ...schemas.response import PlanResponse
 from ..dependencies import FormatDep, MetricsDep, PlanBodyDep, PoolDep, SettingsDep
 from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
 
-__all__ = ["PLAN_RESPONSES", "router"]
+__all__ = ["FORMAT_OPERATION_IDS", "FORMAT_PATHS", "PLAN_RESPONSES", "router"]
 
 log = logging.getLogger("service.plans")
 
@@ -27,6 +33,12 @@ class ClientDisconnectedError(Exception):
 
 
 router = APIRouter(tags=["plans"])
+
+#: The fixed-format plan operations: format -> path, and format -> operationId.
+FORMAT_PATHS: dict[str, str] = {f: f"/v1/plans/{f}" for f in FORMATS}
+FORMAT_OPERATION_IDS: dict[str, str] = {
+    f: "createPlan" + "".join(part.capitalize() for part in f.split("-")) for f in FORMATS
+}
 
 
 def _describe(*slugs: str) -> str:
@@ -88,44 +100,30 @@ async def _plan_or_disconnect(
     return plan_task.result()
 
 
-@router.post(
-    "/v1/plans",
-    operation_id="createPlan",
-    summary="Plan a mission: ranked routes as a GeoJSON FeatureCollection",
-    response_model=PlanResponse,
-    response_class=Response,
-    responses={
-        200: {
-            "description": "The ranked routes, rendered per `format` (or the Accept header): "
-            "GeoJSON by default; QGroundControl .plan, GPX 1.1, KML 2.2 or an SVG picture. "
-            "Formats other than GeoJSON carry Content-Disposition with a file name.",
-            "content": {
-                "application/geo+json": {},
-                **{MEDIA_TYPES[f]: {} for f in FORMATS if f not in ("geojson", "qgc-plan")},
-            },
-        },
-        **PLAN_RESPONSES,
-    },
-)
-async def create_plan(
+async def _plan_answer(
     request: Request,
-    chosen: FormatDep,
-    doc: PlanBodyDep,
-    pool: PoolDep,
-    settings: SettingsDep,
-    metrics: MetricsDep,
+    fmt: str,
+    doc: Any,
+    pool: WorkerPool,
+    settings: Any,
+    metrics: Any,
+    *,
+    media_type: str | None = None,
+    failure_picture: bool = True,
 ) -> Response:
-    """Validate and plan the mission request in a worker process.
+    """Plan ``doc`` rendered as ``fmt``, answered with ``media_type`` (default: the format's).
 
-    The body is the request document of docs/architecture.md (media type
-    application/json or application/geo+json, UTF-8). Errors are RFC 9457 problems.
+    ``failure_picture``: an svg plan without a route is answered 422 with the picture (else
+    with the problem document).
     """
     try:
-        outcome = await _plan_or_disconnect(pool, request, doc, chosen)
+        outcome = await _plan_or_disconnect(pool, request, doc, fmt)
     except RenderedFailureError as failure:
         problem = problem_for_exception(
             failure.error, retry_after_s=settings.retry_after_s, doc=doc
         )
+        if not failure_picture:
+            raise ProblemError(problem) from failure.error
         return Response(
             content=failure.body,
             status_code=problem.status,
@@ -147,6 +145,106 @@ async def create_plan(
         "response_bytes": len(outcome.body),
     }
     headers = {}
-    if chosen != "geojson":
+    if fmt != "geojson":
         headers["Content-Disposition"] = f'attachment; filename="{outcome.filename}"'
-    return Response(content=outcome.body, media_type=outcome.media_type, headers=headers)
+    return Response(
+        content=outcome.body, media_type=media_type or outcome.media_type, headers=headers
+    )
+
+
+@router.post(
+    "/v1/plans",
+    operation_id="createPlan",
+    summary="Plan a mission: ranked routes as a GeoJSON FeatureCollection",
+    response_model=PlanResponse,
+    response_class=Response,
+    responses={
+        200: {
+            "description": "The ranked routes, rendered per `format` (or the Accept header): "
+            "GeoJSON by default; QGroundControl .plan, GPX 1.1, KML 2.2 or an SVG picture. "
+            "Formats other than GeoJSON carry Content-Disposition with a file name. "
+            "`Accept: application/json` is answered with the GeoJSON document labelled "
+            "application/json. Generated clients: use the operations of "
+            "`/v1/plans/{format}`, one media type each.",
+        },
+        **PLAN_RESPONSES,
+    },
+)
+async def create_plan(
+    request: Request,
+    chosen: FormatDep,
+    doc: PlanBodyDep,
+    pool: PoolDep,
+    settings: SettingsDep,
+    metrics: MetricsDep,
+) -> Response:
+    """Validate and plan the mission request in a worker process.
+
+    The body is the request document of docs/architecture.md (media type
+    application/json or application/geo+json, UTF-8). Errors are RFC 9457 problems.
+    """
+    media_type = answer_media_type(
+        request.query_params.get("format"), request.headers.get("accept")
+    )
+    return await _plan_answer(request, chosen, doc, pool, settings, metrics, media_type=media_type)
+
+
+_TITLES = {
+    "geojson": "the ranked routes as the GeoJSON response document",
+    "qgc-plan": "route `options.route_rank` as a QGroundControl .plan file",
+    "gpx": "the ranked routes as GPX 1.1",
+    "kml": "the ranked routes, zones and areas of interest as KML 2.2",
+    "svg": "an SVG briefing picture of the ranked routes",
+}
+
+
+def _fixed_format_route(fmt: str) -> None:
+    def no_other_format(
+        format_param: Annotated[str | None, Query(alias="format", include_in_schema=False)] = None,
+    ) -> None:
+        """A ``?format=`` naming another format is refused (the path fixes it)."""
+        if format_param is not None and format_param.strip().lower() != fmt:
+            raise ProblemError(
+                Problem.at(
+                    "invalid-request",
+                    f"format {format_param!r} contradicts the path {FORMAT_PATHS[fmt]}; "
+                    f"drop it or POST to /v1/plans?format=...",
+                    parameter="format",
+                )
+            )
+
+    async def endpoint(
+        request: Request,
+        doc: PlanBodyDep,
+        pool: PoolDep,
+        settings: SettingsDep,
+        metrics: MetricsDep,
+    ) -> Response:
+        return await _plan_answer(request, fmt, doc, pool, settings, metrics, failure_picture=False)
+
+    endpoint.__name__ = "create_plan_" + fmt.replace("-", "_")
+    endpoint.__doc__ = (
+        f"Validate and plan the mission request in a worker process; answer {_TITLES[fmt]}"
+        f" ({MEDIA_TYPES[fmt]}). Same body, validation and errors as POST /v1/plans; a "
+        "mission without a route is always a problem document (no failure picture). "
+        "Accept and ?format= are not consulted (a contradicting ?format= is 422)."
+    )
+    router.add_api_route(
+        FORMAT_PATHS[fmt],
+        endpoint,
+        methods=["POST"],
+        operation_id=FORMAT_OPERATION_IDS[fmt],
+        summary=f"Plan a mission: {_TITLES[fmt]}",
+        response_class=Response,
+        dependencies=[Depends(no_other_format)],
+        responses={
+            200: {
+                "description": f"{_TITLES[fmt][0].upper()}{_TITLES[fmt][1:]} ({MEDIA_TYPES[fmt]})."
+            },
+            **PLAN_RESPONSES,
+        },
+    )
+
+
+for _fmt in FORMATS:
+    _fixed_format_route(_fmt)
