@@ -22,11 +22,17 @@ RUN apt-get update \
 
 WORKDIR /app
 
-# Dependencies first (better layer caching), then the code.
+# Dependencies first, from the lock (pinned versions, every file hash-checked: two builds a
+# week apart install the same), in a layer that only a change of requirements.lock rebuilds;
+# then the code, installed without dependencies or build isolation (the build backend is in
+# the lock too), so a code change reinstalls nothing. Regenerate the lock with `make lock`.
+COPY requirements.lock ./
+RUN pip install --require-hashes -r requirements.lock
+
 COPY pyproject.toml README.md ./
 COPY planner_core ./planner_core
 COPY service ./service
-RUN pip install . \
+RUN pip install --no-deps --no-build-isolation . \
     && groupadd --system --gid 10001 planner \
     && useradd --system --create-home --uid 10001 --gid 10001 --shell /usr/sbin/nologin planner
 

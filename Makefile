@@ -5,18 +5,44 @@ BIN    := $(VENV)/bin
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: run test lint typecheck bench openapi docs fuzz load clean
+# Pinned dependency sets, with hashes (uv pip compile --universal: every platform's wheels):
+# requirements.lock is the image's set (runtime + the build backend), requirements-test.lock
+# adds the test extras. Both install before the project itself (--no-deps, no build isolation),
+# so two installs a week apart get the same versions. `make lock` re-pins them to what the
+# working .venv has (plus anything pyproject.toml added); `make lock UPGRADE=1` to the newest
+# releases pyproject.toml allows. LOCK= (empty) installs unpinned from pyproject.toml instead.
+LOCK      ?= requirements.lock
+TEST_LOCK ?= requirements-test.lock
+UV_VERSION := 0.13.8
+LOCK_TOOLS := $(VENV)/lock-tools
+LOCK_ARGS   = --generate-hashes --universal --python-version 3.11 \
+	--custom-compile-command 'make lock' $(if $(UPGRADE),--upgrade,-c $(VENV)/freeze.txt)
+# the build backend (pyproject [build-system]) is pinned too: the project installs without
+# build isolation
+BUILD_REQS := setuptools>=68\nwheel\n
+
+.PHONY: run test lint typecheck bench openapi docs fuzz load lock clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip >/dev/null
 
-$(VENV)/.installed: pyproject.toml | $(BIN)/python
+$(VENV)/.installed: pyproject.toml $(LOCK) | $(BIN)/python
+ifneq ($(LOCK),)
+	$(BIN)/python -m pip install --require-hashes -r $(LOCK)
+	$(BIN)/python -m pip install --no-deps --no-build-isolation -e .
+else
 	$(BIN)/python -m pip install -e .
+endif
 	touch $@
 
-$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+$(VENV)/.installed-test: pyproject.toml $(TEST_LOCK) | $(BIN)/python
+ifneq ($(TEST_LOCK),)
+	$(BIN)/python -m pip install --require-hashes -r $(TEST_LOCK)
+	$(BIN)/python -m pip install --no-deps --no-build-isolation -e '.[test]'
+else
 	$(BIN)/python -m pip install -e '.[test]'
+endif
 	touch $(VENV)/.installed $@
 
 run: $(VENV)/.installed
@@ -53,6 +79,17 @@ fuzz: $(VENV)/.installed-test
 
 load: $(VENV)/.installed-test
 	$(BIN)/python -m bench.load
+
+$(LOCK_TOOLS)/bin/uv:
+	$(PYTHON) -m venv $(LOCK_TOOLS)
+	$(LOCK_TOOLS)/bin/python -m pip install -q uv==$(UV_VERSION)
+
+lock: $(LOCK_TOOLS)/bin/uv | $(BIN)/python
+	$(BIN)/python -m pip freeze --exclude-editable > $(VENV)/freeze.txt
+	printf '$(BUILD_REQS)' | $(LOCK_TOOLS)/bin/uv pip compile -q pyproject.toml - \
+		$(LOCK_ARGS) -o requirements.lock
+	printf '$(BUILD_REQS)' | $(LOCK_TOOLS)/bin/uv pip compile -q pyproject.toml - \
+		--extra test $(LOCK_ARGS) -o requirements-test.lock
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -125,3 +125,68 @@ def test_stop_timeout_and_grace_period_exceed_the_drain_time() -> None:
         values = [int(v) for v in re.findall(pattern, docs)]
         assert values and all(v > _drain_s() for v in values), pattern
     assert "--init" in docs and "tini" in docs
+
+
+LOCK = ROOT / "requirements.lock"
+TEST_LOCK = ROOT / "requirements-test.lock"
+
+
+def _pins(path: pathlib.Path) -> dict[str, str]:
+    """``name -> version`` of a lock file; every requirement pinned with hashes."""
+    text = path.read_text()
+    entries = re.split(r"\n(?=[A-Za-z0-9])", re.sub(r"^#.*\n", "", text, flags=re.M).strip())
+    pins: dict[str, str] = {}
+    for entry in entries:
+        m = re.match(r"([A-Za-z0-9_.-]+)==([^\s;\\]+)", entry)
+        assert m is not None, f"{path.name}: not pinned with ==: {entry[:80]!r}"
+        assert re.search(r"--hash=sha256:[0-9a-f]{64}", entry), f"{m.group(1)} has no hash"
+        pins[m.group(1).lower().replace("_", "-")] = m.group(2)
+    return pins
+
+
+def _requirement_names(specs: list[str]) -> set[str]:
+    return {re.split(r"[\s<>=!~;\[]", s, maxsplit=1)[0].lower().replace("_", "-") for s in specs}
+
+
+def test_lock_files_pin_every_dependency_with_hashes() -> None:
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    runtime, tested = _pins(LOCK), _pins(TEST_LOCK)
+    deps = _requirement_names(project["project"]["dependencies"])
+    build = _requirement_names(project["build-system"]["requires"])
+    test_deps = _requirement_names(project["project"]["optional-dependencies"]["test"])
+    assert deps | build <= set(runtime), "requirements.lock is stale: run `make lock`"
+    assert deps | build | test_deps <= set(tested), "requirements-test.lock is stale"
+    # the image's set is exactly what the tests run with
+    assert {n: tested[n] for n in runtime} == runtime
+
+
+def test_dependencies_install_from_the_lock_before_the_code_is_copied() -> None:
+    steps = instructions()
+    copies = [(i, shlex.split(rest)[:-1]) for i, (word, rest) in enumerate(steps) if word == "COPY"]
+    runs = [(i, rest) for i, (word, rest) in enumerate(steps) if word == "RUN"]
+    (lock_copy,) = [i for i, sources in copies if "requirements.lock" in sources]
+    assert copies[0][1] == ["requirements.lock"]  # the only input of the dependency layer
+    (dep_install,) = [i for i, rest in runs if "-r requirements.lock" in rest]
+    assert "--require-hashes" in steps[dep_install][1]
+    code = [
+        i
+        for i, sources in copies
+        if {"planner_core", "service", "pyproject.toml"} & {s.rstrip("/") for s in sources}
+    ]
+    assert lock_copy < dep_install < min(code), "dependencies must install before the code"
+    # the project itself adds nothing unpinned: no dependencies, no build isolation
+    (project_install,) = [i for i, rest in runs if re.search(r"pip install [^&]*\.(\s|$)", rest)]
+    assert project_install > max(code)
+    install = steps[project_install][1]
+    assert "--no-deps" in install and "--no-build-isolation" in install
+
+
+def test_makefile_installs_from_the_locks() -> None:
+    makefile = (ROOT / "Makefile").read_text()
+    assert "LOCK      ?= requirements.lock" in makefile
+    assert "TEST_LOCK ?= requirements-test.lock" in makefile
+    assert makefile.count("pip install --require-hashes -r") == 2
+    assert makefile.count("pip install --no-deps --no-build-isolation -e") == 2
+    assert "\nlock:" in makefile
