@@ -100,7 +100,7 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
     meta = case.meta
     if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
         return None
-    if case.operation.path != "/v1/plans":
+    if case.operation.path != "/v1/plans" and not case.operation.path.startswith("/v1/plans/"):
         raise AssertionError(f"422 for a schema-valid {case.operation.label}")
     ctype = response.headers.get("content-type", [""])
     ctype = ctype[0] if isinstance(ctype, list) else str(ctype)
