@@ -20,7 +20,9 @@ from ...formats import FORMATS, MEDIA_TYPES, answer_media_type
 from ...pool import PlanOutcome, RenderedFailureError, WorkerPool
 from ...schemas.problem import Problem as ProblemModel
 from ...schemas.response import PlanResponse
+from ...settings import Settings
 from ..dependencies import FormatDep, MetricsDep, PlanBodyDep, PoolDep, SettingsDep
+from ..middleware.metrics import Metrics
 from ..problems import PROBLEM_TYPES, Problem, ProblemError, problem_for_exception
 
 __all__ = ["FORMAT_OPERATION_IDS", "FORMAT_PATHS", "PLAN_RESPONSES", "router"]
@@ -105,8 +107,8 @@ async def _plan_answer(
     fmt: str,
     doc: Any,
     pool: WorkerPool,
-    settings: Any,
-    metrics: Any,
+    settings: Settings,
+    metrics: Metrics,
     *,
     media_type: str | None = None,
     failure_picture: bool = True,
