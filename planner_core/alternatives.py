@@ -336,13 +336,8 @@ def select_routes(
     routes : list of RouteCandidate
         Best first; empty when no feasible route exists.
     search : SearchResult
-        The candidates examined, with the stats of the last search (``pruned_by_length``...)
-        and of the selection: ``distinct_routes`` (routes returned), ``selection_examined``
-        (distinct candidates examined), ``excluded_share`` and ``excluded_length``
-        (candidates turned down by ``max_share`` and by ``max_length_factor``),
-        ``candidates_ran_out`` (1 when every feasible route was examined) and
-        ``time_budget_exhausted`` (1 when the deadline cut the selection short, with
-        ``time_budget_s``); :func:`selection_warnings` turns them into sentences.
+        The candidates examined, with the stats of the last search and of the selection
+        (:func:`_selection_stats`); :func:`selection_warnings` turns them into sentences.
     exhaustive : bool
         True when the routes are provably the best distinct feasible ones.
 
@@ -361,43 +356,65 @@ def select_routes(
         max_length_factor=o.max_length_factor,
     )
     searches = _Searches(graph, costs, mission, turns=turns, deadline=deadline)
-    result: SearchResult | None = None
-    ran_out = False
-    exhaustive = False
-    timed_out = False
+    box: list[tuple[SearchResult, bool]] = []  # (result, ran_out) so far, if the budget cuts in
+    exhaustive = timed_out = False
     try:
-        result = searches.best(None, k)
-        fallback = not result.routes and not result.exhaustive
-        if fallback:
-            result = _fallback(searches, k)
-        pick.offer_all(result.routes)
-        ran_out = len(result.routes) < k
-        if not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
-            result, ran_out = _continue(searches, result, pick)
-        exhaustive = bool(result.exhaustive) and (pick.full or ran_out)
-        if pick.chosen and not pick.full and not exhaustive:
-            # a best-effort stream may end early (the range binding): not proof that no
-            # further distinct route exists
-            _penalised(searches, pick)
+        exhaustive = _searched(searches, pick, box)
     except ComputeBudgetExceededError as exc:
         if exc.limit != "time_budget_s" or not pick.chosen:
             raise
-        timed_out, exhaustive = True, False
-    if result is None:  # pragma: no cover - the first search returned or raised
-        raise AssertionError("unreachable")
+        timed_out = True
+    result, ran_out = box[-1]
     chosen = sorted(pick.chosen, key=rank_key)
-    stats: dict[str, float | int] = {
+    stats = _selection_stats(result, pick, ran_out=ran_out, timed_out=timed_out)
+    if timed_out and deadline is not None and deadline.budget_s is not None:
+        stats["time_budget_s"] = float(deadline.budget_s)
+    return chosen, replace(result, stats=stats), exhaustive and not timed_out
+
+
+def _searched(searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bool]]) -> bool:
+    """The searches of :func:`select_routes` in order, offering their routes to ``pick``:
+    first batch (or the fallback), ranked stream, penalty method. Appends each search's
+    ``(result, ran_out)`` to ``box``; returns whether the choice is exhaustive."""
+    k = pick.k
+    result = searches.best(None, k)
+    box.append((result, False))
+    fallback = not result.routes and not result.exhaustive
+    if fallback:
+        result = _fallback(searches, k)
+        box.append((result, False))
+    pick.offer_all(result.routes)
+    ran_out = len(result.routes) < k
+    box.append((result, ran_out))
+    if not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
+        result, ran_out = _continue(searches, result, pick)
+        box.append((result, ran_out))
+    exhaustive = bool(result.exhaustive) and (pick.full or ran_out)
+    if pick.chosen and not pick.full and not exhaustive:
+        # a best-effort stream may end early (the range binding): not proof that no
+        # further distinct route exists
+        _penalised(searches, pick)
+    return exhaustive
+
+
+def _selection_stats(
+    result: SearchResult, pick: _Pick, *, ran_out: bool, timed_out: bool
+) -> dict[str, float | int]:
+    """The last search's stats (``pruned_by_length``...) with the selection's figures:
+    ``distinct_routes`` (routes returned), ``selection_examined`` (distinct candidates
+    examined), ``excluded_share`` and ``excluded_length`` (candidates turned down by
+    ``max_share`` and by ``max_length_factor``), ``candidates_ran_out`` (1 when every
+    feasible route was examined) and ``time_budget_exhausted`` (1 when the deadline cut
+    the selection short; :func:`select_routes` then adds ``time_budget_s``)."""
+    return {
         **result.stats,
-        "distinct_routes": len(chosen),
+        "distinct_routes": len(pick.chosen),
         "selection_examined": pick.examined,
         "excluded_share": pick.excluded_share,
         "excluded_length": pick.excluded_length,
         "candidates_ran_out": int(ran_out),
         "time_budget_exhausted": int(timed_out),
     }
-    if timed_out and deadline is not None and deadline.budget_s is not None:
-        stats["time_budget_s"] = float(deadline.budget_s)
-    return chosen, replace(result, stats=stats), exhaustive
 
 
 def _continue(searches: _Searches, first: SearchResult, pick: _Pick) -> tuple[SearchResult, bool]:

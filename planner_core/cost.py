@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from .graph import Graph
     from .mission import Mission
 
-__all__ = ["TERM_NAMES", "CostModel", "EdgeCosts"]
+__all__ = ["TERM_NAMES", "CostModel", "EdgeCosts", "mission_costs"]
 
 #: Names of the four terms, in the column order of :attr:`EdgeCosts.terms`.
 TERM_NAMES: tuple[str, str, str, str] = ("length", "aoi", "waypoints", "heading")
@@ -187,3 +187,9 @@ class CostModel:
             into_target=graph.dst == graph.n_nodes - 1,
             azimuth_arrival_deg=graph.azimuth_arrival_deg,
         )
+
+
+def mission_costs(mission: Mission, graph: Graph) -> EdgeCosts:
+    """Eq. 4 on every edge of a mission's graph: its weights, options and AOI values. O(E)."""
+    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
+    return CostModel.from_mission(mission).edge_costs(graph, aoi_values)

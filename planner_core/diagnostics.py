@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cost import CostModel, EdgeCosts
+from .cost import EdgeCosts, mission_costs
 from .errors import Deadline, FieldPath, InfeasibleMissionError, PlannerError
 from .fillets import fillet_turns
 from .geodesy import angle_difference_deg, geodesic_inverse
@@ -74,11 +74,6 @@ def _found(
 
 def _km(m: float) -> str:
     return f"{m / 1000:.1f} km"
-
-
-def _costs(mission: Mission, graph: Graph) -> EdgeCosts:
-    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
-    return CostModel.from_mission(mission).edge_costs(graph, aoi_values)
 
 
 @dataclass(slots=True)
@@ -199,7 +194,7 @@ def _relax_range(d: _Diagnosis) -> None:
         except PlannerError:
             g2 = None
         if g2 is not None:
-            d.g, d.c, d.relaxed = g2, _costs(wide, g2), True
+            d.g, d.c, d.relaxed = g2, mission_costs(wide, g2), True
             d.turns = fillet_turns(g2, wide) if d.turns is not None else None
             d.diagnostics["relaxed_range_m"] = wide.vehicle.max_range_m
             d.diagnostics["relaxed_node_count"] = g2.n_nodes

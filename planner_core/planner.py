@@ -10,10 +10,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .alternatives import select_routes, selection_warnings
-from .cost import CostModel, EdgeCosts
+from .cost import EdgeCosts, mission_costs
 from .diagnostics import diagnose_infeasible
 from .errors import Deadline, PlanWarning
 from .fillets import fillet_turns
@@ -216,6 +214,16 @@ def _route_warnings(mission: Mission, r: Route) -> list[PlanWarning]:
     return warnings
 
 
+def _built_routes(
+    chosen: list[RouteCandidate], *, graph: Graph, costs: EdgeCosts, mission: Mission
+) -> tuple[Route, ...]:
+    """The :class:`Route` of every chosen candidate, ranked 1.. in order."""
+    return tuple(
+        build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
+        for i, c in enumerate(chosen)
+    )
+
+
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     """Plan a mission: the k best routes under every hard constraint.
 
@@ -257,9 +265,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     timings = dict(graph.timings_ms)
 
     t0 = time.perf_counter()
-    model = CostModel.from_mission(mission)
-    aoi_values = np.array([a.value for a in mission.aois], dtype=np.float64)
-    costs = model.edge_costs(graph, aoi_values)
+    costs = mission_costs(mission, graph)
     timings["cost"] = _ms(t0)
     if deadline is not None:
         deadline.check("cost")
@@ -267,6 +273,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     t0 = time.perf_counter()
     turns = fillet_turns(graph, mission)
     timings["fillets"] = _ms(t0)
+
     t0 = time.perf_counter()
     chosen, result, exhaustive = select_routes(
         graph, costs, mission, turns=turns, deadline=deadline
@@ -277,12 +284,9 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
 
     t0 = time.perf_counter()
     chosen, merged = _merged_routes(chosen, graph=graph, costs=costs, mission=mission, turns=turns)
-    uncertified = merged and exhaustive
+    uncertified = merged and exhaustive  # the search certified routes the merge changed
     exhaustive = exhaustive and not merged
-    routes = tuple(
-        build_route(rank=i + 1, candidate=c, graph=graph, costs=costs, mission=mission)
-        for i, c in enumerate(chosen)
-    )
+    routes = _built_routes(chosen, graph=graph, costs=costs, mission=mission)
     timings["routes"] = _ms(t0)
     timings["total"] = _ms(t_total)
 

@@ -354,9 +354,7 @@ def _stream(
     k = labels
     while True:
         lab = engine.run(p, alpha, k, deadline, None)
-        stats.update(runs=int(stats["runs"]) + 1, labels_per_edge=k)
-        stats["widenings"] = int(stats["runs"]) - 1
-        stats["labels"] = int(np.count_nonzero(lab.key < BIG))
+        _count_run(stats, lab, k)
         ranking = _TargetRanking.of(p, lab)
         yield from fresh(
             ranking.routes(
@@ -371,15 +369,10 @@ def _stream(
             continue
         if len(seen) < k:  # the uncertified rest of this run, up to k routes in all
             if math.isfinite(max_length_m):
-                # labels that can still finish within the limit (best effort)
-                prune = (engine.length_bound(p), max_length_m)
-                lab = engine.run(p, alpha, k, deadline, prune)
-                ranking = _TargetRanking.of(p, lab)
-                exact = (
-                    _within_range(p, lab, ranking, prune, alpha=alpha, k=k, deadline=deadline)
-                    if within_range
-                    else None
-                )
+                lab, ranking, exact = _range_pass(
+                    engine, p, alpha=alpha, k=k, max_length_m=max_length_m,
+                    deadline=deadline, within_range=within_range,
+                )  # fmt: skip
                 if exact is not None:  # the k best within the range, certified
                     stats["constrained"] = int(stats.get("constrained", 0)) + 1
                     yield from fresh(iter(exact))
@@ -406,6 +399,34 @@ def _stream(
         if k >= cap:
             return
         k = min(2 * k, cap)
+
+
+def _count_run(stats: dict[str, float | int], lab: Labels, k: int) -> None:
+    """Record one unpruned pass of ``k`` labels per edge in the stream's ``stats``."""
+    stats.update(runs=int(stats["runs"]) + 1, labels_per_edge=k)
+    stats["widenings"] = int(stats["runs"]) - 1
+    stats["labels"] = int(np.count_nonzero(lab.key < BIG))
+
+
+def _range_pass(
+    engine: Engine,
+    p: SearchProblem,
+    *,
+    alpha: float,
+    k: int,
+    max_length_m: float,
+    deadline: Deadline | None,
+    within_range: bool,
+) -> tuple[Labels, _TargetRanking, list[RouteCandidate] | None]:
+    """The length-pruned pass (labels that can still finish within the range: best effort)
+    and, from it, the exact ``k`` best within the range (:func:`_within_range`; None when
+    skipped or over budget)."""
+    prune = (engine.length_bound(p), max_length_m)
+    lab = engine.run(p, alpha, k, deadline, prune)
+    ranking = _TargetRanking.of(p, lab)
+    if not within_range:
+        return lab, ranking, None
+    return lab, ranking, _within_range(p, lab, ranking, prune, alpha=alpha, k=k, deadline=deadline)
 
 
 #: Most labels of a range-constrained pass (about 40 bytes each) before it gives up.
@@ -479,18 +500,13 @@ def ranked_routes(
     :data:`LABEL_BUDGET` / E) and the pass repeated; no route is yielded twice (same edge
     sequence). The stream ends when every route has been yielded.
 
-    Where ``K`` labels cannot certify more and ``max_length_m`` is finite, the exact ``K``
-    best within the range come from the range-constrained pass (certified; ``K`` doubled
-    when the consumer asks for more). Otherwise, or when that pass exceeds its label
-    budget, the stream continues with best-effort routes (``certified=False``) of the same
-    ``K``: with a finite ``max_length_m`` the routes of a length-pruned pass (labels longer
-    than the limit minus a turn-free remaining-length bound are dropped: every such route
-    is feasible, the ranking is not certain), otherwise the uncertified rest of the
-    target's labels; up to ``K`` routes in all, then ``K`` is doubled as above (and the
-    stream ends when fewer than ``K`` were found). With
-    ``certify=True`` ``K`` is first doubled up to its cap to certify as far as possible;
-    with ``certify=False`` each ``K`` offers its best-effort routes before widening (cheaper
-    when the range limit binds: a doubling costs two passes and rarely certifies more).
+    Where ``K`` labels cannot certify more and the range binds, the exact ``K`` best within
+    it come from the range-constrained pass (certified). Otherwise, or over that pass's
+    budget, best-effort routes (``certified=False``) follow, up to ``K`` in all: those of a
+    length-pruned pass (every one feasible) or, without a length limit, the uncertified
+    rest of the target's labels; then ``K`` doubles (the stream ends when fewer than ``K``
+    were found). ``certify=True`` first doubles ``K`` up to its cap; ``certify=False``
+    offers each ``K``'s routes before widening (cheaper: a doubling rarely certifies more).
 
     Parameters
     ----------
@@ -514,12 +530,11 @@ def ranked_routes(
         Run the range-constrained exact pass where the range binds (False: best effort
         there, e.g. for searches on penalised costs that certify nothing anyway).
     stats : dict, optional
-        Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``
-        (``runs - 1``), ``labels_per_edge`` (of the last pass), ``labels`` (labels created
-        by it), ``pruned_by_length`` (1 once best-effort routes of a length-pruned pass
-        were offered), ``rejected_length`` (target labels skipped for their length),
-        ``candidates_examined`` (routes yielded), ``complete`` (1 when every route was
-        found), ``cost_quantum``, ``edges``.
+        Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``,
+        ``labels_per_edge`` and ``labels`` (of the last pass), ``constrained``
+        (range-constrained passes), ``pruned_by_length`` (1 once best-effort routes of a
+        length-pruned pass were offered), ``rejected_length``, ``candidates_examined``,
+        ``complete`` (1 when every route was found), ``cost_quantum``, ``edges``.
 
     Yields
     ------
