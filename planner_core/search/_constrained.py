@@ -117,6 +117,58 @@ def _source_labels_py(
 _source_labels = _jit(_source_labels_py)
 
 
+def _grown_py(ci: IntArray, cf: FloatArray) -> tuple[IntArray, FloatArray]:
+    """The candidate buffers ``ci`` (key, pred) and ``cf`` (length, effective tangent,
+    tangent) with twice the room, their contents kept."""
+    n = ci.shape[1]
+    ci2 = np.empty((2, 2 * n), dtype=np.int64)
+    cf2 = np.empty((3, 2 * n), dtype=np.float64)
+    ci2[:, :n] = ci
+    cf2[:, :n] = cf
+    return ci2, cf2
+
+
+_grown = _jit(_grown_py)
+
+
+def _keep_py(
+    b: int,
+    n_c: int,
+    k: int,
+    used: int,
+    ci: IntArray,
+    cf: FloatArray,
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+) -> tuple[int, int]:
+    """Append to the pool, as edge ``b``'s labels, the ``n_c`` candidates that fewer than
+    ``k`` others dominate: ``(labels used, labels kept)``, ``(-1, 0)`` when the pool is
+    full. O(n_c log n_c + n_c kept)."""
+    p_key, p_len, p_s, p_pred, p_edge = pool
+    order = np.empty(n_c, dtype=np.int64)
+    kept = np.empty((2, n_c), dtype=np.float64)  # length, effective tangent
+    _sort_candidates(ci[0], cf[0], n_c, order)
+    n_kept = 0
+    for r in range(n_c):
+        c = order[r]
+        if _dominated(kept[0], kept[1], n_kept, cf[0, c], cf[1, c], k):
+            continue
+        if used >= p_key.size:
+            return -1, 0
+        kept[0, n_kept] = cf[0, c]
+        kept[1, n_kept] = cf[1, c]
+        n_kept += 1
+        p_key[used] = ci[0, c]
+        p_len[used] = cf[0, c]
+        p_s[used] = cf[2, c]
+        p_pred[used] = ci[1, c]
+        p_edge[used] = b
+        used += 1
+    return used, n_kept
+
+
+_keep = _jit(_keep_py, inline=True)
+
+
 def _constrained_py(
     v_begin: int,
     v_end: int,
@@ -142,16 +194,9 @@ def _constrained_py(
     """
     (_, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr) = g
     (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet) = f
-    p_key, p_len, p_s, p_pred, p_edge = pool
-    cap = p_key.size
-    n_c_cap = 1024
-    c_key = np.empty(n_c_cap, dtype=np.int64)
-    c_len = np.empty(n_c_cap, dtype=np.float64)
-    c_s = np.empty(n_c_cap, dtype=np.float64)
-    c_pred = np.empty(n_c_cap, dtype=np.int64)
-    order = np.empty(n_c_cap, dtype=np.int64)
-    kept_len = np.empty(n_c_cap, dtype=np.float64)
-    kept_s = np.empty(n_c_cap, dtype=np.float64)
+    p_key, p_len, p_s = pool[0], pool[1], pool[2]
+    ci = np.empty((2, 1024), dtype=np.int64)
+    cf = np.empty((3, 1024), dtype=np.float64)
     for v in range(v_begin, v_end):
         for b in range(out_ptr[v], out_ptr[v + 1]):
             e_start[b] = used
@@ -165,61 +210,32 @@ def _constrained_py(
             n_c = 0
             for q in range(in_ptr[v], in_ptr[v + 1]):
                 a = in_order[q]
-                if e_count[a] == 0:
-                    continue
                 theta = _turn(dep[b], arr[a])
-                if theta > alpha_b:
+                if e_count[a] == 0 or theta > alpha_b:
                     continue
-                t = 0.0
-                if fillet:
-                    t = _tangent(theta, radius)
-                    if t > clear[v] and not _clear(
-                        v, arr[a], dep[b], t, radius, dirc, seg_ptr, seg, tol
-                    ):
-                        continue
+                t = _tangent(theta, radius) if fillet else 0.0
+                if t > clear[v] and not _clear(
+                    v, arr[a], dep[b], t, radius, dirc, seg_ptr, seg, tol
+                ):
+                    continue
                 room = length[a] * (1.0 + FIT_REL) - t
                 for i in range(e_start[a], e_start[a] + e_count[a]):
-                    if fillet and p_s[i] > room:
-                        continue
                     nk = p_key[i] + ekey[b]
                     nl = p_len[i] + lnb
-                    if nl + lb_len[w] > max_length or nk + lbk[w] > ub:
+                    if p_s[i] > room or nl + lb_len[w] > max_length or nk + lbk[w] > ub:
                         continue
-                    if n_c == c_key.size:  # grow the candidate buffers
-                        c_key = np.concatenate((c_key, np.empty(n_c, dtype=np.int64)))
-                        c_len = np.concatenate((c_len, np.empty(n_c, dtype=np.float64)))
-                        c_s = np.concatenate((c_s, np.empty(n_c, dtype=np.float64)))
-                        c_pred = np.concatenate((c_pred, np.empty(n_c, dtype=np.int64)))
-                        order = np.empty(2 * n_c, dtype=np.int64)
-                        kept_len = np.empty(2 * n_c, dtype=np.float64)
-                        kept_s = np.empty(2 * n_c, dtype=np.float64)
-                    c_key[n_c] = nk
-                    c_len[n_c] = nl
-                    c_s[n_c] = max(t, floor) if fillet else 0.0
-                    c_pred[n_c] = i
+                    if n_c == ci.shape[1]:
+                        ci, cf = _grown(ci, cf)
+                    ci[0, n_c] = nk
+                    ci[1, n_c] = i
+                    cf[0, n_c] = nl
+                    cf[1, n_c] = max(t, floor) if fillet else 0.0
+                    cf[2, n_c] = t
                     n_c += 1
-            if n_c == 0:
-                continue
-            _sort_candidates(c_key, c_len, n_c, order)
-            n_kept = 0
-            for r in range(n_c):
-                c = order[r]
-                if _dominated(kept_len, kept_s, n_kept, c_len[c], c_s[c], k):
-                    continue
-                if used >= cap:
+            if n_c:
+                used, e_count[b] = _keep(b, n_c, k, used, ci, cf, pool)
+                if used < 0:
                     return -1
-                kept_len[n_kept] = c_len[c]
-                kept_s[n_kept] = c_s[c]
-                n_kept += 1
-                p_key[used] = c_key[c]
-                p_len[used] = c_len[c]
-                p_s[used] = (
-                    _tangent(_turn(dep[b], arr[p_edge[c_pred[c]]]), radius) if fillet else 0.0
-                )
-                p_pred[used] = c_pred[c]
-                p_edge[used] = b
-                used += 1
-            e_count[b] = n_kept
     return used
 
 

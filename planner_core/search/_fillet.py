@@ -181,6 +181,101 @@ def _drop_long_t_py(
 _drop_long_t = _jit(_drop_long_t_py, inline=True)
 
 
+def _next_ranked_py(
+    by_rank: IntArray, r: int, n_top: int, lo: int, hi: int, m: int
+) -> tuple[int, int]:
+    """The next of the node's ``n_top`` best live edges (from position ``r``) whose arrival
+    lies in the doubled window ``[lo, hi)``: ``(edge, next r)``, ``(-1, n_top)`` if none."""
+    while r < n_top:
+        j = by_rank[r]
+        r += 1
+        jj = j + m
+        if ((lo <= j) & (j < hi)) | ((lo <= jj) & (jj < hi)):
+            return j, r
+    return -1, r
+
+
+_next_ranked = _jit(_next_ranked_py, inline=True)
+
+
+def _start_table_py(
+    live: tuple[IntArray, IntArray, FloatArray, FloatArray, IntArray, int],
+    m: int,
+    table: IntArray,
+    floor_log2: IntArray,
+    sort_scr: IntArray,
+    ivals: IntArray,
+    window: tuple[int, int],
+    built: bool,
+) -> None:
+    """The node's sparse table of its ``m`` live edges' ranks (unless ``built``) and one
+    interval ``window = [lo, hi)`` to pop from (:func:`_pop_table`). O(m log m) once per
+    node, then O(1)."""
+    ie, k0, l0 = live[0], live[1], live[2]
+    if not built:
+        _rank_labels(k0, l0, ie, m, sort_scr[0], sort_scr[1], sort_scr[2])
+        _build_table(table, sort_scr[0], m, _bit_length(2 * m), _bit_length(m))
+    lo, hi = window
+    ivals[0, 0] = lo
+    ivals[1, 0] = hi
+    ivals[2, 0] = _rmq(table, floor_log2, lo, hi)
+
+
+_start_table = _jit(_start_table_py, inline=True)
+
+
+def _pop_table_py(
+    table: IntArray, floor_log2: IntArray, ivals: IntArray, n_int: int, mask: int, m: int
+) -> tuple[int, int]:
+    """Range-minimum-and-split: the best live edge (index into the live arrays) of the
+    ``n_int`` intervals ``ivals[0..2]`` (lo, hi, min), its interval split around it;
+    ``(-1, n_int)`` when all are empty. O(n_int)."""
+    i_lo, i_hi, i_min = ivals[0], ivals[1], ivals[2]
+    best = 0
+    for q in range(1, n_int):
+        if i_min[q] < i_min[best]:
+            best = q
+    mv = i_min[best]
+    if mv == SENT:
+        return -1, n_int
+    pos = mv & mask
+    end = i_hi[best]
+    i_hi[best] = pos
+    i_min[best] = _rmq(table, floor_log2, i_lo[best], pos)
+    i_lo[n_int] = pos + 1
+    i_hi[n_int] = end
+    i_min[n_int] = _rmq(table, floor_log2, pos + 1, end)
+    return pos % m, n_int + 1
+
+
+_pop_table = _jit(_pop_table_py, inline=True)
+
+
+def _write_labels_py(
+    b: int, k: int, n_c: int, drop: int, cand: IntArray, cand_f: FloatArray, p: tuple[Any, ...]
+) -> None:
+    """Edge ``b``'s labels: the ``n_c`` candidates extended by it, with their tangents;
+    ``lost[b]`` when a dropped candidate (least key ``drop``) may have had room the kept
+    ones lack (a larger effective tangent than ``L_b - R tan(alpha / 2)`` among them)."""
+    (ekey, _, length, _, _, key, lenl, pred, tang, lost) = p[:10]
+    t_alpha = p[12]
+    kb = ekey[b]
+    lnb = length[b]
+    floor = max(0.0, lnb - t_alpha)
+    worst = floor
+    for q in range(n_c):
+        key[b, q] = cand[0, q] + kb
+        lenl[b, q] = cand_f[0, q] + lnb
+        pred[b, q] = cand[1, q] * k + cand[2, q]
+        tang[b, q] = cand_f[1, q]
+        worst = max(worst, cand_f[1, q])
+    if drop < BIG and worst > floor:
+        lost[b] = drop + kb
+
+
+_write_labels = _jit(_write_labels_py, inline=True)
+
+
 def _outs_fillet_py(
     v: int,
     o0: int,
@@ -199,18 +294,16 @@ def _outs_fillet_py(
     ``live = (ie, k0, l0, a_s, by_rank, n_top)``: the live incoming edges (sorted by
     arrival) and the ``n_top`` best of them in rank order; ``index = (dbl, bstart, base,
     scale)`` their doubled arrivals; ``p`` the problem's arrays (:func:`dp_nodes_fillet`).
-    Each window's edges come in rank order from a scan of the best ``n_top``, or, when
-    that cannot settle the window, from range-minimum-and-split on the node's sparse table
-    (built on first need). The per-edge work is written out here rather than in inlined
-    helpers: every inlined call with array arguments pays their reference counting, which
-    made the kernel 3x slower per popped edge.
+    A window's edges come in rank order from the best ``n_top`` (:func:`_next_ranked`),
+    else from the node's sparse table (:func:`_start_table`, :func:`_pop_table`). The
+    per-pop label work stays written out here: as an inlined helper taking the label
+    arrays it made the kernel 1.5x slower (reference counting of array arguments).
     """
-    (ekey, usable, length, dep, arr, key, lenl, pred, tang, lost) = p[:10]
-    (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol) = p[10:]
+    (_, usable, length, dep, arr, key, lenl, _, tang, _) = p[:10]
+    (radius, alpha, _, clear, dirc, seg_ptr, seg, tol) = p[10:]
     ie, k0, l0, a_s, by_rank, n_top = live
     dbl, bstart, base, scale = index
     sort_scr, ivals, cand, cand_f = scratch
-    i_lo, i_hi, i_min = ivals[0], ivals[1], ivals[2]
     c_key, c_e, c_s = cand[0], cand[1], cand[2]
     c_len, c_t = cand_f[0], cand_f[1]
     mask = (1 << _bit_length(2 * m)) - 1
@@ -231,41 +324,13 @@ def _outs_fillet_py(
         while True:
             j = -1
             if not by_table:
-                while r < n_top:
-                    jr = by_rank[r]
-                    r += 1
-                    jj = jr + m
-                    if ((lo <= jr) & (jr < hi)) | ((lo <= jj) & (jj < hi)):
-                        j = jr
-                        break
+                j, r = _next_ranked(by_rank, r, n_top, lo, hi, m)
                 if j < 0 and n_top < m:  # the scan cannot settle it: start over by table
-                    if not built:
-                        _rank_labels(k0, l0, ie, m, sort_scr[0], sort_scr[1], sort_scr[2])
-                        _build_table(table, sort_scr[0], m, _bit_length(2 * m), _bit_length(m))
-                        built = True
-                    by_table = True
-                    n_c = 0
-                    drop = BIG
-                    n_int = 1
-                    i_lo[0] = lo
-                    i_hi[0] = hi
-                    i_min[0] = _rmq(table, floor_log2, lo, hi)
+                    _start_table(live, m, table, floor_log2, sort_scr, ivals, (lo, hi), built)
+                    built = by_table = True
+                    n_c, drop, n_int = 0, BIG, 1
             if by_table:
-                best = 0
-                for q in range(1, n_int):
-                    if i_min[q] < i_min[best]:
-                        best = q
-                mv = i_min[best]
-                if mv != SENT:
-                    pos = mv & mask
-                    j = pos % m
-                    end = i_hi[best]
-                    i_hi[best] = pos
-                    i_min[best] = _rmq(table, floor_log2, i_lo[best], pos)
-                    i_lo[n_int] = pos + 1
-                    i_hi[n_int] = end
-                    i_min[n_int] = _rmq(table, floor_log2, pos + 1, end)
-                    n_int += 1
+                j, n_int = _pop_table(table, floor_log2, ivals, n_int, mask, m)
             if j < 0:
                 break
             if n_c == k and not _before(
@@ -305,18 +370,7 @@ def _outs_fillet_py(
                 c_s[w + 1] = r2
                 c_t[w + 1] = t
                 n_c = min(n_c + 1, k)
-        kb = ekey[b]
-        lnb = length[b]
-        floor = max(0.0, lnb - t_alpha)
-        worst = floor
-        for q in range(n_c):
-            key[b, q] = c_key[q] + kb
-            lenl[b, q] = c_len[q] + lnb
-            pred[b, q] = c_e[q] * k + c_s[q]
-            tang[b, q] = c_t[q]
-            worst = max(worst, c_t[q])
-        if drop < BIG and worst > floor:
-            lost[b] = drop + kb
+        _write_labels(b, k, n_c, drop, cand, cand_f, p)
 
 
 _outs_fillet = _jit(_outs_fillet_py, inline=True)
