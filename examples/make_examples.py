@@ -28,7 +28,7 @@ How the numbers come about (no randomness):
   90 deg, 10 m/s, no drift, ``max_range_m`` 1.5 x |IF|) with default options: 10 small no-go
   zones (8 polygons of 40..120 m, 2 circles of 35 and 50 m radius) placed on or beside the
   straight line at a tenth of it apart, alternately to its left and right, so that the route
-  must weave. Its default ring spacing is derived from its size (42.9 m, not 5 m).
+  must weave. Its default ring spacing is derived from its size (57.3 m, not 5 m).
 
 Usage: ``python examples/make_examples.py`` (writes next to this file).
 """

@@ -172,14 +172,20 @@ class _Pick:
 def _corridor_edges(
     graph: Graph, routes: list[RouteCandidate], *, tolerance_m: float
 ) -> NDArray[np.bool_]:
-    """Edges lying within ``tolerance_m`` of any of ``routes`` (ends and middle). O(E)."""
+    """Edges lying within ``tolerance_m`` of any of ``routes`` (ends and middle).
+
+    O(E) array work; the middles are tested only for the edges whose ends both lie in the
+    corridor (a few per cent of them).
+    """
     lines = shapely.multilinestrings([shapely.LineString(graph.xy[r.nodes]) for r in routes])
     corridor = shapely.buffer(lines, tolerance_m)
     shapely.prepare(corridor)
     near_node = shapely.contains_xy(corridor, graph.xy[:, 0], graph.xy[:, 1])
-    mid = 0.5 * (graph.xy[graph.src] + graph.xy[graph.dst])
-    near_mid = shapely.contains_xy(corridor, mid[:, 0], mid[:, 1])
-    return np.asarray(near_node[graph.src] & near_node[graph.dst] & near_mid, dtype=bool)
+    along = near_node[graph.src] & near_node[graph.dst]
+    (ends,) = np.nonzero(along)
+    mid = 0.5 * (graph.xy[graph.src[ends]] + graph.xy[graph.dst[ends]])
+    along[ends] = shapely.contains_xy(corridor, mid[:, 0], mid[:, 1])
+    return np.asarray(along, dtype=bool)
 
 
 class _Searches:
@@ -386,7 +392,8 @@ def _searched(searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bo
     pick.offer_all(result.routes)
     ran_out = len(result.routes) < k
     box.append((result, ran_out))
-    if not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES:
+    more = not pick.full and not ran_out and not fallback and len(result.routes) < MAX_CANDIDATES
+    if more and _stream_pays(pick):
         result, ran_out = _continue(searches, result, pick)
         box.append((result, ran_out))
     exhaustive = bool(result.exhaustive) and (pick.full or ran_out)
@@ -395,6 +402,19 @@ def _searched(searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bo
         # further distinct route exists
         _penalised(searches, pick)
     return exhaustive
+
+
+def _stream_pays(pick: _Pick) -> bool:
+    """Whether walking the ranked stream past the first batch is worth its passes.
+
+    Always for the exact ranking (``max_share`` 1). With distinct alternatives asked for,
+    only when the first batch held a second distinct route: when all of its other candidates
+    fly the best route's corridor, the stream is flooded by variants of it (on the drone
+    example the first 40 candidates are, each a waypoint 40 m aside of a straight leg) and
+    its doubling passes cost several times the first batch for nothing; the penalty method
+    then goes straight after alternatives. O(1).
+    """
+    return pick.max_share >= 1.0 or len(pick.chosen) >= 2
 
 
 def _selection_stats(

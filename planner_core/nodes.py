@@ -48,6 +48,7 @@ from .zones import ExpandedZones
 
 __all__ = [
     "DUPLICATE_M",
+    "FAR_REGULAR_NODES",
     "REMOVAL_REASONS",
     "TARGET_REGULAR_NODES",
     "NodeKind",
@@ -59,6 +60,7 @@ __all__ = [
     "ring_bearings_deg",
     "ring_count",
     "ring_spacing",
+    "target_regular_nodes",
 ]
 
 
@@ -220,9 +222,29 @@ def ring_bearings_deg(
 #: Regular nodes the default ring spacing aims at: ``d(I, F) * points_per_ring / spacing``
 #: regular candidates at most. The paper scenario (R = 5 km, d(I, F) = 339.6 km, 6 points per
 #: ring) needs 407.6 at spacing R, so it keeps spacing = R exactly (up to d(I, F) = 350 km at
-#: R = 5 km); a 3 km hop of a multirotor (R = 5 m) gets 42.9 m rings instead of 5 m ones
-#: (420 regular candidates instead of 3,600).
+#: R = 5 km) ...
 TARGET_REGULAR_NODES = 420
+#: ... and missions many turn radii long aim at fewer, towards this many
+#: (:func:`target_regular_nodes`): a 3 km hop of a multirotor (R = 5 m) gets 57.3 m rings
+#: instead of 5 m ones (314 regular candidates instead of 3,600).
+FAR_REGULAR_NODES = 300
+
+
+def target_regular_nodes(d_if_m: float, turn_radius_m: float, points_per_ring: int) -> float:
+    """The regular candidates the default spacing aims at on a mission ``d_if_m`` long (m).
+
+    :data:`TARGET_REGULAR_NODES` while the spacing is the turn radius R (``d <= d0 =
+    TARGET_REGULAR_NODES * R / points_per_ring``), then ``FAR + (TARGET - FAR) * d0 / d``,
+    falling towards :data:`FAR_REGULAR_NODES`: the spacing ``d * points_per_ring /
+    target`` is continuous at ``d0`` and grows with ``d``. Where the rings are much wider
+    than R the zone-vertex nodes, not the rings, carry the routes around the zones: on the
+    drone example 314 regular nodes give the routes of 420 (3,008.4 m best) in 60 % of the
+    time. O(1).
+    """
+    d0 = TARGET_REGULAR_NODES * turn_radius_m / max(points_per_ring, 1)
+    if not d_if_m > d0:
+        return float(TARGET_REGULAR_NODES)
+    return FAR_REGULAR_NODES + (TARGET_REGULAR_NODES - FAR_REGULAR_NODES) * d0 / d_if_m
 
 
 @dataclass(frozen=True, slots=True)
@@ -236,7 +258,7 @@ class RingSpacing:
     source : {"given", "turn_radius", "derived"}
         ``"given"``: ``options.ring_spacing_m``; ``"turn_radius"``: the default rule gave the
         turn radius R; ``"derived"``: the default rule gave the mission-size spacing
-        ``d(I, F) * points_per_ring / TARGET_REGULAR_NODES`` (> R).
+        ``d(I, F) * points_per_ring / target_regular_nodes(...)`` (> R).
     rings : int
         Number of rings, ``ring_count(d(I, F), spacing_m)``.
     """
@@ -253,11 +275,13 @@ class RingSpacing:
 
 def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
     """The ring spacing of a mission: ``options.ring_spacing_m`` when given, else
-    ``max(R, d(I, F) * points_per_ring / TARGET_REGULAR_NODES)``. O(1).
+    ``max(R, d(I, F) * points_per_ring / target)`` with ``target`` of
+    :func:`target_regular_nodes`. O(1).
 
     The default keeps the paper's spacing R wherever the mission is at most
     ``TARGET_REGULAR_NODES / points_per_ring`` (70) turn radii long, and above that spreads
-    the rings so that the regular candidates stay near :data:`TARGET_REGULAR_NODES`: a grid
+    the rings so that the regular candidates stay near the target (420 falling towards
+    300 on missions many turn radii long): a grid
     as fine as R on a mission thousands of turn radii long costs seconds (and ``max_nodes``)
     for no better route, since the zone-vertex nodes, not the rings, carry routes around
     zones. It is never below R. ``points_per_ring`` is the option's value (the extra
@@ -276,7 +300,8 @@ def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
         s, where, source = opt.ring_spacing_m, ("options", "ring_spacing_m"), "given"
     else:
         where = ("vehicle", "turn_radius_m")
-        wide = d_if_m * max(opt.points_per_ring, 1) / TARGET_REGULAR_NODES
+        ppr = max(opt.points_per_ring, 1)
+        wide = d_if_m * ppr / target_regular_nodes(d_if_m, r, ppr)
         s, source = (wide, "derived") if wide > r else (r, "turn_radius")
         if not (math.isfinite(r) and r > 0):  # a NaN or negative R is refused, never hidden
             s = r

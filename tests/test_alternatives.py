@@ -14,7 +14,6 @@ import itertools
 import json
 import pathlib
 import re
-from collections.abc import Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -337,20 +336,17 @@ class ExpiresWhenArmed(Deadline):
             raise ComputeBudgetExceededError("time_budget_s", f"expired during {phase}")
 
 
-def _arm_after_first_streamed_route(
-    monkeypatch: pytest.MonkeyPatch, deadline: ExpiresWhenArmed
-) -> None:
-    """The ranked stream (after the first batch) arms ``deadline`` once it yielded a route:
-    its next pass then runs out of time."""
-    real = alternatives.ranked_routes
+def _arm_after_first_batch(monkeypatch: pytest.MonkeyPatch, deadline: ExpiresWhenArmed) -> None:
+    """The first search of the selection arms ``deadline`` once it returned its routes: the
+    searches after it (ranked stream or penalty method) then run out of time."""
+    real = alternatives._Searches.best
 
-    def armed(*args: Any, **kw: Any) -> Iterator[RouteCandidate]:
-        for i, route in enumerate(real(*args, **kw)):
-            yield route
-            if i == 0:
-                deadline.armed = True
+    def armed(self: Any, *args: Any, **kw: Any) -> Any:
+        result = real(self, *args, **kw)
+        deadline.armed = True
+        return result
 
-    monkeypatch.setattr(alternatives, "ranked_routes", armed)
+    monkeypatch.setattr(alternatives._Searches, "best", armed)
 
 
 def _pieces(mission: Mission) -> tuple[Any, Any, Any]:
@@ -369,11 +365,11 @@ def test_time_budget_after_a_first_route_returns_the_routes_found(
     full, _, _ = select_routes(graph, costs, mission, turns=turns)
     assert len(full) == 3
     deadline = ExpiresWhenArmed()
-    _arm_after_first_streamed_route(monkeypatch, deadline)
+    _arm_after_first_batch(monkeypatch, deadline)
     chosen, result, exhaustive = select_routes(
         graph, costs, mission, turns=turns, deadline=deadline
     )
-    assert deadline.armed  # the stream ran, and the budget ran out in it
+    assert deadline.armed  # the first batch ran, and the budget ran out after it
     assert 1 <= len(chosen) < 3 and exhaustive is False
     # the routes found so far: the best of the full answer first
     assert [c.nodes.tolist() for c in chosen] == [c.nodes.tolist() for c in full[: len(chosen)]]
@@ -404,17 +400,24 @@ def test_time_budget_before_any_route_is_the_compute_budget_problem() -> None:
         plan(mission, deadline=Deadline(at=0.0, budget_s=0.5))
 
 
+def _fail_after_first_batch(monkeypatch: pytest.MonkeyPatch, exc: Exception) -> None:
+    """The searches after the selection's first one (stream or penalty method) raise ``exc``."""
+    real = alternatives._Searches.best
+    calls = []
+
+    def failing(self: Any, *args: Any, **kw: Any) -> Any:
+        calls.append(1)
+        if len(calls) > 1:
+            raise exc
+        return real(self, *args, **kw)
+
+    monkeypatch.setattr(alternatives._Searches, "best", failing)
+
+
 def test_other_compute_limits_are_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
     mission = readme_mission()
     graph, costs, turns = _pieces(mission)
-    real = alternatives.ranked_routes
-
-    def stream(*args: Any, **kw: Any) -> Iterator[RouteCandidate]:
-        it = real(*args, **kw)
-        yield next(it)
-        raise ComputeBudgetExceededError("memory", "out of memory")
-
-    monkeypatch.setattr(alternatives, "ranked_routes", stream)
+    _fail_after_first_batch(monkeypatch, ComputeBudgetExceededError("memory", "out of memory"))
     with pytest.raises(ComputeBudgetExceededError) as err:
         select_routes(graph, costs, mission, turns=turns)
     assert err.value.limit == "memory"
@@ -447,18 +450,13 @@ def test_timeout_ms_reaches_the_planner_capped_by_the_server_budget() -> None:
 
 
 def test_a_plan_cut_short_still_renders(monkeypatch: pytest.MonkeyPatch) -> None:
-    # the stream's second pass "runs out of time" (the error the deadline raises): the
-    # service answers with the routes found, exhaustive false
+    # the search after the first batch "runs out of time" (the error the deadline raises):
+    # the service answers with the routes found, exhaustive false
     from service.planning import plan_rendered
 
-    real = alternatives.ranked_routes
-
-    def cut(*args: Any, **kw: Any) -> Iterator[RouteCandidate]:
-        it = real(*args, **kw)
-        yield next(it)
-        raise ComputeBudgetExceededError("time_budget_s", "plan exceeded its time budget")
-
-    monkeypatch.setattr(alternatives, "ranked_routes", cut)
+    _fail_after_first_batch(
+        monkeypatch, ComputeBudgetExceededError("time_budget_s", "plan exceeded its time budget")
+    )
     doc = readme_request()
     doc["options"] = {**doc["options"], "timeout_ms": 20_000}
     out = plan_rendered(doc, time_budget_s=30.0)
@@ -484,6 +482,41 @@ def test_plan_warnings_say_why_fewer_routes_came_back(monkeypatch: pytest.Monkey
     (fewer,) = [w for w in result.warnings if w.code == "fewer-routes"]
     assert "the max_length_factor 1.01 excluded" in fewer.detail
     deadline = ExpiresWhenArmed()
-    _arm_after_first_streamed_route(monkeypatch, deadline)
+    _arm_after_first_batch(monkeypatch, deadline)
     cut = plan(readme_mission(), deadline=deadline)
     assert "time-budget" in {w.code for w in cut.warnings}
+
+
+def _count_streams(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    real = alternatives.ranked_routes
+    calls: list[int] = []
+
+    def counted(*args: Any, **kw: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(alternatives, "ranked_routes", counted)
+    return calls
+
+
+def test_a_flooded_first_batch_goes_to_the_penalty_method(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the drone example: the first batch's other candidates fly the best route's corridor
+    # (waypoints a ring aside of its straight legs), so the ranked stream is not walked; the
+    # penalty method still finds three distinct routes
+    from service.request import parse_request
+
+    doc = json.loads((ROOT / "examples" / "drone_scenario.json").read_text())
+    mission = parse_request(doc)
+    graph, costs, turns = _pieces(mission)
+    first = alternatives._Searches(graph, costs, mission, turns=turns, deadline=None).best(None, 3)
+    first_shares = shares(mission, [graph.lonlat[c.nodes] for c in first.routes])
+    assert min(first_shares[(0, 1)], first_shares[(0, 2)]) > 0.6
+    streams = _count_streams(monkeypatch)
+    chosen, _, exhaustive = select_routes(graph, costs, mission, turns=turns)
+    assert streams == [] and len(chosen) == 3 and exhaustive is False
+    for pair, share in shares(mission, [graph.lonlat[c.nodes] for c in chosen]).items():
+        assert share <= 0.6 + SLACK, pair
+    # the exact ranking (max_share 1) still walks the stream
+    exact = replace(mission, options=replace(mission.options, max_share=1.0))
+    select_routes(graph, costs, exact, turns=turns)
+    assert streams

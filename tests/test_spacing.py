@@ -14,7 +14,14 @@ from _missions import EXAMPLES, load_example, mission
 
 from planner_core.errors import ComputeBudgetExceededError
 from planner_core.graph import build_graph
-from planner_core.nodes import TARGET_REGULAR_NODES, NodeKind, check_range, ring_spacing
+from planner_core.nodes import (
+    FAR_REGULAR_NODES,
+    TARGET_REGULAR_NODES,
+    NodeKind,
+    check_range,
+    ring_spacing,
+    target_regular_nodes,
+)
 from planner_core.planner import plan
 from service.formats.geojson import document
 from service.request import parse_request
@@ -60,10 +67,25 @@ def test_drone_scale_spacing_is_derived_from_the_mission_size() -> None:
     d = check_range(m)
     rs = ring_spacing(m, d)
     assert rs.source == "derived"
-    assert rs.spacing_m == pytest.approx(d * 6 / TARGET_REGULAR_NODES)
+    target = target_regular_nodes(d, m.vehicle.turn_radius_m, 6)
+    assert rs.spacing_m == pytest.approx(d * 6 / target)
     assert rs.spacing_m > m.vehicle.turn_radius_m
-    assert 40.0 < rs.spacing_m < 45.0  # 3 km * 6 / 420
-    assert rs.rings * m.options.points_per_ring <= TARGET_REGULAR_NODES
+    # 3 km * 6 / (300 + 120 * 350 m / 3 km) = 3 km * 6 / 314
+    assert 55.0 < rs.spacing_m < 60.0
+    assert rs.rings * m.options.points_per_ring <= target
+
+
+def test_the_target_falls_continuously_with_the_mission_length() -> None:
+    r, ppr = 5.0, 6
+    d0 = TARGET_REGULAR_NODES * r / ppr  # 350 m: where the spacing leaves R
+    ds = np.linspace(0.5 * d0, 2000.0 * d0, 4001)
+    targets = np.array([target_regular_nodes(float(d), r, ppr) for d in ds])
+    assert np.all(targets[ds <= d0] == TARGET_REGULAR_NODES)
+    assert np.all(np.diff(targets) <= 0.0) and targets[-1] > FAR_REGULAR_NODES
+    assert targets[-1] < FAR_REGULAR_NODES + 0.1
+    spacing = np.maximum(r, ds * ppr / targets)
+    assert np.all(np.diff(spacing) >= 0.0)  # never finer on a longer mission
+    assert np.max(np.abs(np.diff(spacing))) < 2.0 * (ds[1] - ds[0]) * ppr / FAR_REGULAR_NODES
 
 
 @pytest.mark.parametrize("ppr", [2, 4, 6, 8, 16])
@@ -76,9 +98,11 @@ def test_regular_nodes_stay_under_the_target(ppr: int, km: float) -> None:
     d = check_range(m)
     rs = ring_spacing(m, d)
     assert rs.spacing_m >= m.vehicle.turn_radius_m
-    assert rs.rings * ppr <= TARGET_REGULAR_NODES
+    target = target_regular_nodes(d, m.vehicle.turn_radius_m, ppr)
+    assert FAR_REGULAR_NODES <= target <= TARGET_REGULAR_NODES
+    assert rs.rings * ppr <= target + 1e-6
     if rs.source == "derived":  # near the target, not far under
-        assert rs.rings * ppr > TARGET_REGULAR_NODES - 2 * ppr
+        assert rs.rings * ppr > target - 2 * ppr
     else:
         assert rs.spacing_m == m.vehicle.turn_radius_m
     g = build_graph(m)
@@ -144,7 +168,7 @@ def test_plan_member_reports_the_spacing() -> None:
     result = plan(_drone(routes=1))
     doc = document(result)
     rs = doc["plan"]["ring_spacing"]
-    assert rs["source"] == "derived" and rs["rings"] == 70
+    assert rs["source"] == "derived" and rs["rings"] == 52  # 3 km / 57.3 m
     assert rs["spacing_m"] == pytest.approx(result.graph.ring_spacing.spacing_m)  # type: ignore[union-attr]
     PlanResponse.model_validate(doc)
     given = document(plan(_drone(routes=1, ring_spacing_m=100.0)))["plan"]["ring_spacing"]
@@ -158,4 +182,5 @@ def test_tiny_turn_radius_plans_with_a_derived_spacing() -> None:
     doc["options"] = {"routes": 1}
     result = plan(parse_request(doc))
     assert result.graph.ring_spacing is not None
-    assert math.isclose(result.graph.ring_spacing.spacing_m, check_range(result.mission) / 70)
+    # R -> 0: the target tends to FAR_REGULAR_NODES (50 rings of 6 points)
+    assert math.isclose(result.graph.ring_spacing.spacing_m, check_range(result.mission) / 50)

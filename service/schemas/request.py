@@ -544,9 +544,10 @@ class OptionsModel(BaseModel):
         gt=0,
         le=MAX_DISTANCE_M,
         description="Spacing of the regular rings (m). Default max(turn_radius_m, d(I, F) x "
-        "points_per_ring / 420): the turn radius on missions up to 420 / points_per_ring turn "
-        "radii long, coarser on longer ones so that the regular nodes stay about 420 (the "
-        "spacing used is reported in plan.ring_spacing).",
+        "points_per_ring / T): the turn radius on missions up to 420 / points_per_ring turn "
+        "radii long, coarser on longer ones so that the regular nodes stay about T, 420 "
+        "falling towards 300 as the mission grows (the spacing used is reported in "
+        "plan.ring_spacing).",
     )
     points_per_ring: Integer = Field(
         default=6,

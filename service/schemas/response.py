@@ -147,9 +147,10 @@ class RingSpacing(BaseModel):
     spacing_m: float = Field(gt=0, description="Spacing of the regular rings around the end (m).")
     source: Literal["given", "turn_radius", "derived"] = Field(
         description="given: options.ring_spacing_m; otherwise the default, max(R, d(I, F) x "
-        "points_per_ring / 420) with R the turn radius: turn_radius when that is R (missions "
-        "up to 420 / points_per_ring turn radii long), derived when the mission's size gives "
-        "a coarser spacing."
+        "points_per_ring / T) with R the turn radius and T the regular nodes aimed at (420, "
+        "falling towards 300 on missions many turn radii long): turn_radius when that is R "
+        "(missions up to 420 / points_per_ring turn radii long), derived when the mission's "
+        "size gives a coarser spacing."
     )
     rings: int = Field(ge=0, description="Number of regular rings.")
 
