@@ -10,6 +10,10 @@ geometrically by :func:`~planner_core.routes.shared_fraction`; and, with
 ``options.max_length_factor``, it is at most that many times as long as the best route.
 When near-identical variants flood the stream, alternatives are sought by penalising the
 legs along the routes already chosen (the penalty method of alternative-route planners).
+Then, on graphs small enough (:data:`CERTIFY_PAIRS`), each rank after the best is settled
+exactly (:func:`_certified`): the cheapest route whose share of each better route's corridor
+is at most ``max_share``, from a search whose labels carry those shares as side constraints
+(:func:`~planner_core.search.best_constrained_route`), so that ``exhaustive`` is proven.
 
 Fewer than k routes may come back; :func:`selection_warnings` says why (from the figures
 :func:`select_routes` leaves in ``SearchResult.stats``), and when the time budget runs out
@@ -30,13 +34,14 @@ from .errors import ComputeBudgetExceededError, Deadline, PlanWarning
 from .geodesy import geodesic_inverse
 from .graph import Graph
 from .mission import Mission
-from .routes import shared_fraction
+from .routes import corridor_lengths, shared_fraction
 from .search import (
     DEFAULT_MAX_LABELS,
     FilletTurns,
     RouteCandidate,
     SearchProblem,
     SearchResult,
+    best_constrained_route,
     k_best_routes,
     paper_routes,
     rank_key,
@@ -44,6 +49,8 @@ from .search import (
 )
 
 __all__ = [
+    "CERTIFY_PAIRS",
+    "CERTIFY_WORK",
     "CORRIDOR_FRACTION",
     "MAX_CANDIDATES",
     "MIN_CORRIDOR_M",
@@ -61,6 +68,15 @@ SAME_PATH_SHARE = 0.999
 
 #: Most ranked candidates examined for distinct routes before the penalty method.
 MAX_CANDIDATES = 16
+
+#: The distinct routes after the best are certified (:func:`_certified`) on graphs with at
+#: most this many (incoming, outgoing) transitions (the README example has 38,241: about 1
+#: ms a rank), with at most this many label-dominance tests a rank. On the flat cost
+#: landscapes of larger graphs the label sets grow too fast: the paper scenario (1.5e6
+#: transitions) and the drone example (2.8e6) were not settled within 4e8 tests (1-2 s),
+#: so they skip it (their alternatives come from the penalty method, not certified).
+CERTIFY_PAIRS = 1_000_000
+CERTIFY_WORK = 20_000_000
 
 #: Sharing is measured within this fraction of the start-end geodesic distance ...
 CORRIDOR_FRACTION = 0.01
@@ -129,7 +145,7 @@ class _Pick:
     def _choose(self) -> None:
         """The greedy choice over the pool in rank order."""
         order = sorted(range(len(self.pool)), key=lambda i: rank_key(self.pool[i]))
-        limit = min(self.max_share, SAME_PATH_SHARE)
+        limit = self.limit
         factor = self.max_length_factor
         picked: list[int] = []
         by_length = by_share = 0
@@ -149,10 +165,18 @@ class _Pick:
         self.chosen = [self.pool[i] for i in picked]
         self.excluded_length, self.excluded_share = by_length, by_share
 
+    @property
+    def limit(self) -> float:
+        """The largest share of a better route's corridor a route may fly."""
+        return min(self.max_share, SAME_PATH_SHARE)
+
     def offer(self, cand: RouteCandidate) -> bool:
         """Examine ``cand`` (ignored when full or seen before); whether it was chosen."""
-        if self.full:
-            return False
+        return False if self.full else self.insert(cand)
+
+    def insert(self, cand: RouteCandidate) -> bool:
+        """Examine ``cand`` even when full (unless seen before), choosing again; whether
+        it was chosen."""
         edges = tuple(cand.edges.tolist())
         if edges in self._seen:
             return False
@@ -212,11 +236,15 @@ class _Searches:
     def recosted(self, routes: tuple[RouteCandidate, ...]) -> list[RouteCandidate]:
         """``routes`` (found on other edge costs) with their true costs; O(route edges).
 
-        Ranked with the quantum of the true costs' problem.
+        Ranked with the quantum of the true costs' problem; never ``certified`` (their
+        search ranked other costs).
         """
         total = self.costs.total
         quantum = self.problem.quantum
-        return [replace(c, cost=float(np.sum(total[c.edges])), quantum=quantum) for c in routes]
+        return [
+            replace(c, cost=float(np.sum(total[c.edges])), quantum=quantum, certified=False)
+            for c in routes
+        ]
 
     def best(
         self, cost: NDArray[np.float64] | None, k: int, max_labels: int | None = None
@@ -246,6 +274,43 @@ class _Searches:
             max_labels=k if max_labels is None else max_labels,
             deadline=self.deadline,
             within_range=cost is None,  # penalised costs certify nothing
+        )
+
+    def key(self, cand: RouteCandidate) -> int:
+        """The search key (quantised cost) of a route of the graph; O(route edges)."""
+        return int(np.sum(self.problem.ekey[cand.edges]))
+
+    def share_excess(
+        self, better: list[RouteCandidate], *, limit: float, tolerance_m: float
+    ) -> NDArray[np.float64]:
+        """Per better route and edge: the edge's length within the route's corridor minus
+        ``limit`` times its length (m), shape (len(better), E). A route shares at most
+        ``limit`` of its length with each when every row sums to at most 0 over its edges
+        (:func:`~.routes.corridor_lengths`, the legs of
+        :func:`~.routes.shared_fraction`). O(E) per better route."""
+        g = self.graph
+        a, b = g.xy[g.src], g.xy[g.dst]
+        seg_len = np.hypot(*(b - a).T)
+        rows = [
+            corridor_lengths(a, b, g.xy[c.nodes], tolerance_m=tolerance_m) - limit * seg_len
+            for c in better
+        ]
+        return np.stack(rows)
+
+    def best_constrained(
+        self, side: NDArray[np.float64], *, max_length_m: float, ub_key: int | None
+    ) -> SearchResult:
+        """The exact cheapest route under the side constraints
+        (:func:`~planner_core.search.best_constrained_route`)."""
+        return best_constrained_route(
+            self.problem,
+            max_turn_deg=self.turn,
+            side=side,
+            max_length_m=max_length_m,
+            ub_key=ub_key,
+            max_pairs=CERTIFY_PAIRS,
+            max_work=CERTIFY_WORK,
+            deadline=self.deadline,
         )
 
     def more(self, n_first: int, stats: dict[str, float | int]) -> Iterator[RouteCandidate]:
@@ -311,8 +376,9 @@ def select_routes(
     routes the ranked stream continues (:func:`~planner_core.search.ranked_routes`,
     doubling its labels) until k distinct routes are found, the candidates run out or
     :data:`MAX_CANDIDATES` were examined. If that still leaves fewer than k, the penalty
-    method adds alternatives (true costs, not certified). The routes come sorted by
-    :func:`~planner_core.search.rank_key`.
+    method adds alternatives (true costs, not certified); unless the choice is proven by
+    then, :func:`_certified` settles every rank after the best exactly where the graph
+    allows. The routes come sorted by :func:`~planner_core.search.rank_key`.
 
     A candidate is distinct when at most ``min(options.max_share, SAME_PATH_SHARE)`` of its
     length lies within :func:`corridor_m` of each better route kept; with
@@ -401,6 +467,10 @@ def _searched(searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bo
         # a best-effort stream may end early (the range binding): not proof that no
         # further distinct route exists
         _penalised(searches, pick)
+    if pick.chosen and not exhaustive:
+        exhaustive, none_left = _certified(searches, pick)
+        if exhaustive:
+            box.append((result, none_left))
     return exhaustive
 
 
@@ -471,6 +541,47 @@ def _continue(searches: _Searches, first: SearchResult, pick: _Pick) -> tuple[Se
         stats=stats,
     )
     return result, ran_out
+
+
+def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
+    """Settle every rank after the best exactly: ``(proven, none_left)``.
+
+    For ranks j = 2.. k in turn, the cheapest route that shares at most ``pick.limit`` of
+    its length with each of the j - 1 better routes chosen (and, with
+    ``max_length_factor``, is at most that many times as long as the best) comes from the
+    exact constrained search (:meth:`_Searches.best_constrained`), pruned by the key of the
+    route the pick holds at rank j (from the stream or the penalty method); it joins the
+    pick. ``proven`` when the best route is certified and every rank was settled, also when
+    no route is left for one (``none_left``: fewer than k distinct routes exist). False
+    when a search ran over its budget (:data:`CERTIFY_WORK`), on graphs with more than
+    :data:`CERTIFY_PAIRS` transitions and on the paper's algorithm: the pick then keeps
+    what it holds. O(k) constrained searches.
+    """
+    if searches.paper or not pick.chosen or not pick.chosen[0].certified:
+        return False, False
+    if searches.problem.transitions > CERTIFY_PAIRS:
+        return False, False
+    factor = pick.max_length_factor
+    for slot in range(1, pick.k):
+        better = pick.chosen[:slot]
+        max_len = searches.range_m
+        if factor is not None:
+            max_len = min(max_len, factor * better[0].length_m)
+        held = pick.chosen[slot] if len(pick.chosen) > slot else None
+        side = searches.share_excess(better, limit=pick.limit, tolerance_m=pick.tolerance_m)
+        ub = None if held is None else searches.key(held)
+        res = searches.best_constrained(side, max_length_m=max_len, ub_key=ub)
+        if not res.exhaustive:
+            return False, False
+        if not res.routes:  # proven: no other distinct route (unless the pick disagrees)
+            return held is None, held is None
+        found = res.routes[0]
+        pick.insert(found)
+        now = pick.chosen
+        same_prefix = len(now) > slot and all(a is b for a, b in zip(now, better, strict=False))
+        if not same_prefix or searches.key(now[slot]) != searches.key(found):
+            return False, False
+    return True, False
 
 
 def _penalised(searches: _Searches, pick: _Pick) -> None:

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 
 from .cost import TERM_NAMES
@@ -41,6 +40,7 @@ __all__ = [
     "SAME_PATH_TOLERANCE_M",
     "Route",
     "build_route",
+    "corridor_lengths",
     "merge_straight_waypoints",
     "shared_fraction",
     "short_legs",
@@ -155,14 +155,115 @@ def shared_fraction(
     Returns
     -------
     float
-        In [0, 1]. Complexity O((n + m) log(n + m)) (a buffer and an intersection).
+        In [0, 1]: the sum of :func:`corridor_lengths` of the route's legs over its
+        length. Complexity O(n m log m).
     """
-    line = shapely.linestrings(route_xy)
-    total = float(shapely.length(line))
+    legs = np.diff(route_xy, axis=0)
+    total = float(np.sum(np.hypot(legs[:, 0], legs[:, 1])))
     if total <= 0.0:
         return 1.0
-    corridor = shapely.buffer(shapely.linestrings(better_xy), tolerance_m)
-    return min(float(shapely.length(shapely.intersection(line, corridor))) / total, 1.0)
+    inside = corridor_lengths(route_xy[:-1], route_xy[1:], better_xy, tolerance_m=tolerance_m)
+    return min(float(np.sum(inside)) / total, 1.0)
+
+
+def _within_linear(
+    alpha: NDArray[np.float64],
+    beta: NDArray[np.float64],
+    lo: float | NDArray[np.float64],
+    hi: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The interval of t where ``lo <= alpha + t beta <= hi`` (empty: start > end)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo - alpha) / beta, (hi - alpha) / beta
+    flat = np.abs(beta) < 1e-12
+    inside = (alpha >= lo) & (alpha <= hi)
+    start = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    end = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    return start, end
+
+
+def _capsule_interval(
+    a: NDArray[np.float64], d: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64],
+    r: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
+    """Parameters ``t`` of ``a + t d`` within ``r`` of the segment ``c e`` (a convex set, so
+    one interval: the hull of those of the two end disks and the rectangle). Shapes (E, 2)
+    and (2,); empty: start > end."""
+    starts, ends = [], []
+    dd = np.einsum("ij,ij->i", d, d)
+    for centre in (c, e):  # the end disks: |a - centre + t d|^2 <= r^2
+        w = a - centre
+        b = 2.0 * np.einsum("ij,ij->i", d, w)
+        cc = np.einsum("ij,ij->i", w, w) - r * r
+        disc = b * b - 4.0 * dd * cc
+        root = np.sqrt(np.maximum(disc, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s0, s1 = (-b - root) / (2.0 * dd), (-b + root) / (2.0 * dd)
+        point = dd <= 0.0  # a zero-length segment: inside or not
+        ok = (disc >= 0.0) & ~point | point & (cc <= 0.0)
+        starts.append(np.where(ok, np.where(point, -np.inf, s0), np.inf))
+        ends.append(np.where(ok, np.where(point, np.inf, s1), -np.inf))
+    axis = e - c
+    n_axis = float(np.hypot(axis[0], axis[1]))
+    if n_axis > 0.0:  # the rectangle: |normal offset| <= r, 0 <= along <= |c e|
+        u = axis / n_axis
+        nrm = np.array([-u[1], u[0]])
+        w = a - c
+        s_perp, e_perp = _within_linear(w @ nrm, d @ nrm, -r, r)
+        s_along, e_along = _within_linear(w @ u, d @ u, 0.0, n_axis)
+        starts.append(np.maximum(s_perp, s_along))
+        ends.append(np.minimum(e_perp, e_along))
+    st, en = np.stack(starts), np.stack(ends)
+    nonempty = st <= en
+    start = np.min(np.where(nonempty, st, np.inf), axis=0)
+    end = np.max(np.where(nonempty, en, -np.inf), axis=0)
+    return np.maximum(start, 0.0), np.minimum(end, 1.0)
+
+
+def corridor_lengths(
+    seg_a: NDArray[np.float64],
+    seg_b: NDArray[np.float64],
+    better_xy: NDArray[np.float64],
+    *,
+    tolerance_m: float,
+) -> NDArray[np.float64]:
+    """Length (m) of each segment ``seg_a[i] seg_b[i]`` within ``tolerance_m`` of a route.
+
+    The corridor is the exact buffer of the route's polyline (the union of one capsule
+    per leg; no polygonal approximation of the round caps): per segment the parameter
+    interval inside each capsule is solved in closed form, and the union of the intervals
+    measured. The per-leg parts of :func:`shared_fraction`: a route's share of a better
+    one is the sum of its legs' lengths here over its length.
+
+    Parameters
+    ----------
+    seg_a, seg_b : ndarray, shape (E, 2)
+        Segment ends in the planning plane (m), e.g. every edge of a graph.
+    better_xy : ndarray, shape (n, 2)
+        Waypoints of the route (m).
+    tolerance_m : float
+
+    Returns
+    -------
+    ndarray, shape (E,)
+        Complexity O(E n log n) array work (a loop over the route's n - 1 legs).
+    """
+    a = np.asarray(seg_a, dtype=np.float64).reshape(-1, 2)
+    d = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2) - a
+    pts = np.asarray(better_xy, dtype=np.float64)
+    legs = [_capsule_interval(a, d, pts[i], pts[i + 1], tolerance_m) for i in range(len(pts) - 1)]
+    if not legs:
+        return np.zeros(a.shape[0])
+    start = np.stack([s for s, _ in legs], axis=1)
+    end = np.stack([e for _, e in legs], axis=1)
+    end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
+    order = np.argsort(start, axis=1)
+    start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
+    reach = np.maximum.accumulate(end, axis=1)
+    before = np.concatenate([np.full((a.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
+    covered = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
+    out: NDArray[np.float64] = covered * np.hypot(d[:, 0], d[:, 1])
+    return out
 
 
 def short_legs(route: Route, *, turn_radius_m: float) -> NDArray[np.int64]:

@@ -125,6 +125,7 @@ def test_readme_example_returns_three_different_routes() -> None:
     assert mission.options.max_share == 0.6  # the README example uses the defaults
     result = plan(mission)
     assert len(result.routes) == 3
+    assert result.exhaustive  # the distinct alternatives are certified
     for pair, share in shares(mission, [r.lonlat for r in result.routes]).items():
         assert share <= 0.6 + SLACK, pair
     # not the same path twice: no route is another plus waypoints on its straight legs
@@ -253,11 +254,18 @@ def test_no_returned_pair_shares_more_than_max_share(seed: int) -> None:
 # max_length_factor and the fewer-routes reasons
 
 
+def paper_mission(**options: Any) -> Mission:
+    from service.request import parse_request
+
+    doc = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
+    doc["options"] = {**doc.get("options", {}), **options}
+    return parse_request(doc)
+
+
 def test_max_length_factor_bounds_the_alternatives() -> None:
-    loose = plan(readme_mission())
-    best = loose.routes[0].length_m
-    factor = 1.01 * max(r.length_m for r in loose.routes[1:]) / best
-    mission = readme_mission(max_length_factor=1.01)
+    # the paper scenario: every distinct alternative is more than 1 % longer than the best
+    best = plan(paper_mission()).routes[0].length_m
+    mission = paper_mission(max_length_factor=1.01)
     result = plan(mission)
     assert [r.length_m for r in result.routes][:1] == [best]
     assert all(r.length_m <= 1.01 * best for r in result.routes)
@@ -277,6 +285,8 @@ def test_max_length_factor_bounds_the_alternatives() -> None:
     ]
     assert fewer.field == ("options", "routes") and reason in fewer.detail
     # a factor above every alternative's changes nothing
+    loose = plan(readme_mission())
+    factor = 1.01 * max(r.length_m for r in loose.routes[1:]) / loose.routes[0].length_m
     wide = plan(readme_mission(max_length_factor=factor))
     assert [r.nodes.tolist() for r in wide.routes] == [r.nodes.tolist() for r in loose.routes]
 
@@ -477,7 +487,7 @@ def test_selection_stats_when_nothing_is_missing() -> None:
 
 
 def test_plan_warnings_say_why_fewer_routes_came_back(monkeypatch: pytest.MonkeyPatch) -> None:
-    mission = readme_mission(max_length_factor=1.01)
+    mission = paper_mission(max_length_factor=1.01)
     result = plan(mission)
     (fewer,) = [w for w in result.warnings if w.code == "fewer-routes"]
     assert "the max_length_factor 1.01 excluded" in fewer.detail

@@ -5,6 +5,8 @@ The public API: build a :class:`SearchProblem` (:meth:`SearchProblem.from_graph`
 
 - :func:`ranked_routes`: routes in certified rank order, widening on demand (a generator);
 - :func:`k_best_routes`: the exact k best (the first k of that stream);
+- :func:`best_constrained_route`: the exact best route under extra additive constraints
+  (e.g. how much it may share with routes already chosen);
 - :func:`paper_routes` / :func:`paper_labels`: the paper's algorithm as written;
 - :func:`rank_key`: the ranking as a sort key, for every sort of routes;
 - :func:`warm_up`: compile the kernels at process start.
@@ -17,7 +19,14 @@ only; never imported by the planner).
 
 from __future__ import annotations
 
-from .exact import DEFAULT_MAX_LABELS, LABEL_BUDGET, k_best_routes, ranked_routes, warm_up
+from .exact import (
+    DEFAULT_MAX_LABELS,
+    LABEL_BUDGET,
+    best_constrained_route,
+    k_best_routes,
+    ranked_routes,
+    warm_up,
+)
 from .paper import PaperLabels, paper_labels, paper_routes
 from .problem import (
     COST_QUANTUM,
@@ -37,6 +46,7 @@ __all__ = [
     "RouteCandidate",
     "SearchProblem",
     "SearchResult",
+    "best_constrained_route",
     "k_best_routes",
     "paper_labels",
     "paper_routes",

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from .._numba import jit as _jit
 from ._fillet import FIT_REL, _clear, _fit_deg, _tangent
-from ._kernels import _turn
+from ._kernels import _turn, remaining_length_bound
 from .problem import DIR_BINS
 
 if TYPE_CHECKING:
@@ -37,16 +37,38 @@ __all__ = ["constrained_routes"]
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: A route's side-resource sums count as at most 0 up to this (m): floating-point sums of
+#: edge values, never a margin a constraint relies on.
+SIDE_TOL = 1e-6
+
+#: Relative slack of the turn-aware key bound against ``ub`` (float sums of integer keys).
+KEY_TOL = 1e-12
+
+#: Most label-dominance tests of one pass by default: no limit (the label capacity bounds
+#: the range pass); side-constrained passes are given a budget by their caller.
+WORK_LIMIT = 2**62
 
 
-def _dominated_py(
-    kept_len: FloatArray, kept_s: FloatArray, n_kept: int, ln: float, s: float, k: int
-) -> bool:
-    """Whether ``k`` of the kept labels (all ranking before) are no longer and no larger
-    in effective tangent than ``(ln, s)``. O(n_kept)."""
+def _dominated_py(kept: FloatArray, n_kept: int, cf: FloatArray, c: int, k: int) -> bool:
+    """Whether ``k`` of the kept labels (all ranking before) are no longer, no larger in
+    effective tangent and no larger in any side resource than candidate ``c``.
+
+    ``kept`` rows: length, effective tangent, side resources; ``cf`` rows: length,
+    effective tangent, tangent, side resources. O(n_kept x resources).
+    """
     count = 0
+    n_side = kept.shape[0] - 2
     for i in range(n_kept):
-        if kept_len[i] <= ln and kept_s[i] <= s:
+        if kept[0, i] > cf[0, c] or kept[1, i] > cf[1, c]:
+            continue
+        worse = False
+        for j in range(n_side):
+            if kept[2 + j, i] > cf[3 + j, c]:
+                worse = True
+                break
+        if not worse:
             count += 1
             if count >= k:
                 return True
@@ -82,6 +104,28 @@ def _sort_candidates_py(c_key: IntArray, c_len: FloatArray, n: int, order: IntAr
 _sort_candidates = _jit(_sort_candidates_py, inline=True)
 
 
+def _side_prunes_py(
+    p_h: FloatArray, i: int, side: tuple[Any, ...], b: int, nk: int, ub: int
+) -> bool:
+    """Whether label ``i`` (-1: none) extended by edge ``b`` (key ``nk``) cannot end
+    feasible and within ``ub``.
+
+    Infeasible: a side sum plus its least remaining sum above :data:`SIDE_TOL`. Beyond
+    ``ub``: ``nk`` plus the least key of the turn-feasible continuations after ``b``
+    (``lag[b]``) above ``ub``. O(resources).
+    """
+    h, lb_h, dst, lag = side[0], side[1], side[2], side[3]
+    w = dst[b]
+    for j in range(h.shape[0]):
+        sj = (p_h[j, i] if i >= 0 else 0.0) + h[j, b]
+        if sj + lb_h[j, w] > SIDE_TOL:
+            return True
+    return bool(nk + lag[b] > ub + KEY_TOL * (abs(ub) + 1.0))
+
+
+_side_prunes = _jit(_side_prunes_py, inline=True)
+
+
 def _source_labels_py(
     source: int,
     target: int,
@@ -90,25 +134,28 @@ def _source_labels_py(
     lb_len: FloatArray,
     lbk: IntArray,
     g: tuple[Any, ...],
-    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    side: tuple[Any, ...],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
     e_start: IntArray,
     e_count: IntArray,
 ) -> int:
     """The source's outgoing edges' labels (one each, if it can finish); the count."""
     (_, dst, ekey, usable, length, _, _, out_ptr, _, _) = g
-    p_key, p_len, p_s, p_pred, p_edge = pool
+    p_key, p_len, p_s, p_pred, p_edge, p_h = pool
     cap = p_key.size
     used = 0
     for b in range(out_ptr[source], out_ptr[source + 1]):
         e_start[b] = used
         e_count[b] = 0
         ok = usable[b] and dst[b] <= target and used < cap
-        if ok and length[b] + lb_len[dst[b]] <= max_length and ekey[b] + lbk[dst[b]] <= ub:
+        ok = ok and length[b] + lb_len[dst[b]] <= max_length and ekey[b] + lbk[dst[b]] <= ub
+        if ok and not _side_prunes(p_h, -1, side, b, ekey[b], ub):
             p_key[used] = ekey[b]
             p_len[used] = length[b]
             p_s[used] = 0.0
             p_pred[used] = -1
             p_edge[used] = b
+            p_h[:, used] = side[0][:, b]
             used += 1
             e_count[b] = 1
     return used
@@ -119,10 +166,10 @@ _source_labels = _jit(_source_labels_py)
 
 def _grown_py(ci: IntArray, cf: FloatArray) -> tuple[IntArray, FloatArray]:
     """The candidate buffers ``ci`` (key, pred) and ``cf`` (length, effective tangent,
-    tangent) with twice the room, their contents kept."""
+    tangent, side resources) with twice the room, their contents kept."""
     n = ci.shape[1]
     ci2 = np.empty((2, 2 * n), dtype=np.int64)
-    cf2 = np.empty((3, 2 * n), dtype=np.float64)
+    cf2 = np.empty((cf.shape[0], 2 * n), dtype=np.float64)
     ci2[:, :n] = ci
     cf2[:, :n] = cf
     return ci2, cf2
@@ -138,24 +185,33 @@ def _keep_py(
     used: int,
     ci: IntArray,
     cf: FloatArray,
-    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
+    work: IntArray,
 ) -> tuple[int, int]:
     """Append to the pool, as edge ``b``'s labels, the ``n_c`` candidates that fewer than
     ``k`` others dominate: ``(labels used, labels kept)``, ``(-1, 0)`` when the pool is
-    full. O(n_c log n_c + n_c kept)."""
-    p_key, p_len, p_s, p_pred, p_edge = pool
+    full or the dominance tests counted in ``work[0]`` pass ``work[1]``.
+    O(n_c log n_c + n_c kept)."""
+    p_key, p_len, p_s, p_pred, p_edge, p_h = pool
+    n_side = p_h.shape[0]
     order = np.empty(n_c, dtype=np.int64)
-    kept = np.empty((2, n_c), dtype=np.float64)  # length, effective tangent
+    kept = np.empty((2 + n_side, n_c), dtype=np.float64)  # length, eff. tangent, sides
     _sort_candidates(ci[0], cf[0], n_c, order)
     n_kept = 0
     for r in range(n_c):
         c = order[r]
-        if _dominated(kept[0], kept[1], n_kept, cf[0, c], cf[1, c], k):
+        work[0] += n_kept
+        if work[0] > work[1]:
+            return -1, 0
+        if _dominated(kept, n_kept, cf, c, k):
             continue
         if used >= p_key.size:
             return -1, 0
         kept[0, n_kept] = cf[0, c]
         kept[1, n_kept] = cf[1, c]
+        for j in range(n_side):
+            kept[2 + j, n_kept] = cf[3 + j, c]
+            p_h[j, used] = cf[3 + j, c]
         n_kept += 1
         p_key[used] = ci[0, c]
         p_len[used] = cf[0, c]
@@ -180,8 +236,9 @@ def _constrained_py(
     lb_len: FloatArray,
     lbk: IntArray,
     g: tuple[Any, ...],
+    side: tuple[Any, ...],
     f: tuple[Any, ...],
-    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
     e_start: IntArray,
     e_count: IntArray,
 ) -> int:
@@ -189,14 +246,17 @@ def _constrained_py(
     pool after its first ``used``; returns the labels used, -1 when the pool is full.
 
     ``g = (src, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr)``;
+    ``side = (h, lb_h, dst)``: side resources (J, E) whose route sums must end <= 0 and
+    their least remaining sums (J, N);
     ``f = (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet)``;
-    ``pool = (key, length, tangent, pred, edge)`` with capacity ``key.size``.
+    ``pool = (key, length, tangent, pred, edge, side sums)`` with capacity ``key.size``.
     """
     (_, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr) = g
     (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet) = f
-    p_key, p_len, p_s = pool[0], pool[1], pool[2]
+    p_key, p_len, p_s, p_h = pool[0], pool[1], pool[2], pool[5]
+    h = side[0]
     ci = np.empty((2, 1024), dtype=np.int64)
-    cf = np.empty((3, 1024), dtype=np.float64)
+    cf = np.empty((3 + h.shape[0], 1024), dtype=np.float64)
     for v in range(v_begin, v_end):
         for b in range(out_ptr[v], out_ptr[v + 1]):
             e_start[b] = used
@@ -224,6 +284,8 @@ def _constrained_py(
                     nl = p_len[i] + lnb
                     if p_s[i] > room or nl + lb_len[w] > max_length or nk + lbk[w] > ub:
                         continue
+                    if _side_prunes(p_h, i, side, b, nk, ub):
+                        continue
                     if n_c == ci.shape[1]:
                         ci, cf = _grown(ci, cf)
                     ci[0, n_c] = nk
@@ -231,9 +293,11 @@ def _constrained_py(
                     cf[0, n_c] = nl
                     cf[1, n_c] = max(t, floor) if fillet else 0.0
                     cf[2, n_c] = t
+                    for j in range(h.shape[0]):
+                        cf[3 + j, n_c] = p_h[j, i] + h[j, b]
                     n_c += 1
             if n_c:
-                used, e_count[b] = _keep(b, n_c, k, used, ci, cf, pool)
+                used, e_count[b] = _keep(b, n_c, k, used, ci, cf, pool, side[4])
                 if used < 0:
                     return -1
     return used
@@ -254,13 +318,20 @@ def constrained_routes(
     capacity: int,
     chunks: list[tuple[int, int]],
     check: Callable[[], None] | None = None,
+    side: FloatArray | None = None,
+    work_limit: int | None = None,
 ) -> list[IntArray] | None:
     """The ``k`` best routes within ``max_length_m`` (edge sequences, best first), exact;
     None when more than ``capacity`` labels would be needed.
 
     ``ub``: the key of a known ``k``-th best feasible route (``BIG``: none known);
     ``lb_len``, ``lbk``: turn-free lower bounds of the remaining length and key sum;
-    ``chunks``: node ranges processed between calls of ``check`` (the deadline).
+    ``chunks``: node ranges processed between calls of ``check`` (the deadline);
+    ``side``: optional side resources, shape (J, E): only routes whose sum of every row
+    is at most 0 (:data:`SIDE_TOL`) count; labels carry the sums and dominate on them too,
+    and are pruned with their least remaining sums (turn-free, a reverse pass per row) and
+    with the turn-aware key bound of :func:`_key_to_go`. Also None after ``work_limit``
+    (default :data:`WORK_LIMIT`) dominance tests.
     """
     p = problem
     turns = p.turns
@@ -281,16 +352,20 @@ def constrained_routes(
         p.src, p.dst, p.ekey, p.usable, p.length_m, p.azimuth_departure_deg,
         p.azimuth_arrival_deg, p.out_ptr, p.in_order, p.in_ptr,
     )  # fmt: skip
+    h = np.zeros((0, p.n_edges)) if side is None else np.ascontiguousarray(side, np.float64)
+    work = np.array([0, WORK_LIMIT if work_limit is None else work_limit], dtype=np.int64)
+    sides = (h, _side_bounds(p, h), p.dst, _key_to_go(p, float(alpha), h.shape[0]), work)
     pool = (
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.float64),
         np.empty(capacity, dtype=np.float64),
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.int64),
+        np.empty((h.shape[0], capacity), dtype=np.float64),
     )
     e_start = np.zeros(p.n_edges, dtype=np.int64)
     e_count = np.zeros(p.n_edges, dtype=np.int64)
-    args = (float(max_length_m), int(ub), lb_len, lbk, g)
+    args = (float(max_length_m), int(ub), lb_len, lbk, g, sides)
     used = _source_labels(int(p.source), int(p.target), *args, pool, e_start, e_count)
     for v0, v1 in chunks:
         if check is not None:
@@ -301,15 +376,76 @@ def constrained_routes(
     return _best_at_target(p, pool, e_start, e_count, k)
 
 
+def _turn_to_go_py(
+    source: int,
+    target: int,
+    dst: IntArray,
+    usable: BoolArray,
+    w: FloatArray,
+    dep: FloatArray,
+    arr: FloatArray,
+    out_ptr: IntArray,
+    alpha: float,
+    togo: FloatArray,
+) -> None:
+    """``togo[b]``: least sum of ``w`` over the turn-feasible paths from edge ``b`` (its
+    own ``w`` included) to the target, point turns (a relaxation of fillet mode); inf where
+    none. Nodes in reverse order; O(sum over nodes of in x out)."""
+    for v in range(target - 1, source - 1, -1):
+        for b in range(out_ptr[v], out_ptr[v + 1]):
+            x = dst[b]
+            if not usable[b] or x > target:
+                continue
+            if x == target:
+                togo[b] = w[b]
+                continue
+            best = np.inf
+            for c in range(out_ptr[x], out_ptr[x + 1]):
+                if togo[c] < best and _turn(dep[c], arr[b]) <= alpha:
+                    best = togo[c]
+            togo[b] = w[b] + best
+
+
+_turn_to_go = _jit(_turn_to_go_py)
+
+
+def _key_to_go(p: SearchProblem, alpha: float, n_side: int) -> FloatArray:
+    """Per edge the least key sum of the turn-feasible continuations after it
+    (:func:`_turn_to_go` less the edge's own key), a bound sharper than the turn-free
+    :func:`~._fillet.remaining_key_bound` where turns bind; -inf (no bound) without side
+    rows, whose passes have their own. O(sum over nodes of in x out)."""
+    if n_side == 0:
+        return np.full(p.n_edges, -np.inf)
+    w = p.ekey.astype(np.float64)
+    togo = np.full(p.n_edges, np.inf)
+    _turn_to_go(
+        int(p.source), int(p.target), p.dst, p.usable, w, p.azimuth_departure_deg,
+        p.azimuth_arrival_deg, p.out_ptr, float(alpha), togo,
+    )  # fmt: skip
+    out: FloatArray = togo - w
+    return out
+
+
+def _side_bounds(p: SearchProblem, h: FloatArray) -> FloatArray:
+    """Least remaining sum of every side-resource row from each node to the target
+    (turn-free; ``inf`` where the target is out of reach), shape (J, N). O(J E)."""
+    out = np.empty((h.shape[0], p.n_nodes))
+    for j in range(h.shape[0]):
+        out[j] = remaining_length_bound(
+            p.n_nodes, p.source, p.target, p.dst, p.usable, np.ascontiguousarray(h[j]), p.out_ptr
+        )
+    return out
+
+
 def _best_at_target(
     p: SearchProblem,
-    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray],
+    pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
     e_start: IntArray,
     e_count: IntArray,
     k: int,
 ) -> list[IntArray]:
     """The ``k`` best labels on the edges into the target, traced back to the source."""
-    key, length, _, pred, edge = pool
+    key, length, _, pred, edge, _ = pool
     into = p.in_order[p.in_ptr[p.target] : p.in_ptr[p.target + 1]]
     labels = np.concatenate(
         [np.arange(e_start[b], e_start[b] + e_count[b]) for b in into] or [np.zeros(0, np.int64)]

@@ -62,6 +62,7 @@ __all__ = [
     "Engine",
     "Labels",
     "Prune",
+    "best_constrained_route",
     "first_k",
     "k_best_routes",
     "ranked_routes",
@@ -454,8 +455,7 @@ def _within_range(
     The best-effort labels of the length-pruned pass ``lab`` bound the search: the key of
     their ``k``-th route within the range (a feasible route) caps every label kept.
     """
-    pairs = int(np.dot(np.diff(p.in_ptr).astype(np.float64), np.diff(p.out_ptr)))
-    if pairs > CONSTRAINED_PAIRS:
+    if p.transitions > CONSTRAINED_PAIRS:
         return None
     lb_len, max_length_m = prune
     f_key = lab.key[ranking.in_e].ravel()[ranking.order]
@@ -640,6 +640,82 @@ def k_best_routes(
     return first_k(stream, k, stats)
 
 
+def best_constrained_route(
+    problem: SearchProblem,
+    *,
+    max_turn_deg: float,
+    side: FloatArray,
+    max_length_m: float = math.inf,
+    ub_key: int | None = None,
+    max_pairs: int = CONSTRAINED_PAIRS,
+    max_work: int | None = None,
+    deadline: Deadline | None = None,
+) -> SearchResult:
+    """The cheapest turn-feasible route within ``max_length_m`` whose sum of every row of
+    ``side`` is at most 0, exact (the range-constrained pass of :mod:`._constrained` with
+    side resources).
+
+    An alternative that may share at most a fraction ``f`` of its length with a route ``r``
+    is such a constraint: per edge, its length within ``r``'s corridor minus ``f`` times its
+    length, summed over the route, at most 0.
+
+    Parameters
+    ----------
+    problem : SearchProblem
+    max_turn_deg : float
+        Largest turn at an intermediate node (deg).
+    side : ndarray, shape (J, E)
+        Side resources per edge (any sign).
+    max_length_m : float, optional
+        Range (m).
+    ub_key : int, optional
+        Key (sum of :attr:`SearchProblem.ekey`) of a route known to satisfy every
+        constraint: labels that cannot beat it are pruned.
+    max_pairs : int, optional
+        Graphs with more (incoming, outgoing) transitions are not searched.
+    max_work : int, optional
+        Most label-dominance tests before the search gives up (default: no limit).
+    deadline : Deadline, optional
+        Checked between chunks of nodes (phase ``"search"``).
+
+    Returns
+    -------
+    SearchResult
+        At most one route (``certified``); ``exhaustive`` True when the answer is proven
+        (also when no route satisfies the constraints), False when the graph has more than
+        ``max_pairs`` transitions or the :data:`CONSTRAINED_LABELS` or ``max_work`` budget
+        ran out (then no route).
+
+    Notes
+    -----
+    Complexity: O(sum over nodes of in x out x labels) with labels Pareto-optimal in (key,
+    length, tangent, side sums), pruned by turn-free lower bounds; O(J E) for the bounds.
+    """
+    p = problem
+    pairs = p.transitions
+    stats: dict[str, float | int] = {"constrained_pairs": pairs}
+    if pairs > max_pairs:
+        return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats=stats)
+    edges = _constrained.constrained_routes(
+        p,
+        alpha=float(max_turn_deg),
+        k=1,
+        max_length_m=float(max_length_m),
+        ub=BIG if ub_key is None else int(ub_key),
+        lb_len=_length_bound_kernel(p),
+        lbk=_fillet.remaining_key_bound(p),
+        capacity=min(CONSTRAINED_LABELS, max(64 * p.n_edges, 1024)),
+        chunks=_node_chunks(p, 4),
+        check=None if deadline is None else lambda: deadline.check("search"),
+        side=side,
+        work_limit=max_work,
+    )
+    if edges is None:
+        return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats=stats)
+    routes = tuple(p.route(e, certified=True) for e in edges)
+    return SearchResult(routes=routes, exhaustive=True, labels_per_edge=1, stats=stats)
+
+
 def warm_up() -> float:
     """Compile the search kernels (or load them from numba's disk cache) on a tiny graph.
 
@@ -690,6 +766,8 @@ def warm_up() -> float:
                 chunks=[(1, 3)],
             )
         _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
+        for q in (p, pf):  # with a side constraint (the certified alternatives)
+            best_constrained_route(q, max_turn_deg=30.0, side=np.ones((1, p.n_edges)) - 1.5)
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan
     return time.perf_counter() - t0

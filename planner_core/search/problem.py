@@ -304,6 +304,12 @@ class SearchProblem:
         return int(self.src.size)
 
     @cached_property
+    def transitions(self) -> int:
+        """(Incoming, outgoing) edge pairs over all nodes, what a search that checks every
+        pair at each node visits; O(N)."""
+        return int(np.dot(np.diff(self.in_ptr).astype(np.float64), np.diff(self.out_ptr)))
+
+    @cached_property
     def usable(self) -> BoolArray:
         """Edges of finite cost, shape (E,)."""
         out: BoolArray = np.isfinite(self.cost)

@@ -1,0 +1,149 @@
+"""Certified alternatives against brute force: when :func:`select_routes` says
+``exhaustive``, its routes are the greedy choice over *every* feasible route.
+
+The missions are small (a few rings of three points, one square zone, point turns), so that
+every turn-feasible path of the planner's graph within the range can be enumerated here. The
+oracle ranks them by (quantised cost, edges, length), and chooses greedily: a route is kept
+when at most ``max_share`` of its length lies within the corridor of each better route kept,
+measured with shapely on a finely buffered polyline (not the planner's closed-form capsules),
+and, with ``max_length_factor``, when it is at most that many times as long as the best.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pyproj
+import pytest
+import shapely
+
+from planner_core.alternatives import corridor_m, select_routes
+from planner_core.cost import mission_costs
+from planner_core.fillets import fillet_turns
+from planner_core.geodesy import angle_difference_deg
+from planner_core.graph import build_graph
+from planner_core.mission import Mission, NoGoZone, Options, Vehicle, Weights
+from planner_core.search import SearchProblem
+
+GEOD = pyproj.Geod(ellps="WGS84")
+
+
+def _mission(seed: int) -> Mission:
+    rng = np.random.default_rng(seed)
+    lon0, lat0 = float(rng.uniform(-30, 30)), float(rng.uniform(-40, 40))
+    start = (lon0, lat0)
+    az = float(rng.uniform(0, 360))
+    d = float(rng.uniform(20e3, 60e3))
+    end = GEOD.fwd(lon0, lat0, az, d)[:2]
+    mid = GEOD.fwd(lon0, lat0, az + float(rng.uniform(-10, 10)), d * float(rng.uniform(0.4, 0.6)))
+    half = float(rng.uniform(0.04, 0.1)) * d
+    corners = [GEOD.fwd(mid[0], mid[1], a, half * 1.41)[:2] for a in (45, 135, 225, 315)]
+    square = np.array([*corners, corners[0]])
+    return Mission(
+        start=start,
+        end=(float(end[0]), float(end[1])),
+        vehicle=Vehicle(
+            turn_radius_m=1000.0,
+            max_turn_deg=float(rng.choice([60.0, 90.0, 120.0])),
+            cruise_speed_mps=30.0,
+            max_range_m=d * float(rng.uniform(1.15, 1.6)),
+        ),
+        weights=Weights(length=1.0, aoi=0.0, waypoints=float(rng.choice([0.0, 0.2]))),
+        options=Options(
+            routes=int(rng.integers(2, 4)),
+            points_per_ring=3,
+            ring_spacing_m=d / 3.5,
+            max_share=float(rng.choice([0.4, 0.6, 0.8])),
+            max_length_factor=None if rng.random() < 0.6 else 1.2,
+            turn_model="point",
+        ),
+        nogo_zones=(NoGoZone("z", ("z",), polygons=((square,),)),),
+    )
+
+
+def _paths(problem: SearchProblem, max_turn_deg: float, max_length_m: float) -> list[list[int]]:
+    """Every turn-feasible usable path from the source to the target within the range."""
+    out_ptr, dst = problem.out_ptr, problem.dst
+    dep, arr, length = (
+        problem.azimuth_departure_deg,
+        problem.azimuth_arrival_deg,
+        problem.length_m,
+    )
+    usable = problem.usable
+    found: list[list[int]] = []
+    stack: list[tuple[list[int], float]] = [
+        ([b], float(length[b]))
+        for b in range(out_ptr[problem.source], out_ptr[problem.source + 1])
+        if usable[b]
+    ]
+    while stack:
+        edges, ln = stack.pop()
+        if ln > max_length_m:
+            continue
+        v = int(dst[edges[-1]])
+        if v == problem.target:
+            found.append(edges)
+            continue
+        for c in range(out_ptr[v], out_ptr[v + 1]):
+            if usable[c] and angle_difference_deg(dep[c], arr[edges[-1]]) <= max_turn_deg:
+                stack.append(([*edges, c], ln + float(length[c])))
+        assert len(found) + len(stack) < 2_000_000
+    return found
+
+
+def _greedy(mission: Mission, graph: Any, problem: SearchProblem, paths: list[list[int]]) -> list:
+    o = mission.options
+    tol = corridor_m(mission)
+    ekey = problem.ekey
+
+    def rank(p: list[int]) -> tuple[int, int, float]:
+        return (int(ekey[p].sum()), len(p), float(graph.length_m[p].sum()))
+
+    def line(p: list[int]) -> Any:
+        nodes = [int(graph.src[p[0]]), *(int(graph.dst[e]) for e in p)]
+        return shapely.LineString(graph.xy[nodes])
+
+    chosen: list[list[int]] = []
+    for p in sorted(paths, key=rank):
+        if len(chosen) == o.routes:
+            break
+        if o.max_length_factor is not None and chosen:
+            best = float(graph.length_m[chosen[0]].sum())
+            if float(graph.length_m[p].sum()) > o.max_length_factor * best:
+                continue
+        mine = line(p)
+        limit = min(o.max_share, 0.999)
+        if any(
+            shapely.length(shapely.intersection(mine, shapely.buffer(line(q), tol, quad_segs=64)))
+            > limit * mine.length
+            for q in chosen
+        ):
+            continue
+        chosen.append(p)
+    return [rank(p)[0] for p in chosen]
+
+
+def _select(seed: int) -> tuple[list[int], list[int], bool]:
+    """(keys chosen, keys of the brute-force greedy choice, exhaustive) of a mission."""
+    mission = _mission(seed)
+    graph = build_graph(mission)
+    costs = mission_costs(mission, graph)
+    turns = fillet_turns(graph, mission)
+    chosen, _, exhaustive = select_routes(graph, costs, mission, turns=turns)
+    problem = SearchProblem.from_graph(graph, costs, turns=turns)
+    paths = _paths(problem, mission.vehicle.max_turn_deg, mission.vehicle.max_range_m)
+    expected = _greedy(mission, graph, problem, paths)
+    return [int(problem.ekey[c.edges].sum()) for c in chosen], expected, exhaustive
+
+
+@pytest.mark.parametrize("seed", range(16))
+def test_certified_alternatives_are_the_greedy_choice_over_every_route(seed: int) -> None:
+    got, expected, exhaustive = _select(seed)
+    assert got[:1] == expected[:1]
+    if exhaustive:
+        assert got == expected
+
+
+def test_most_small_missions_are_certified() -> None:
+    assert sum(_select(seed)[2] for seed in range(16)) >= 12
