@@ -36,6 +36,8 @@ LonLat = tuple[float, float]
 
 Algorithm = Literal["exact", "paper"]
 TurnModel = Literal["fillet", "point"]
+VehicleType = Literal["fixed_wing", "multirotor", "vtol"]
+Firmware = Literal["px4", "ardupilot", "generic"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +64,11 @@ class Vehicle:
     min_clearance_m : float
         Fixed lateral buffer (m, >= 0) added to the drift margin of every no-go zone, so that
         routes keep at least this true distance from every zone even without drift.
+    type : {"fixed_wing", "multirotor", "vtol"}
+        Output only: how the exports take off and land (``"fixed_wing"``, the default, as
+        the .plan always claimed).
+    max_glide_slope_deg : float
+        Output only: steepest fixed-wing landing descent (deg, 0 < s <= 30).
     """
 
     turn_radius_m: float
@@ -72,6 +79,8 @@ class Vehicle:
     safety_factor: float = 1.5
     takeoff_clearance_m: float | None = None
     min_clearance_m: float = 0.0
+    type: VehicleType = "fixed_wing"
+    max_glide_slope_deg: float = 6.0
 
     @property
     def takeoff_clearance(self) -> float:
@@ -141,6 +150,8 @@ class Options:
         Output only: relative altitude of exported waypoints.
     route_rank : int
         Output only: which route single-route formats export.
+    firmware : {"px4", "ardupilot", "generic"}
+        Output only: the autopilot the .plan is written for.
     """
 
     routes: int = 3
@@ -158,6 +169,7 @@ class Options:
     densify_m: float | None = None
     altitude_m: float = 100.0
     route_rank: int = 1
+    firmware: Firmware = "generic"
 
     @property
     def fillet_turns(self) -> bool:

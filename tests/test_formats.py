@@ -59,7 +59,11 @@ SEQUENCES = ([0, 1, 4, 5], [0, 2, 3, 5], [0, 3, 5])
 
 
 def fake_result(
-    *, options: Options | None = None, approach: float | None = 120.0, **mission_over: Any
+    *,
+    options: Options | None = None,
+    approach: float | None = 120.0,
+    vehicle: Vehicle | None = None,
+    **mission_over: Any,
 ) -> Any:
     """A PlanResult look-alike: mission, graph arrays, three routes, timings and warnings."""
     aois = mission_over.pop("aois", None) or (
@@ -74,7 +78,7 @@ def fake_result(
     mission = Mission(
         start=START,
         end=END,
-        vehicle=Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05),
+        vehicle=vehicle or Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05),
         weights=Weights(1.0, 1.0, 0.0, 10.0),
         options=options or Options(),
         approach_azimuth_deg=approach,
@@ -323,23 +327,35 @@ def test_qgc_plan_structure_and_waypoints() -> None:
     assert mission["plannedHomePosition"][:2] == [START[1], START[0]]
     items = mission["items"]
     route = result.routes[0]
-    assert [i["command"] for i in items] == [22] + [16] * route.waypoint_count + [21]
-    assert [i["doJumpId"] for i in items] == list(range(1, len(items) + 1))
-    for item, (lon, lat) in zip(items, route.lonlat, strict=True):
+    # the default vehicle (fixed wing) lands with QGroundControl's landing pattern
+    *simple, landing = items
+    assert [i["command"] for i in simple] == [22] + [16] * route.waypoint_count
+    assert landing["complexItemType"] == "fwLandingPattern"
+    assert landing["landCoordinate"] == [END[1], END[0], 0.0]
+    assert [i["doJumpId"] for i in simple] == list(range(1, len(simple) + 1))
+    for item, (lon, lat) in zip(simple, route.lonlat[:-1], strict=True):
         assert item["type"] == "SimpleItem" and item["frame"] == 3
         assert item["autoContinue"] is True and item["AltitudeMode"] == 1
         assert "AMSLAltAboveTerrain" in item
         assert len(item["params"]) == 7
         assert item["params"][4] == pytest.approx(lat, abs=1e-12)  # [lat, lon]!
         assert item["params"][5] == pytest.approx(lon, abs=1e-12)
-    for item in items[:-1]:
+    for item in simple:
         assert item["Altitude"] == 120.0 and item["params"][6] == 120.0
-    assert items[-1]["params"][3] == 120.0  # approach azimuth as landing yaw
+    assert landing["landingApproachCoordinate"][2] == 120.0
     assert plan["rallyPoints"] == {"points": [], "version": 2}
 
 
+def test_qgc_multirotor_lands_at_the_end_with_the_approach_yaw() -> None:
+    copter = Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05, type="multirotor")
+    items = json.loads(render(fake_result(vehicle=copter), fmt="qgc-plan").body)["mission"]["items"]
+    assert items[-1]["command"] == 21 and items[-1]["params"][4:] == [END[1], END[0], 0.0]
+    assert items[-1]["params"][3] == 120.0  # approach azimuth as landing yaw
+
+
 def test_qgc_plan_without_approach_writes_null_yaw() -> None:
-    plan = json.loads(render(fake_result(approach=None), fmt="qgc-plan").body)
+    copter = Vehicle(10_000.0, 60.0, 40.0, 150_000.0, 0.05, type="multirotor")
+    plan = json.loads(render(fake_result(approach=None, vehicle=copter), fmt="qgc-plan").body)
     assert all(item["params"][3] is None for item in plan["mission"]["items"])
 
 

@@ -62,8 +62,8 @@ def test_all_formats_round_trip_real_routes(result: PlanResult) -> None:
         np.testing.assert_allclose(
             coords[feature["properties"]["waypoint_indices"]], route.lonlat, atol=1e-12
         )
-    items = json.loads(bodies["qgc-plan"])["mission"]["items"]
-    latlon = np.array([i["params"][4:6] for i in items])
+    *simple, landing = json.loads(bodies["qgc-plan"])["mission"]["items"]
+    latlon = np.array([i["params"][4:6] for i in simple] + [landing["landCoordinate"][:2]])
     np.testing.assert_allclose(latlon[:, ::-1], result.routes[0].lonlat, atol=1e-12)
     gpx = ET.fromstring(bodies["gpx"])
     for rte, route in zip(gpx.findall(f"{GPX}rte"), result.routes, strict=True):

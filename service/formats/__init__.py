@@ -185,7 +185,7 @@ def answer_media_type(format_param: str | None, accept: str | None) -> str:
     return MEDIA_TYPES[fmt]
 
 
-def _renderers() -> dict[str, Callable[[Any], bytes]]:
+def _renderers() -> dict[str, Callable[..., bytes]]:
     from .geojson import render_geojson
     from .gpx import render_gpx
     from .kml import render_kml
@@ -201,6 +201,10 @@ def _renderers() -> dict[str, Callable[[Any], bytes]]:
     }
 
 
+#: The formats that draw the take-off (and take ``airborne_start``).
+_TAKE_OFF_FORMATS = frozenset({"qgc-plan", "gpx"})
+
+
 def _check(fmt: str) -> None:
     if fmt not in FORMATS:
         raise ValueError(f"format {fmt!r} is not supported; accepted values: {_accepted()}")
@@ -212,6 +216,7 @@ def render(
     fmt: str = DEFAULT_FORMAT,
     deadline: Deadline | None = None,
     max_bytes: int | None = None,
+    airborne_start: bool = False,
 ) -> Rendered:
     """Render a plan in one format.
 
@@ -220,7 +225,9 @@ def render(
     result : PlanResult
         What :func:`planner_core.planner.plan` returned. Options are read from
         ``result.mission.options``: ``densify_m`` (geojson, kml), ``altitude_m`` (qgc-plan,
-        kml), ``route_rank`` (qgc-plan), ``include`` (svg draws the graph with ``"graph"``).
+        gpx, kml), ``route_rank`` and ``firmware`` (qgc-plan), ``include`` (svg draws the
+        graph with ``"graph"``); ``vehicle.type`` and ``vehicle.max_glide_slope_deg`` decide
+        the take-off and landing (qgc-plan).
     fmt : str
         One of :data:`FORMATS`.
     deadline : Deadline, optional
@@ -228,6 +235,10 @@ def render(
     max_bytes : int, optional
         Largest answer: a plan whose estimated rendering is larger is refused before
         rendering (:func:`~._common.estimated_size`).
+    airborne_start : bool, optional
+        The aircraft is already flying at I: ``qgc-plan`` has no take-off item, ``gpx``
+        puts I at the mission altitude. The hook for an airborne start; no request member
+        sets it yet.
 
     Returns
     -------
@@ -254,7 +265,11 @@ def render(
     if deadline is not None:
         deadline.check("render")
     try:
-        body = _renderers()[fmt](result)
+        renderer = _renderers()[fmt]
+        if fmt in _TAKE_OFF_FORMATS:
+            body = renderer(result, airborne_start=airborne_start)
+        else:
+            body = renderer(result)
     except DensifyBudgetError:
         raise densify_refused(result) from None
     if deadline is not None:

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from planner_core.errors import FieldPath, MissionValidationError
@@ -28,6 +29,7 @@ __all__ = [
     "densify_refused",
     "estimated_size",
     "expanded_zone_polygons",
+    "lonlat_polygons",
     "route_track",
     "selected_route",
     "signed_area",
@@ -97,15 +99,20 @@ _VERTEX_BYTES, _NODE_BYTES, _EDGE_BYTES, _FIXED_BYTES = 48, 56, 16, 65_536
 def _drawn_vertices(result: PlanResult) -> int:
     """Coordinate pairs a map of the plan draws besides the routes' own waypoints: zone
     rings densified (at most 4x), circles (130 each, original and expanded), AOI circles,
-    expanded-zone rings, the range ellipse, route lines densified every 2 km."""
+    expanded-zone rings (merged, and per zone as KML draws them), the range ellipse, route
+    lines densified every 2 km."""
     m = result.mission
     zones = m.nogo_zones
     polygon_vertices = sum(len(r) for z in zones for rings in z.polygons for r in rings)
     circles = sum(z.circle is not None for z in zones)
-    expanded = getattr(getattr(result.graph, "zones", None), "ring_xy", ())
+    expanded = getattr(result.graph, "zones", None)
+    merged = len(getattr(expanded, "ring_xy", ()))
+    per_zone = sum(
+        int(shapely.get_num_coordinates(z.expanded)) for z in getattr(expanded, "zones", ())
+    )
     route_km = sum(r.length_m for r in result.routes) / 1000.0
     return int(
-        4 * polygon_vertices + 130 * circles + 50 * len(m.aois) + len(expanded) + 400 + route_km
+        4 * polygon_vertices + 130 * circles + 50 * len(m.aois) + merged + per_zone + 400 + route_km
     )
 
 
@@ -243,6 +250,19 @@ def _rings_of(geom: Any) -> Iterator[list[NDArray[np.float64]]]:
             yield from _rings_of(part)
 
 
+def lonlat_polygons(geom: Any, frame: Any) -> list[list[NDArray[np.float64]]]:
+    """A shapely geometry of the local plane as lon/lat polygons (rings, shell first),
+    converted with ``frame.to_lonlat``."""
+    out: list[list[NDArray[np.float64]]] = []
+    for rings in _rings_of(geom):
+        converted = []
+        for ring in rings:
+            lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
+            converted.append(np.column_stack([np.asarray(lon), np.asarray(lat)]))
+        out.append(converted)
+    return out
+
+
 def expanded_zone_polygons(result_graph: Any) -> list[list[NDArray[np.float64]]]:
     """The expanded no-go geometry as lon/lat polygons (rings), [] when unavailable.
 
@@ -257,15 +277,7 @@ def expanded_zone_polygons(result_graph: Any) -> list[list[NDArray[np.float64]]]
     geom = getattr(zones, "merged", None)
     if geom is None:
         return []
-    polys = list(_rings_of(geom))
-    out: list[list[NDArray[np.float64]]] = []
-    for rings in polys:
-        converted = []
-        for ring in rings:
-            lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
-            converted.append(np.column_stack([np.asarray(lon), np.asarray(lat)]))
-        out.append(converted)
-    return out
+    return lonlat_polygons(geom, frame)
 
 
 def route_track(result: PlanResult, route: Route) -> Track:

@@ -29,6 +29,7 @@ from planner_core.nodes import NodeKind
 from ..request.pointers import to_pointer
 from ._common import densify_budget, route_track
 from ._geo import cut_antimeridian, densify_route
+from .landing import landing_warnings
 
 if TYPE_CHECKING:
     from planner_core.errors import PlanWarning
@@ -147,7 +148,8 @@ def warning_entry(warning: PlanWarning, mission: Mission) -> dict[str, str]:
 
 
 def plan_member(result: PlanResult) -> dict[str, Any]:
-    """The ``plan`` member: algorithm, counts, ring spacing, exhaustiveness, timings, warnings."""
+    """The ``plan`` member: algorithm, counts, ring spacing, exhaustiveness, timings, warnings
+    (the plan's, then the exports' :func:`~.landing.landing_warnings`)."""
     g, o = result.graph, result.mission.options
     return {
         "algorithm": o.algorithm,
@@ -163,7 +165,9 @@ def plan_member(result: PlanResult) -> dict[str, Any]:
         "routes_found": len(result.routes),
         "exhaustive": result.exhaustive,
         "timings_ms": {k: round(v, 3) for k, v in result.timings_ms.items()},
-        "warnings": [warning_entry(w, result.mission) for w in result.warnings],
+        "warnings": [
+            warning_entry(w, result.mission) for w in (*result.warnings, *landing_warnings(result))
+        ],
     }
 
 

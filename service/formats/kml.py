@@ -8,6 +8,13 @@ the route colour: fillets of the turn radius at the waypoints, :mod:`planner_cor
 Placemarks for I and F; ``Folder`` s of Polygons: the original no-go zones, the expanded
 no-go zones (what the planner avoided) and the AOIs (geodesic circles). Coordinates are
 ``lon,lat`` (routes: ``lon,lat,alt`` with ``options.altitude_m``).
+
+Every zone is one Placemark, in both zone folders (a ``MultiGeometry`` when it has several
+polygons): ``<name>`` the zone's name (its id; an expanded zone adds " (expanded)") and
+``ExtendedData`` with ``zone_id`` (the id the request gave or ``nogo-<index>``), ``kind``
+(``original`` or ``expanded``) and, for an expanded zone, ``clearance_m`` (the guaranteed
+geodesic distance between the zone and its expanded boundary). The expanded zones are the
+graph's per-zone geometry (``graph.zones.zones``); overlapping ones overlap in the drawing.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from planner_core.geodesy import wrap_longitude_deg
 
 from ._common import (
     densify_budget,
-    expanded_zone_polygons,
+    lonlat_polygons,
     route_track,
     summary,
     waypoint_names,
@@ -33,6 +40,7 @@ from ._geo import densify_route, geodesic_circle, geodesic_ring
 from .palette import route_colour
 
 if TYPE_CHECKING:
+    from planner_core.mission import NoGoZone
     from planner_core.planner import PlanResult
 
 __all__ = ["KML_NS", "render_kml"]
@@ -57,14 +65,31 @@ def _sub(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) ->
 
 
 def _polygon(parent: ET.Element, name: str, style: str, rings: list[NDArray[np.float64]]) -> None:
+    _placemark(parent, name, style, [rings], {})
+
+
+def _placemark(
+    parent: ET.Element,
+    name: str,
+    style: str,
+    polygons: list[list[NDArray[np.float64]]],
+    data: dict[str, str],
+) -> None:
+    """A Placemark of one Polygon (several: a MultiGeometry) with ``data`` as ExtendedData."""
     pm = _sub(parent, "Placemark")
     _sub(pm, "name", name)
+    if data:
+        extended = _sub(pm, "ExtendedData")
+        for key, value in data.items():
+            _sub(_sub(extended, "Data", name=key), "value", value)
     _sub(pm, "styleUrl", f"#{style}")
-    poly = _sub(pm, "Polygon")
-    _sub(poly, "tessellate", "1")
-    for k, ring in enumerate(rings):
-        boundary = _sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
-        _sub(_sub(boundary, "LinearRing"), "coordinates", _coords(ring))
+    holder = pm if len(polygons) == 1 else _sub(pm, "MultiGeometry")
+    for rings in polygons:
+        poly = _sub(holder, "Polygon")
+        _sub(poly, "tessellate", "1")
+        for k, ring in enumerate(rings):
+            boundary = _sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
+            _sub(_sub(boundary, "LinearRing"), "coordinates", _coords(ring))
 
 
 def _styles(doc: ET.Element, result: PlanResult) -> None:
@@ -150,24 +175,43 @@ def _route_folder(doc: ET.Element, result: PlanResult) -> None:
         _sub(_sub(pm, "Point"), "coordinates", f"{lon:.7f},{lat:.7f}")
 
 
-def _area_folders(doc: ET.Element, result: PlanResult) -> None:
-    """No-go zones as given and as expanded, and the areas of interest."""
+def _zone_name(zone: NoGoZone) -> str:
+    """The zone's display name: its ``name`` when the mission gives one, else its id."""
+    return str(getattr(zone, "name", None) or zone.id)
+
+
+def _zone_folders(doc: ET.Element, result: PlanResult) -> None:
+    """The no-go zones as given and as expanded, one Placemark per zone each."""
     mission = result.mission
     original = _sub(doc, "Folder")
     _sub(original, "name", "No-go zones")
     for zone in mission.nogo_zones:
-        if zone.circle is not None:
-            _polygon(original, zone.id, "nogo", [geodesic_circle(*zone.circle)])
-        for zone_rings in zone.polygons:
-            rings = [geodesic_ring(r, step_m=5000.0) for r in zone_rings]
-            _polygon(original, zone.id, "nogo", rings)
+        polygons = [[geodesic_circle(*zone.circle)]] if zone.circle is not None else []
+        polygons += [[geodesic_ring(r, step_m=5000.0) for r in rings] for rings in zone.polygons]
+        data = {"zone_id": zone.id, "kind": "original"}
+        _placemark(original, _zone_name(zone), "nogo", polygons, data)
     expanded = _sub(doc, "Folder")
     _sub(expanded, "name", "No-go zones, expanded for navigation drift")
-    for k, expanded_rings in enumerate(expanded_zone_polygons(result.graph)):
-        _polygon(expanded, f"expanded-{k + 1}", "nogo-expanded", expanded_rings)
+    zones = getattr(result.graph, "zones", None)
+    frame = getattr(result.graph, "frame", None)
+    if zones is None or frame is None:
+        return
+    for zone, geometry in zip(mission.nogo_zones, zones.zones, strict=True):
+        polygons = lonlat_polygons(geometry.expanded, frame)
+        data = {
+            "zone_id": zone.id,
+            "kind": "expanded",
+            "clearance_m": f"{geometry.clearance_m:.3f}",
+        }
+        _placemark(expanded, f"{_zone_name(zone)} (expanded)", "nogo-expanded", polygons, data)
+
+
+def _area_folders(doc: ET.Element, result: PlanResult) -> None:
+    """No-go zones as given and as expanded, and the areas of interest."""
+    _zone_folders(doc, result)
     aois = _sub(doc, "Folder")
     _sub(aois, "name", "Areas of interest")
-    for aoi in mission.aois:
+    for aoi in result.mission.aois:
         _polygon(aois, aoi.id, "aoi", [geodesic_circle(aoi.lon, aoi.lat, aoi.radius_m)])
 
 

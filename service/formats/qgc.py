@@ -2,18 +2,31 @@
 
 Layout (QGroundControl "Plan" file, mission version 2, geofence version 2, rally points
 version 2); coordinates in .plan files are ``[lat, lon]`` (``[lat, lon, alt]`` for the home
-position):
+position and the landing pattern's coordinates):
 
-- ``mission.items``: ``SimpleItem`` entries, ``frame`` 3 (MAV_FRAME_GLOBAL_RELATIVE_ALT),
-  ``AltitudeMode`` 1 (relative): ``MAV_CMD_NAV_TAKEOFF`` (22) at I, ``MAV_CMD_NAV_WAYPOINT``
-  (16) at every intermediate waypoint, ``MAV_CMD_NAV_LAND`` (21) at F. Take-off and waypoints
-  fly at ``options.altitude_m``; the landing item has altitude 0 (touch-down at F, relative
-  to home). Each waypoint's acceptance radius (param 2 of MAV_CMD_NAV_WAYPOINT, metres) is
-  its tangent length ``R tan(turn / 2)`` (:mod:`planner_core.track`), so the autopilot
-  starts the turn where the planned fillet does (0, the autopilot default, for a straight
-  pass). The yaw (param 4) of the landing item is the requested approach azimuth, when
-  the mission gives one; every other yaw is NaN, written ``null`` as QGroundControl does
-  ("keep the current heading").
+- ``mission.firmwareType``: ``options.firmware`` as MAV_AUTOPILOT (generic 0, ardupilot 3,
+  px4 12); ``mission.vehicleType``: ``vehicle.type`` as MAV_TYPE (fixed_wing 1, multirotor 2
+  (quadrotor), vtol 22 (fixed-rotor VTOL: QGroundControl's VTOL class)).
+- ``mission.items``: ``SimpleItem`` entries in ``frame`` 3 (MAV_FRAME_GLOBAL_RELATIVE_ALT),
+  ``AltitudeMode`` 1 (relative), altitudes relative to home (I):
+
+  - the take-off at I, at ``options.altitude_m``: ``MAV_CMD_NAV_TAKEOFF`` (22), for a VTOL
+    ``MAV_CMD_NAV_VTOL_TAKEOFF`` (84). An airborne start (``airborne_start=True``) has no
+    take-off: a ``MAV_CMD_NAV_WAYPOINT`` at I instead;
+  - ``MAV_CMD_NAV_WAYPOINT`` (16) at every intermediate waypoint, at ``options.altitude_m``.
+    Param 2, the acceptance radius (m), is the waypoint's tangent length ``R tan(turn / 2)``
+    (:mod:`planner_core.track`), so the autopilot starts the turn where the planned fillet
+    does (0, the autopilot default, for a straight pass);
+  - the landing at F (altitude 0): a fixed wing gets the ``ComplexItem`` ``fwLandingPattern``
+    (version 2, QGroundControl's fixed-wing landing pattern, which it flies as
+    MAV_CMD_DO_LAND_START (189), a final approach waypoint or MAV_CMD_NAV_LOITER_TO_ALT (31),
+    and MAV_CMD_NAV_LAND (21)) whose glide is at most ``vehicle.max_glide_slope_deg``
+    (:mod:`.landing`); a multirotor ``MAV_CMD_NAV_LAND`` (21), or
+    ``MAV_CMD_NAV_RETURN_TO_LAUNCH`` (20, frame 2, no coordinate) when F is I (a loop,
+    within :data:`LOOP_TOLERANCE_M`); a VTOL ``MAV_CMD_NAV_VTOL_LAND`` (85). The yaw
+    (param 4) of a land item is the requested approach azimuth, when the mission gives
+    one; every other yaw is NaN, written ``null`` as QGroundControl does ("keep the
+    current heading").
 - ``geoFence``: every original no-go zone as an exclusion (``inclusion: false``): polygons
   unclosed and clockwise, a polygon with holes split into hole-free pieces (fence polygons
   cannot have holes) and each circle as a ``circles`` entry with its geodesic radius.
@@ -32,27 +45,50 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from planner_core.geodesy import GEOD
+
 from ._common import route_track, selected_route, signed_area
+from .landing import landing_approach
 
 if TYPE_CHECKING:
     from planner_core.mission import Mission
     from planner_core.planner import PlanResult
+    from planner_core.routes import Route
 
 __all__ = [
+    "LOOP_TOLERANCE_M",
+    "MAV_AUTOPILOT",
+    "MAV_CMD_DO_LAND_START",
     "MAV_CMD_NAV_LAND",
+    "MAV_CMD_NAV_LOITER_TO_ALT",
+    "MAV_CMD_NAV_RETURN_TO_LAUNCH",
     "MAV_CMD_NAV_TAKEOFF",
+    "MAV_CMD_NAV_VTOL_LAND",
+    "MAV_CMD_NAV_VTOL_TAKEOFF",
     "MAV_CMD_NAV_WAYPOINT",
+    "MAV_TYPE",
     "fence_polygons",
+    "mission_items",
     "plan_document",
     "render_qgc_plan",
 ]
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_LOITER_TO_ALT = 31
+MAV_CMD_NAV_VTOL_TAKEOFF = 84
+MAV_CMD_NAV_VTOL_LAND = 85
+MAV_CMD_DO_LAND_START = 189
+MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
-MAV_AUTOPILOT_GENERIC = 0
-MAV_TYPE_FIXED_WING = 1
+#: ``options.firmware`` -> ``firmwareType`` (MAV_AUTOPILOT_GENERIC, _ARDUPILOTMEGA, _PX4).
+MAV_AUTOPILOT: dict[str, int] = {"generic": 0, "ardupilot": 3, "px4": 12}
+#: ``vehicle.type`` -> ``vehicleType`` (MAV_TYPE_FIXED_WING, _QUADROTOR, _VTOL_FIXEDROTOR).
+MAV_TYPE: dict[str, int] = {"fixed_wing": 1, "multirotor": 2, "vtol": 22}
+#: End and start closer than this (m) make a loop: a multirotor returns to launch.
+LOOP_TOLERANCE_M = 1.0
 
 
 def _item(
@@ -75,6 +111,100 @@ def _item(
         "params": [0, accept_m, 0, yaw, lat, lon, alt],
         "type": "SimpleItem",
     }
+
+
+def _return_to_launch(seq: int) -> dict[str, Any]:
+    """MAV_CMD_NAV_RETURN_TO_LAUNCH: no coordinate, so no altitude members (as QGC saves it)."""
+    return {
+        "autoContinue": True,
+        "command": MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        "doJumpId": seq,
+        "frame": MAV_FRAME_MISSION,
+        "params": [0, 0, 0, 0, 0, 0, 0],
+        "type": "SimpleItem",
+    }
+
+
+def _fw_landing_pattern(result: PlanResult, route: Route) -> dict[str, Any]:
+    """QGroundControl's ``fwLandingPattern`` complex item (version 2, the members
+    ``FixedWingLandingComplexItem::save`` and ``LandingComplexItem::_save`` write): approach
+    at the mission altitude, touch-down at F (altitude 0), both relative to home.
+    ``landingApproachCoordinate`` is the slope start (``useLoiterToAlt`` false) or, when the
+    pattern extends beyond the route, the loiter centre (:mod:`.landing`)."""
+    mission = result.mission
+    approach = landing_approach(result, route)
+    alt = float(mission.options.altitude_m)
+    entry = approach.loiter_centre or approach.slope_start
+    end = route.lonlat[-1]
+    return {
+        "altitudesAreRelative": True,
+        "complexItemType": "fwLandingPattern",
+        "finalApproachSpeed": float(mission.vehicle.cruise_speed_mps),
+        "landCoordinate": [float(end[1]), float(end[0]), 0.0],
+        "landingApproachCoordinate": [entry[1], entry[0], alt],
+        "loiterClockwise": True,
+        "loiterRadius": approach.loiter_radius_m,
+        "stopTakingPhotos": False,
+        "stopVideoPhotos": False,
+        "type": "ComplexItem",
+        "useDoChangeSpeed": False,
+        "useLoiterToAlt": approach.extended,
+        "valueSetIsDistance": True,
+        "version": 2,
+    }
+
+
+def _is_loop(pts: NDArray[np.float64]) -> bool:
+    _, _, d = GEOD.inv(pts[0, 0], pts[0, 1], pts[-1, 0], pts[-1, 1])
+    return float(d) <= LOOP_TOLERANCE_M
+
+
+def _take_off(mission: Mission, pts: NDArray[np.float64]) -> dict[str, Any]:
+    """MAV_CMD_NAV_VTOL_TAKEOFF for a VTOL, else MAV_CMD_NAV_TAKEOFF, at I."""
+    vtol = mission.vehicle.type == "vtol"
+    command = MAV_CMD_NAV_VTOL_TAKEOFF if vtol else MAV_CMD_NAV_TAKEOFF
+    alt = float(mission.options.altitude_m)
+    return _item(1, command, float(pts[0, 1]), float(pts[0, 0]), alt, None)
+
+
+def _landing(result: PlanResult, route: Route, seq: int) -> dict[str, Any]:
+    """The last item: the fixed-wing landing pattern, a VTOL land, or for a multirotor a
+    land at F (return to launch on a loop)."""
+    mission = result.mission
+    kind = mission.vehicle.type
+    if kind == "fixed_wing":
+        return _fw_landing_pattern(result, route)
+    pts = np.asarray(route.lonlat, dtype=np.float64)
+    if kind == "multirotor" and _is_loop(pts):
+        return _return_to_launch(seq)
+    yaw = None if mission.approach_azimuth_deg is None else float(mission.approach_azimuth_deg)
+    command = MAV_CMD_NAV_VTOL_LAND if kind == "vtol" else MAV_CMD_NAV_LAND
+    land = _item(seq, command, float(pts[-1, 1]), float(pts[-1, 0]), 0.0, yaw)
+    if kind == "vtol":
+        land["params"][2] = None  # approach altitude: unspecified (NaN)
+    return land
+
+
+def mission_items(
+    result: PlanResult, route: Route, *, airborne_start: bool = False
+) -> list[dict[str, Any]]:
+    """The ``mission.items`` of ``route`` for the mission's vehicle (module docstring)."""
+    mission = result.mission
+    alt = float(mission.options.altitude_m)
+    pts = np.asarray(route.lonlat, dtype=np.float64)
+    tangents = route_track(result, route).tangent_lengths_m
+    items: list[dict[str, Any]] = []
+    if airborne_start:
+        items.append(_item(1, MAV_CMD_NAV_WAYPOINT, float(pts[0, 1]), float(pts[0, 0]), alt, None))
+    else:
+        items.append(_take_off(mission, pts))
+    for (lon, lat), accept in zip(pts[1:-1], tangents, strict=True):
+        seq = len(items) + 1
+        items.append(
+            _item(seq, MAV_CMD_NAV_WAYPOINT, float(lat), float(lon), alt, None, float(accept))
+        )
+    items.append(_landing(result, route, len(items) + 1))
+    return items
 
 
 def _hole_free(polygon: shapely.Polygon) -> list[shapely.Polygon]:
@@ -112,8 +242,11 @@ def fence_polygons(mission: Mission) -> list[NDArray[np.float64]]:
     return out
 
 
-def plan_document(result: PlanResult) -> dict[str, Any]:
+def plan_document(result: PlanResult, *, airborne_start: bool = False) -> dict[str, Any]:
     """The .plan document of route ``options.route_rank``. O(waypoints + zone vertices).
+
+    ``airborne_start``: the aircraft is already flying at I (no take-off item; the first
+    item is a waypoint at I), the hook for a start flagged as airborne.
 
     Raises
     ------
@@ -122,26 +255,7 @@ def plan_document(result: PlanResult) -> dict[str, Any]:
     """
     mission = result.mission
     route = selected_route(result)
-    alt = float(mission.options.altitude_m)
     pts = np.asarray(route.lonlat, dtype=np.float64)
-    land_yaw = None if mission.approach_azimuth_deg is None else float(mission.approach_azimuth_deg)
-    items = [_item(1, MAV_CMD_NAV_TAKEOFF, float(pts[0, 1]), float(pts[0, 0]), alt, None)]
-    tangents = route_track(result, route).tangent_lengths_m
-    for (lon, lat), accept in zip(pts[1:-1], tangents, strict=True):
-        items.append(
-            _item(
-                len(items) + 1,
-                MAV_CMD_NAV_WAYPOINT,
-                float(lat),
-                float(lon),
-                alt,
-                None,
-                float(accept),
-            )
-        )
-    items.append(
-        _item(len(items) + 1, MAV_CMD_NAV_LAND, float(pts[-1, 1]), float(pts[-1, 0]), 0.0, land_yaw)
-    )
     polygons = [
         {
             "inclusion": False,
@@ -166,11 +280,11 @@ def plan_document(result: PlanResult) -> dict[str, Any]:
         "groundStation": "uav-mission-planner",
         "mission": {
             "cruiseSpeed": speed,
-            "firmwareType": MAV_AUTOPILOT_GENERIC,
+            "firmwareType": MAV_AUTOPILOT[mission.options.firmware],
             "hoverSpeed": speed,
-            "items": items,
+            "items": mission_items(result, route, airborne_start=airborne_start),
             "plannedHomePosition": [float(pts[0, 1]), float(pts[0, 0]), 0],
-            "vehicleType": MAV_TYPE_FIXED_WING,
+            "vehicleType": MAV_TYPE[mission.vehicle.type],
             "version": 2,
         },
         "rallyPoints": {"points": [], "version": 2},
@@ -188,6 +302,7 @@ def _nan_to_none(value: Any) -> Any:
     return value
 
 
-def render_qgc_plan(result: PlanResult) -> bytes:
+def render_qgc_plan(result: PlanResult, *, airborne_start: bool = False) -> bytes:
     """The .plan file as UTF-8 JSON (indented as QGroundControl writes it)."""
-    return json.dumps(_nan_to_none(plan_document(result)), indent=4, allow_nan=False).encode()
+    doc = plan_document(result, airborne_start=airborne_start)
+    return json.dumps(_nan_to_none(doc), indent=4, allow_nan=False).encode()

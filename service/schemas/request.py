@@ -487,6 +487,24 @@ class VehicleModel(BaseModel):
         "margin of every no-go zone, so that routes keep at least this true distance from "
         "every zone even with nav_drift_mps 0.",
     )
+    type: Literal["fixed_wing", "multirotor", "vtol"] = Field(
+        default="fixed_wing",
+        description='Output only: how the exports take off and land. "fixed_wing" (default, '
+        "what the .plan always claimed): take-off, then a fixed-wing landing pattern whose "
+        'glide is at most max_glide_slope_deg; "multirotor": vertical take-off and landing '
+        '(return to launch when the end is the start); "vtol": VTOL take-off and landing '
+        "commands (docs/formats.md).",
+        examples=["multirotor"],
+    )
+    max_glide_slope_deg: Number = Field(
+        default=6.0,
+        gt=0,
+        le=30,
+        description="Output only: steepest fixed-wing landing glide (deg, (0, 30], default "
+        "6): the landing approach starts at least options.altitude_m / tan(slope) before "
+        "the end.",
+        examples=[4.5],
+    )
 
 
 #: JSON Schema of "not all weights zero": length defaults to 1, so only an explicit
@@ -633,6 +651,12 @@ class OptionsModel(BaseModel):
         ge=1,
         le=MAX_COUNT,
         description="Output only: the route single-route formats export.",
+    )
+    firmware: Literal["px4", "ardupilot", "generic"] = Field(
+        default="generic",
+        description="Output only: the autopilot the .plan is written for (its firmwareType; "
+        'default "generic", as before).',
+        examples=["px4"],
     )
 
 
