@@ -224,29 +224,47 @@ def test_short_last_leg_gets_an_extended_pattern_and_a_warning(max_slope: float)
     assert "not checked against the no-go zones" in warning["detail"]
 
 
-def test_extension_is_checked_against_the_expanded_zones(real: PlanResult) -> None:
-    # 5 km at 2 deg: a 143 km glide, beyond every last leg of the real plan
-    result = with_vehicle(real, altitude_m=5000.0, max_glide_slope_deg=2.0)
+def _extension_samples(landing: dict[str, Any], end: Any) -> list[tuple[float, float]]:
+    """Points of the glide line and of the loiter circle's disk, on the ellipsoid."""
+    _, start = glide(landing)
+    line = GEOD.npts(*start, float(end[0]), float(end[1]), 300)
+    c_lat, c_lon, _ = landing["landingApproachCoordinate"]
+    disk = [
+        GEOD.fwd(c_lon, c_lat, az, landing["loiterRadius"] * k / 8)[:2]
+        for k in range(9)
+        for az in range(0, 360, 3)
+    ]
+    return [(float(x), float(y)) for x, y in [*line, *disk]]
+
+
+@pytest.mark.parametrize(("altitude_m", "verdict"), [(1500.0, "touches"), (5000.0, "stays out")])
+def test_extension_is_checked_against_the_expanded_zones(
+    real: PlanResult, altitude_m: float, verdict: str
+) -> None:
+    # at 2 deg: 43 km and 143 km glides, beyond the real plan's last leg
+    result = with_vehicle(real, altitude_m=altitude_m, max_glide_slope_deg=2.0)
     warnings = [w for w in plan_member(result)["warnings"] if w["code"].startswith("landing")]
     assert len(warnings) == len(real.routes)
-    zones = [shapely.Polygon(z.polygons[0][0]) for z in MISSION.nogo_zones if z.polygons]
+    frame = real.graph.frame
+    expanded = {}
+    for z in real.graph.zones.zones:  # the planner's zones, sampled in lon/lat
+        ring = np.asarray(z.expanded.exterior.coords)
+        lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
+        expanded[z.id] = shapely.Polygon(np.column_stack([lon, lat]))
     for warning, route in zip(warnings, real.routes, strict=True):
         assert f"route {route.rank}:" in warning["detail"]
-        if "stays out of the expanded no-go zones" not in warning["detail"]:
-            assert "touches the expanded no-go zone" in warning["detail"]
-            continue
-        # independently: the glide line and loiter circle, sampled, miss the given zones
+        assert verdict in warning["detail"]
         landing = plan_document(replace(result, routes=(route,)))["mission"]["items"][-1]
-        _, start = glide(landing)
-        flon, flat = route.lonlat[-1]
-        line = GEOD.npts(*start, flon, flat, 200)
-        c_lat, c_lon, _ = landing["landingApproachCoordinate"]
-        ring = [GEOD.fwd(c_lon, c_lat, az, landing["loiterRadius"])[:2] for az in range(0, 360, 2)]
-        for lon, lat in [*line, *ring]:
-            assert not any(z.contains(shapely.Point(lon, lat)) for z in zones)
-            for z in MISSION.nogo_zones:
-                if z.circle is not None:
-                    assert GEOD.inv(z.circle[0], z.circle[1], lon, lat)[2] > z.circle[2]
+        points = [shapely.Point(p) for p in _extension_samples(landing, route.lonlat[-1])]
+        near = {
+            zid: min(poly.distance(p) for p in points) * 111_000.0  # deg -> m, roughly
+            for zid, poly in expanded.items()
+        }
+        if verdict == "stays out":
+            assert min(near.values()) > 0
+        else:  # the named zone is reached (within the conservative enlargement of the disk)
+            named = warning["detail"].split("zone(s) ")[1].split(":")[0].split(", ")
+            assert all(near[zid] < 100.0 for zid in named)
 
 
 def test_the_old_landing_was_the_measured_51_deg_drop() -> None:

@@ -73,6 +73,7 @@ LAYERS: tuple[Layer, ...] = (
             ("service/planning.py", "plan_rendered: validate, plan, render"),
             ("service/formats/geojson.py", "the response document (GeoJSON)"),
             ("service/formats/qgc.py", "QGroundControl .plan with geofence"),
+            ("service/formats/landing.py", "fixed-wing landing approach: glide start"),
             ("service/formats/gpx.py", "GPX 1.1 routes"),
             ("service/formats/kml.py", "KML 2.2 routes and zones"),
             ("service/formats/svg.py", "SVG briefing map"),
