@@ -128,9 +128,23 @@ def test_qgc_plan_format_is_a_plan_file(client: TestClient) -> None:
     plan = r.json()
     assert plan["fileType"] == "Plan"
     items = plan["mission"]["items"]
-    assert items[0]["command"] == 22 and items[-1]["command"] == 21
+    # the default vehicle is a fixed wing: take-off, waypoints, QGroundControl's landing pattern
+    assert items[0]["command"] == 22 and items[-1]["complexItemType"] == "fwLandingPattern"
+    assert plan["mission"]["vehicleType"] == 1 and plan["mission"]["firmwareType"] == 0
     start = SMALL["mission"]["features"][0]["geometry"]["coordinates"]
     assert items[0]["params"][4:6] == pytest.approx([start[1], start[0]])  # [lat, lon]
+
+
+def test_qgc_plan_for_a_px4_multirotor(client: TestClient) -> None:
+    request = json.loads(json.dumps(SMALL))
+    request["vehicle"]["type"] = "multirotor"
+    request.setdefault("options", {})["firmware"] = "px4"
+    plan = client.post("/v1/plans?format=qgc-plan", json=request).json()
+    assert plan["mission"]["vehicleType"] == 2 and plan["mission"]["firmwareType"] == 12
+    items = plan["mission"]["items"]
+    end = SMALL["mission"]["features"][1]["geometry"]["coordinates"]
+    assert items[-1]["command"] == 21
+    assert items[-1]["params"][4:6] == pytest.approx([end[1], end[0]])
 
 
 def test_unknown_format_is_a_problem_naming_the_parameter(client: TestClient) -> None:

@@ -310,11 +310,11 @@ def test_qgc_acceptance_radius_is_the_tangent_length() -> None:
     result = _result()
     plan_doc = json.loads(render(result, fmt="qgc-plan").body)
     items = plan_doc["mission"]["items"]
-    waypoints = [i for i in items if i["command"] == 16]
+    waypoints = [i for i in items if i.get("command") == 16]
     route = result.routes[0]
     assert len(waypoints) == route.waypoint_count > 0
     assert [w["params"][1] for w in waypoints] == pytest.approx(route.tangent_lengths_m.tolist())
-    assert items[0]["params"][1] == 0 and items[-1]["params"][1] == 0
+    assert items[0]["params"][1] == 0  # the take-off (the landing is a landing pattern)
 
 
 # --------------------------------------------------------------------------- generated

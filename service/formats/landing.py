@@ -107,7 +107,7 @@ def landing_approach(result: PlanResult, route: Route) -> LandingApproach:
 
 def _zones_hit(result: PlanResult, approach: LandingApproach, end: LonLat) -> list[str] | None:
     """Ids of the expanded zones the extension touches: the glide line or the loiter
-    circle's disk (radius scaled by the plane's scale bound: conservative), in the graph's
+    circle's disk (enlarged by the plane's scale bound there: conservative), in the graph's
     gnomonic plane, where geodesics are straight; ``None`` when the graph has no zones."""
     zones = getattr(result.graph, "zones", None)
     frame = getattr(result.graph, "frame", None)
@@ -117,9 +117,12 @@ def _zones_hit(result: PlanResult, approach: LandingApproach, end: LonLat) -> li
     lon = np.array([approach.slope_start[0], end[0], centre[0]])
     lat = np.array([approach.slope_start[1], end[1], centre[1]])
     x, y = frame.to_xy(lon, lat)
-    scale = float(getattr(zones, "scale_bound", 1.0))
+    radius = approach.loiter_radius_m
+    # plane lengths are at least the true ones, at most the scale bound times them; the
+    # buffer's 128-gon is inscribed in its circle
+    scale = frame.scale_bound(math.hypot(x[2], y[2]) + 2.0 * radius) / math.cos(math.pi / 128)
     glide = shapely.LineString([(x[0], y[0]), (x[1], y[1])])
-    circle = shapely.Point(x[2], y[2]).buffer(approach.loiter_radius_m * scale, quad_segs=32)
+    circle = shapely.Point(x[2], y[2]).buffer(radius * scale, quad_segs=32)
     return [z.id for z in zones.zones if z.expanded.intersects(glide.union(circle))]
 
 
