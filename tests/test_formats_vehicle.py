@@ -198,6 +198,7 @@ def test_fixed_wing_glide_stays_on_a_long_last_leg(real: PlanResult) -> None:
     leg = GEOD.inv(plon, plat, flon, flat)[2]
     split = GEOD.inv(plon, plat, *start)[2] + GEOD.inv(*start, flon, flat)[2]
     assert split == pytest.approx(leg, abs=1e-3)
+    assert GEOD.inv(plon, plat, *start)[2] >= route.tangent_lengths_m[-1]  # after the fillet
     codes = [w["code"] for w in plan_member(real)["warnings"]]
     assert "landing-approach-extended" not in codes
 
@@ -275,6 +276,7 @@ def test_the_old_landing_was_the_measured_51_deg_drop() -> None:
     d = GEOD.inv(wp["params"][5], wp["params"][4], land["params"][5], land["params"][4])[2]
     assert math.degrees(math.atan(wp["Altitude"] / d)) == pytest.approx(51.3, abs=0.1)
     assert land["command"] == LAND  # vertical landing: fine for a multirotor
+    assert plan_member(result)["warnings"] == []  # no glide, no landing warning
 
 
 def test_multirotor_loop_returns_to_launch() -> None:
