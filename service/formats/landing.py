@@ -106,9 +106,10 @@ def landing_approach(result: PlanResult, route: Route) -> LandingApproach:
 
 
 def _zones_hit(result: PlanResult, approach: LandingApproach, end: LonLat) -> list[str] | None:
-    """Ids of the expanded zones the extension touches: the glide line or the loiter
-    circle's disk (enlarged by the plane's scale bound there: conservative), in the graph's
-    gnomonic plane, where geodesics are straight; ``None`` when the graph has no zones."""
+    """Ids of the expanded zones the extension may touch: the convex hull of the glide line
+    and the loiter circle's disk (enlarged by the plane's scale bound there: conservative),
+    in the graph's gnomonic plane, where geodesics are straight; ``None`` when the graph has
+    no zones."""
     zones = getattr(result.graph, "zones", None)
     frame = getattr(result.graph, "frame", None)
     centre = approach.loiter_centre
@@ -123,7 +124,9 @@ def _zones_hit(result: PlanResult, approach: LandingApproach, end: LonLat) -> li
     scale = frame.scale_bound(math.hypot(x[2], y[2]) + 2.0 * radius) / math.cos(math.pi / 128)
     glide = shapely.LineString([(x[0], y[0]), (x[1], y[1])])
     circle = shapely.Point(x[2], y[2]).buffer(radius * scale, quad_segs=32)
-    return [z.id for z in zones.zones if z.expanded.intersects(glide.union(circle))]
+    # the flight from the last waypoint (on the glide line) into the loiter stays in the hull
+    envelope = glide.union(circle).convex_hull
+    return [z.id for z in zones.zones if z.expanded.intersects(envelope)]
 
 
 def landing_warnings(result: PlanResult) -> list[PlanWarning]:
