@@ -245,23 +245,34 @@ def test_extension_is_checked_against_the_expanded_zones(
     # at 2 deg: 43 km and 143 km glides, beyond the real plan's last leg
     result = with_vehicle(real, altitude_m=altitude_m, max_glide_slope_deg=2.0)
     warnings = [w for w in plan_member(result)["warnings"] if w["code"].startswith("landing")]
-    assert len(warnings) == len(real.routes)
+    warned = {int(w["detail"].split(":")[0].split()[1]) for w in warnings}
+    assert any(verdict in w["detail"] for w in warnings)  # this altitude's case is met
+    for route in real.routes:  # a route without the warning glides on its last leg
+        if route.rank not in warned:
+            leg = GEOD.inv(*route.lonlat[-2], *route.lonlat[-1])[2]
+            straight = leg - float(route.tangent_lengths_m[-1])
+            assert straight >= altitude_m / math.tan(math.radians(2.0)) - 1.0
     frame = real.graph.frame
     expanded = {}
     for z in real.graph.zones.zones:  # the planner's zones, sampled in lon/lat
         ring = np.asarray(z.expanded.exterior.coords)
         lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
         expanded[z.id] = shapely.Polygon(np.column_stack([lon, lat]))
-    for warning, route in zip(warnings, real.routes, strict=True):
+    by_rank = {r.rank: r for r in real.routes}
+    for warning in warnings:
+        route = by_rank[int(warning["detail"].split(":")[0].split()[1])]
         assert f"route {route.rank}:" in warning["detail"]
-        assert verdict in warning["detail"]
+        stays = "stays out" in warning["detail"]
+        assert stays or "touches" in warning["detail"]
         landing = plan_document(replace(result, routes=(route,)))["mission"]["items"][-1]
-        points = [shapely.Point(p) for p in _extension_samples(landing, route.lonlat[-1])]
+        # the extra flight: from the last waypoint into the loiter, round it, down the glide
+        samples = [*_extension_samples(landing, route.lonlat[-1]), tuple(route.lonlat[-2])]
+        hull = shapely.MultiPoint(samples).convex_hull
         near = {
-            zid: min(poly.distance(p) for p in points) * 111_000.0  # deg -> m, roughly
+            zid: poly.distance(hull) * 111_000.0  # deg -> m, roughly
             for zid, poly in expanded.items()
         }
-        if verdict == "stays out":
+        if stays:
             assert min(near.values()) > 0
         else:  # the named zone is reached (within the conservative enlargement of the disk)
             named = warning["detail"].split("zone(s) ")[1].split(":")[0].split(", ")

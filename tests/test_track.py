@@ -194,10 +194,15 @@ def test_corner_cutting_route_warns_with_the_depth_the_oracle_measures() -> None
 def test_track_clearance_is_a_tight_lower_bound_of_the_oracle(drift: float, radius: float) -> None:
     m, ring = _box_mission(drift=drift, radius=radius, routes=2)
     result = plan(m)
+    assert result.routes
     for route in result.routes:
         assert route.track is not None and route.min_clearance_m is not None
         truth = signed_clearance_m(oracle_track(route.lonlat, radius).points, ring)
-        assert truth > 0.0
+        if truth <= 0.0:  # point turns: an arc inside the zone is reported with its depth
+            worst = max(e.zone_depth_m for e in route.margin_entries)
+            assert route.min_clearance_m == 0.0
+            assert -truth - 0.05 <= worst <= -truth + route.track.max_sagitta_m + 0.05
+            continue
         assert route.min_clearance_m <= truth + 1e-3
         slack = 2.0 * route.track.max_sagitta_m + 0.01 * truth + 0.1
         assert route.min_clearance_m >= truth - slack
