@@ -6,11 +6,20 @@
 # (37 s with the defaults), so give the container more than that before SIGKILL:
 # `docker run --stop-timeout 45` (compose: `stop_grace_period: 45s`; Kubernetes:
 # `terminationGracePeriodSeconds: 60`). docs/security.md, "Container", has the details.
-FROM python:3.11-slim
+#
+# The base is pinned by digest (the multi-platform index of python:3.11-slim), so two builds
+# start from the same Python and Debian; the tag is kept for the reader. `make base-image`
+# looks up the index's current digest and rewrites this line (then rebuild and `make test`).
+FROM python:3.11-slim@sha256:0dd364ba7e10242f07755449e3a3d0e35f9efd987952737b90def6709ab0c5ce
 
+# The compiled kernels are built into the image (PLANNER_CORE_PREBUILT_KERNELS, read-only at
+# run time); numba loads only from a cache it can write, so at import the planner copies them
+# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in about a second
+# instead of compiling for 20-40 s in every worker. planner_core/_numba.py has the details.
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/tmp/numba-cache \
+    PLANNER_CORE_PREBUILT_KERNELS=/opt/uav-mission-planner/kernels \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
@@ -32,7 +41,10 @@ RUN pip install --require-hashes -r requirements.lock
 COPY pyproject.toml README.md ./
 COPY planner_core ./planner_core
 COPY service ./service
+# Compile every kernel into the image, from WORKDIR like the CMD (numba keys a cache entry
+# on the source file's directory, so compile the files the server imports).
 RUN pip install --no-deps --no-build-isolation . \
+    && NUMBA_CACHE_DIR=$PLANNER_CORE_PREBUILT_KERNELS python -m planner_core.compile_kernels \
     && groupadd --system --gid 10001 planner \
     && useradd --system --create-home --uid 10001 --gid 10001 --shell /usr/sbin/nologin planner
 
@@ -44,7 +56,7 @@ EXPOSE 8000
 STOPSIGNAL SIGTERM
 
 # Liveness only (cheap); readiness is GET /readyz. No curl in slim: use the stdlib.
-HEALTHCHECK --interval=30s --timeout=3s --start-period=20s --retries=3 \
+HEALTHCHECK --interval=30s --timeout=3s --start-period=10s --retries=3 \
     CMD ["python", "-c", "import sys, urllib.request; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status == 200 else 1)"]
 
 ENTRYPOINT ["/usr/bin/tini", "--"]

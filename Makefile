@@ -21,7 +21,7 @@ LOCK_ARGS   = --generate-hashes --universal --python-version 3.11 \
 # build isolation
 BUILD_REQS := setuptools>=68\nwheel\n
 
-.PHONY: run test lint typecheck bench openapi docs fuzz load lock clean
+.PHONY: run test lint typecheck bench openapi docs fuzz load lock base-image clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -45,7 +45,15 @@ else
 endif
 	touch $(VENV)/.installed $@
 
-run: $(VENV)/.installed
+# The compiled kernels, built once after installing (numba's disk cache, in
+# planner_core/__pycache__/numba/kernels-<hash of the kernel sources>), so that `make run` on a
+# fresh clone serves within seconds instead of compiling in every worker; rerun (a cache load,
+# about 1 s) when a planner source changes.
+$(VENV)/.kernels: $(VENV)/.installed $(shell find planner_core -name '*.py')
+	$(BIN)/python -m planner_core.compile_kernels
+	touch $@
+
+run: $(VENV)/.kernels
 	$(BIN)/python -m service --host $(HOST) --port $(PORT)
 
 lint: $(VENV)/.installed-test
@@ -90,6 +98,11 @@ lock: $(LOCK_TOOLS)/bin/uv | $(BIN)/python
 		$(LOCK_ARGS) -o requirements.lock
 	printf '$(BUILD_REQS)' | $(LOCK_TOOLS)/bin/uv pip compile -q pyproject.toml - \
 		--extra test $(LOCK_ARGS) -o requirements-test.lock
+
+# Re-pin the Dockerfile's base image to the current digest of python:3.11-slim's index
+# (asks Docker Hub's registry; then rebuild the image and run `make test`).
+base-image: | $(BIN)/python
+	$(BIN)/python -m service.devtools.base_image Dockerfile
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -9,6 +9,13 @@ numba keys a cached kernel on its own source file only, so a kernel that inlines
 from another module would load stale machine code after that module changed. The cache
 therefore lives in a subdirectory named after a hash of every kernel module's source
 (:data:`CACHE_KEY`): any change of any of them compiles afresh.
+
+numba uses a cache directory only if it can write to it, so a prebuilt cache on a
+read-only filesystem (a container image's) is not loaded in place: name its parent in
+``PLANNER_CORE_PREBUILT_KERNELS`` (:data:`PREBUILT_ENV`) and, when the run-time cache has no
+``kernels-<CACHE_KEY>`` yet, this module copies the prebuilt one there at import (1.5 MB,
+milliseconds) before any kernel is decorated. ``python -m planner_core.compile_kernels``
+builds such a cache.
 """
 
 from __future__ import annotations
@@ -16,26 +23,42 @@ from __future__ import annotations
 import hashlib
 import os
 import pathlib
+import shutil
+import tempfile
 from collections.abc import Callable
 from typing import Any
 
 import numba
 
-__all__ = ["CACHED", "CACHE_KEY", "cache_key", "jit"]
+__all__ = [
+    "CACHED",
+    "CACHE_KEY",
+    "PREBUILT_ENV",
+    "cache_key",
+    "jit",
+    "kernel_sources",
+    "seed_cache",
+]
 
 #: Whether every kernel compiled so far got an on-disk cache.
 CACHED = True
 
+#: Environment variable naming the directory that holds a prebuilt ``kernels-<CACHE_KEY>``.
+PREBUILT_ENV = "PLANNER_CORE_PREBUILT_KERNELS"
+
+
+def kernel_sources(package: pathlib.Path) -> list[pathlib.Path]:
+    """The modules under ``package`` that compile kernels (import this module's ``jit``),
+    sorted."""
+    return [p for p in sorted(package.rglob("*.py")) if b"_numba import jit" in p.read_bytes()]
+
 
 def cache_key(package: pathlib.Path) -> str:
     """SHA-256 prefix of the sources of every module under ``package`` that compiles kernels
-    (imports this module's ``jit``), and of this module."""
-    here = package
+    (:func:`kernel_sources`), and of this module."""
     digest = hashlib.sha256()
-    for path in sorted(here.rglob("*.py")):
-        text = path.read_bytes()
-        if b"_numba import jit" in text or path.name == "_numba.py":
-            digest.update(path.relative_to(here).as_posix().encode() + b"\0" + text)
+    for path in sorted([*kernel_sources(package), *package.glob("_numba.py")]):
+        digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]
 
 
@@ -58,7 +81,50 @@ def _cache_dir() -> str:
     return os.path.join(base, f"kernels-{CACHE_KEY}")
 
 
+def seed_cache(cache_dir: str, prebuilt: str | None) -> bool:
+    """Copy ``prebuilt/<basename of cache_dir>`` to ``cache_dir`` if that does not exist yet.
+
+    Parameters
+    ----------
+    cache_dir : str
+        The run-time cache, ``.../kernels-<CACHE_KEY>`` (must be creatable).
+    prebuilt : str or None
+        Directory holding a prebuilt cache of the same name (may be read-only).
+
+    Returns
+    -------
+    bool
+        Whether a copy was made. False when there is nothing to copy, the cache exists
+        already, or it cannot be written (numba then finds no cache and compiles). The copy
+        is made in a temporary sibling and renamed into place, so concurrent processes
+        never see half a cache; the copies are writable (numba adds a signature it lacks).
+    """
+    if not prebuilt:
+        return False
+    source = pathlib.Path(prebuilt) / pathlib.Path(cache_dir).name
+    target = pathlib.Path(cache_dir)
+    if not source.is_dir() or target.exists() or source.resolve() == target.resolve():
+        return False
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
+    except OSError:
+        return False
+    try:
+        for path in source.rglob("*"):
+            if path.is_file():
+                copy = staging / path.relative_to(source)
+                copy.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(path, copy)
+        staging.rename(target)
+    except OSError:  # another process won the rename, or the disk is full
+        shutil.rmtree(staging, ignore_errors=True)
+        return False
+    return True
+
+
 numba.config.CACHE_DIR = _cache_dir()  # type: ignore[attr-defined]
+seed_cache(numba.config.CACHE_DIR, os.environ.get(PREBUILT_ENV))  # type: ignore[attr-defined]
 
 
 def jit(fn: Callable[..., Any], *, inline: bool = False) -> Any:

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Deadline
-from . import _constrained, _fillet, _kernels
+from . import _arc, _constrained, _fillet, _kernels
 from ._kernels import BIG
 from .problem import (
     DIR_BINS,
@@ -690,6 +690,9 @@ def warm_up() -> float:
                 chunks=[(1, 3)],
             )
         _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
+        # the route builder's arc tests (planner_core.routes)
+        _arc.arc_clearance(0.0, 30.0, 0.5, seg, 0, 1)
+        _arc.dir_safe(turns.dir_clearance_m[0], 0.0, 30.0, 0.1)
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan
     return time.perf_counter() - t0

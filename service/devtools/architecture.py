@@ -41,6 +41,7 @@ LAYERS: tuple[Layer, ...] = (
             ("planner_core/nodes.py", "rings, AOI, manual and vertex nodes; removals"),
             ("planner_core/edges.py", "sorted order, forward legs clear of the zones"),
             ("planner_core/_numba.py", "the jit decorator of the compiled kernels"),
+            ("planner_core/compile_kernels.py", "builds the kernel cache"),
             ("planner_core/graph.py", "Graph arrays: mission -> zones -> nodes -> edges"),
             ("planner_core/cost.py", "eq. 4 edge costs (frozen CostModel)"),
             ("planner_core/fillets.py", "per-node obstacles of the fillets (FilletTurns)"),
@@ -118,6 +119,7 @@ LAYERS: tuple[Layer, ...] = (
             ("service/devtools/docs_render.py", "figures and results of docs/"),
             ("service/devtools/openapi_export.py", "openapi/openapi.json"),
             ("service/devtools/architecture.py", "this map"),
+            ("service/devtools/base_image.py", "Dockerfile base digest"),
         ),
     ),
 )

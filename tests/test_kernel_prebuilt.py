@@ -1,0 +1,120 @@
+"""Kernels built ahead of time (the image build, ``make run``) serve a fresh process.
+
+numba uses only a cache directory it can write, so the image's read-only prebuilt cache is
+copied into the run-time cache at import (``PLANNER_CORE_PREBUILT_KERNELS``); a process then
+loads every kernel from it and compiles nothing, neither at warm-up nor while planning.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import shutil
+import stat
+import subprocess
+import sys
+
+import numba
+
+from planner_core import _numba, compile_kernels
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+# In a fresh process: warm up, then plan the examples; print what numba compiled.
+_PROBE = """
+import json, pathlib, sys
+from planner_core import _numba, compile_kernels, warm_up
+from service.planning import plan_rendered
+from service.request import RequestLimits
+from service.settings import Settings
+
+def compiled():
+    return {n: sum(k.stats.cache_misses.values()) for n, k in compile_kernels.kernels().items()}
+
+def loaded():
+    return {n: sum(k.stats.cache_hits.values()) for n, k in compile_kernels.kernels().items()}
+
+warm_up()
+after_warm_up = compiled()
+limits = RequestLimits(**Settings().limits_kwargs())
+for name in ("paper_scenario", "drone_scenario"):
+    doc = json.loads(pathlib.Path("examples", name + ".json").read_text())
+    plan_rendered(doc, limits=limits, time_budget_s=60.0, fmt="geojson")
+print(json.dumps({"cache_dir": __import__("numba").config.CACHE_DIR, "cached": _numba.CACHED,
+                  "after_warm_up": after_warm_up, "after_plans": compiled(),
+                  "loaded": loaded()}))
+"""
+
+
+def _read_only_copy(src: pathlib.Path, dst: pathlib.Path) -> None:
+    shutil.copytree(src, dst)
+    for path in [dst, *dst.rglob("*")]:
+        path.chmod(path.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
+
+
+def _writable(path: pathlib.Path) -> None:
+    for p in [path, *path.rglob("*")]:
+        p.chmod(p.stat().st_mode | stat.S_IWUSR)
+
+
+def test_seed_copies_a_read_only_prebuilt_cache_writable(tmp_path: pathlib.Path) -> None:
+    built = pathlib.Path(numba.config.CACHE_DIR)  # the session's cache (tests/conftest.py)
+    prebuilt = tmp_path / "image"
+    _read_only_copy(built, prebuilt / built.name)
+    target = tmp_path / "run" / built.name
+    try:
+        assert _numba.seed_cache(str(target), str(prebuilt))
+        names = sorted(p.relative_to(target) for p in target.rglob("*") if p.is_file())
+        assert names == sorted(p.relative_to(built) for p in built.rglob("*") if p.is_file())
+        assert all((target / n).read_bytes() == (built / n).read_bytes() for n in names)
+        # numba checks its cache directories are writable before it uses them
+        assert all(os.access(d, os.W_OK) for d in [target, *target.rglob("*")] if d.is_dir())
+        assert not list(target.parent.glob(f".{target.name}-*")), "staging directory left"
+        # an existing cache is kept (numba adds what it lacks), nothing to copy is no copy
+        assert not _numba.seed_cache(str(target), str(prebuilt))
+        assert not _numba.seed_cache(str(tmp_path / "other" / built.name), None)
+        assert not _numba.seed_cache(str(tmp_path / "other" / built.name), str(tmp_path))
+    finally:
+        _writable(prebuilt)
+
+
+def test_compile_kernels_reports_every_kernel_cached(capsys: object) -> None:
+    assert compile_kernels.main() == 0
+    cache = pathlib.Path(numba.config.CACHE_DIR)
+    kernels = compile_kernels.kernels()
+    assert len(kernels) >= 10  # edges, search, fillet, range-constrained pass, arc tests
+    for name, fn in kernels.items():
+        assert list(cache.rglob(compile_kernels.index_pattern(fn))), name
+
+
+def test_a_fresh_process_loads_every_kernel_from_the_prebuilt_cache(
+    tmp_path: pathlib.Path,
+) -> None:
+    built = pathlib.Path(numba.config.CACHE_DIR)
+    prebuilt = tmp_path / "image"
+    _read_only_copy(built, prebuilt / built.name)
+    env = {
+        **os.environ,
+        "NUMBA_CACHE_DIR": str(tmp_path / "run"),
+        _numba.PREBUILT_ENV: str(prebuilt),
+        "PLANNER_CORE_THREADS": "1",
+    }
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", _PROBE],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    finally:
+        _writable(prebuilt)
+    assert out.returncode == 0, out.stderr[-4000:]
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report["cache_dir"] == str(tmp_path / "run" / built.name)
+    assert report["cached"] is True
+    assert not any(report["after_warm_up"].values()), report["after_warm_up"]
+    assert not any(report["after_plans"].values()), "a plan compiled a kernel warm_up missed"
+    assert sum(report["loaded"].values()) >= 10, report["loaded"]
