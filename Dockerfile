@@ -41,9 +41,13 @@ RUN pip install --require-hashes -r requirements.lock
 COPY pyproject.toml README.md ./
 COPY planner_core ./planner_core
 COPY service ./service
-# Compile every kernel into the image, from WORKDIR like the CMD (numba keys a cache entry
-# on the source file's directory, so compile the files the server imports).
+# Install the code (bytecode-compiled, in site-packages) and remove the copies from WORKDIR, so
+# `python -m service` imports the installed package whatever the working directory; then
+# compile every kernel into the image. numba keys a cache entry on the directory of the
+# source file: compiling the installed files, the ones the server imports, is what makes the
+# prebuilt cache hit.
 RUN pip install --no-deps --no-build-isolation . \
+    && rm -rf build ./*.egg-info planner_core service \
     && NUMBA_CACHE_DIR=$PLANNER_CORE_PREBUILT_KERNELS python -m planner_core.compile_kernels \
     && groupadd --system --gid 10001 planner \
     && useradd --system --create-home --uid 10001 --gid 10001 --shell /usr/sbin/nologin planner

@@ -9,6 +9,8 @@ import pathlib
 import re
 import shlex
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TEXT = (ROOT / "Dockerfile").read_text()
 
@@ -33,6 +35,54 @@ def exec_form(rest: str) -> list[str]:
 def test_slim_python_base_matching_the_package() -> None:
     froms = [rest for word, rest in instructions() if word == "FROM"]
     assert froms and all(re.match(r"python:3\.1[1-9][\w.-]*-slim", f) for f in froms), froms
+
+
+def test_base_image_is_pinned_by_digest_and_make_base_image_can_repin_it() -> None:
+    from service.devtools import base_image
+
+    froms = [rest for word, rest in instructions() if word == "FROM"]
+    assert froms and all(re.fullmatch(r"python:3\.11-slim@sha256:[0-9a-f]{64}", f) for f in froms)
+    assert "\nbase-image:" in (ROOT / "Makefile").read_text()
+    new = "sha256:" + "ab" * 32
+    repinned = base_image.repin(TEXT, new)
+    assert [line for line in repinned.splitlines() if line.startswith("FROM ")] == [
+        f"FROM python:3.11-slim@{new}"
+    ]
+    assert repinned.replace(new, "") == re.sub(r"sha256:[0-9a-f]{64}", "", TEXT)
+    with pytest.raises(ValueError):
+        base_image.repin("FROM python:3.11-slim\n", new)
+
+
+def _env() -> dict[str, str]:
+    env: dict[str, str] = {}
+    for word, rest in instructions():
+        if word == "ENV":
+            for part in shlex.split(rest):
+                key, _, value = part.partition("=")
+                env[key] = value
+    return env
+
+
+def test_every_kernel_is_compiled_into_the_image_from_the_installed_package() -> None:
+    from planner_core import _numba
+
+    env = _env()
+    prebuilt = env[_numba.PREBUILT_ENV]
+    assert env["NUMBA_CACHE_DIR"].startswith("/tmp/")  # the writable tmpfs, filled from it
+    assert not prebuilt.startswith("/tmp")  # in the image, read-only at run time
+    runs = [rest for word, rest in instructions() if word == "RUN"]
+    (build,) = [r for r in runs if "planner_core.compile_kernels" in r]
+    steps = [step.strip() for step in build.split("&&")]
+    install = next(i for i, st in enumerate(steps) if re.search(r"pip install [^&]*\.$", st))
+    compile_ = next(i for i, st in enumerate(steps) if "compile_kernels" in st)
+    assert steps[compile_] == (
+        f"NUMBA_CACHE_DIR=${_numba.PREBUILT_ENV} python -m planner_core.compile_kernels"
+    )
+    # the copies in WORKDIR are gone before compiling: the server and the compile step both
+    # import the installed package (numba keys cache entries on the source directory)
+    removed = next(i for i, st in enumerate(steps) if st.startswith("rm -rf"))
+    assert install < removed < compile_
+    assert {"planner_core", "service"} <= set(shlex.split(steps[removed]))
 
 
 def test_copy_sources_exist_and_dockerignore_does_not_hide_them() -> None:
