@@ -14,8 +14,8 @@ FROM python:3.11-slim@sha256:0dd364ba7e10242f07755449e3a3d0e35f9efd987952737b90d
 
 # The compiled kernels are built into the image (PLANNER_CORE_PREBUILT_KERNELS, read-only at
 # run time); numba loads only from a cache it can write, so at import the planner copies them
-# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in about a second
-# instead of compiling for 20-40 s in every worker. planner_core/_numba.py has the details.
+# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in 2-3 s instead of
+# compiling for 40-60 s in every worker (docs/service.md, "Deploying").
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/tmp/numba-cache \

@@ -2,7 +2,7 @@
 
 Compiles the kernel cache first (``python -m planner_core.compile_kernels``: a cache load when
 it is warm), then starts ``python -m service`` ``STARTUP_RUNS`` times (default 5) in each of
-two set-ups and polls ``/readyz`` every 10 ms:
+two set-ups and polls ``/readyz`` every 20 ms (each poll costs the starting server CPU):
 
 - ``warm cache``: numba's cache as ``make run`` leaves it (in the package, or
   ``NUMBA_CACHE_DIR``);
@@ -74,7 +74,7 @@ def time_to_ready(
                     first = first or time.perf_counter() - t0
                     if r.json().get("workers_live") == int(env["UAV_PLANNER_WORKERS"]):
                         return first, time.perf_counter() - t0
-                time.sleep(0.01)
+                time.sleep(0.02)
         raise RuntimeError(f"the service was not ready within {timeout_s} s")
     finally:
         proc.send_signal(signal.SIGTERM)

@@ -2,7 +2,7 @@
 
 Run once after installing (the container image build and ``make run`` do), so that no
 process start compiles: a worker then loads the kernels from the cache in about 0.3 s
-instead of compiling them for 20-40 s. The cache goes where :mod:`planner_core._numba`
+instead of compiling them for 40-60 s. The cache goes where :mod:`planner_core._numba`
 puts it (``NUMBA_CACHE_DIR/kernels-<CACHE_KEY>``, else the package's ``__pycache__``); numba
 keys each entry on the source file's directory, so compile where the package is installed.
 Exit status 1 when a kernel failed to compile or got no cache.

@@ -15,7 +15,11 @@ import stat
 import subprocess
 import sys
 
+import httpx
 import numba
+import pytest
+from _server import Server
+from _wait import wait_until
 
 from planner_core import _numba, compile_kernels
 
@@ -118,3 +122,36 @@ def test_a_fresh_process_loads_every_kernel_from_the_prebuilt_cache(
     assert not any(report["after_warm_up"].values()), report["after_warm_up"]
     assert not any(report["after_plans"].values()), "a plan compiled a kernel warm_up missed"
     assert sum(report["loaded"].values()) >= 10, report["loaded"]
+
+
+@pytest.mark.slow
+def test_readyz_is_not_ready_before_a_worker_has_its_kernels(tmp_path: pathlib.Path) -> None:
+    """The prebuilt cache lacks the kernel warm-up compiles last: at the first /readyz 200
+    the worker has compiled it (its index is in the run-time cache), so no request can land
+    on a worker that still compiles."""
+    built = pathlib.Path(numba.config.CACHE_DIR)
+    prebuilt = tmp_path / "image"
+    shutil.copytree(built, prebuilt / built.name)
+    last = compile_kernels.kernels()["planner_core.search._arc._dir_safe_entry"]
+    pattern = compile_kernels.index_pattern(last)
+    stem = pattern.split(".py*")[0]
+    removed = [p for p in prebuilt.rglob(f"{stem}.*") if p.is_file()]
+    for path in removed:
+        path.unlink()
+    assert removed and not list(prebuilt.rglob(pattern))
+    run = tmp_path / "run"
+    env = {"NUMBA_CACHE_DIR": str(run), _numba.PREBUILT_ENV: str(prebuilt)}
+    srv = Server(tmp_path / "server.log", env=env, wait=False, workers=1)
+    try:
+
+        def ready() -> bool:
+            assert srv.proc.poll() is None, srv.log_text()[-2000:]
+            try:
+                return httpx.get(srv.url + "/readyz", timeout=1.0).status_code == 200
+            except httpx.HTTPError:
+                return False
+
+        assert wait_until(ready, 120.0, interval_s=0.005), srv.log_text()[-2000:]
+        assert list(run.rglob(pattern)), "ready before the worker compiled its kernels"
+    finally:
+        srv.stop()
