@@ -50,8 +50,11 @@ _report.SECTIONS["worker pool: heartbeat detection of a SIGSTOPped worker"] = la
 ]
 
 
-def run_with_pool(body: Callable[[WorkerPool], Awaitable[Any]], **options: Any) -> Any:
-    """Start a pool, run ``body(pool)``, always close the pool (bounded: 90 s)."""
+def run_with_pool(
+    body: Callable[[WorkerPool], Awaitable[Any]], *, ready_timeout_s: float = 60.0, **options: Any
+) -> Any:
+    """Start a pool, run ``body(pool)``, always close the pool (bounded: the wait for the
+    workers, 60 s unless ``ready_timeout_s``, plus 30 s)."""
     settings: dict[str, Any] = {
         "workers": 1,
         "queue_length": 0,
@@ -64,13 +67,13 @@ def run_with_pool(body: Callable[[WorkerPool], Awaitable[Any]], **options: Any) 
     async def main() -> Any:
         pool = WorkerPool(**settings)
         await pool.start()
-        assert await pool.wait_ready(timeout_s=60)
+        assert await pool.wait_ready(timeout_s=ready_timeout_s)
         try:
             return await body(pool)
         finally:
             await pool.close(drain_timeout_s=1.0)
 
-    return asyncio.run(asyncio.wait_for(main(), 90))
+    return asyncio.run(asyncio.wait_for(main(), ready_timeout_s + 30))
 
 
 def nested_body(depth: int) -> bytes:
@@ -421,8 +424,10 @@ def test_unwritable_kernel_cache_is_logged_once(
     async def body(pool: WorkerPool) -> None:
         await pool.submit({})
 
+    # without a cache both workers compile every kernel (40-60 s of CPU each, on a shared
+    # 2-core machine at the same time): allow for it
     with caplog.at_level(logging.WARNING, logger="service.pool"):
-        run_with_pool(body, workers=2)
+        run_with_pool(body, workers=2, start_timeout_s=300.0, ready_timeout_s=300.0)
     warnings = [r for r in caplog.records if "NUMBA_CACHE_DIR" in r.getMessage()]
     assert len(warnings) == 1, [r.getMessage() for r in caplog.records]
     assert str(blocker / "numba-cache") in warnings[0].getMessage()
