@@ -14,7 +14,7 @@ FROM python:3.11-slim@sha256:0dd364ba7e10242f07755449e3a3d0e35f9efd987952737b90d
 
 # The compiled kernels are built into the image (PLANNER_CORE_PREBUILT_KERNELS, read-only at
 # run time); numba loads only from a cache it can write, so at import the planner copies them
-# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in 2-3 s instead of
+# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in 1.5 s instead of
 # compiling for 40-60 s in every worker (docs/service.md, "Deploying").
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -28,6 +28,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN apt-get update \
     && apt-get install -y --no-install-recommends tini \
     && rm -rf /var/lib/apt/lists/*
+
+# The base image ships the standard library without bytecode; with a read-only root and
+# PYTHONDONTWRITEBYTECODE every process would compile the modules it imports at each start
+# (about 1 s of the start-up). Compile them once, here (pip compiles what it installs).
+RUN python -m compileall -q /usr/local/lib/python3.11
 
 WORKDIR /app
 

@@ -53,6 +53,16 @@ def test_base_image_is_pinned_by_digest_and_make_base_image_can_repin_it() -> No
         base_image.repin("FROM python:3.11-slim\n", new)
 
 
+def test_the_standard_library_is_compiled_to_bytecode_before_the_root_turns_read_only() -> None:
+    # the base image ships no .pyc; read-only, every process would compile what it imports
+    (base,) = [rest for word, rest in instructions() if word == "FROM"]
+    version = re.match(r"python:(3\.\d+)", base)
+    assert version is not None
+    runs = [rest for word, rest in instructions() if word == "RUN"]
+    assert f"python -m compileall -q /usr/local/lib/python{version.group(1)}" in runs
+    assert _env()["PYTHONDONTWRITEBYTECODE"] == "1"
+
+
 def _env() -> dict[str, str]:
     env: dict[str, str] = {}
     for word, rest in instructions():
