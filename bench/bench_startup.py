@@ -21,7 +21,6 @@ import os
 import pathlib
 import shutil
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -31,15 +30,10 @@ from collections.abc import Mapping
 
 import httpx
 
+from .bench_http import _free_port
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WORKERS = 2
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
 
 
 def time_to_ready(

@@ -61,7 +61,7 @@ spec:
             limits:
               cpu: "2"
               memory: 2Gi
-          # The kernels are prebuilt into the image: ready in about 3 s (docs/service.md,
+          # The kernels are prebuilt into the image: ready in 1.5-5 s (docs/service.md,
           # "Deploying"); the startup probe allows 30 s before the liveness probe takes over.
           startupProbe:
             httpGet:
