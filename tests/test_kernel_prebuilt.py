@@ -83,7 +83,7 @@ def test_seed_copies_a_read_only_prebuilt_cache_writable(tmp_path: pathlib.Path)
         _writable(prebuilt)
 
 
-def test_compile_kernels_reports_every_kernel_cached(capsys: object) -> None:
+def test_compile_kernels_reports_every_kernel_cached() -> None:
     assert compile_kernels.main() == 0
     cache = pathlib.Path(numba.config.CACHE_DIR)
     kernels = compile_kernels.kernels()
