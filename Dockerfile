@@ -6,11 +6,20 @@
 # (37 s with the defaults), so give the container more than that before SIGKILL:
 # `docker run --stop-timeout 45` (compose: `stop_grace_period: 45s`; Kubernetes:
 # `terminationGracePeriodSeconds: 60`). docs/security.md, "Container", has the details.
-FROM python:3.11-slim
+#
+# The base is pinned by digest (the multi-platform index of python:3.11-slim), so two builds
+# start from the same Python and Debian; the tag is kept for the reader. `make base-image`
+# looks up the index's current digest and rewrites this line (then rebuild and `make test`).
+FROM python:3.11-slim@sha256:0dd364ba7e10242f07755449e3a3d0e35f9efd987952737b90def6709ab0c5ce
 
+# The compiled kernels are built into the image (PLANNER_CORE_PREBUILT_KERNELS, read-only at
+# run time); numba loads only from a cache it can write, so at import the planner copies them
+# (1.5 MB) into NUMBA_CACHE_DIR on the /tmp tmpfs: a container is ready in 1.5 s instead of
+# compiling for 40-60 s in every worker (docs/service.md, "Deploying").
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/tmp/numba-cache \
+    PLANNER_CORE_PREBUILT_KERNELS=/opt/uav-mission-planner/kernels \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
@@ -19,6 +28,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN apt-get update \
     && apt-get install -y --no-install-recommends tini \
     && rm -rf /var/lib/apt/lists/*
+
+# The base image ships the standard library without bytecode; with a read-only root and
+# PYTHONDONTWRITEBYTECODE every process would compile the modules it imports at each start
+# (about 1 s of the start-up). Compile them once, here (pip compiles what it installs).
+RUN python -m compileall -q /usr/local/lib/python3.11
 
 WORKDIR /app
 
@@ -32,7 +46,14 @@ RUN pip install --require-hashes -r requirements.lock
 COPY pyproject.toml README.md ./
 COPY planner_core ./planner_core
 COPY service ./service
+# Install the code (bytecode-compiled, in site-packages) and remove the copies from WORKDIR, so
+# `python -m service` imports the installed package whatever the working directory; then
+# compile every kernel into the image. numba keys a cache entry on the directory of the
+# source file: compiling the installed files, the ones the server imports, is what makes the
+# prebuilt cache hit.
 RUN pip install --no-deps --no-build-isolation . \
+    && rm -rf build ./*.egg-info planner_core service \
+    && NUMBA_CACHE_DIR=$PLANNER_CORE_PREBUILT_KERNELS python -m planner_core.compile_kernels \
     && groupadd --system --gid 10001 planner \
     && useradd --system --create-home --uid 10001 --gid 10001 --shell /usr/sbin/nologin planner
 
@@ -44,7 +65,7 @@ EXPOSE 8000
 STOPSIGNAL SIGTERM
 
 # Liveness only (cheap); readiness is GET /readyz. No curl in slim: use the stdlib.
-HEALTHCHECK --interval=30s --timeout=3s --start-period=20s --retries=3 \
+HEALTHCHECK --interval=30s --timeout=3s --start-period=10s --retries=3 \
     CMD ["python", "-c", "import sys, urllib.request; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status == 200 else 1)"]
 
 ENTRYPOINT ["/usr/bin/tini", "--"]
