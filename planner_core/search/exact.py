@@ -766,14 +766,11 @@ def warm_up() -> float:
                 chunks=[(1, 3)],
             )
         _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
-<<<<<<< HEAD
         for q in (p, pf):  # with a side constraint (the certified alternatives)
             best_constrained_route(q, max_turn_deg=30.0, side=np.ones((1, p.n_edges)) - 1.5)
-=======
         # the route builder's arc tests (planner_core.routes)
         _arc.arc_clearance(0.0, 30.0, 0.5, seg, 0, 1)
         _arc.dir_safe(turns.dir_clearance_m[0], 0.0, 30.0, 0.1)
->>>>>>> deploy
     except Exception:  # pragma: no cover - a broken numba install: compile on first use
         return math.nan
     return time.perf_counter() - t0
