@@ -8,7 +8,9 @@ first whose relaxation makes a route appear, with the numbers behind the verdict
    route that meets every other constraint exists, only longer than ``max_range_m`` (the
    range-limited graph alone would look sealed off: the ellipse removed the detour nodes).
 3. ``zones``: even without turn, approach and range limits no obstacle-free chain of legs
-   joins start and end.
+   joins start and end; the detail names the side the expanded zones enclose and the zones
+   that enclose it (:func:`sealed_sides`), or, when neither side is enclosed, the zones
+   across the way and that the graph lacks the legs round them.
 4. ``approach_tolerance``: no leg into F is within the tolerance (with the closest arrival
    azimuth available), or such legs exist but none can be reached.
 5. ``turn_limit``: every obstacle-free route turns more sharply than ``max_turn_deg``; gives
@@ -29,6 +31,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from .cost import EdgeCosts, mission_costs
@@ -39,7 +42,7 @@ from .graph import Graph, build_graph
 from .mission import Mission
 from .search import FilletTurns, SearchProblem, SearchResult, k_best_routes
 
-__all__ = ["diagnose_infeasible"]
+__all__ = ["diagnose_infeasible", "sealed_sides"]
 
 #: Range used when rebuilding the graph without the range ellipse, as a multiple of |IF|.
 RELAXED_RANGE_FACTOR = 3.0
@@ -205,22 +208,84 @@ def _relax_range(d: _Diagnosis) -> None:
     )
 
 
+def sealed_sides(graph: Graph) -> dict[str, tuple[str, ...]]:
+    """The sides (``"start"``, ``"end"``) enclosed by the drift-expanded zones, with the ids
+    of the zones that enclose each.
+
+    A side is enclosed when its point lies in a bounded region of the plane outside every
+    expanded zone, a hole of their union (a zone's own hole, or a ring of zones): no route
+    can leave or reach it, whatever the graph. The zones named are those whose expanded
+    boundary bounds that hole. O(zones x vertices).
+    """
+    union = graph.zones.merged
+    pieces = getattr(union, "geoms", [union])
+    points = {"start": graph.xy[0], "end": graph.xy[graph.n_nodes - 1]}
+    out: dict[str, tuple[str, ...]] = {}
+    for side, xy in points.items():
+        here = shapely.Point(float(xy[0]), float(xy[1]))
+        for piece in pieces:
+            for ring in getattr(piece, "interiors", ()):
+                hole = shapely.Polygon(ring)
+                if not hole.contains(here):
+                    continue
+                edge = shapely.buffer(hole.exterior, 1e-3 * max(1.0, hole.length**0.5))
+                out[side] = tuple(
+                    z.id for z in graph.zones.zones if shapely.intersects(z.expanded, edge)
+                )
+    return out
+
+
 def _zones_block(d: _Diagnosis) -> InfeasibleMissionError | None:
-    """Zones: connectivity alone."""
+    """Zones: connectivity alone, and which side the zones enclose (if one is)."""
     if d.found(d.g.length_m, turn=180.0):
         d.checks["zones"] = "passes: an obstacle-free chain of legs joins start and end"
         return None
     n_into = d.diagnostics["edges_into_end"]
+    sealed = sealed_sides(d.g)
+    d.diagnostics["sealed_sides"] = {side: list(ids) for side, ids in sealed.items()}
+    if sealed:
+        what = " and ".join(
+            f"the {side} (enclosed by zone{'s' if len(ids) != 1 else ''} {', '.join(ids)})"
+            for side, ids in sealed.items()
+        )
+        d.checks["zones"] = f"blocks: the no-go zones enclose {what}"
+        return _zone_error(
+            d, sealed, f"no-go zones seal off {what}: no route can leave or reach it"
+        )
+    crossing = _zones_across(d.g)
     d.checks["zones"] = (
-        f"blocks: no obstacle-free chain of legs from start to end ({n_into} legs reach "
-        "the end, none of them reachable from the start)"
+        "blocks: neither start nor end is enclosed, but no chain of the graph's legs avoids "
+        f"the zones ({n_into} legs reach the end, none of them reachable from the start)"
     )
-    return d.error(
-        "zones",
-        f"no-go zones seal off the end: no obstacle-free chain of legs joins start and end "
-        f"({n_into} legs reach the end but none is reachable from the start; "
-        f"{d.g.n_nodes} nodes, {d.g.n_edges} legs after expanding the zones)",
+    return _zone_error(
+        d,
+        {"between": crossing},
+        "no chain of legs of the planning graph joins start and end around the no-go zones "
+        f"{', '.join(crossing)}: neither start nor end is enclosed, so a way round exists, "
+        "but it needs legs the graph does not have (legs that go back in its forward order, "
+        "which it excludes, or through gaps narrower than its nodes resolve); "
+        f"{n_into} legs reach the end, none reachable from the start ({d.g.n_nodes} nodes, "
+        f"{d.g.n_edges} legs after expanding the zones)",
     )
+
+
+def _zones_across(graph: Graph) -> tuple[str, ...]:
+    """Ids of the expanded zones across the straight start-end line (all zones if none)."""
+    line = shapely.LineString([graph.xy[0], graph.xy[graph.n_nodes - 1]])
+    ids = tuple(z.id for z in graph.zones.zones if shapely.intersects(z.expanded, line))
+    return ids or tuple(z.id for z in graph.zones.zones)
+
+
+def _zone_error(
+    d: _Diagnosis, sides: dict[str, tuple[str, ...]], detail: str
+) -> InfeasibleMissionError:
+    """The ``zones`` error, its field the first zone named (else ``nogo_zones``)."""
+    fields = {z.id: z.field for z in d.g.zones.zones}
+    named = [zid for ids in sides.values() for zid in ids if zid in fields]
+    err = d.error("zones", detail)
+    if named:
+        err.field = fields[named[0]]
+    return err
 
 
 def _approach_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:

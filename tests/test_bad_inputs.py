@@ -703,7 +703,7 @@ CATALOGUE: list[Bad] = [
         "no-go zones sealing off the end (a moat)",
         422,
         "no-feasible-route",
-        F,
+        f"{F}/3",
         edit(append(MOAT)),
         members={"constraint": "zones"},
     ),

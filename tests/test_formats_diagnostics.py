@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pyproj
 import pytest
+import shapely
 from _missions import square
 
 from planner_core import InfeasibleMissionError, Mission, NoGoZone, Options, Vehicle, Weights
@@ -127,6 +128,94 @@ def test_zones_seal_off_the_end() -> None:
     assert err.diagnostics["edges_into_end"] >= 0
     assert "seal off the end" in err.detail
     assert err.diagnostics["checks"]["zones"].startswith("blocks")
+
+
+def _moat(zid: str, at: tuple[float, float], field: int) -> NoGoZone:
+    lon, lat = at
+    return NoGoZone(
+        zid,
+        ("mission", "features", field),
+        polygons=((square(lon, lat, 0.2), square(lon, lat, 0.1)[::-1]),),
+    )
+
+
+def _enclosed(point: tuple[float, float], zones: tuple[NoGoZone, ...]) -> bool:
+    """Independently, in lon/lat: the point lies in a bounded hole of the zones' union."""
+    union = shapely.union_all(
+        [shapely.Polygon(p[0], holes=p[1:]) for z in zones for p in z.polygons]
+    )
+    here = shapely.Point(point)
+    pieces = getattr(union, "geoms", [union])
+    return any(shapely.Polygon(r).contains(here) for g in pieces for r in g.interiors)
+
+
+def test_a_start_sealed_in_a_hole_is_named_with_its_zone() -> None:
+    zones = (_moat("home-moat", START, 2),)
+    assert _enclosed(START, zones) and not _enclosed(END, zones)
+    err = diagnose(replace(BASE, nogo_zones=zones))
+    assert err.constraint == "zones"
+    assert "seal off the start (enclosed by zone home-moat)" in err.detail
+    assert "the end" not in err.detail
+    assert err.diagnostics["sealed_sides"] == {"start": ["home-moat"]}
+    assert err.field == ("mission", "features", 2)
+
+
+def test_an_end_ringed_by_four_zones_names_all_four() -> None:
+    lon, lat = END
+    walls = [  # four bars that together close a ring round the end
+        NoGoZone("n", ("mission", "features", 2), polygons=((_box(lon, lat + 0.15, 0.2, 0.03),),)),
+        NoGoZone("s", ("mission", "features", 3), polygons=((_box(lon, lat - 0.15, 0.2, 0.03),),)),
+        NoGoZone("e", ("mission", "features", 4), polygons=((_box(lon + 0.15, lat, 0.03, 0.2),),)),
+        NoGoZone("w", ("mission", "features", 5), polygons=((_box(lon - 0.15, lat, 0.03, 0.2),),)),
+    ]
+    zones = tuple(walls)
+    assert _enclosed(END, zones) and not any(_enclosed(END, (z,)) for z in zones)
+    err = diagnose(replace(BASE, nogo_zones=zones))
+    assert err.constraint == "zones"
+    assert sorted(err.diagnostics["sealed_sides"]["end"]) == ["e", "n", "s", "w"]
+    assert "seal off the end (enclosed by zones " in err.detail
+
+
+def test_both_sides_sealed() -> None:
+    zones = (_moat("a", START, 2), _moat("b", END, 3))
+    err = diagnose(replace(BASE, nogo_zones=zones))
+    assert err.diagnostics["sealed_sides"] == {"start": ["a"], "end": ["b"]}
+    assert "the start (enclosed by zone a) and the end (enclosed by zone b)" in err.detail
+
+
+def test_an_open_c_shape_is_not_called_a_seal() -> None:
+    # a C round the start, its opening facing away from the end: a way round exists (out
+    # through the opening, back past the C), but not with forward legs only
+    lon, lat = START
+    ring = shapely.Polygon(square(lon, lat, 0.2), holes=[square(lon, lat, 0.1)])
+    gap = shapely.box(lon - 0.25, lat - 0.02, lon - 0.05, lat + 0.02)  # west, away from F
+    c_shape = shapely.difference(ring, gap)
+    zone = NoGoZone(
+        "c",
+        ("mission", "features", 2),
+        polygons=((np.asarray(c_shape.exterior.coords),),),
+    )
+    assert not _enclosed(START, (zone,)) and not _enclosed(END, (zone,))
+    outside = shapely.difference(shapely.box(9.0, 44.0, 12.0, 46.0), c_shape)
+    assert outside.geom_type == "Polygon"  # start and end in one free region
+    assert outside.contains(shapely.Point(START)) and outside.contains(shapely.Point(END))
+    err = diagnose(replace(BASE, nogo_zones=(zone,)))
+    assert err.constraint == "zones"
+    assert "seal off" not in err.detail and "neither start nor end is enclosed" in err.detail
+    assert "round the no-go zones c:" in err.detail
+    assert err.diagnostics["sealed_sides"] == {}
+
+
+def _box(lon: float, lat: float, half_lon: float, half_lat: float) -> np.ndarray:
+    return np.array(
+        [
+            [lon - half_lon, lat - half_lat],
+            [lon + half_lon, lat - half_lat],
+            [lon + half_lon, lat + half_lat],
+            [lon - half_lon, lat + half_lat],
+            [lon - half_lon, lat - half_lat],
+        ]
+    )
 
 
 def test_route_exists_but_longer_than_max_range() -> None:
