@@ -12,12 +12,16 @@ errors and warnings can name it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import field as _field  # classes below have a member named field
+from datetime import datetime
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .airspace import VerticalReference, ZoneLimits
 from .errors import FieldPath, PlanWarning
 
 __all__ = [
@@ -138,7 +142,15 @@ class Options:
     densify_m : float or None
         Output only: maximum distance between the flown geodesic and the drawn lon/lat line.
     altitude_m : float
-        Output only: relative altitude of exported waypoints.
+        Relative altitude of exported waypoints, and the flight altitude no-go zones with
+        vertical limits are judged at (:mod:`~planner_core.airspace`).
+    altitude_reference : {"AGL", "AMSL", "WGS84"}
+        Datum of ``altitude_m`` for the zones' vertical limits.
+    departure_time : datetime or None
+        Time-zone aware departure; zones with active periods are judged over the window
+        from it to the latest arrival (``max_range_m / cruise_speed_mps`` later).
+    authorisations : frozenset of str
+        Ids of zones (requiring authorisation or conditional) the flight may enter.
     route_rank : int
         Output only: which route single-route formats export.
     """
@@ -157,6 +169,9 @@ class Options:
     max_nodes: int = 5000
     densify_m: float | None = None
     altitude_m: float = 100.0
+    altitude_reference: VerticalReference = "AGL"
+    departure_time: datetime | None = None
+    authorisations: frozenset[str] = frozenset()
     route_rank: int = 1
 
     @property
@@ -182,19 +197,28 @@ class NoGoZone:
         ``(lon, lat)`` degrees, closed (first == last), either winding.
     circle : tuple of (lon, lat, radius_m) or None
         Centre and geodesic radius.
+    name : str or None
+        Human-readable name, echoed where a warning names the zone.
+    limits : ZoneLimits or None
+        Vertical band, active periods, restriction; ``None``: always applies.
+    properties : mapping
+        Further properties the request gave the feature (kept and echoed as given).
     """
 
     id: str
     field: FieldPath
     polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
     circle: tuple[float, float, float] | None = None
+    name: str | None = None
+    limits: ZoneLimits | None = None
+    properties: Mapping[str, Any] = _field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
 class AreaOfInterest:
     """An area of interest: a circle whose centre becomes a graph node.
 
-    ``value`` is the paper's D in [0, 1].
+    ``value`` is the paper's D in [0, 1]; ``properties`` are the feature's further properties.
     """
 
     id: str
@@ -203,16 +227,18 @@ class AreaOfInterest:
     lat: float
     radius_m: float
     value: float = 1.0
+    properties: Mapping[str, Any] = _field(default_factory=dict, hash=False, compare=False)
 
 
 @dataclass(frozen=True, slots=True)
 class ManualWaypoint:
-    """A manual node inserted by the user."""
+    """A manual node inserted by the user (``properties``: the feature's further ones)."""
 
     id: str
     field: FieldPath
     lon: float
     lat: float
+    properties: Mapping[str, Any] = _field(default_factory=dict, hash=False, compare=False)
 
 
 @dataclass(frozen=True, eq=False)

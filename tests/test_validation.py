@@ -348,12 +348,6 @@ BAD: list[tuple[str, Mutation, str, list[str]]] = [
         ["mission.features[4].properties.value must be <= 1"],
     ),
     (
-        "unknown-property",
-        setv([*F, 4, "properties", "colour"], "red"),
-        "/mission/features/4/properties/colour",
-        ["mission.features[4].properties.colour is not a known property", "'aoi'", "radius_m"],
-    ),
-    (
         "circle-no-radius",
         delete([*F, 3, "properties", "radius_m"]),
         "/mission/features/3/properties/radius_m",
@@ -363,7 +357,7 @@ BAD: list[tuple[str, Mutation, str, list[str]]] = [
         "polygon-with-radius",
         setv([*F, 2, "properties", "radius_m"], 10),
         "/mission/features/2/properties/radius_m",
-        ["mission.features[2].properties.radius_m is not a known property", "polygon"],
+        ["mission.features[2].properties.radius_m is not a property of a nogo", "polygon"],
     ),
     (
         "start-linestring",

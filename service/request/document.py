@@ -3,19 +3,23 @@
 :func:`parse_request` checks the server limits on the raw document, runs the pydantic models
 of :mod:`service.schemas.request` (their errors become field errors about the original
 document, :mod:`service.request.messages`), then checks what a schema cannot: exactly one
-start and one end, distinct start and end, unique ids, polygons (:mod:`.geometry`) and the
-limits that depend on options. Every problem found is reported at once as a
+start and one end, distinct start and end, unique ids, polygons (:mod:`.geometry`), the
+limits that depend on options, zone limits and airspace imports (:mod:`.airspace`). Zones that
+do not apply to the flight (altitude, time, restriction) are left out with a warning
+(:func:`planner_core.airspace.select_zones`). Every problem found is reported at once as a
 :class:`planner_core.MissionValidationError`; the core dataclasses are built from the models.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
+from planner_core.airspace import FlightContext, select_zones
 from planner_core.errors import FieldError, FieldPath, MissionValidationError, PlanWarning
 from planner_core.geodesy import GEOD
 from planner_core.mission import (
@@ -29,6 +33,8 @@ from planner_core.mission import (
 )
 
 from ..schemas import request as rq
+from ..schemas.times import parse_datetime
+from .airspace import feature_limits, import_airspace
 from .geometry import check_polygon, has_altitude, ring_array
 from .limits import DEFAULT_LIMITS, RequestLimits, check_size
 from .messages import field_errors
@@ -63,7 +69,7 @@ def parse_request(doc: object, *, limits: RequestLimits = DEFAULT_LIMITS) -> Mis
         model = rq.PlanRequest.model_validate(doc)
     except ValidationError as exc:
         raise MissionValidationError(field_errors(exc, doc)) from None
-    return _build(model, limits)
+    return _build(model, limits, doc)
 
 
 # --------------------------------------------------------------------------- features
@@ -115,9 +121,15 @@ def _identify(found: _Features, feature: rq.Feature, base: FieldPath) -> str:
     if id_error is not None:
         found.errors.append(id_error)
     ident = explicit if explicit is not None else f"{role}-{found.counters[role]}"
+    _claim(found, ident, id_field, base, explicit is not None)
+    return ident
+
+
+def _claim(found: _Features, ident: str, id_field: FieldPath, base: FieldPath, own: bool) -> None:
+    """Record ``ident`` as the id of the thing at ``base``; a repeated id is an error."""
     if ident in found.seen_ids:
         first = dotted(found.seen_ids[ident])
-        how = "" if explicit is not None else " (the default id of this feature)"
+        how = "" if own else " (the default id of this feature)"
         found.errors.append(
             FieldError(
                 id_field,
@@ -127,7 +139,6 @@ def _identify(found: _Features, feature: rq.Feature, base: FieldPath) -> str:
         )
     else:
         found.seen_ids[ident] = base
-    return ident
 
 
 def _polygon_zone(
@@ -147,6 +158,42 @@ def _polygon_zone(
     return NoGoZone(ident, base, polygons=tuple(polygons))
 
 
+def _zone(
+    found: _Features,
+    feature: rq.NogoPolygonFeature | rq.NogoCircleFeature,
+    ident: str,
+    base: FieldPath,
+) -> NoGoZone:
+    """The no-go zone of a nogo feature, with its name, limits and further properties."""
+    props = feature.properties
+    extra = dict(props.model_extra or {})
+    if isinstance(feature, rq.NogoCircleFeature):
+        lon, lat = feature.geometry.coordinates[:2]
+        shape = NoGoZone(ident, base, circle=(lon, lat, feature.properties.radius_m))
+    else:
+        shape = _polygon_zone(found, feature, ident, base)
+        if "radius_m" in extra:
+            at = (*base, "properties", "radius_m")
+            found.errors.append(
+                FieldError(
+                    at,
+                    f"{dotted(at)} is not a property of a nogo feature with a polygon geometry "
+                    "(radius_m is for a Point circle)",
+                )
+            )
+    zone_limits, errors = feature_limits(props, (*base, "properties"))
+    found.errors.extend(errors)
+    return NoGoZone(
+        shape.id,
+        shape.field,
+        polygons=shape.polygons,
+        circle=shape.circle,
+        name=props.name,
+        limits=zone_limits,
+        properties=extra,
+    )
+
+
 def _read_feature(found: _Features, i: int, feature: rq.Feature) -> None:
     base: FieldPath = (*_FEATURES, i)
     if has_altitude(feature.geometry):
@@ -156,18 +203,20 @@ def _read_feature(found: _Features, i: int, feature: rq.Feature) -> None:
         found.starts.append((i, feature))
     elif isinstance(feature, rq.EndFeature):
         found.ends.append((i, feature))
-    elif isinstance(feature, rq.NogoCircleFeature):
-        lon, lat = feature.geometry.coordinates[:2]
-        found.zones.append(NoGoZone(ident, base, circle=(lon, lat, feature.properties.radius_m)))
-    elif isinstance(feature, rq.NogoPolygonFeature):
-        found.zones.append(_polygon_zone(found, feature, ident, base))
+    elif isinstance(feature, rq.NogoCircleFeature | rq.NogoPolygonFeature):
+        found.zones.append(_zone(found, feature, ident, base))
     elif isinstance(feature, rq.AoiFeature):
         lon, lat = feature.geometry.coordinates[:2]
         props = feature.properties
-        found.aois.append(AreaOfInterest(ident, base, lon, lat, props.radius_m, props.value))
+        found.aois.append(
+            AreaOfInterest(
+                ident, base, lon, lat, props.radius_m, props.value, dict(props.model_extra or {})
+            )
+        )
     elif isinstance(feature, rq.WaypointFeature):
         lon, lat = feature.geometry.coordinates[:2]
-        found.waypoints.append(ManualWaypoint(ident, base, lon, lat))
+        extra = dict(feature.properties.model_extra or {})
+        found.waypoints.append(ManualWaypoint(ident, base, lon, lat, extra))
 
 
 def _read_features(model: rq.PlanRequest) -> _Features:
@@ -302,12 +351,52 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
                 f"options.route_rank must be <= options.routes ({o.routes}), got {o.route_rank}",
             )
         )
-    options = Options(**{**o.model_dump(), "include": frozenset(o.include), "max_nodes": max_nodes})
+    options = Options(
+        **{
+            **o.model_dump(),
+            "include": frozenset(o.include),
+            "max_nodes": max_nodes,
+            "departure_time": None
+            if o.departure_time is None
+            else parse_datetime(o.departure_time),
+            "authorisations": frozenset(o.authorisations),
+        }
+    )
     return options, errors
 
 
-def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
+def _flight(model: rq.PlanRequest, options: Options) -> FlightContext:
+    """The flight the zones are judged against: altitude (if given) and time window."""
+    given = "altitude_m" in model.options.model_fields_set
+    departure = options.departure_time
+    arrival = None
+    if departure is not None:
+        v = model.vehicle
+        try:
+            arrival = departure + timedelta(seconds=v.max_range_m / v.cruise_speed_mps)
+        except OverflowError:
+            arrival = datetime.max.replace(tzinfo=UTC)
+    return FlightContext(
+        altitude_m=options.altitude_m if given else None,
+        reference=options.altitude_reference,
+        departure=departure,
+        arrival=arrival,
+        authorisations=options.authorisations,
+    )
+
+
+def _imported(found: _Features, model: rq.PlanRequest, doc: object) -> None:
+    """Add the zones of the request's airspace documents (their ids unique among all)."""
+    zones, errors = import_airspace(model.airspace, doc)
+    found.errors.extend(errors)
+    for zone in zones:
+        _claim(found, zone.id, zone.field, zone.field, True)
+    found.zones.extend(zones)
+
+
+def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object = None) -> Mission:
     found = _read_features(model)
+    _imported(found, model, doc)
     errors = found.errors
     warnings: list[PlanWarning] = []
     options, option_errors = _options(model, limits)
@@ -315,6 +404,8 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
     ends = _endpoints(found, errors, warnings)
     if errors:
         raise MissionValidationError(errors)
+    zones, zone_warnings = select_zones(found.zones, _flight(model, options))
+    warnings.extend(zone_warnings)
     if found.with_altitude:
         warnings.insert(0, _altitude_warning(found.with_altitude))
     bbox = _bbox_warning(model)
@@ -328,7 +419,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits) -> Mission:
         options=options,
         approach_azimuth_deg=ends.azimuth,
         approach_tolerance_deg=ends.tolerance,
-        nogo_zones=tuple(found.zones),
+        nogo_zones=zones,
         aois=tuple(found.aois),
         waypoints=tuple(found.waypoints),
         start_field=ends.start_field,

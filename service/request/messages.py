@@ -326,7 +326,7 @@ FORMATTERS: dict[str, Formatter] = {
 # --------------------------------------------------------------------------- conversion
 
 
-def _placed(raw: Any, doc: object) -> PydanticError:
+def _placed(raw: Any, doc: object, prefix: FieldPath = ()) -> PydanticError:
     kind = str(raw["type"])
     return PydanticError(
         kind=kind,
@@ -334,7 +334,7 @@ def _placed(raw: Any, doc: object) -> PydanticError:
         got=raw.get("input"),
         msg=None if raw.get("msg") is None else str(raw["msg"]),
         doc=doc,
-        field=document_path(doc, tuple(raw["loc"]), kind == "missing"),
+        field=document_path(doc, (*prefix, *raw["loc"]), kind == "missing"),
     )
 
 
@@ -345,12 +345,15 @@ def _below_bad_geometry(field: FieldPath, bad_geometries: set[FieldPath]) -> boo
     )
 
 
-def field_errors(exc: ValidationError, doc: object) -> list[FieldError]:
-    """One :class:`FieldError` per place, in document order of first appearance."""
+def field_errors(exc: ValidationError, doc: object, *, prefix: FieldPath = ()) -> list[FieldError]:
+    """One :class:`FieldError` per place, in document order of first appearance.
+
+    ``prefix``: where in ``doc`` the validated value sits (a model run on a part of it).
+    """
     found: dict[FieldPath, str] = {}
     listed_allowed: set[FieldPath] = set()  # objects whose allowed members were listed once
     for raw in exc.errors(include_url=False):
-        err = _placed(raw, doc)
+        err = _placed(raw, doc, prefix)
         field, msg = FORMATTERS.get(err.kind, _fallback)(err)
         if err.kind == "extra_forbidden" and _ALLOWED in msg:
             if field[:-1] in listed_allowed:

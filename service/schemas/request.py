@@ -2,8 +2,9 @@
 
 The models are strict: numbers must be JSON numbers (no strings, no booleans), finite, and in
 the documented ranges; unknown members are rejected everywhere (``extra="forbid"``), including
-unknown feature properties and the obsolete GeoJSON ``crs`` member (RFC 7946 coordinates are
-always WGS84 ``[lon, lat]``). The features of ``mission`` form a union discriminated by
+the obsolete GeoJSON ``crs`` member (RFC 7946 coordinates are always WGS84 ``[lon, lat]``),
+except in feature ``properties``: RFC 7946 allows any further properties, which are kept
+(``extra="allow"``) and echoed. The features of ``mission`` form a union discriminated by
 ``properties.role`` (and, for ``nogo``, by the geometry type), so an error names the member of
 the right feature.
 
@@ -34,6 +35,8 @@ from pydantic import (
     model_validator,
 )
 
+from .times import DateTime, TimeOfDay
+
 __all__ = [
     "MAX_ALTITUDE_M",
     "MAX_CLEARANCE_M",
@@ -46,6 +49,8 @@ __all__ = [
     "MAX_WEIGHT",
     "MINIMAL_EXAMPLE",
     "ROLES",
+    "ActivePeriodModel",
+    "AirspaceSource",
     "AoiFeature",
     "AoiProperties",
     "EndFeature",
@@ -66,6 +71,7 @@ __all__ = [
     "VehicleModel",
     "WaypointFeature",
     "WaypointProperties",
+    "WeeklyScheduleModel",
     "WeightsModel",
     "paper_example",
 ]
@@ -97,6 +103,10 @@ MAX_SAFE_INTEGER = 2**53
 ROLES = ("start", "end", "nogo", "aoi", "waypoint")
 
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+#: Feature properties: the declared ones strict, any further ones kept as given.
+_PROPERTIES = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
+#: Airspace document formats (``airspace[].format``).
+AIRSPACE_FORMATS = ("ed269", "ed318", "f3548")
 
 #: A finite JSON number (integers accepted, booleans and strings rejected).
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -278,7 +288,7 @@ _Radius = Annotated[
 class StartProperties(BaseModel):
     """Properties of the take-off point I."""
 
-    model_config = _STRICT
+    model_config = _PROPERTIES
     role: Literal["start"]
     id: FeatureId | None = None
 
@@ -286,7 +296,7 @@ class StartProperties(BaseModel):
 class EndProperties(BaseModel):
     """Properties of the landing point F."""
 
-    model_config = _STRICT
+    model_config = _PROPERTIES
     role: Literal["end"]
     id: FeatureId | None = None
     approach_azimuth_deg: Number | None = Field(
@@ -306,27 +316,83 @@ class EndProperties(BaseModel):
     )
 
 
-class NogoPolygonProperties(BaseModel):
+class WeeklyScheduleModel(BaseModel):
+    """A weekly schedule entry of an active period: ``start_time`` to ``end_time`` on ``days``."""
+
+    model_config = _STRICT
+    days: list[Literal["MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN", "ANY"]] = Field(
+        min_length=1,
+        max_length=8,
+        description="Weekdays (in the time zone of start_time's offset); ANY is every day.",
+    )
+    start_time: TimeOfDay = Field(description="Start, RFC 3339 time with offset (08:00Z).")
+    end_time: TimeOfDay = Field(
+        description="End, RFC 3339 time with offset; at or before start_time it runs past "
+        "midnight (equal: the whole day)."
+    )
+
+
+class ActivePeriodModel(BaseModel):
+    """When a zone is active: an RFC 3339 interval (either end open), optionally only at the
+    times of a weekly schedule within it."""
+
+    model_config = _STRICT
+    start: DateTime | None = Field(default=None, description="Start (none: since ever).")
+    end: DateTime | None = Field(default=None, description="End (none: for ever).")
+    schedule: list[WeeklyScheduleModel] | None = Field(
+        default=None, min_length=1, description="Active only at these weekly times."
+    )
+
+
+class _ZoneProperties(BaseModel):
+    """What every no-go zone may carry: a name, a vertical band and active periods."""
+
+    model_config = _PROPERTIES
+    role: Literal["nogo"]
+    id: FeatureId | None = None
+    name: Annotated[str, Strict()] | None = Field(
+        default=None, description="Name echoed where a warning names the zone."
+    )
+    lower_m: Number | None = Field(
+        default=None,
+        ge=-MAX_ALTITUDE_M,
+        le=MAX_ALTITUDE_M,
+        description="Floor (m, in altitude_reference); none: from the ground up.",
+    )
+    upper_m: Number | None = Field(
+        default=None,
+        ge=-MAX_ALTITUDE_M,
+        le=MAX_ALTITUDE_M,
+        description="Ceiling (m, in altitude_reference); none: unbounded.",
+    )
+    altitude_reference: Literal["AGL", "AMSL", "WGS84"] | None = Field(
+        default=None,
+        description="Datum of lower_m/upper_m (required with either): AGL, AMSL or WGS84 "
+        "(ellipsoid). The zone applies when its band contains options.altitude_m (limits "
+        "inclusive); against a flight altitude of another datum it is judged conservatively.",
+    )
+    active: list[ActivePeriodModel] | None = Field(
+        default=None,
+        min_length=1,
+        description="Periods the zone is active (none: always). It applies when active at "
+        "any time between options.departure_time and the latest arrival.",
+    )
+
+
+class NogoPolygonProperties(_ZoneProperties):
     """Properties of a polygonal no-go zone."""
 
-    model_config = _STRICT
-    role: Literal["nogo"]
-    id: FeatureId | None = None
 
-
-class NogoCircleProperties(BaseModel):
+class NogoCircleProperties(_ZoneProperties):
     """Properties of a circular no-go zone (a Point with a radius)."""
 
-    model_config = _STRICT
-    role: Literal["nogo"]
-    id: FeatureId | None = None
     radius_m: _Radius
 
 
 class AoiProperties(BaseModel):
     """Properties of an area of interest: a circle whose centre becomes a graph node."""
 
-    model_config = _STRICT
+    model_config = _PROPERTIES
     role: Literal["aoi"]
     id: FeatureId | None = None
     radius_m: _Radius
@@ -338,7 +404,7 @@ class AoiProperties(BaseModel):
 class WaypointProperties(BaseModel):
     """Properties of a manual waypoint (a node the user adds to the graph)."""
 
-    model_config = _STRICT
+    model_config = _PROPERTIES
     role: Literal["waypoint"]
     id: FeatureId | None = None
 
@@ -626,7 +692,25 @@ class OptionsModel(BaseModel):
         default=100.0,
         gt=0,
         le=100_000,
-        description="Output only: relative altitude of exported waypoints (m, at most 100 km).",
+        description="Relative altitude of exported waypoints (m, at most 100 km), and the "
+        "flight altitude that no-go zones with lower_m/upper_m are judged at (not given: "
+        "every such zone applies, with a warning).",
+    )
+    altitude_reference: Literal["AGL", "AMSL", "WGS84"] = Field(
+        default="AGL", description="Datum of altitude_m for the zones' vertical limits."
+    )
+    departure_time: DateTime | None = Field(
+        default=None,
+        description="RFC 3339 departure; a zone with active periods applies when active at "
+        "any time from it to the latest arrival (departure + max_range_m / "
+        "cruise_speed_mps). None: every zone with periods applies, with a warning.",
+        examples=["2026-12-16T08:00:00Z"],
+    )
+    authorisations: list[Annotated[str, Strict(), Field(min_length=1, max_length=200)]] = Field(
+        default_factory=list,
+        max_length=1000,
+        description="Identifiers of imported zones requiring authorisation (or "
+        "conditional) that this flight holds: they are not avoided.",
     )
     route_rank: Integer = Field(
         default=1,
@@ -669,6 +753,20 @@ MINIMAL_EXAMPLE: dict[str, Any] = {
 }
 
 
+class AirspaceSource(BaseModel):
+    """An airspace document as published, converted to no-go zones (docs/airspace.md)."""
+
+    model_config = _STRICT
+    format: Literal["ed269", "ed318", "f3548"] = Field(
+        description="ed269: EUROCAE ED-269 UAS zones (UASZoneVersion list or its collection); "
+        "ed318: EUROCAE ED-318 GeoJSON FeatureCollection; f3548: ASTM F3548 Volume4D list."
+    )
+    document: Any = Field(
+        description="The document as published (JSON); validated by its format's model, "
+        "errors point into it."
+    )
+
+
 class PlanRequest(BaseModel):
     """A plan request: the mission features, the vehicle, the objective weights, options."""
 
@@ -682,6 +780,11 @@ class PlanRequest(BaseModel):
     vehicle: VehicleModel
     weights: WeightsModel = Field(default_factory=WeightsModel)
     options: OptionsModel = Field(default_factory=OptionsModel)
+    airspace: list[AirspaceSource] = Field(
+        default_factory=list,
+        max_length=100,
+        description="Airspace documents whose zones are avoided like nogo features.",
+    )
 
 
 _EXAMPLE_NAME = "paper_scenario.json"

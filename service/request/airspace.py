@@ -1,0 +1,386 @@
+"""Zone limits and airspace imports: request members -> :class:`~planner_core.mission.NoGoZone`.
+
+- :func:`feature_limits`: a nogo feature's ``lower_m``/``upper_m``/``altitude_reference``/
+  ``active`` as :class:`~planner_core.airspace.ZoneLimits` (with the checks a schema cannot
+  make: a reference with the limits, floor below ceiling, periods that end after they start);
+- :func:`import_airspace`: the ``airspace[]`` documents (ED-269, ED-318, ASTM F3548) read by
+  their models (:mod:`service.schemas.airspace`) and converted to zones with their limits,
+  periods and restriction; every error names its JSON pointer inside the document.
+
+Units: feet are 0.3048 m; a flight level is 100 ft of pressure altitude, taken as AMSL (no
+QNH is known), which the zone's notes say. ASTM F3548 altitudes are WGS84 ellipsoid heights.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import TypeAdapter, ValidationError
+
+from planner_core.airspace import (
+    ActivePeriod,
+    DailyWindow,
+    Restriction,
+    VerticalReference,
+    ZoneLimits,
+    weekday_numbers,
+)
+from planner_core.errors import FieldError, FieldPath
+from planner_core.mission import NoGoZone
+
+from ..schemas import airspace as fmt
+from ..schemas import request as rq
+from ..schemas.times import parse_datetime, parse_time
+from .geometry import check_polygon, ring_array
+from .messages import field_errors
+from .pointers import dotted, value_at
+
+__all__ = ["FT_M", "feature_limits", "import_airspace"]
+
+#: One foot (m).
+FT_M = 0.3048
+_FL_NOTE = "flight levels (100 ft of pressure altitude) taken as AMSL: no QNH is known"
+_EVENT_NOTE = "a daylight event (sunrise, sunset) taken as the whole day"
+_DOCUMENT_MODELS: dict[str, TypeAdapter[Any]] = {
+    "ed269": TypeAdapter(fmt.Ed269Document),
+    "ed318": TypeAdapter(fmt.Ed318Collection),
+    "f3548": TypeAdapter(fmt.F3548Document),
+}
+_ED269_RESTRICTIONS: dict[str, Restriction] = {
+    "PROHIBITED": "prohibited",
+    "REQ_AUTHORISATION": "authorisation",
+    "CONDITIONAL": "conditional",
+    "NO_RESTRICTION": "none",
+}
+_ED318_RESTRICTIONS: dict[str, Restriction] = {
+    "PROHIBITED": "prohibited",
+    "REQ_AUTHORIZATION": "authorisation",
+    "USPACE": "authorisation",  # U-space airspace: flights need a U-space authorisation
+    "CONDITIONAL": "conditional",
+    "NO_RESTRICTION": "none",
+}
+
+
+# --------------------------------------------------------------------------- periods
+
+
+def _period(
+    start: str | None, end: str | None, windows: tuple[DailyWindow, ...], at: FieldPath
+) -> tuple[ActivePeriod, list[FieldError]]:
+    begin = None if start is None else parse_datetime(start)
+    finish = None if end is None else parse_datetime(end)
+    if begin is not None and finish is not None and finish <= begin:
+        return ActivePeriod(begin, finish, windows), [
+            FieldError(at, f"{dotted(at)}: the period ends ({end}) before it starts ({start})")
+        ]
+    return ActivePeriod(begin, finish, windows), []
+
+
+def _window(days: Iterable[str], start: str, end: str) -> DailyWindow:
+    return DailyWindow(weekday_numbers(days), parse_time(start), parse_time(end))
+
+
+def feature_limits(
+    props: rq.NogoPolygonProperties | rq.NogoCircleProperties, base: FieldPath
+) -> tuple[ZoneLimits | None, list[FieldError]]:
+    """The limits of a nogo feature's properties (``None``: it has none); ``base`` is the
+    path of the properties."""
+    errors: list[FieldError] = []
+    has_band = props.lower_m is not None or props.upper_m is not None
+    if has_band and props.altitude_reference is None:
+        at = (*base, "altitude_reference")
+        errors.append(
+            FieldError(at, f"{dotted(at)} is required with lower_m or upper_m: AGL, AMSL or WGS84")
+        )
+    if props.lower_m is not None and props.upper_m is not None and props.lower_m > props.upper_m:
+        at = (*base, "upper_m")
+        errors.append(
+            FieldError(
+                at,
+                f"{dotted(at)} ({props.upper_m:g}) must be >= lower_m ({props.lower_m:g})",
+            )
+        )
+    periods: list[ActivePeriod] = []
+    for p, period in enumerate(props.active or ()):
+        windows = tuple(_window(w.days, w.start_time, w.end_time) for w in period.schedule or ())
+        made, wrong = _period(period.start, period.end, windows, (*base, "active", p))
+        periods.append(made)
+        errors.extend(wrong)
+    if not has_band and not periods:
+        return None, errors
+    reference: VerticalReference = props.altitude_reference or "AMSL"
+    return ZoneLimits(
+        lower_m=props.lower_m,
+        upper_m=props.upper_m,
+        lower_reference=reference,
+        upper_reference=reference,
+        active=tuple(periods),
+    ), errors
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def _polygon(
+    rings: list[list[list[float]]], at: FieldPath, errors: list[FieldError]
+) -> tuple[NDArray[np.float64], ...]:
+    arrays = [ring_array(ring) for ring in rings]
+    errors.extend(check_polygon(arrays, at))
+    return tuple(arrays)
+
+
+def _shaped(
+    ident: str,
+    at: FieldPath,
+    *,
+    circle: tuple[float, float, float] | None = None,
+    rings: tuple[NDArray[np.float64], ...] = (),
+    name: str | None = None,
+    limits: ZoneLimits,
+    properties: dict[str, Any] | None = None,
+) -> NoGoZone:
+    """A zone: a ``circle`` ``(lon, lat, radius_m)`` or one polygon's ``rings``."""
+    return NoGoZone(
+        ident,
+        at,
+        polygons=(rings,) if rings else (),
+        circle=circle,
+        name=name,
+        limits=limits,
+        properties=properties or {},
+    )
+
+
+def _metres(value: float | None, uom: str) -> float | None:
+    if value is None:
+        return None
+    return value * {"M": 1.0, "m": 1.0, "FT": FT_M, "ft": FT_M, "FL": 100 * FT_M}[uom]
+
+
+def _reference(reference: str) -> VerticalReference:
+    """A published vertical reference as a datum (``STD``, flight levels: AMSL, see module)."""
+    if reference in ("WGS84", "W84"):
+        return "WGS84"
+    return "AGL" if reference == "AGL" else "AMSL"
+
+
+def _published(raw: object, at: FieldPath) -> dict[str, Any]:
+    """A copy of the published object at ``at`` in ``raw`` (its members kept as given)."""
+    found = value_at(raw, at)
+    return dict(found) if isinstance(found, dict) else {}
+
+
+# --------------------------------------------------------------------------- ED-269
+
+
+def _ed269_periods(
+    zone: fmt.Ed269Zone, base: FieldPath, errors: list[FieldError]
+) -> tuple[ActivePeriod, ...]:
+    if not zone.applicability or any(a.permanent == "YES" for a in zone.applicability):
+        return ()
+    periods = []
+    for a, app in enumerate(zone.applicability):
+        windows = tuple(_window(d.day, d.startTime, d.endTime) for d in app.schedule or ())
+        made, wrong = _period(
+            app.startDateTime, app.endDateTime, windows, (*base, "applicability", a)
+        )
+        periods.append(made)
+        errors.extend(wrong)
+    return tuple(periods)
+
+
+def _ed269_zones(
+    document: fmt.Ed269Collection | list[fmt.Ed269Zone], raw: Any, base: FieldPath
+) -> tuple[list[NoGoZone], list[FieldError]]:
+    zones: list[NoGoZone] = []
+    errors: list[FieldError] = []
+    listed = document if isinstance(document, list) else document.features
+    root = base if isinstance(document, list) else (*base, "features")
+    for z, zone in enumerate(listed):
+        at = (*root, z)
+        periods = _ed269_periods(zone, at, errors)
+        props = _published(raw, at[len(base) :])
+        props.pop("geometry", None)
+        for g, volume in enumerate(zone.geometry):
+            where = (*at, "geometry", g)
+            proj = volume.horizontalProjection
+            limits = ZoneLimits(
+                lower_m=_metres(volume.lowerLimit, volume.uomDimensions),
+                upper_m=_metres(volume.upperLimit, volume.uomDimensions),
+                lower_reference=_reference(volume.lowerVerticalReference),
+                upper_reference=_reference(volume.upperVerticalReference),
+                active=periods,
+                restriction=_ED269_RESTRICTIONS[zone.restriction],
+                identifier=zone.identifier,
+            )
+            ident = zone.identifier if len(zone.geometry) == 1 else f"{zone.identifier}#{g + 1}"
+            circle: tuple[float, float, float] | None = None
+            rings: tuple[NDArray[np.float64], ...] = ()
+            if proj.type == "Circle" and proj.center is not None and proj.radius is not None:
+                circle = (proj.center[0], proj.center[1], proj.radius)
+            else:
+                coordinates = (*where, "horizontalProjection", "coordinates")
+                rings = _polygon(proj.coordinates or [], coordinates, errors)
+            zones.append(
+                _shaped(
+                    ident,
+                    where,
+                    circle=circle,
+                    rings=rings,
+                    name=zone.name,
+                    limits=limits,
+                    properties=props,
+                )
+            )
+    return zones, errors
+
+
+# --------------------------------------------------------------------------- ED-318
+
+
+def _ed318_periods(
+    zone: fmt.Ed318Zone, at: FieldPath, errors: list[FieldError], notes: set[str]
+) -> tuple[ActivePeriod, ...]:
+    periods = []
+    for t, period in enumerate(zone.limitedApplicability or ()):
+        windows = []
+        for d in period.schedule or ():
+            if d.startTime is None or d.endTime is None:
+                notes.add(_EVENT_NOTE)
+                windows.append(_window(d.day, "00:00Z", "00:00Z"))
+            else:
+                windows.append(_window(d.day, d.startTime, d.endTime))
+        made, wrong = _period(
+            period.startDateTime,
+            period.endDateTime,
+            tuple(windows),
+            (*at, "properties", "limitedApplicability", t),
+        )
+        periods.append(made)
+        errors.extend(wrong)
+    return tuple(periods)
+
+
+def _ed318_name(zone: fmt.Ed318Zone) -> str | None:
+    for entry in zone.name or ():
+        text = entry.get("text")
+        if isinstance(text, str) and text:
+            return text
+    return None
+
+
+def _ed318_zones(
+    document: fmt.Ed318Collection, raw: Any, base: FieldPath
+) -> tuple[list[NoGoZone], list[FieldError]]:
+    zones: list[NoGoZone] = []
+    errors: list[FieldError] = []
+    for f, feature in enumerate(document.features):
+        at = (*base, "features", f)
+        zone, geometry, layer = feature.properties, feature.geometry, feature.geometry.layer
+        notes: set[str] = set()
+        periods = _ed318_periods(zone, at, errors, notes)
+        if layer is not None and (
+            layer.uom == "FL" or "STD" in (layer.lowerReference, layer.upperReference)
+        ):
+            notes.add(_FL_NOTE)
+        limits = ZoneLimits(
+            lower_m=None if layer is None else _metres(layer.lower, layer.uom),
+            upper_m=None if layer is None else _metres(layer.upper, layer.uom),
+            lower_reference="AMSL" if layer is None else _reference(layer.lowerReference),
+            upper_reference="AMSL" if layer is None else _reference(layer.upperReference),
+            active=periods,
+            restriction=_ED318_RESTRICTIONS[zone.type],
+            identifier=zone.identifier,
+            notes=tuple(sorted(notes)),
+        )
+        circle: tuple[float, float, float] | None = None
+        rings: tuple[NDArray[np.float64], ...] = ()
+        if isinstance(geometry, fmt.Ed318Point):
+            lon, lat = geometry.coordinates[:2]
+            circle = (lon, lat, geometry.extent.radius)
+        else:
+            rings = _polygon(geometry.coordinates, (*at, "geometry", "coordinates"), errors)
+        zones.append(
+            _shaped(
+                zone.identifier,
+                at,
+                circle=circle,
+                rings=rings,
+                name=_ed318_name(zone),
+                limits=limits,
+                properties=_published(raw, (*at[len(base) :], "properties")),
+            )
+        )
+    return zones, errors
+
+
+# --------------------------------------------------------------------------- ASTM F3548
+
+
+def _f3548_zones(
+    document: list[fmt.F3548Volume4D], base: FieldPath, index: int
+) -> tuple[list[NoGoZone], list[FieldError]]:
+    zones: list[NoGoZone] = []
+    errors: list[FieldError] = []
+    for v, vol in enumerate(document):
+        at = (*base, v)
+        volume = vol.volume
+        start = None if vol.time_start is None else vol.time_start.value
+        end = None if vol.time_end is None else vol.time_end.value
+        periods: tuple[ActivePeriod, ...] = ()
+        if start is not None or end is not None:
+            made, wrong = _period(start, end, (), at)
+            periods, errors = (made,), errors + wrong
+        limits = ZoneLimits(
+            lower_m=None if volume.altitude_lower is None else volume.altitude_lower.value,
+            upper_m=None if volume.altitude_upper is None else volume.altitude_upper.value,
+            lower_reference="WGS84",
+            upper_reference="WGS84",
+            active=periods,
+        )
+        ident = f"airspace-{index + 1}-{v + 1}"
+        circle: tuple[float, float, float] | None = None
+        rings: tuple[NDArray[np.float64], ...] = ()
+        if volume.outline_circle is not None:
+            c = volume.outline_circle
+            circle = (c.center.lng, c.center.lat, c.radius.value)
+        elif volume.outline_polygon is not None:
+            ring = [[p.lng, p.lat] for p in volume.outline_polygon.vertices]
+            ring.append(ring[0])
+            rings = _polygon([ring], (*at, "volume", "outline_polygon", "vertices"), errors)
+        zones.append(_shaped(ident, at, circle=circle, rings=rings, limits=limits))
+    return zones, errors
+
+
+# --------------------------------------------------------------------------- documents
+
+
+def import_airspace(
+    sources: list[rq.AirspaceSource], doc: object
+) -> tuple[list[NoGoZone], list[FieldError]]:
+    """The zones of every ``airspace[]`` document of the request ``doc``, and the errors.
+
+    Each document is validated by its format's model; an error's field is its path from the
+    top of ``doc`` (``("airspace", 0, "document", "features", 3, ...)``).
+    """
+    zones: list[NoGoZone] = []
+    errors: list[FieldError] = []
+    for i, source in enumerate(sources):
+        base: FieldPath = ("airspace", i, "document")
+        try:
+            model = _DOCUMENT_MODELS[source.format].validate_python(source.document)
+        except ValidationError as exc:
+            errors.extend(field_errors(exc, doc, prefix=base))
+            continue
+        if source.format == "ed269":
+            made, wrong = _ed269_zones(model, source.document, base)
+        elif source.format == "ed318":
+            made, wrong = _ed318_zones(model, source.document, base)
+        else:
+            made, wrong = _f3548_zones(model, base, i)
+        zones.extend(made)
+        errors.extend(wrong)
+    return zones, errors

@@ -1,0 +1,314 @@
+"""Models of the published airspace formats a request may import (``airspace[].document``).
+
+Written from the standards' JSON schemas, as strict as the request models for what the
+planner reads (numbers are JSON numbers, enumerations exact, positions in range) and open for
+the rest (``extra="allow"``: published documents carry authority contacts, messages and
+extensions the planner keeps but does not read):
+
+- EUROCAE ED-269 (UAS geographical zones): :class:`Ed269Collection` or a bare list of
+  :class:`Ed269Zone` (``UASZoneVersion``): ``geometry[]`` volumes with a
+  ``horizontalProjection`` Polygon (GeoJSON ``[lon, lat]`` rings) or Circle (``center``
+  ``[lon, lat]``, ``radius`` m), ``lowerLimit``/``upperLimit`` in ``uomDimensions`` M or FT
+  with ``AGL``/``AMSL`` references, ``applicability[]`` periods with daily schedules;
+- EUROCAE ED-318 (the ED-269 successor): a GeoJSON FeatureCollection of :class:`Ed318Feature`
+  whose geometry carries its vertical ``layer`` (uom m, ft or FL; AGL, AMSL, WGS84 or STD)
+  and, for a circle, a Point with an ``extent`` of subType Circle;
+- ASTM F3548-21 (UTM USS interoperability): a list of :class:`F3548Volume4D`
+  (``outline_polygon`` vertices or ``outline_circle``, ``altitude_lower``/``altitude_upper``
+  W84 metres, ``time_start``/``time_end``).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Strict, Tag, model_validator
+
+from .request import MAX_RADIUS_M, LinearRing, Position
+from .times import DateTime, TimeOfDay
+
+__all__ = [
+    "Ed269Applicability",
+    "Ed269Collection",
+    "Ed269DailyPeriod",
+    "Ed269Document",
+    "Ed269Projection",
+    "Ed269Volume",
+    "Ed269Zone",
+    "Ed318Circle",
+    "Ed318Collection",
+    "Ed318Feature",
+    "Ed318Layer",
+    "Ed318Point",
+    "Ed318Polygon",
+    "Ed318TimePeriod",
+    "Ed318Zone",
+    "F3548Altitude",
+    "F3548Circle",
+    "F3548Document",
+    "F3548LatLng",
+    "F3548Polygon",
+    "F3548Time",
+    "F3548Volume3D",
+    "F3548Volume4D",
+]
+
+_OPEN = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
+_Text = Annotated[str, Strict(), Field(max_length=1000)]
+_Radius = Annotated[float, Strict(), Field(gt=0, le=MAX_RADIUS_M, allow_inf_nan=False)]
+_Limit = Annotated[float, Strict(), Field(ge=-1e6, le=1e7, allow_inf_nan=False)]
+_Day = Literal["MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN", "ANY"]
+_Polygon = Annotated[list[LinearRing], Field(min_length=1)]
+
+
+# --------------------------------------------------------------------------- ED-269
+
+
+class Ed269Projection(BaseModel):
+    """``horizontalProjection``: a GeoJSON-like Polygon, or a Circle (centre and radius)."""
+
+    model_config = _OPEN
+    type: Literal["Polygon", "Circle"]
+    coordinates: _Polygon | None = None
+    center: Position | None = None
+    radius: _Radius | None = None
+
+    @model_validator(mode="after")
+    def _complete(self) -> Ed269Projection:
+        if self.type == "Polygon" and self.coordinates is None:
+            raise ValueError("a Polygon horizontalProjection needs coordinates")
+        if self.type == "Circle" and (self.center is None or self.radius is None):
+            raise ValueError("a Circle horizontalProjection needs center and radius")
+        return self
+
+
+class Ed269Volume(BaseModel):
+    """One ``UASZoneAirspaceVolume``."""
+
+    model_config = _OPEN
+    uomDimensions: Literal["M", "FT"]
+    lowerLimit: _Limit | None = None
+    lowerVerticalReference: Literal["AGL", "AMSL"]
+    upperLimit: _Limit | None = None
+    upperVerticalReference: Literal["AGL", "AMSL"]
+    horizontalProjection: Ed269Projection
+
+
+class Ed269DailyPeriod(BaseModel):
+    """A ``DailyPeriod``: ``startTime``..``endTime`` (``hh:mm[:ss.ss]`` with offset) on days."""
+
+    model_config = _OPEN
+    day: list[_Day] = Field(min_length=1, max_length=8)
+    startTime: TimeOfDay
+    endTime: TimeOfDay
+
+
+class Ed269Applicability(BaseModel):
+    """An ``ApplicableTimePeriod``."""
+
+    model_config = _OPEN
+    permanent: Literal["YES", "NO"]
+    startDateTime: DateTime | None = None
+    endDateTime: DateTime | None = None
+    schedule: list[Ed269DailyPeriod] | None = Field(default=None, min_length=1)
+
+
+class Ed269Zone(BaseModel):
+    """A ``UASZoneVersion``."""
+
+    model_config = _OPEN
+    identifier: Annotated[str, Strict(), Field(min_length=1, max_length=200)]
+    country: _Text
+    name: _Text | None = None
+    type: _Text
+    restriction: Literal["PROHIBITED", "REQ_AUTHORISATION", "CONDITIONAL", "NO_RESTRICTION"]
+    applicability: list[Ed269Applicability] = Field(default_factory=list)
+    geometry: list[Ed269Volume] = Field(min_length=1)
+
+
+class Ed269Collection(BaseModel):
+    """An ED-269 document: ``{"title", "description", "features": [UASZoneVersion]}``."""
+
+    model_config = _OPEN
+    features: list[Ed269Zone]
+
+
+def _ed269_tag(value: Any) -> str:
+    return "list" if isinstance(value, list) else "collection"
+
+
+#: An ED-269 document: the collection object, or its ``features`` list alone.
+Ed269Document = Annotated[
+    Annotated[Ed269Collection, Tag("collection")] | Annotated[list[Ed269Zone], Tag("list")],
+    Discriminator(_ed269_tag),
+]
+
+
+# --------------------------------------------------------------------------- ED-318
+
+
+class Ed318Layer(BaseModel):
+    """A geometry's vertical ``layer``."""
+
+    model_config = _OPEN
+    upper: _Limit
+    upperReference: Literal["AGL", "AMSL", "WGS84", "STD"]
+    lower: _Limit
+    lowerReference: Literal["AGL", "AMSL", "WGS84", "STD"]
+    uom: Literal["m", "ft", "FL"]
+
+
+class Ed318Circle(BaseModel):
+    """A Point's ``extent``: a geodesic circle of ``radius`` metres."""
+
+    model_config = _OPEN
+    subType: Literal["Circle"]
+    radius: _Radius
+
+
+class Ed318Polygon(BaseModel):
+    """A GeoJSON Polygon with its layer."""
+
+    model_config = _OPEN
+    type: Literal["Polygon"]
+    coordinates: _Polygon
+    layer: Ed318Layer | None = None
+
+
+class Ed318Point(BaseModel):
+    """A GeoJSON Point with a circular ``extent`` and its layer."""
+
+    model_config = _OPEN
+    type: Literal["Point"]
+    coordinates: Position
+    extent: Ed318Circle
+    layer: Ed318Layer | None = None
+
+
+class Ed318DailyPeriod(BaseModel):
+    """A ``DailyPeriod``: times, or daylight events (``SR``/``SS``, ...) in their place."""
+
+    model_config = _OPEN
+    day: list[_Day] = Field(min_length=1, max_length=8)
+    startTime: TimeOfDay | None = None
+    startEvent: Literal["BMCT", "SR", "SS", "EECT"] | None = None
+    endTime: TimeOfDay | None = None
+    endEvent: Literal["BMCT", "SR", "SS", "EECT"] | None = None
+
+
+class Ed318TimePeriod(BaseModel):
+    """A ``TimePeriod`` of ``limitedApplicability``."""
+
+    model_config = _OPEN
+    startDateTime: DateTime | None = None
+    endDateTime: DateTime | None = None
+    schedule: list[Ed318DailyPeriod] | None = Field(default=None, min_length=1)
+
+
+class Ed318Zone(BaseModel):
+    """A feature's ``properties``: the ``UASZone``."""
+
+    model_config = _OPEN
+    identifier: Annotated[str, Strict(), Field(min_length=1, max_length=200)]
+    country: _Text
+    name: list[dict[str, Any]] | None = None
+    type: Literal["USPACE", "PROHIBITED", "REQ_AUTHORIZATION", "CONDITIONAL", "NO_RESTRICTION"]
+    variant: Literal["COMMON", "CUSTOMIZED"]
+    limitedApplicability: list[Ed318TimePeriod] | None = Field(default=None, min_length=1)
+
+
+class Ed318Feature(BaseModel):
+    """A GeoJSON Feature: a Polygon or a circle (Point with extent) and its UASZone."""
+
+    model_config = _OPEN
+    type: Literal["Feature"]
+    id: Annotated[str, Strict()] | Annotated[int, Strict()] | None = None
+    properties: Ed318Zone
+    geometry: Annotated[Ed318Polygon | Ed318Point, Field(discriminator="type")]
+
+
+class Ed318Collection(BaseModel):
+    """An ED-318 document: a GeoJSON FeatureCollection of UAS zones."""
+
+    model_config = _OPEN
+    type: Literal["FeatureCollection"]
+    features: list[Ed318Feature]
+
+
+# --------------------------------------------------------------------------- ASTM F3548
+
+
+class F3548LatLng(BaseModel):
+    """A ``LatLngPoint``."""
+
+    model_config = _OPEN
+    lat: Annotated[float, Strict(), Field(ge=-90, le=90, allow_inf_nan=False)]
+    lng: Annotated[float, Strict(), Field(ge=-180, le=180, allow_inf_nan=False)]
+
+
+class F3548Radius(BaseModel):
+    """A ``Radius`` (metres only)."""
+
+    model_config = _OPEN
+    value: _Radius
+    units: Literal["M"] = "M"
+
+
+class F3548Circle(BaseModel):
+    """An ``outline_circle``."""
+
+    model_config = _OPEN
+    center: F3548LatLng
+    radius: F3548Radius
+
+
+class F3548Polygon(BaseModel):
+    """An ``outline_polygon``: vertices, not closed, shortest-path edges."""
+
+    model_config = _OPEN
+    vertices: list[F3548LatLng] = Field(min_length=3)
+
+
+class F3548Altitude(BaseModel):
+    """An ``Altitude``: metres above the WGS84 ellipsoid."""
+
+    model_config = _OPEN
+    value: _Limit
+    reference: Literal["W84"] = "W84"
+    units: Literal["M"] = "M"
+
+
+class F3548Time(BaseModel):
+    """A ``Time``: RFC 3339."""
+
+    model_config = _OPEN
+    value: DateTime
+    format: Literal["RFC3339"] = "RFC3339"
+
+
+class F3548Volume3D(BaseModel):
+    """A ``Volume3D``: exactly one outline, optional altitude bounds."""
+
+    model_config = _OPEN
+    outline_circle: F3548Circle | None = None
+    outline_polygon: F3548Polygon | None = None
+    altitude_lower: F3548Altitude | None = None
+    altitude_upper: F3548Altitude | None = None
+
+    @model_validator(mode="after")
+    def _one_outline(self) -> F3548Volume3D:
+        if (self.outline_circle is None) == (self.outline_polygon is None):
+            raise ValueError("exactly one of outline_circle and outline_polygon is required")
+        return self
+
+
+class F3548Volume4D(BaseModel):
+    """A ``Volume4D``."""
+
+    model_config = _OPEN
+    volume: F3548Volume3D
+    time_start: F3548Time | None = None
+    time_end: F3548Time | None = None
+
+
+F3548Document = list[F3548Volume4D]
