@@ -158,6 +158,7 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.state.metrics = metrics
     app.state.pool = None
     app.include_router(routers.plans.router)
+    app.include_router(routers.airspace.router)
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
     routers.docs.install_docs(app)

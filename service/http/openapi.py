@@ -16,10 +16,11 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from ..formats import FORMATS, MEDIA_TYPES
-from ..schemas.request import PlanRequest, paper_example
+from ..schemas.request import AirspaceConvertRequest, PlanRequest, paper_example
 from .dependencies import ACCEPTED_MEDIA_TYPES
 from .middleware.security import OPEN_PATHS, SECURITY_REQUIREMENT, SECURITY_SCHEMES
 from .problems import PROBLEM_MEDIA_TYPE, PROBLEM_TYPES
+from .routers.airspace import CONVERT_PATH
 from .routers.plans import FORMAT_PATHS
 
 __all__ = ["build_openapi"]
@@ -58,6 +59,7 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
             for code, response in op.get("responses", {}).items():
                 if code.isdigit() and int(code) >= 400:
                     response["content"] = {PROBLEM_MEDIA_TYPE: {"schema": _schema_ref("Problem")}}
+    _add_convert_body(doc, doc["paths"][CONVERT_PATH]["post"])
     _add_plan_answers(plan_op)
     for fmt, op in fixed_ops.items():
         _add_fixed_format_answer(op, fmt)
@@ -141,6 +143,27 @@ def _add_plan_body(
         "description": "The mission request document (UTF-8 JSON object)."
         + ("" if len(media_types) > 1 else " application/geo+json is accepted as well."),
         "content": {mt: copy.deepcopy(media) for mt in media_types},
+    }
+
+
+def _add_convert_body(doc: dict[str, Any], op: dict[str, Any]) -> None:
+    """The hand-read body of ``POST /v1/airspace:convert`` (its ``$defs`` are the plan's)."""
+    schemas = doc["components"]["schemas"]
+    body = AirspaceConvertRequest.model_json_schema(ref_template="#/components/schemas/{model}")
+    for name, sub in body.pop("$defs", {}).items():
+        schemas.setdefault(name, sub)
+    examples = body.pop("examples", [])
+    schemas["AirspaceConvertRequest"] = body
+    media: dict[str, Any] = {"schema": _schema_ref("AirspaceConvertRequest")}
+    if examples:
+        media["example"] = examples[0]
+    op["requestBody"] = {
+        "required": True,
+        "description": "Airspace documents (and optionally the flight), UTF-8 JSON.",
+        "content": {mt: copy.deepcopy(media) for mt in ACCEPTED_MEDIA_TYPES[:1]},
+    }
+    op["responses"]["200"]["content"] = {
+        "application/geo+json": {"schema": {"type": "object", "additionalProperties": True}}
     }
 
 

@@ -14,6 +14,7 @@ QNH is known), which the zone's notes say. ASTM F3548 altitudes are WGS84 ellips
 from __future__ import annotations
 
 from collections.abc import Iterable
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,7 @@ from pydantic import TypeAdapter, ValidationError
 from planner_core.airspace import (
     ActivePeriod,
     DailyWindow,
+    FlightContext,
     Restriction,
     VerticalReference,
     ZoneLimits,
@@ -38,7 +40,7 @@ from .geometry import check_polygon, ring_array
 from .messages import field_errors
 from .pointers import dotted, value_at
 
-__all__ = ["FT_M", "feature_limits", "import_airspace"]
+__all__ = ["FT_M", "feature_limits", "flight_context", "import_airspace"]
 
 #: One foot (m).
 FT_M = 0.3048
@@ -356,6 +358,26 @@ def _f3548_zones(
 
 
 # --------------------------------------------------------------------------- documents
+
+
+def flight_context(options: rq.OptionsModel, vehicle: rq.VehicleModel | None) -> FlightContext:
+    """The flight zones are judged against: ``options.altitude_m`` when given, the window
+    from ``departure_time`` to the latest arrival (``max_range_m / cruise_speed_mps`` later;
+    the departure alone without a vehicle), the authorisations."""
+    departure = None if options.departure_time is None else parse_datetime(options.departure_time)
+    arrival = departure
+    if departure is not None and vehicle is not None:
+        try:
+            arrival = departure + timedelta(seconds=vehicle.max_range_m / vehicle.cruise_speed_mps)
+        except OverflowError:
+            arrival = datetime.max.replace(tzinfo=UTC)
+    return FlightContext(
+        altitude_m=options.altitude_m if "altitude_m" in options.model_fields_set else None,
+        reference=options.altitude_reference,
+        departure=departure,
+        arrival=arrival,
+        authorisations=frozenset(options.authorisations),
+    )
 
 
 def import_airspace(

@@ -13,13 +13,12 @@ do not apply to the flight (altitude, time, restriction) are left out with a war
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from datetime import UTC, datetime, timedelta
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from planner_core.airspace import FlightContext, select_zones
+from planner_core.airspace import select_zones
 from planner_core.errors import FieldError, FieldPath, MissionValidationError, PlanWarning
 from planner_core.geodesy import GEOD
 from planner_core.mission import (
@@ -34,7 +33,7 @@ from planner_core.mission import (
 
 from ..schemas import request as rq
 from ..schemas.times import parse_datetime
-from .airspace import feature_limits, import_airspace
+from .airspace import feature_limits, flight_context, import_airspace
 from .geometry import check_polygon, has_altitude, ring_array
 from .limits import DEFAULT_LIMITS, RequestLimits, check_size
 from .messages import field_errors
@@ -365,26 +364,6 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
     return options, errors
 
 
-def _flight(model: rq.PlanRequest, options: Options) -> FlightContext:
-    """The flight the zones are judged against: altitude (if given) and time window."""
-    given = "altitude_m" in model.options.model_fields_set
-    departure = options.departure_time
-    arrival = None
-    if departure is not None:
-        v = model.vehicle
-        try:
-            arrival = departure + timedelta(seconds=v.max_range_m / v.cruise_speed_mps)
-        except OverflowError:
-            arrival = datetime.max.replace(tzinfo=UTC)
-    return FlightContext(
-        altitude_m=options.altitude_m if given else None,
-        reference=options.altitude_reference,
-        departure=departure,
-        arrival=arrival,
-        authorisations=options.authorisations,
-    )
-
-
 def _imported(found: _Features, model: rq.PlanRequest, doc: object) -> None:
     """Add the zones of the request's airspace documents (their ids unique among all)."""
     zones, errors = import_airspace(model.airspace, doc)
@@ -404,7 +383,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object = None) -> 
     ends = _endpoints(found, errors, warnings)
     if errors:
         raise MissionValidationError(errors)
-    zones, zone_warnings = select_zones(found.zones, _flight(model, options))
+    zones, zone_warnings = select_zones(found.zones, flight_context(model.options, model.vehicle))
     warnings.extend(zone_warnings)
     if found.with_altitude:
         warnings.insert(0, _altitude_warning(found.with_altitude))

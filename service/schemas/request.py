@@ -50,6 +50,7 @@ __all__ = [
     "MINIMAL_EXAMPLE",
     "ROLES",
     "ActivePeriodModel",
+    "AirspaceConvertRequest",
     "AirspaceSource",
     "AoiFeature",
     "AoiProperties",
@@ -784,6 +785,23 @@ class PlanRequest(BaseModel):
         default_factory=list,
         max_length=100,
         description="Airspace documents whose zones are avoided like nogo features.",
+    )
+
+
+class AirspaceConvertRequest(BaseModel):
+    """A ``POST /v1/airspace:convert`` request: documents, and optionally the flight."""
+
+    model_config = _STRICT
+    airspace: list[AirspaceSource] = Field(min_length=1, max_length=100)
+    options: OptionsModel | None = Field(
+        default=None,
+        description="When sent, each zone says whether it applies to this flight "
+        "(altitude_m, altitude_reference, departure_time, authorisations).",
+    )
+    vehicle: VehicleModel | None = Field(
+        default=None,
+        description="When sent with options.departure_time, the latest arrival "
+        "(max_range_m / cruise_speed_mps later) ends the window; else the departure alone.",
     )
 
 

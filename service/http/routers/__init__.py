@@ -1,6 +1,7 @@
-"""HTTP routers: plans (``/v1/plans``), health (``/healthz``, ``/readyz``), ``/metrics``, and
+"""HTTP routers: plans (``/v1/plans``), airspace (``/v1/airspace:convert``),
+health (``/healthz``, ``/readyz``), ``/metrics``, and
 the offline viewers ``/docs`` and ``/redoc`` (:mod:`.docs`)."""
 
-from . import docs, health, metrics, plans
+from . import airspace, docs, health, metrics, plans
 
-__all__ = ["docs", "health", "metrics", "plans"]
+__all__ = ["airspace", "docs", "health", "metrics", "plans"]
