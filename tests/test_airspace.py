@@ -10,6 +10,7 @@ sample documents in tests/data/airspace/ follow the formats' published schemas.
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import pathlib
 import warnings
@@ -99,9 +100,9 @@ def flown(body: dict[str, Any]) -> np.ndarray:
     """Route 1 densified every 10 m along its geodesic legs, as (n, 2) lon/lat."""
     coords = body["features"][0]["geometry"]["coordinates"]
     points = [coords[0]]
-    for (lon1, lat1), (lon2, lat2) in zip(coords, coords[1:], strict=False):
+    for (lon1, lat1), (lon2, lat2) in itertools.pairwise(coords):
         _, _, dist = GEOD.inv(lon1, lat1, lon2, lat2)
-        points += GEOD.npts(lon1, lat1, lon2, lat2, int(dist // 10)) + [(lon2, lat2)]
+        points += [*GEOD.npts(lon1, lat1, lon2, lat2, int(dist // 10)), (lon2, lat2)]
     return np.asarray(points, dtype=np.float64)
 
 
@@ -328,7 +329,7 @@ def check_circle_polygon(ring: list[list[float]], centre: list[float], radius_m:
     _, _, dist = GEOD.inv(np.full(n, centre[0]), np.full(n, centre[1]), pts[:, 0], pts[:, 1])
     assert dist.min() >= radius_m
     assert dist.max() <= radius_m * 1.001
-    for (lon1, lat1), (lon2, lat2) in zip(pts[:-1], pts[1:], strict=True):
+    for (lon1, lat1), (lon2, lat2) in itertools.pairwise(pts):
         _, _, edge = GEOD.inv(lon1, lat1, lon2, lat2)
         along = np.asarray(GEOD.npts(lon1, lat1, lon2, lat2, int(edge)))
         _, _, d = GEOD.inv(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import random
 from datetime import UTC, datetime, time, timedelta, timezone
 
@@ -121,7 +122,7 @@ def test_circumscribed_ring_contains_the_geodesic_circle(
     n = len(ring)
     _, _, dist = GEOD.inv(np.full(n, lon), np.full(n, lat), ring[:, 0], ring[:, 1])
     assert dist.min() >= radius_m and dist.max() <= radius_m * 1.001
-    for (lon1, lat1), (lon2, lat2) in zip(ring[:-1], ring[1:], strict=True):
+    for (lon1, lat1), (lon2, lat2) in itertools.pairwise(ring):
         along = np.asarray(GEOD.npts(lon1, lat1, lon2, lat2, 200))
         _, _, d = GEOD.inv(np.full(200, lon), np.full(200, lat), along[:, 0], along[:, 1])
         assert d.min() >= radius_m

@@ -216,6 +216,54 @@ def chunks_over_limit() -> Iterator[bytes]:
     yield b'"}'
 
 
+def ed269_zone(**volume: Any) -> Doc:
+    """An ED-269 UASZoneVersion (a 500 m circle, 0..120 m AGL); ``volume`` edits its volume."""
+    return {
+        "identifier": "BAD001",
+        "country": "CHE",
+        "type": "COMMON",
+        "restriction": "PROHIBITED",
+        "applicability": [{"permanent": "YES"}],
+        "geometry": [
+            {
+                "uomDimensions": "M",
+                "lowerLimit": 0,
+                "lowerVerticalReference": "AGL",
+                "upperLimit": 120,
+                "upperVerticalReference": "AGL",
+                "horizontalProjection": {"type": "Circle", "center": [10.5, 45.5], "radius": 500},
+                **volume,
+            }
+        ],
+    }
+
+
+def ed318_point(**geometry: Any) -> Doc:
+    """An ED-318 collection of one Point zone (no extent unless given)."""
+    return {
+        "type": "FeatureCollection",
+        "features": [
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [10.5, 45.5], **geometry},
+                "properties": {
+                    "identifier": "BAD318",
+                    "country": "CHE",
+                    "type": "PROHIBITED",
+                    "variant": "COMMON",
+                },
+            }
+        ],
+    }
+
+
+F3548_BOWTIE = [
+    {"lat": 45.4, "lng": 10.4},
+    {"lat": 45.6, "lng": 10.6},
+    {"lat": 45.4, "lng": 10.6},
+    {"lat": 45.6, "lng": 10.4},
+]
+
 # A ring of no-go polygon around the end (a square with a square hole): no way in.
 MOAT = feature(polygon(square(10.7, 45.8, 0.6), square(10.9, 45.95, 0.1)), id="moat")
 
@@ -1072,6 +1120,268 @@ CATALOGUE: list[Bad] = [
         "/options/densify_m",
         edit(set_at("options", "densify_m", value=5e-324)),
     ),
+    # ---- zone limits and airspace imports (docs/airspace.md)
+    Bad(
+        "nogo-band-no-reference",
+        "a nogo `lower_m` without `altitude_reference`",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/altitude_reference",
+        edit(set_at("mission", "features", 2, "properties", "lower_m", value=100)),
+    ),
+    Bad(
+        "nogo-floor-above-ceiling",
+        "a nogo `lower_m` 500 above its `upper_m` 100",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/upper_m",
+        edit(
+            lambda d: d["mission"]["features"][2]["properties"].update(
+                lower_m=500, upper_m=100, altitude_reference="AGL"
+            )
+        ),
+    ),
+    Bad(
+        "nogo-period-reversed",
+        "an active period that ends before it starts",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/active/0",
+        edit(
+            set_at(
+                "mission",
+                "features",
+                2,
+                "properties",
+                "active",
+                value=[{"start": "2026-12-17T00:00:00Z", "end": "2026-12-16T00:00:00Z"}],
+            )
+        ),
+    ),
+    Bad(
+        "nogo-period-not-rfc3339",
+        "an active period starting `tomorrow`",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/active/0/start",
+        edit(
+            set_at("mission", "features", 2, "properties", "active", value=[{"start": "tomorrow"}])
+        ),
+        says=("RFC 3339",),
+    ),
+    Bad(
+        "nogo-schedule-no-offset",
+        "a weekly schedule time without a UTC offset (`08:00`)",
+        422,
+        "invalid-request",
+        f"{F}/2/properties/active/0/schedule/0/start_time",
+        edit(
+            set_at(
+                "mission",
+                "features",
+                2,
+                "properties",
+                "active",
+                value=[
+                    {"schedule": [{"days": ["MON"], "start_time": "08:00", "end_time": "18:00Z"}]}
+                ],
+            )
+        ),
+    ),
+    Bad(
+        "departure-no-offset",
+        "`options.departure_time` without an offset",
+        422,
+        "invalid-request",
+        "/options/departure_time",
+        edit(set_at("options", "departure_time", value="2026-12-16T08:00:00")),
+    ),
+    Bad(
+        "altitude-reference-msl",
+        "`options.altitude_reference: MSL`",
+        422,
+        "invalid-request",
+        "/options/altitude_reference",
+        edit(set_at("options", "altitude_reference", value="MSL")),
+    ),
+    Bad(
+        "airspace-not-a-list",
+        "`airspace` an object",
+        422,
+        "invalid-request",
+        "/airspace",
+        edit(set_at("airspace", value={"format": "ed269"})),
+    ),
+    Bad(
+        "airspace-unknown-format",
+        "an airspace document of format `aixm`",
+        422,
+        "invalid-request",
+        "/airspace/0/format",
+        edit(set_at("airspace", value=[{"format": "aixm", "document": {}}])),
+    ),
+    Bad(
+        "ed269-limit-string",
+        "an ED-269 `lowerLimit` given as a string",
+        422,
+        "invalid-request",
+        "/airspace/0/document/0/geometry/0/lowerLimit",
+        edit(
+            set_at(
+                "airspace", value=[{"format": "ed269", "document": [ed269_zone(lowerLimit="100")]}]
+            )
+        ),
+    ),
+    Bad(
+        "ed269-circle-no-radius",
+        "an ED-269 Circle without a radius",
+        422,
+        "invalid-request",
+        "/airspace/0/document/0/geometry/0/horizontalProjection",
+        edit(
+            set_at(
+                "airspace",
+                value=[
+                    {
+                        "format": "ed269",
+                        "document": [
+                            ed269_zone(
+                                horizontalProjection={"type": "Circle", "center": [10.5, 45.5]}
+                            )
+                        ],
+                    }
+                ],
+            )
+        ),
+    ),
+    Bad(
+        "ed269-id-clash",
+        "an ED-269 zone whose identifier is a mission feature's id",
+        422,
+        "invalid-request",
+        "/airspace/0/document/0/geometry/0",
+        edit(
+            set_at(
+                "airspace",
+                value=[{"format": "ed269", "document": [{**ed269_zone(), "identifier": "lake"}]}],
+            )
+        ),
+    ),
+    Bad(
+        "ed318-point-no-extent",
+        "an ED-318 Point without its circle `extent`",
+        422,
+        "invalid-request",
+        "/airspace/0/document/features/0/geometry/extent",
+        edit(set_at("airspace", value=[{"format": "ed318", "document": ed318_point()}])),
+    ),
+    Bad(
+        "ed318-uom-yards",
+        "an ED-318 layer in yards",
+        422,
+        "invalid-request",
+        "/airspace/0/document/features/0/geometry/layer/uom",
+        edit(
+            set_at(
+                "airspace",
+                value=[
+                    {
+                        "format": "ed318",
+                        "document": ed318_point(
+                            extent={"subType": "Circle", "radius": 500},
+                            layer={
+                                "upper": 1,
+                                "upperReference": "AGL",
+                                "lower": 0,
+                                "lowerReference": "AGL",
+                                "uom": "yd",
+                            },
+                        ),
+                    }
+                ],
+            )
+        ),
+    ),
+    Bad(
+        "f3548-two-outlines",
+        "an F3548 volume with both a polygon and a circle",
+        422,
+        "invalid-request",
+        "/airspace/0/document/0/volume",
+        edit(
+            set_at(
+                "airspace",
+                value=[
+                    {
+                        "format": "f3548",
+                        "document": [
+                            {
+                                "volume": {
+                                    "outline_circle": {
+                                        "center": {"lat": 45.5, "lng": 10.5},
+                                        "radius": {"value": 9},
+                                    },
+                                    "outline_polygon": {"vertices": F3548_BOWTIE},
+                                }
+                            }
+                        ],
+                    }
+                ],
+            )
+        ),
+    ),
+    Bad(
+        "f3548-bowtie",
+        "a self-intersecting F3548 polygon",
+        422,
+        "invalid-request",
+        "/airspace/0/document/0/volume/outline_polygon/vertices",
+        edit(
+            set_at(
+                "airspace",
+                value=[
+                    {
+                        "format": "f3548",
+                        "document": [
+                            {
+                                "volume": {
+                                    "outline_polygon": {"vertices": F3548_BOWTIE},
+                                }
+                            }
+                        ],
+                    }
+                ],
+            )
+        ),
+        says=("not a valid polygon",),
+    ),
+    Bad(
+        "convert-empty",
+        "POST /v1/airspace:convert with no documents",
+        422,
+        "invalid-request",
+        "/airspace",
+        raw(b'{"airspace": []}'),
+        path="/v1/airspace:convert",
+    ),
+    Bad(
+        "convert-typo",
+        "POST /v1/airspace:convert with a misspelt member (`option`)",
+        422,
+        "invalid-request",
+        "/option",
+        raw(b'{"airspace": [{"format": "f3548", "document": []}], "option": {}}'),
+        path="/v1/airspace:convert",
+    ),
+    Bad(
+        "convert-not-json",
+        "POST /v1/airspace:convert with a body that is not JSON",
+        400,
+        "malformed-json",
+        "",
+        raw(b"airspace"),
+        path="/v1/airspace:convert",
+    ),
     # ---- HTTP envelope rules and metrics labels
     Bad(
         "content-encoding-gzip",
@@ -1210,7 +1520,8 @@ def render_markdown() -> str:
     lines = [
         "# Bad inputs",
         "",
-        "Every bad request below is sent to `POST /v1/plans` (real worker pool, default limits:",
+        "Every bad request below is sent to `POST /v1/plans`, or the path it names (real worker",
+        "pool, default limits:",
         "`max_body_bytes` 2,000,000, `max_features` 2000, `max_vertices` 100,000, `max_routes` 20,",
         "`max_nodes` 5000) by `tests/test_bad_inputs.py`, which fails when the answer differs",
         "from this table. None is a 500. Errors are RFC 9457 `application/problem+json`;",
