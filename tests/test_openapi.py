@@ -40,6 +40,7 @@ def test_stable_operation_ids(doc: dict[str, Any]) -> None:
         ("/v1/plans/gpx", "post"): "createPlanGpx",
         ("/v1/plans/kml", "post"): "createPlanKml",
         ("/v1/plans/svg", "post"): "createPlanSvg",
+        ("/v1/airspace:convert", "post"): "convertAirspace",
         ("/healthz", "get"): "getHealth",
         ("/readyz", "get"): "getReadiness",
         ("/metrics", "get"): "getMetrics",
@@ -173,3 +174,32 @@ def test_paper_example_is_attached_and_valid(doc: dict[str, Any]) -> None:
     example_file = ROOT / "examples" / "paper_scenario.json"
     assert example == json.loads(example_file.read_text())
     PlanRequest.model_validate_json(json.dumps(example))
+
+
+def test_airspace_contract_has_examples_that_work(doc: dict[str, Any]) -> None:
+    """The convert operation's body and example, and the zone-limit and flight fields."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from fastapi.testclient import TestClient
+
+    op = doc["paths"]["/v1/airspace:convert"]["post"]
+    media = op["requestBody"]["content"]["application/json"]
+    assert media["schema"] == {"$ref": "#/components/schemas/AirspaceConvertRequest"}
+    schemas = doc["components"]["schemas"]
+    zone = schemas["NogoCircleProperties"]["properties"]
+    for name in ("lower_m", "upper_m", "altitude_reference", "active", "name"):
+        assert name in zone
+    assert zone["active"]["examples"] and zone["lower_m"]["examples"]
+    options = schemas["OptionsModel"]["properties"]
+    for name in ("altitude_reference", "departure_time", "authorisations"):
+        assert "examples" in options[name] or "default" in options[name]
+    assert schemas["PlanRequest"]["properties"]["airspace"]["items"] == {
+        "$ref": "#/components/schemas/AirspaceSource"
+    }
+    with TestClient(create_app(Settings(), start_pool=False)) as client:
+        r = client.post("/v1/airspace:convert", json=media["example"])
+    assert r.status_code == 200, r.text
+    [zone_feature] = r.json()["features"]
+    assert zone_feature["id"] == "ZONE01" and zone_feature["properties"]["applies"] is True

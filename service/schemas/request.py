@@ -38,6 +38,7 @@ from pydantic import (
 from .times import DateTime, TimeOfDay
 
 __all__ = [
+    "AIRSPACE_EXAMPLE",
     "MAX_ALTITUDE_M",
     "MAX_CLEARANCE_M",
     "MAX_COUNT",
@@ -106,8 +107,6 @@ ROLES = ("start", "end", "nogo", "aoi", "waypoint")
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 #: Feature properties: the declared ones strict, any further ones kept as given.
 _PROPERTIES = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
-#: Airspace document formats (``airspace[].format``).
-AIRSPACE_FORMATS = ("ed269", "ed318", "f3548")
 
 #: A finite JSON number (integers accepted, booleans and strings rejected).
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -359,24 +358,38 @@ class _ZoneProperties(BaseModel):
         ge=-MAX_ALTITUDE_M,
         le=MAX_ALTITUDE_M,
         description="Floor (m, in altitude_reference); none: from the ground up.",
+        examples=[60],
     )
     upper_m: Number | None = Field(
         default=None,
         ge=-MAX_ALTITUDE_M,
         le=MAX_ALTITUDE_M,
         description="Ceiling (m, in altitude_reference); none: unbounded.",
+        examples=[120],
     )
     altitude_reference: Literal["AGL", "AMSL", "WGS84"] | None = Field(
         default=None,
         description="Datum of lower_m/upper_m (required with either): AGL, AMSL or WGS84 "
         "(ellipsoid). The zone applies when its band contains options.altitude_m (limits "
         "inclusive); against a flight altitude of another datum it is judged conservatively.",
+        examples=["AGL"],
     )
     active: list[ActivePeriodModel] | None = Field(
         default=None,
         min_length=1,
         description="Periods the zone is active (none: always). It applies when active at "
         "any time between options.departure_time and the latest arrival.",
+        examples=[
+            [
+                {
+                    "start": "2026-12-01T00:00:00Z",
+                    "end": "2026-12-31T00:00:00Z",
+                    "schedule": [
+                        {"days": ["SAT", "SUN"], "start_time": "08:00Z", "end_time": "18:00Z"}
+                    ],
+                }
+            ]
+        ],
     )
 
 
@@ -712,6 +725,7 @@ class OptionsModel(BaseModel):
         max_length=1000,
         description="Identifiers of imported zones requiring authorisation (or "
         "conditional) that this flight holds: they are not avoided.",
+        examples=[["LSZB003"]],
     )
     route_rank: Integer = Field(
         default=1,
@@ -754,10 +768,45 @@ MINIMAL_EXAMPLE: dict[str, Any] = {
 }
 
 
+#: An ED-269 document of one zone: a prohibited circle of 500 m from 0 to 400 ft AGL.
+AIRSPACE_EXAMPLE: dict[str, Any] = {
+    "format": "ed269",
+    "document": [
+        {
+            "identifier": "ZONE01",
+            "country": "CHE",
+            "name": "Hospital helipad",
+            "type": "COMMON",
+            "restriction": "PROHIBITED",
+            "applicability": [{"permanent": "YES"}],
+            "geometry": [
+                {
+                    "uomDimensions": "FT",
+                    "lowerLimit": 0,
+                    "lowerVerticalReference": "AGL",
+                    "upperLimit": 400,
+                    "upperVerticalReference": "AGL",
+                    "horizontalProjection": {
+                        "type": "Circle",
+                        "center": [10.25, 45.25],
+                        "radius": 500,
+                    },
+                }
+            ],
+        }
+    ],
+}
+
+
 class AirspaceSource(BaseModel):
     """An airspace document as published, converted to no-go zones (docs/airspace.md)."""
 
-    model_config = _STRICT
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        json_schema_extra={"examples": [AIRSPACE_EXAMPLE]},
+    )
     format: Literal["ed269", "ed318", "f3548"] = Field(
         description="ed269: EUROCAE ED-269 UAS zones (UASZoneVersion list or its collection); "
         "ed318: EUROCAE ED-318 GeoJSON FeatureCollection; f3548: ASTM F3548 Volume4D list."
@@ -791,7 +840,19 @@ class PlanRequest(BaseModel):
 class AirspaceConvertRequest(BaseModel):
     """A ``POST /v1/airspace:convert`` request: documents, and optionally the flight."""
 
-    model_config = _STRICT
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        json_schema_extra={
+            "examples": [
+                {
+                    "airspace": [AIRSPACE_EXAMPLE],
+                    "options": {"altitude_m": 100, "departure_time": "2026-12-16T08:00:00Z"},
+                }
+            ]
+        },
+    )
     airspace: list[AirspaceSource] = Field(min_length=1, max_length=100)
     options: OptionsModel | None = Field(
         default=None,
