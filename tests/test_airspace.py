@@ -13,6 +13,7 @@ import copy
 import itertools
 import json
 import pathlib
+import re
 import warnings
 from collections.abc import Iterator
 from typing import Any
@@ -465,3 +466,45 @@ def test_imported_ids_must_not_clash_with_mission_ids(client: TestClient) -> Non
     r = client.post("/v1/plans", json=doc)
     assert r.status_code == 422
     assert r.json()["errors"][0]["pointer"] == "/airspace/0/document/features/0/geometry/0"
+
+
+# --------------------------------------------------------------------------- documentation
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def table_rows(features: list[dict[str, Any]]) -> list[str]:
+    """The rows docs/airspace.md shows for converted zones."""
+    rows = []
+    for f in features:
+        p = f["properties"]
+        why = p["reason"] or "; ".join(p["cautions"]) or "in its band and active"
+        lo = "none" if p["lower_m"] is None else f"{p['lower_m']:g} {p['lower_reference']}"
+        hi = "none" if p["upper_m"] is None else f"{p['upper_m']:g} {p['upper_reference']}"
+        applies = "yes" if p["applies"] else "no"
+        rows.append(
+            f"| `{f['id']}` | {p['name'] or ''} | {lo} | {hi} | {p['restriction']} "
+            f"| {applies} | {why} |"
+        )
+    return rows
+
+
+def test_docs_worked_examples_are_the_answers(client: TestClient) -> None:
+    text = (ROOT / "docs" / "airspace.md").read_text()
+    examples = re.findall(r"```json request\n(.*?)```\n\n(\| id .*?)\n\n", text, flags=re.S)
+    assert {json.loads(body)["airspace"][0]["format"] for body, _ in examples} == {
+        "ed269", "ed318", "f3548",
+    }  # fmt: skip
+    for body, table in examples:
+        features = convert(client, json.loads(body))["features"]
+        assert table.splitlines()[2:] == table_rows(features)
+
+
+def test_readme_airspace_example(client: TestClient) -> None:
+    readme = (ROOT / "README.md").read_text()
+    (block,) = re.findall(r"```json airspace\n(.*?)```", readme, flags=re.S)
+    body = plan(client, json.loads(block))
+    left_out = codes(body)["zone-not-applicable"]
+    assert [w["pointer"] for w in left_out] == ["/mission/features/2", "/airspace/0/document/0"]
+    assert "Hospital helipad" in left_out[0]["detail"]
+    assert closest_to_centre_m(body) < 50
