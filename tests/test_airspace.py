@@ -508,3 +508,19 @@ def test_readme_airspace_example(client: TestClient) -> None:
     assert [w["pointer"] for w in left_out] == ["/mission/features/2", "/airspace/0/document/0"]
     assert "Hospital helipad" in left_out[0]["detail"]
     assert closest_to_centre_m(body) < 50
+
+
+def test_server_limits_count_imported_positions_and_zones() -> None:
+    from planner_core import MissionValidationError
+    from service.request import RequestLimits, parse_request
+
+    doc = importing("f3548", sample("f3548"))  # 2 points + 4 vertices + 1 circle centre
+    assert len(parse_request(doc, limits=RequestLimits(max_vertices=7)).nogo_zones) == 2
+    for limits, detail in (
+        (RequestLimits(max_vertices=6), "7 positions"),
+        (RequestLimits(max_features=3), "number 4"),
+    ):
+        with pytest.raises(MissionValidationError) as info:
+            parse_request(doc, limits=limits)
+        [error] = info.value.errors
+        assert error.field == ("airspace",) and detail in error.detail

@@ -364,10 +364,20 @@ def _options(model: rq.PlanRequest, limits: RequestLimits) -> tuple[Options, lis
     return options, errors
 
 
-def _imported(found: _Features, model: rq.PlanRequest, doc: object) -> None:
-    """Add the zones of the request's airspace documents (their ids unique among all)."""
+def _imported(found: _Features, model: rq.PlanRequest, doc: object, limits: RequestLimits) -> None:
+    """Add the zones of the request's airspace documents (their ids unique among all; with
+    the mission's features, at most ``limits.max_features``)."""
     zones, errors = import_airspace(model.airspace, doc)
     found.errors.extend(errors)
+    total = len(model.mission.features) + len(zones)
+    if zones and total > limits.max_features:
+        found.errors.append(
+            FieldError(
+                ("airspace",),
+                f"mission.features and the airspace documents' zones number {total}; the "
+                f"limit is {limits.max_features}",
+            )
+        )
     for zone in zones:
         _claim(found, zone.id, zone.field, zone.field, True)
     found.zones.extend(zones)
@@ -375,7 +385,7 @@ def _imported(found: _Features, model: rq.PlanRequest, doc: object) -> None:
 
 def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object = None) -> Mission:
     found = _read_features(model)
-    _imported(found, model, doc)
+    _imported(found, model, doc, limits)
     errors = found.errors
     warnings: list[PlanWarning] = []
     options, option_errors = _options(model, limits)

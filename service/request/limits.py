@@ -60,11 +60,33 @@ def _count_positions(geometry: object) -> int:
     return count
 
 
+def _airspace_positions(doc: object) -> int:
+    """Positions in the raw ``airspace[].document`` trees: arrays of numbers (GeoJSON-like
+    positions) and ``{"lat", "lng"}`` objects (F3548 vertices). O(size), no recursion."""
+    sources = value_at(doc, ("airspace",))
+    if not isinstance(sources, list):
+        return 0
+    stack: list[object] = [s.get("document") for s in sources if isinstance(s, dict)]
+    count = 0
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict):
+            count += "lat" in node and "lng" in node
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            if node and all(isinstance(x, int | float) for x in node[:3]):
+                count += 1
+            else:
+                stack.extend(node)
+    return count
+
+
 def check_size(doc: object, limits: RequestLimits) -> list[FieldError]:
-    """The feature and vertex limits on the raw document (before the costly model checks)."""
+    """The feature and vertex limits on the raw document (before the costly model checks);
+    positions of imported airspace documents count towards the vertex limit."""
     features = value_at(doc, _FEATURES)
     if not isinstance(features, list):
-        return []
+        features = []
     if len(features) > limits.max_features:
         return [
             FieldError(
@@ -74,12 +96,15 @@ def check_size(doc: object, limits: RequestLimits) -> list[FieldError]:
             )
         ]
     total = sum(_count_positions(f.get("geometry")) for f in features if isinstance(f, dict))
-    if total > limits.max_vertices:
+    imported = _airspace_positions(doc)
+    if total + imported > limits.max_vertices:
+        where = _FEATURES if total >= imported else ("airspace",)
         return [
             FieldError(
-                _FEATURES,
-                f"mission.features have {total} positions in total; the limit is "
-                f"{limits.max_vertices} (simplify the no-go polygons)",
+                where,
+                f"mission.features and airspace have {total + imported} positions in total "
+                f"({imported} in airspace documents); the limit is {limits.max_vertices} "
+                "(simplify the no-go polygons)",
             )
         ]
     return []
