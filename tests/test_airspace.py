@@ -187,6 +187,7 @@ def test_agl_zone_against_amsl_altitude_applies_conservatively(client: TestClien
 def test_foreign_properties_are_never_rejected(client: TestClient) -> None:
     extra = {"colour": "red", "source": {"db": "x", "rev": [1, 2]}, "note": None, "n": 2.5}
     doc = mission(circle(radius_m=50, **extra))
+    doc["mission"]["features"][2]["properties"]["name"] = {"en": "Pad", "de": "Landeplatz"}
     for feature in doc["mission"]["features"]:
         feature["properties"].update(extra)
     doc["mission"]["features"].append(

@@ -12,7 +12,7 @@ do not apply to the flight (altitude, time, restriction) are left out with a war
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -182,15 +182,8 @@ def _zone(
             )
     zone_limits, errors = feature_limits(props, (*base, "properties"))
     found.errors.extend(errors)
-    return NoGoZone(
-        shape.id,
-        shape.field,
-        polygons=shape.polygons,
-        circle=shape.circle,
-        name=props.name,
-        limits=zone_limits,
-        properties=extra,
-    )
+    name = props.name if isinstance(props.name, str) else None
+    return replace(shape, name=name, limits=zone_limits, properties=extra)
 
 
 def _read_feature(found: _Features, i: int, feature: rq.Feature) -> None:
@@ -383,7 +376,7 @@ def _imported(found: _Features, model: rq.PlanRequest, doc: object, limits: Requ
     found.zones.extend(zones)
 
 
-def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object = None) -> Mission:
+def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object) -> Mission:
     found = _read_features(model)
     _imported(found, model, doc, limits)
     errors = found.errors

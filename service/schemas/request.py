@@ -350,8 +350,11 @@ class _ZoneProperties(BaseModel):
     model_config = _PROPERTIES
     role: Literal["nogo"]
     id: FeatureId | None = None
-    name: Annotated[str, Strict()] | None = Field(
-        default=None, description="Name echoed where a warning names the zone."
+    name: Any = Field(
+        default=None,
+        description="Any JSON, like every further property (never refused); a string is "
+        "echoed where a warning names the zone.",
+        examples=["Hospital helipad"],
     )
     lower_m: Number | None = Field(
         default=None,
