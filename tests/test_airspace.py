@@ -525,3 +525,22 @@ def test_server_limits_count_imported_positions_and_zones() -> None:
             parse_request(doc, limits=limits)
         [error] = info.value.errors
         assert error.field == ("airspace",) and detail in error.detail
+
+
+def test_ed318_multipolygon_zone(client: TestClient) -> None:
+    doc = only(sample("ed318"), 1)
+    feature = doc["features"][0]
+    square = feature["geometry"]["coordinates"]
+    far = [[[lon, lat + 0.05] for lon, lat in square[0]]]
+    feature["geometry"] = {
+        **feature["geometry"],
+        "type": "MultiPolygon",
+        "coordinates": [far, square],
+    }
+    feature["properties"].pop("limitedApplicability")
+    body = plan(client, importing("ed318", doc, altitude_m=100))
+    assert not crosses_square(body)
+    [converted] = convert(client, {"airspace": [{"format": "ed318", "document": doc}]})["features"]
+    assert converted["geometry"]["type"] == "MultiPolygon"
+    got = np.asarray(converted["geometry"]["coordinates"], dtype=np.float64)
+    assert np.abs(got - np.asarray([far, square])).max() < 1e-7

@@ -139,16 +139,16 @@ def _shaped(
     at: FieldPath,
     *,
     circle: tuple[float, float, float] | None = None,
-    rings: tuple[NDArray[np.float64], ...] = (),
+    polygons: tuple[tuple[NDArray[np.float64], ...], ...] = (),
     name: str | None = None,
     limits: ZoneLimits,
     properties: dict[str, Any] | None = None,
 ) -> NoGoZone:
-    """A zone: a ``circle`` ``(lon, lat, radius_m)`` or one polygon's ``rings``."""
+    """A zone: a ``circle`` ``(lon, lat, radius_m)`` or ``polygons`` (each shell + holes)."""
     return NoGoZone(
         ident,
         at,
-        polygons=(rings,) if rings else (),
+        polygons=polygons,
         circle=circle,
         name=name,
         limits=limits,
@@ -220,18 +220,18 @@ def _ed269_zones(
             )
             ident = zone.identifier if len(zone.geometry) == 1 else f"{zone.identifier}#{g + 1}"
             circle: tuple[float, float, float] | None = None
-            rings: tuple[NDArray[np.float64], ...] = ()
+            polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
             if proj.type == "Circle" and proj.center is not None and proj.radius is not None:
                 circle = (proj.center[0], proj.center[1], proj.radius)
             else:
                 coordinates = (*where, "horizontalProjection", "coordinates")
-                rings = _polygon(proj.coordinates or [], coordinates, errors)
+                polygons = (_polygon(proj.coordinates or [], coordinates, errors),)
             zones.append(
                 _shaped(
                     ident,
                     where,
                     circle=circle,
-                    rings=rings,
+                    polygons=polygons,
                     name=zone.name,
                     limits=limits,
                     properties=props,
@@ -299,18 +299,23 @@ def _ed318_zones(
             notes=tuple(sorted(notes)),
         )
         circle: tuple[float, float, float] | None = None
-        rings: tuple[NDArray[np.float64], ...] = ()
+        polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
+        where = (*at, "geometry", "coordinates")
         if isinstance(geometry, fmt.Ed318Point):
             lon, lat = geometry.coordinates[:2]
             circle = (lon, lat, geometry.extent.radius)
+        elif isinstance(geometry, fmt.Ed318MultiPolygon):
+            polygons = tuple(
+                _polygon(rings, (*where, p), errors) for p, rings in enumerate(geometry.coordinates)
+            )
         else:
-            rings = _polygon(geometry.coordinates, (*at, "geometry", "coordinates"), errors)
+            polygons = (_polygon(geometry.coordinates, where, errors),)
         zones.append(
             _shaped(
                 zone.identifier,
                 at,
                 circle=circle,
-                rings=rings,
+                polygons=polygons,
                 name=_ed318_name(zone),
                 limits=limits,
                 properties=_published(raw, (*at[len(base) :], "properties")),
@@ -345,15 +350,16 @@ def _f3548_zones(
         )
         ident = f"airspace-{index + 1}-{v + 1}"
         circle: tuple[float, float, float] | None = None
-        rings: tuple[NDArray[np.float64], ...] = ()
+        polygons: tuple[tuple[NDArray[np.float64], ...], ...] = ()
         if volume.outline_circle is not None:
             c = volume.outline_circle
             circle = (c.center.lng, c.center.lat, c.radius.value)
         elif volume.outline_polygon is not None:
             ring = [[p.lng, p.lat] for p in volume.outline_polygon.vertices]
             ring.append(ring[0])
-            rings = _polygon([ring], (*at, "volume", "outline_polygon", "vertices"), errors)
-        zones.append(_shaped(ident, at, circle=circle, rings=rings, limits=limits))
+            where = (*at, "volume", "outline_polygon", "vertices")
+            polygons = (_polygon([ring], where, errors),)
+        zones.append(_shaped(ident, at, circle=circle, polygons=polygons, limits=limits))
     return zones, errors
 
 

@@ -11,8 +11,8 @@ extensions the planner keeps but does not read):
   ``[lon, lat]``, ``radius`` m), ``lowerLimit``/``upperLimit`` in ``uomDimensions`` M or FT
   with ``AGL``/``AMSL`` references, ``applicability[]`` periods with daily schedules;
 - EUROCAE ED-318 (the ED-269 successor): a GeoJSON FeatureCollection of :class:`Ed318Feature`
-  whose geometry carries its vertical ``layer`` (uom m, ft or FL; AGL, AMSL, WGS84 or STD)
-  and, for a circle, a Point with an ``extent`` of subType Circle;
+  whose geometry (Polygon, MultiPolygon, or a Point with an ``extent`` of subType Circle)
+  carries its vertical ``layer`` (uom m, ft or FL; AGL, AMSL, WGS84 or STD);
 - ASTM F3548-21 (UTM USS interoperability): a list of :class:`F3548Volume4D`
   (``outline_polygon`` vertices or ``outline_circle``, ``altitude_lower``/``altitude_upper``
   W84 metres, ``time_start``/``time_end``).
@@ -39,6 +39,7 @@ __all__ = [
     "Ed318Collection",
     "Ed318Feature",
     "Ed318Layer",
+    "Ed318MultiPolygon",
     "Ed318Point",
     "Ed318Polygon",
     "Ed318TimePeriod",
@@ -175,6 +176,15 @@ class Ed318Polygon(BaseModel):
     layer: Ed318Layer | None = None
 
 
+class Ed318MultiPolygon(BaseModel):
+    """A GeoJSON MultiPolygon (several polygons, one zone) with its layer."""
+
+    model_config = _OPEN
+    type: Literal["MultiPolygon"]
+    coordinates: list[_Polygon] = Field(min_length=1)
+    layer: Ed318Layer | None = None
+
+
 class Ed318Point(BaseModel):
     """A GeoJSON Point with a circular ``extent`` and its layer."""
 
@@ -218,13 +228,14 @@ class Ed318Zone(BaseModel):
 
 
 class Ed318Feature(BaseModel):
-    """A GeoJSON Feature: a Polygon or a circle (Point with extent) and its UASZone."""
+    """A GeoJSON Feature: a Polygon, a MultiPolygon or a circle (Point with extent) and its
+    UASZone."""
 
     model_config = _OPEN
     type: Literal["Feature"]
     id: Annotated[str, Strict()] | Annotated[int, Strict()] | None = None
     properties: Ed318Zone
-    geometry: Annotated[Ed318Polygon | Ed318Point, Field(discriminator="type")]
+    geometry: Annotated[Ed318Polygon | Ed318MultiPolygon | Ed318Point, Field(discriminator="type")]
 
 
 class Ed318Collection(BaseModel):
