@@ -11,13 +11,15 @@ Positive data acceptance, honestly: a schema-valid request may still be a missio
 rejects for reasons JSON Schema cannot express -- no route exists (422 ``no-feasible-route``),
 the graph is too large or the budget ran out (422 ``compute-budget-exceeded``), or a rule
 across fields or of geometry fails (422 ``invalid-request``: exactly one start and end, valid
-polygons, unique ids, start inside a zone, features within 2500 km of the mission centre).
-These 422s are documented on the operation, so the check accepts 422 -- but only through
-:func:`positive_422_is_semantic`, which fails a positive case whose 422 is anything else: an
-``invalid-request`` for a body that the request *model* itself rejects with a type, range,
-enum or member error means the published schema admits what the model refuses (schema
-drift), and is a failure; only the model's own cross-value rules (``value_error``: a ring's
-last position equals its first) are semantic.
+polygons, unique ids, start inside a zone, features within 2500 km of the mission centre;
+an airspace ``document``, published as any JSON, that its format's model refuses -- on the
+plan operations and on ``POST /v1/airspace:convert``). These 422s are documented on the
+operation, so the check accepts 422 -- but only through :func:`positive_422_is_semantic`,
+which fails a positive case whose 422 is anything else: an ``invalid-request`` for a body
+that the request *model* itself rejects with a type, range, enum or member error means the
+published schema admits what the model refuses (schema drift), and is a failure; only the
+model's own cross-value rules (``value_error``: a ring's last position equals its first)
+are semantic.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from schemathesis.config import SchemathesisConfig
 
 from service.http.app import create_app
 from service.http.middleware.security import hash_key
-from service.schemas.request import PlanRequest
+from service.schemas.request import AirspaceConvertRequest, PlanRequest
 from service.settings import Settings
 
 pytestmark = pytest.mark.slow  # contract fuzzing
@@ -100,7 +102,9 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
     meta = case.meta
     if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
         return None
-    if case.operation.path != "/v1/plans" and not case.operation.path.startswith("/v1/plans/"):
+    path = case.operation.path
+    model = AirspaceConvertRequest if path == "/v1/airspace:convert" else PlanRequest
+    if model is PlanRequest and path != "/v1/plans" and not path.startswith("/v1/plans/"):
         raise AssertionError(f"422 for a schema-valid {case.operation.label}")
     ctype = response.headers.get("content-type", [""])
     ctype = ctype[0] if isinstance(ctype, list) else str(ctype)
@@ -114,7 +118,7 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
     assert slug in SEMANTIC_422, f"unexpected 422 problem {slug!r} for schema-valid data"
     if slug == "invalid-request" and all(e.get("parameter") is None for e in problem["errors"]):
         try:
-            PlanRequest.model_validate(_json_body(case))
+            model.model_validate(_json_body(case))
         except ValidationError as exc:
             # value_error: a model rule JSON Schema cannot state (a ring's last position
             # equals its first). Any other kind (type, range, enum, member) is drift.
