@@ -544,3 +544,17 @@ def test_ed318_multipolygon_zone(client: TestClient) -> None:
     assert converted["geometry"]["type"] == "MultiPolygon"
     got = np.asarray(converted["geometry"]["coordinates"], dtype=np.float64)
     assert np.abs(got - np.asarray([far, square])).max() < 1e-7
+
+
+def test_problems_about_a_zone_echo_its_name(client: TestClient) -> None:
+    far = {
+        "type": "Feature",
+        "id": "far",
+        "geometry": {"type": "Polygon", "coordinates": [[[60, 10], [61, 10], [61, 11], [60, 10]]]},
+        "properties": {"role": "nogo", "name": "Faraway range"},
+    }
+    r = client.post("/v1/plans", json=mission(far))
+    assert r.status_code == 422, r.text[:500]
+    error = r.json()["errors"][0]
+    assert error["pointer"].startswith("/mission/features/2")
+    assert "'far'" in error["detail"] and "Faraway range" in error["detail"]
