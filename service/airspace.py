@@ -22,11 +22,12 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from planner_core.airspace import ActivePeriod, FlightContext, ZoneLimits, decide
-from planner_core.errors import MissionValidationError
+from planner_core.errors import FieldError, MissionValidationError
 from planner_core.geodesy import GEOD
 from planner_core.mission import NoGoZone
 
 from .request.airspace import flight_context, import_airspace
+from .request.limits import DEFAULT_LIMITS, RequestLimits, check_size
 from .request.messages import field_errors
 from .request.pointers import to_pointer
 from .schemas import request as rq
@@ -141,19 +142,33 @@ def zone_feature(zone: NoGoZone, flight: FlightContext | None) -> dict[str, Any]
 # --------------------------------------------------------------------------- the operation
 
 
-def convert_document(doc: object) -> dict[str, Any]:
+def convert_document(doc: object, *, limits: RequestLimits = DEFAULT_LIMITS) -> dict[str, Any]:
     """The converted zones of a convert request ``doc`` as a GeoJSON FeatureCollection.
+
+    ``limits``: the documents' positions count against ``max_vertices`` and their zones
+    against ``max_features``, as in a plan request.
 
     Raises
     ------
     MissionValidationError
         The request or one of its documents is invalid (every problem, with JSON pointers).
     """
+    errors = check_size(doc, limits)
+    if errors:
+        raise MissionValidationError(errors)
     try:
         model = rq.AirspaceConvertRequest.model_validate(doc)
     except ValidationError as exc:
         raise MissionValidationError(field_errors(exc, doc)) from None
     zones, errors = import_airspace(model.airspace, doc)
+    if len(zones) > limits.max_features:
+        errors.append(
+            FieldError(
+                ("airspace",),
+                f"the airspace documents hold {len(zones)} zones; the limit is "
+                f"{limits.max_features}",
+            )
+        )
     if errors:
         raise MissionValidationError(errors)
     flight = None if model.options is None else flight_context(model.options, model.vehicle)
@@ -163,6 +178,7 @@ def convert_document(doc: object) -> dict[str, Any]:
     }
 
 
-def convert_rendered(doc: object) -> bytes:
+def convert_rendered(doc: object, *, limits: RequestLimits = DEFAULT_LIMITS) -> bytes:
     """:func:`convert_document` as UTF-8 JSON."""
-    return json.dumps(convert_document(doc), allow_nan=False, ensure_ascii=False).encode()
+    answer = convert_document(doc, limits=limits)
+    return json.dumps(answer, allow_nan=False, ensure_ascii=False).encode()

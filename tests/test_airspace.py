@@ -558,3 +558,20 @@ def test_problems_about_a_zone_echo_its_name(client: TestClient) -> None:
     error = r.json()["errors"][0]
     assert error["pointer"].startswith("/mission/features/2")
     assert "'far'" in error["detail"] and "Faraway range" in error["detail"]
+
+
+def test_convert_respects_the_server_limits() -> None:
+    from planner_core import MissionValidationError
+    from service.airspace import convert_document
+    from service.request import RequestLimits
+
+    body = {"airspace": [{"format": "f3548", "document": sample("f3548")}]}  # 5 positions
+    assert len(convert_document(body, limits=RequestLimits(max_vertices=5))["features"]) == 2
+    for limits, detail in (
+        (RequestLimits(max_vertices=4), "5 positions"),
+        (RequestLimits(max_features=1), "2 zones"),
+    ):
+        with pytest.raises(MissionValidationError) as info:
+            convert_document(body, limits=limits)
+        [error] = info.value.errors
+        assert error.field == ("airspace",) and detail in error.detail

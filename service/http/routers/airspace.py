@@ -1,11 +1,13 @@
 """``POST /v1/airspace:convert``: the zones the planner would avoid, as GeoJSON.
 
 The body is read like a plan's (size, strict JSON, structural limits) and converted in a
-thread (:func:`service.airspace.convert_rendered`): conversion is bounded by those limits
-and needs no worker process.
+thread (:func:`service.airspace.convert_rendered`) under the plan's feature and vertex
+limits: conversion is bounded by them and needs no worker process.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 from fastapi import APIRouter
 from fastapi.responses import Response
@@ -14,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 from planner_core.errors import MissionValidationError
 
 from ...airspace import convert_rendered
+from ...request import RequestLimits
 from ...schemas.problem import Problem as ProblemModel
 from ..dependencies import PlanBodyDep, SettingsDep
 from ..problems import ProblemError, problem_for_exception
@@ -51,7 +54,8 @@ CONVERT_PATH = "/v1/airspace:convert"
 async def convert_airspace(doc: PlanBodyDep, settings: SettingsDep) -> Response:
     """Convert the request's airspace documents to no-go zones, as the planner reads them."""
     try:
-        body = await run_in_threadpool(convert_rendered, doc)
+        limits = RequestLimits(**settings.limits_kwargs())
+        body = await run_in_threadpool(partial(convert_rendered, doc, limits=limits))
     except MissionValidationError as exc:
         raise ProblemError(
             problem_for_exception(exc, retry_after_s=settings.retry_after_s, doc=doc)
