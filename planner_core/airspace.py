@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "GEOID_UNDULATION_MAX_M",
+    "WEEKDAYS",
     "ActivePeriod",
     "DailyWindow",
     "FlightContext",
@@ -52,7 +53,8 @@ Restriction = Literal["prohibited", "authorisation", "conditional", "none"]
 #: AMSL height and a WGS84 ellipsoid height of one point differ by less than this.
 GEOID_UNDULATION_MAX_M = 107.0
 
-_WEEKDAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
+#: Weekday names, Monday first (``datetime.weekday()`` order).
+WEEKDAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
 
 
 @dataclass(frozen=True, slots=True)
@@ -314,5 +316,5 @@ def weekday_numbers(names: Iterable[str]) -> frozenset[int]:
     """``["MON", "ANY"]`` -> weekday numbers (``ANY`` is every day)."""
     out: set[int] = set()
     for name in names:
-        out.update(range(7) if name == "ANY" else (_WEEKDAYS.index(name),))
+        out.update(range(7) if name == "ANY" else (WEEKDAYS.index(name),))
     return frozenset(out)

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from planner_core.airspace import ActivePeriod, FlightContext, ZoneLimits, decide
+from planner_core.airspace import WEEKDAYS, ActivePeriod, FlightContext, ZoneLimits, decide
 from planner_core.errors import FieldError, MissionValidationError
 from planner_core.geodesy import GEOD
 from planner_core.mission import NoGoZone
@@ -43,7 +43,6 @@ __all__ = [
 #: Vertices of the polygon drawn for a circle: its vertices lie at most 1/cos(pi/72) - 1
 #: (0.095 %) of the radius beyond the circle.
 CIRCLE_VERTICES = 72
-_WEEKDAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
 
 
 def circumscribed_ring(
@@ -85,7 +84,7 @@ def _period_json(period: ActivePeriod) -> dict[str, Any]:
     if period.schedule:
         out["schedule"] = [
             {
-                "days": [_WEEKDAYS[d] for d in sorted(w.days)],
+                "days": [WEEKDAYS[d] for d in sorted(w.days)],
                 "start_time": w.start.isoformat(),
                 "end_time": w.end.isoformat(),
             }

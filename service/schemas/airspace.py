@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Strict, Tag, model_validator
 
-from .request import MAX_RADIUS_M, LinearRing, Position
+from .request import MAX_RADIUS_M, LinearRing, Position, Weekday
 from .times import DateTime, TimeOfDay
 
 __all__ = [
@@ -58,7 +58,6 @@ _OPEN = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
 _Text = Annotated[str, Strict(), Field(max_length=1000)]
 _Radius = Annotated[float, Strict(), Field(gt=0, le=MAX_RADIUS_M, allow_inf_nan=False)]
 _Limit = Annotated[float, Strict(), Field(ge=-1e6, le=1e7, allow_inf_nan=False)]
-_Day = Literal["MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN", "ANY"]
 _Polygon = Annotated[list[LinearRing], Field(min_length=1)]
 
 
@@ -99,7 +98,7 @@ class Ed269DailyPeriod(BaseModel):
     """A ``DailyPeriod``: ``startTime``..``endTime`` (``hh:mm[:ss.ss]`` with offset) on days."""
 
     model_config = _OPEN
-    day: list[_Day] = Field(min_length=1, max_length=8)
+    day: list[Weekday] = Field(min_length=1, max_length=8)
     startTime: TimeOfDay
     endTime: TimeOfDay
 
@@ -199,7 +198,7 @@ class Ed318DailyPeriod(BaseModel):
     """A ``DailyPeriod``: times, or daylight events (``SR``/``SS``, ...) in their place."""
 
     model_config = _OPEN
-    day: list[_Day] = Field(min_length=1, max_length=8)
+    day: list[Weekday] = Field(min_length=1, max_length=8)
     startTime: TimeOfDay | None = None
     startEvent: Literal["BMCT", "SR", "SS", "EECT"] | None = None
     endTime: TimeOfDay | None = None

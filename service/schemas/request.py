@@ -73,6 +73,7 @@ __all__ = [
     "VehicleModel",
     "WaypointFeature",
     "WaypointProperties",
+    "Weekday",
     "WeeklyScheduleModel",
     "WeightsModel",
     "paper_example",
@@ -316,11 +317,15 @@ class EndProperties(BaseModel):
     )
 
 
+#: A weekday of a schedule (``ANY``: every day).
+Weekday = Literal["MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN", "ANY"]
+
+
 class WeeklyScheduleModel(BaseModel):
     """A weekly schedule entry of an active period: ``start_time`` to ``end_time`` on ``days``."""
 
     model_config = _STRICT
-    days: list[Literal["MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN", "ANY"]] = Field(
+    days: list[Weekday] = Field(
         min_length=1,
         max_length=8,
         description="Weekdays (in the time zone of start_time's offset); ANY is every day.",
