@@ -276,8 +276,12 @@ def decide(zone_id: str, limits: ZoneLimits | None, flight: FlightContext) -> Zo
 
 
 def zone_label(zone: NoGoZone) -> str:
-    """``'lake'`` or ``'lake' ("Lake Garda")``: how warnings name a zone."""
-    return f"{zone.id!r}" + (f' ("{zone.name}")' if zone.name else "")
+    """``'lake'`` or ``'lake' ("Lake Garda")``: how warnings name a zone
+    (:func:`~.mission.feature_label`; imported here, as the mission module imports this
+    one)."""
+    from .mission import feature_label
+
+    return feature_label(zone)
 
 
 def _counted(label: str, texts: Sequence[str]) -> str:

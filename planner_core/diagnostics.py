@@ -39,7 +39,7 @@ from .errors import Deadline, FieldPath, InfeasibleMissionError, PlannerError
 from .fillets import fillet_turns
 from .geodesy import angle_difference_deg, geodesic_inverse
 from .graph import Graph, build_graph
-from .mission import Mission
+from .mission import Mission, feature_label
 from .search import FilletTurns, SearchProblem, SearchResult, k_best_routes
 
 __all__ = ["diagnose_infeasible", "sealed_sides"]
@@ -243,9 +243,11 @@ def _zones_block(d: _Diagnosis) -> InfeasibleMissionError | None:
     n_into = d.diagnostics["edges_into_end"]
     sealed = sealed_sides(d.g)
     d.diagnostics["sealed_sides"] = {side: list(ids) for side, ids in sealed.items()}
+    names = {z.id: feature_label(z) for z in d.g.zones.zones}
     if sealed:
         what = " and ".join(
-            f"the {side} (enclosed by zone{'s' if len(ids) != 1 else ''} {', '.join(ids)})"
+            f"the {side} (enclosed by zone{'s' if len(ids) != 1 else ''} "
+            f"{', '.join(names[i] for i in ids)})"
             for side, ids in sealed.items()
         )
         d.checks["zones"] = f"blocks: the no-go zones enclose {what}"
@@ -261,7 +263,8 @@ def _zones_block(d: _Diagnosis) -> InfeasibleMissionError | None:
         d,
         {"between": crossing},
         "no chain of legs of the planning graph joins start and end around the no-go zones "
-        f"{', '.join(crossing)}: neither start nor end is enclosed, so a way round exists, "
+        f"{', '.join(names[i] for i in crossing)}: neither start nor end is enclosed, so a "
+        "way round exists, "
         "but it needs legs the graph does not have (legs that go back in its forward order, "
         "which it excludes, or through gaps narrower than its nodes resolve); "
         f"{n_into} legs reach the end, none reachable from the start ({d.g.n_nodes} nodes, "

@@ -33,10 +33,22 @@ __all__ = [
     "Options",
     "Vehicle",
     "Weights",
+    "feature_label",
 ]
 
 #: A position, ``(lon_deg, lat_deg)`` on WGS84.
 LonLat = tuple[float, float]
+
+
+def feature_label(item: Any) -> str:
+    """How warnings and problems name a feature: ``'lake'``, or ``'lake' ("Lake Garda")``
+    when it has a ``name`` (its attribute, else a string ``properties["name"]``). O(1)."""
+    name = getattr(item, "name", None)
+    if name is None:
+        props = getattr(item, "properties", None) or {}
+        name = props.get("name") if isinstance(props.get("name"), str) else None
+    return f"{item.id!r}" + (f' ("{name}")' if name else "")
+
 
 Algorithm = Literal["exact", "paper"]
 TurnModel = Literal["fillet", "point"]
@@ -268,6 +280,9 @@ class Mission:
         psi_des, desired direction of travel on arrival at F (deg clockwise from true north).
     approach_tolerance_deg : float
         delta-psi_max; edges into F deviating more are infeasible when an azimuth is given.
+    start_airborne : bool
+        The aircraft is already flying at I (a re-plan in flight): the exports then have no
+        take-off. Planning is the same.
     nogo_zones, aois, waypoints : tuple
         The features of each role, in request order.
     start_field, end_field : tuple of str or int
@@ -283,6 +298,7 @@ class Mission:
     options: Options = field(default_factory=Options)
     approach_azimuth_deg: float | None = None
     approach_tolerance_deg: float = 90.0
+    start_airborne: bool = False
     nogo_zones: tuple[NoGoZone, ...] = ()
     aois: tuple[AreaOfInterest, ...] = ()
     waypoints: tuple[ManualWaypoint, ...] = ()

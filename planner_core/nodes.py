@@ -43,7 +43,7 @@ from .geodesy import (
     geodesic_forward,
     geodesic_inverse,
 )
-from .mission import AreaOfInterest, ManualWaypoint, Mission
+from .mission import AreaOfInterest, ManualWaypoint, Mission, feature_label
 from .zones import ExpandedZones
 
 __all__ = [
@@ -431,7 +431,8 @@ def _check_endpoints_clear(mission: Mission, frame: LocalFrame, zones: ExpandedZ
             raise MissionValidationError.single(
                 where,
                 f"the {name} point ({lonlat[0]:.6f}, {lonlat[1]:.6f}) lies inside no-go "
-                f"zone {zone.id!r} expanded by its clearance of {zone.clearance_m:.0f} m{extra}",
+                f"zone {feature_label(zone)} expanded by its clearance of "
+                f"{zone.clearance_m:.0f} m{extra}",
             )
 
 
@@ -452,7 +453,9 @@ def _special_nodes(
         x, y = frame.check_lonlat(ll[:, 0], ll[:, 1], field=(), what=kind)
     except MissionValidationError:
         for i, it in enumerate(items):
-            frame.check_lonlat(ll[i, 0], ll[i, 1], field=it.field, what=f"{kind} {it.id!r}")
+            frame.check_lonlat(
+                ll[i, 0], ll[i, 1], field=it.field, what=f"{kind} {feature_label(it)}"
+            )
         raise
     zi = zones.original_zone_index(ll, np.column_stack([x, y]))
     keep = zi < 0
@@ -463,7 +466,8 @@ def _special_nodes(
             PlanWarning(
                 code,
                 it.field,
-                f"{kind} {it.id!r} lies inside no-go zone {zone.id!r} and was dropped",
+                f"{kind} {feature_label(it)} lies inside no-go zone {feature_label(zone)} and "
+                "was dropped",
             )
         )
     removed["inside_nogo"] += int(np.count_nonzero(~keep))
@@ -580,7 +584,8 @@ def _unused_items(
         else:
             item = mission.waypoints[int(c.wp_index[node])]
             code, kind = "waypoint-removed", "waypoint"
-        out.append(PlanWarning(code, item.field, f"{kind} {item.id!r} was not used: {reason}"))
+        label = feature_label(item)
+        out.append(PlanWarning(code, item.field, f"{kind} {label} was not used: {reason}"))
     return out
 
 

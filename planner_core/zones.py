@@ -65,6 +65,8 @@ class ZoneGeometry:
         True (geodesic) clearance guaranteed between ``original`` and the expanded boundary.
     circle : tuple of (lon, lat, radius_m) or None
         The true circle, for circle zones.
+    name : str or None
+        The zone's name, echoed where a warning names it.
     """
 
     id: str
@@ -73,6 +75,7 @@ class ZoneGeometry:
     expanded: shapely.Geometry
     clearance_m: float
     circle: tuple[float, float, float] | None = None
+    name: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -656,7 +659,13 @@ def _circle_zone(
         (original,) = _circumscribed(frame, clon, clat, [radius], circle_vertices)
         expanded = original
     return ZoneGeometry(
-        zone.id, zone.field, original, expanded, clearance, circle=(clon, clat, radius)
+        zone.id,
+        zone.field,
+        original,
+        expanded,
+        clearance,
+        circle=(clon, clat, radius),
+        name=zone.name,
     )
 
 
@@ -683,7 +692,7 @@ def _polygon_zone(
         if buffer_m > 0
         else original
     )
-    return ZoneGeometry(zone.id, zone.field, original, expanded, clearance)
+    return ZoneGeometry(zone.id, zone.field, original, expanded, clearance, name=zone.name)
 
 
 def assemble_zones(

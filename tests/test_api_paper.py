@@ -147,6 +147,34 @@ def test_qgc_plan_for_a_px4_multirotor(client: TestClient) -> None:
     assert items[-1]["params"][4:6] == pytest.approx([end[1], end[0]])
 
 
+@pytest.mark.parametrize("kind", ["fixed_wing", "multirotor", "vtol"])
+def test_an_airborne_start_exports_no_take_off(client: TestClient, kind: str) -> None:
+    import xml.etree.ElementTree as ET
+
+    request = json.loads(json.dumps(SMALL))
+    request["vehicle"]["type"] = kind
+    request["mission"]["features"][0]["properties"]["airborne"] = True
+    take_offs = {22, 84}  # NAV_TAKEOFF, NAV_VTOL_TAKEOFF
+    plan = client.post("/v1/plans/qgc-plan", json=request).json()
+    items = plan["mission"]["items"]
+    assert not take_offs & {i.get("command") for i in items}
+    start = SMALL["mission"]["features"][0]["geometry"]["coordinates"]
+    assert items[0]["command"] == 16  # a waypoint at the start, at the mission altitude
+    assert items[0]["params"][4:6] == pytest.approx([start[1], start[0]])
+    on_ground = client.post("/v1/plans/qgc-plan", json=SMALL | {"vehicle": request["vehicle"]})
+    assert take_offs & {i.get("command") for i in on_ground.json()["mission"]["items"]}
+    gpx = ET.fromstring(client.post("/v1/plans/gpx", json=request).content)
+    ns = {"g": "http://www.topografix.com/GPX/1/1"}
+    first = gpx.find("g:rte/g:rtept", ns)
+    assert first is not None and float(first.findtext("g:ele", namespaces=ns) or "nan") > 0
+    bad = json.loads(json.dumps(request))
+    bad["mission"]["features"][0]["properties"]["airborne"] = "yes"
+    r = client.post("/v1/plans", json=bad)
+    assert r.status_code == 422
+    pointers = [e["pointer"] for e in r.json()["errors"]]
+    assert "/mission/features/0/properties/airborne" in pointers
+
+
 def test_unknown_format_is_a_problem_naming_the_parameter(client: TestClient) -> None:
     r = client.post("/v1/plans?format=shapefile", json=SMALL)
     assert r.status_code == 422

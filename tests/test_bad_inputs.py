@@ -731,6 +731,14 @@ CATALOGUE: list[Bad] = [
         edit(set_at("mission", "features", 1, "properties", "approach_azimuth_deg", value=360)),
     ),
     Bad(
+        "airborne-string",
+        'start airborne `"yes"` (not a boolean)',
+        422,
+        "invalid-request",
+        f"{F}/0/properties/airborne",
+        edit(set_at("mission", "features", 0, "properties", "airborne", value="yes")),
+    ),
+    Bad(
         "duplicate-ids",
         "two features with id `lake`",
         422,

@@ -20,6 +20,7 @@ from planner_core import InfeasibleMissionError, Mission, NoGoZone, Options, Veh
 from planner_core.cost import CostModel
 from planner_core.diagnostics import diagnose_infeasible
 from planner_core.graph import build_graph
+from planner_core.mission import AreaOfInterest
 from planner_core.planner import plan
 from service.formats import render_failure
 
@@ -154,7 +155,7 @@ def test_a_start_sealed_in_a_hole_is_named_with_its_zone() -> None:
     assert _enclosed(START, zones) and not _enclosed(END, zones)
     err = diagnose(replace(BASE, nogo_zones=zones))
     assert err.constraint == "zones"
-    assert "seal off the start (enclosed by zone home-moat)" in err.detail
+    assert "seal off the start (enclosed by zone 'home-moat')" in err.detail
     assert "the end" not in err.detail
     assert err.diagnostics["sealed_sides"] == {"start": ["home-moat"]}
     assert err.field == ("mission", "features", 2)
@@ -176,11 +177,24 @@ def test_an_end_ringed_by_four_zones_names_all_four() -> None:
     assert "seal off the end (enclosed by zones " in err.detail
 
 
+def test_names_are_echoed_where_a_feature_is_named() -> None:
+    moat = replace(_moat("home-moat", START, 2), name="Home lake")
+    err = diagnose(replace(BASE, nogo_zones=(moat,)))
+    assert """enclosed by zone 'home-moat' ("Home lake")""" in err.detail
+    block = replace(BLOCK, name="Range block")
+    mill = AreaOfInterest(
+        "a1", ("mission", "features", 3), 10.5, 45.15, 500.0, 0.5, properties={"name": "Mill"}
+    )
+    result = plan(replace(BASE, nogo_zones=(block,), aois=(mill,)))
+    (inside,) = [w for w in result.warnings if w.code == "aoi-inside-nogo"]
+    assert """AOI 'a1' ("Mill") lies inside no-go zone 'block' ("Range block")""" in inside.detail
+
+
 def test_both_sides_sealed() -> None:
     zones = (_moat("a", START, 2), _moat("b", END, 3))
     err = diagnose(replace(BASE, nogo_zones=zones))
     assert err.diagnostics["sealed_sides"] == {"start": ["a"], "end": ["b"]}
-    assert "the start (enclosed by zone a) and the end (enclosed by zone b)" in err.detail
+    assert "the start (enclosed by zone 'a') and the end (enclosed by zone 'b')" in err.detail
 
 
 def test_an_open_c_shape_is_not_called_a_seal() -> None:
@@ -202,7 +216,7 @@ def test_an_open_c_shape_is_not_called_a_seal() -> None:
     err = diagnose(replace(BASE, nogo_zones=(zone,)))
     assert err.constraint == "zones"
     assert "seal off" not in err.detail and "neither start nor end is enclosed" in err.detail
-    assert "round the no-go zones c:" in err.detail
+    assert "round the no-go zones 'c':" in err.detail
     assert err.diagnostics["sealed_sides"] == {}
 
 

@@ -239,6 +239,7 @@ class _Endpoints:
     end_field: FieldPath = ()
     azimuth: float | None = None
     tolerance: float = 90.0
+    airborne: bool = False
 
 
 def _endpoints(
@@ -255,6 +256,7 @@ def _endpoints(
         end_field=(*_FEATURES, ei),
         azimuth=ef.properties.approach_azimuth_deg,
         tolerance=ef.properties.approach_tolerance_deg,
+        airborne=sf.properties.airborne,
     )
     _, _, dist = GEOD.inv(out.start[0], out.start[1], out.end[0], out.end[1])
     if dist < _SAME_POINT_M:
@@ -401,6 +403,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object) -> Mission
         options=options,
         approach_azimuth_deg=ends.azimuth,
         approach_tolerance_deg=ends.tolerance,
+        start_airborne=ends.airborne,
         nogo_zones=zones,
         aois=tuple(found.aois),
         waypoints=tuple(found.waypoints),

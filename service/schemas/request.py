@@ -292,6 +292,12 @@ class StartProperties(BaseModel):
     model_config = _PROPERTIES
     role: Literal["start"]
     id: FeatureId | None = None
+    airborne: bool = Field(
+        default=False,
+        description="The aircraft is already flying at the start (a re-plan in flight): the "
+        ".plan begins with a waypoint at the start instead of a take-off, and the GPX puts "
+        "the start at options.altitude_m. Default false: a take-off from the ground.",
+    )
 
 
 class EndProperties(BaseModel):
