@@ -74,9 +74,11 @@ MAX_CANDIDATES = 16
 #: ms a rank), with at most this many label-dominance tests a rank. On the flat cost
 #: landscapes of larger graphs the label sets grow too fast: the paper scenario (1.5e6
 #: transitions) and the drone example (2.8e6) were not settled within 4e8 tests (1-2 s),
-#: so they skip it (their alternatives come from the penalty method, not certified).
+#: so they skip it (their alternatives come from the penalty method, not certified). A rank
+#: the budget cannot settle costs a few tens of ms (the drone example at a given 200 m
+#: spacing: 49 ms a plan instead of 24).
 CERTIFY_PAIRS = 1_000_000
-CERTIFY_WORK = 20_000_000
+CERTIFY_WORK = 5_000_000
 
 #: Sharing is measured within this fraction of the start-end geodesic distance ...
 CORRIDOR_FRACTION = 0.01

@@ -14,6 +14,7 @@ centre, no manual waypoint and not needed for clearance.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
@@ -246,14 +247,26 @@ def corridor_lengths(
     Returns
     -------
     ndarray, shape (E,)
-        Complexity O(E n log n) array work (a loop over the route's n - 1 legs).
+        Complexity O(E) distance tests to the route, then O(E' n log n) array work for the
+        E' segments near it (a loop over the route's n - 1 legs).
     """
-    a = np.asarray(seg_a, dtype=np.float64).reshape(-1, 2)
-    d = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2) - a
+    a_all = np.asarray(seg_a, dtype=np.float64).reshape(-1, 2)
+    d_all = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2) - a_all
     pts = np.asarray(better_xy, dtype=np.float64)
+    out = np.zeros(a_all.shape[0])
+    if pts.shape[0] < 2 or a_all.shape[0] == 0:
+        return out
+    # only segments whose middle lies within tolerance + half their length of the route
+    mid = a_all + 0.5 * d_all
+    reach = np.full(a_all.shape[0], np.inf)
+    for c, e in itertools.pairwise(pts):  # distance of the middles to each leg
+        axis = e - c
+        t = np.clip((mid - c) @ axis / max(float(axis @ axis), 1e-300), 0.0, 1.0)
+        off = mid - (c + t[:, None] * axis)
+        np.minimum(reach, np.hypot(off[:, 0], off[:, 1]), out=reach)
+    (near,) = np.nonzero(reach <= tolerance_m + 0.5 * np.hypot(d_all[:, 0], d_all[:, 1]) + 1e-9)
+    a, d = a_all[near], d_all[near]
     legs = [_capsule_interval(a, d, pts[i], pts[i + 1], tolerance_m) for i in range(len(pts) - 1)]
-    if not legs:
-        return np.zeros(a.shape[0])
     start = np.stack([s for s, _ in legs], axis=1)
     end = np.stack([e for _, e in legs], axis=1)
     end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
@@ -262,7 +275,7 @@ def corridor_lengths(
     reach = np.maximum.accumulate(end, axis=1)
     before = np.concatenate([np.full((a.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
     covered = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
-    out: NDArray[np.float64] = covered * np.hypot(d[:, 0], d[:, 1])
+    out[near] = covered * np.hypot(d[:, 0], d[:, 1])
     return out
 
 
