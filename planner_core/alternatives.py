@@ -30,10 +30,11 @@ import shapely
 from numpy.typing import NDArray
 
 from .cost import EdgeCosts
-from .errors import ComputeBudgetExceededError, Deadline, PlanWarning
+from .errors import ComputeBudgetExceededError, Deadline, MissionValidationError, PlanWarning
 from .geodesy import geodesic_inverse
 from .graph import Graph
 from .mission import Mission
+from .required import required_rows, unreachable_required
 from .routes import corridor_lengths, shared_fraction
 from .search import (
     DEFAULT_MAX_LABELS,
@@ -47,6 +48,7 @@ from .search import (
     rank_key,
     ranked_routes,
 )
+from .search.exact import CONSTRAINED_PAIRS
 
 __all__ = [
     "CERTIFY_PAIRS",
@@ -234,6 +236,20 @@ class _Searches:
         self.turn = mission.vehicle.max_turn_deg
         self.range_m = mission.vehicle.max_range_m
         self.deadline = deadline
+        self.mission = mission
+        #: side rows every route must satisfy (required waypoints), shape (R, E), or None
+        self.required = required_rows(graph, mission)
+        if self.required is not None and self.paper:
+            raise MissionValidationError.single(
+                ("options", "algorithm"),
+                "required waypoints need options.algorithm 'exact' (the paper's algorithm "
+                "has no way to force a waypoint onto a route)",
+            )
+        # the constrained searches: a cheap attempt at certifying alternatives, or, with
+        # required waypoints, the search itself (then bounded by its label capacity only)
+        exact = self.required is not None
+        self.max_pairs = CONSTRAINED_PAIRS if exact else CERTIFY_PAIRS
+        self.max_work = None if exact else CERTIFY_WORK
 
     def recosted(self, routes: tuple[RouteCandidate, ...]) -> list[RouteCandidate]:
         """``routes`` (found on other edge costs) with their true costs; O(route edges).
@@ -302,16 +318,18 @@ class _Searches:
     def best_constrained(
         self, side: NDArray[np.float64], *, max_length_m: float, ub_key: int | None
     ) -> SearchResult:
-        """The exact cheapest route under the side constraints
-        (:func:`~planner_core.search.best_constrained_route`)."""
+        """The exact cheapest route under the side constraints and those of the required
+        waypoints (:func:`~planner_core.search.best_constrained_route`)."""
+        if self.required is not None:
+            side = np.concatenate([self.required, side])
         return best_constrained_route(
             self.problem,
             max_turn_deg=self.turn,
             side=side,
             max_length_m=max_length_m,
             ub_key=ub_key,
-            max_pairs=CERTIFY_PAIRS,
-            max_work=CERTIFY_WORK,
+            max_pairs=self.max_pairs,
+            max_work=self.max_work,
             deadline=self.deadline,
         )
 
@@ -449,7 +467,10 @@ def select_routes(
 def _searched(searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bool]]) -> bool:
     """The searches of :func:`select_routes` in order, offering their routes to ``pick``:
     first batch (or the fallback), ranked stream, penalty method. Appends each search's
-    ``(result, ran_out)`` to ``box``; returns whether the choice is exhaustive."""
+    ``(result, ran_out)`` to ``box``; returns whether the choice is exhaustive. With
+    required waypoints, :func:`_required_selection` instead."""
+    if searches.required is not None:
+        return _required_selection(searches, pick, box)
     k = pick.k
     result = searches.best(None, k)
     box.append((result, False))
@@ -561,7 +582,7 @@ def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
     """
     if searches.paper or not pick.chosen or not pick.chosen[0].certified:
         return False, False
-    if searches.problem.transitions > CERTIFY_PAIRS:
+    if searches.problem.transitions > searches.max_pairs:
         return False, False
     factor = pick.max_length_factor
     for slot in range(1, pick.k):
@@ -584,6 +605,41 @@ def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
         if not same_prefix or searches.key(now[slot]) != searches.key(found):
             return False, False
     return True, False
+
+
+def _required_selection(
+    searches: _Searches, pick: _Pick, box: list[tuple[SearchResult, bool]]
+) -> bool:
+    """The routes through every required waypoint, all from the exact side-constrained
+    search: the best, then each rank as in :func:`_certified`. Returns whether exhaustive.
+
+    Raises
+    ------
+    InfeasibleMissionError
+        ``required_waypoint`` when routes exist but none through every required waypoint
+        (with no route at all the planner's diagnosis names the blocking constraint).
+    ComputeBudgetExceededError
+        When the graph is too large for the exact search (``max_nodes``).
+    """
+    none = np.zeros((0, searches.problem.n_edges))
+    first = searches.best_constrained(none, max_length_m=searches.range_m, ub_key=None)
+    box.append((first, False))
+    if not first.exhaustive:
+        raise ComputeBudgetExceededError(
+            "max_nodes",
+            "routes through required waypoints come from an exact search whose label budget "
+            f"this graph ({searches.problem.transitions} transitions) exceeds: plan with "
+            "fewer nodes (a larger options.ring_spacing_m or fewer options.points_per_ring)",
+            field=("options", "ring_spacing_m"),
+        )
+    if not first.routes:
+        if searches.best(None, 1).routes:
+            raise unreachable_required(searches.mission)
+        return False  # no route at all: the planner diagnoses why
+    pick.insert(first.routes[0])
+    exhaustive, none_left = _certified(searches, pick)
+    box.append((first, none_left))
+    return exhaustive
 
 
 def _penalised(searches: _Searches, pick: _Pick) -> None:

@@ -256,13 +256,19 @@ class AreaOfInterest:
 
 @dataclass(frozen=True, slots=True)
 class ManualWaypoint:
-    """A manual node inserted by the user (``properties``: the feature's further ones)."""
+    """A manual node inserted by the user (``properties``: the feature's further ones).
+
+    ``required``: every returned route flies through it; ``sequence``: the order of the
+    required waypoints that have one (ascending; the others in any order).
+    """
 
     id: str
     field: FieldPath
     lon: float
     lat: float
     properties: Mapping[str, Any] = _field(default_factory=dict, hash=False, compare=False)
+    required: bool = False
+    sequence: int | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -462,6 +462,12 @@ def _special_nodes(
     code = "aoi-inside-nogo" if kind == "AOI" else "waypoint-inside-nogo"
     for bad in np.nonzero(~keep)[0].tolist():
         it, zone = items[bad], zones.zones[int(zi[bad])]
+        if getattr(it, "required", False):
+            raise MissionValidationError.single(
+                it.field,
+                f"required waypoint {feature_label(it)} lies inside no-go zone "
+                f"{feature_label(zone)}: no route can fly through it",
+            )
         warnings.append(
             PlanWarning(
                 code,

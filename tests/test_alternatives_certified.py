@@ -11,6 +11,7 @@ and, with ``max_length_factor``, when it is at most that many times as long as t
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from planner_core.cost import mission_costs
 from planner_core.fillets import fillet_turns
 from planner_core.geodesy import angle_difference_deg
 from planner_core.graph import build_graph
-from planner_core.mission import Mission, NoGoZone, Options, Vehicle, Weights
+from planner_core.mission import ManualWaypoint, Mission, NoGoZone, Options, Vehicle, Weights
 from planner_core.search import SearchProblem
 
 GEOD = pyproj.Geod(ellps="WGS84")
@@ -147,3 +148,32 @@ def test_certified_alternatives_are_the_greedy_choice_over_every_route(seed: int
 
 def test_most_small_missions_are_certified() -> None:
     assert sum(_select(seed)[2] for seed in range(16)) >= 12
+
+
+def _with_required(seed: int) -> Mission:
+    """The mission of the seed with one required waypoint aside of the straight line."""
+    m = _mission(seed)
+    rng = np.random.default_rng(100 + seed)
+    az, _, d = GEOD.inv(*m.start, *m.end)
+    mid = GEOD.fwd(*m.start, az + float(rng.choice([-25.0, 25.0])), 0.45 * d)[:2]
+    must = ManualWaypoint(
+        "must", ("mission", "features", 9), float(mid[0]), float(mid[1]), required=True
+    )
+    return replace(m, waypoints=(must,))
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_routes_through_a_required_waypoint_are_the_greedy_choice(seed: int) -> None:
+    mission = _with_required(seed)
+    graph = build_graph(mission)
+    costs = mission_costs(mission, graph)
+    turns = fillet_turns(graph, mission)
+    (node,) = np.nonzero(graph.waypoint_index == 0)[0]
+    chosen, _, exhaustive = select_routes(graph, costs, mission, turns=turns)
+    problem = SearchProblem.from_graph(graph, costs, turns=turns)
+    paths = _paths(problem, mission.vehicle.max_turn_deg, mission.vehicle.max_range_m)
+    through = [p for p in paths if int(node) in {int(graph.dst[e]) for e in p}]
+    expected = _greedy(mission, graph, problem, through)
+    assert all(int(node) in c.nodes.tolist() for c in chosen)
+    got = [int(problem.ekey[c.edges].sum()) for c in chosen]
+    assert exhaustive and got == expected

@@ -731,6 +731,33 @@ CATALOGUE: list[Bad] = [
         edit(set_at("mission", "features", 1, "properties", "approach_azimuth_deg", value=360)),
     ),
     Bad(
+        "required-inside-zone",
+        "a required waypoint inside a no-go zone",
+        422,
+        "invalid-request",
+        f"{F}/3",
+        edit(
+            append(
+                feature(
+                    {"type": "Point", "coordinates": [10.75, 45.85]}, "waypoint", required=True
+                ),
+                MOAT,
+            )
+        ),
+    ),
+    Bad(
+        "sequence-not-required",
+        "a waypoint `sequence` without `required`",
+        422,
+        "invalid-request",
+        f"{F}/3/properties/sequence",
+        edit(
+            append(
+                feature({"type": "Point", "coordinates": [10.2, 45.4]}, role="waypoint", sequence=1)
+            )
+        ),
+    ),
+    Bad(
         "airborne-string",
         'start airborne `"yes"` (not a boolean)',
         422,

@@ -207,8 +207,21 @@ def _read_feature(found: _Features, i: int, feature: rq.Feature) -> None:
         )
     elif isinstance(feature, rq.WaypointFeature):
         lon, lat = feature.geometry.coordinates[:2]
-        extra = dict(feature.properties.model_extra or {})
-        found.waypoints.append(ManualWaypoint(ident, base, lon, lat, extra))
+        wp = feature.properties
+        extra = dict(wp.model_extra or {})
+        if wp.sequence is not None and not wp.required:
+            found.errors.append(
+                FieldError(
+                    (*base, "properties", "sequence"),
+                    f"waypoint {ident!r}: sequence only orders required waypoints "
+                    "(set required: true)",
+                )
+            )
+        found.waypoints.append(
+            ManualWaypoint(
+                ident, base, lon, lat, extra, required=wp.required, sequence=wp.sequence
+            )
+        )
 
 
 def _read_features(model: rq.PlanRequest) -> _Features:

@@ -435,6 +435,18 @@ class WaypointProperties(BaseModel):
     model_config = _PROPERTIES
     role: Literal["waypoint"]
     id: FeatureId | None = None
+    required: bool = Field(
+        default=False,
+        description="Every returned route flies through this waypoint (exact search with the "
+        "waypoint as a constraint); one that cannot be reached is a 422 naming it, one inside "
+        "a no-go zone a validation error naming both. Default false: a candidate node only.",
+    )
+    sequence: Integer | None = Field(
+        default=None,
+        ge=1,
+        description="Order of the required waypoints that have one (ascending); the others "
+        "are flown in any order. Only with required: true.",
+    )
 
 
 class _FeatureBase(BaseModel):
