@@ -1,5 +1,9 @@
 """``python -m service --host H --port P``: run the HTTP service with uvicorn (``make run``).
 
+``python -m service worker``: run job workers only (no HTTP; what a worker Deployment runs):
+``UAV_PLANNER_JOB_WORKERS`` processes (at least 1) claiming items from
+``UAV_PLANNER_JOB_STORE_URL``, until SIGTERM/SIGINT (running items go back to the queue).
+
 Pool, limits, connection limits and logging come from the ``UAV_PLANNER_*`` environment
 (docs/service.md).
 SIGTERM/SIGINT stop accepting connections, let in-flight plans finish (up to the plan time
@@ -9,6 +13,7 @@ budget plus the kill grace plus 5 s), then stop the workers.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import uvicorn
 
@@ -18,7 +23,17 @@ from .settings import Settings
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse ``--host``/``--port`` and serve ``service.http.app:app``."""
+    """Parse ``--host``/``--port`` and serve ``service.http.app:app`` (or ``worker``)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["worker"]:
+        argparse.ArgumentParser(
+            prog="python -m service worker",
+            description="Run plan-job workers (no HTTP); settings from UAV_PLANNER_*.",
+        ).parse_args(argv[1:])
+        from .jobs import run_worker_process
+
+        run_worker_process()
+        return
     parser = argparse.ArgumentParser(prog="python -m service", description=__doc__)
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")

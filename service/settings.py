@@ -9,17 +9,29 @@ from __future__ import annotations
 import json
 import os
 import re
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
-__all__ = ["DEFAULT_TASK", "Settings"]
+__all__ = ["DEFAULT_JOB_TASK", "DEFAULT_TASK", "Settings", "default_data_dir"]
 
 _SHA256_HEX = re.compile(r"[0-9a-f]{64}")
 
 #: The planning entry point the workers run: one code path with the CLI.
 DEFAULT_TASK = "service.planning:plan_rendered"
+
+#: What the job workers run: one plan rendered in every format (a job's results).
+DEFAULT_JOB_TASK = "service.planning:plan_bundle"
+
+
+def default_data_dir() -> Path:
+    """``$XDG_STATE_HOME/uav-mission-planner`` (default ``~/.local/state/...``)."""
+    state = os.environ.get("XDG_STATE_HOME") or os.path.join(
+        os.path.expanduser("~"), ".local", "state"
+    )
+    return Path(state) / "uav-mission-planner"
 
 
 def _cpu_count() -> int:
@@ -118,6 +130,60 @@ class Settings(BaseSettings):
     def auth_enabled(self) -> bool:
         """Whether API keys are required (any hash configured)."""
         return bool(self.api_key_sha256)
+
+    # plan jobs (docs/service.md "Plan jobs")
+    sync_max_nodes: int | None = Field(default=2000, ge=1)
+    """Largest synchronous plan (candidate nodes, the planner's estimate before building the
+    graph); larger ones are refused with a link to the job API. Unset = no limit."""
+
+    data_dir: Path = Field(default_factory=default_data_dir)
+    """Directory of the embedded job store (created when missing)."""
+
+    job_store_url: str | None = None
+    """``sqlite:///PATH`` or ``postgresql://...`` (shared by replicas); unset = the SQLite
+    file ``jobs.sqlite3`` in ``data_dir``."""
+
+    job_workers: int = Field(default=1, ge=0, le=256)
+    """Job worker processes inside the API process (a lane of their own, never the
+    synchronous pool's); 0 = this replica only accepts and serves jobs."""
+
+    job_time_budget_s: float = Field(default=600.0, gt=0)
+    """Time budget of one job item (s); the worker is killed after it plus ``kill_grace_s``."""
+
+    job_max_items: int = Field(default=1000, ge=1)
+    """Most plan requests in one job (``requests`` of a batch)."""
+
+    job_max_body_bytes: int = Field(default=50_000_000, ge=1)
+    """Largest ``POST /v1/plan-jobs`` body (bytes) -> 413."""
+
+    job_retention_s: float = Field(default=86_400.0, gt=0)
+    """A finished job's results are kept this long (s); then it answers 410 for as long
+    again, then 404."""
+
+    job_lease_s: float = Field(default=30.0, gt=0)
+    """A job worker without a heartbeat for this long (s) is dead and its running items are
+    queued again (PostgreSQL notices a dead worker's closed session at once)."""
+
+    job_poll_interval_s: float = Field(default=0.5, gt=0)
+    """Idle job workers look for queued items this often (s); running items check for
+    cancellation as often."""
+
+    job_max_attempts: int = Field(default=3, ge=1)
+    """An item whose worker died this many times is failed (``worker-lost``)."""
+
+    job_task: str = DEFAULT_JOB_TASK
+    """Dotted path of the job workers' task (tests inject slow tasks)."""
+
+    @property
+    def job_store(self) -> str:
+        """The job store URL (``job_store_url`` or the SQLite file in ``data_dir``)."""
+        if self.job_store_url:
+            return self.job_store_url
+        return f"sqlite:///{(self.data_dir / 'jobs.sqlite3').resolve()}"
+
+    def task_options(self) -> dict[str, Any]:
+        """Further keyword arguments of the synchronous pool's task."""
+        return {} if self.sync_max_nodes is None else {"sync_max_nodes": self.sync_max_nodes}
 
     # limits at the HTTP edge (docs/security.md "Limits at the HTTP edge")
     max_json_depth: int = Field(default=64, ge=8, le=512)

@@ -1,13 +1,21 @@
 """Shared pytest hooks: the contract-fuzzing case counts are printed in the terminal summary;
-the compiled kernels are compiled (into numba's disk cache) once before any test runs."""
+the compiled kernels are compiled (into numba's disk cache) once before any test runs; job
+stores go to a temporary directory."""
 
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from typing import Any
 
 import _report
 import pytest
+
+# Servers and apps built by the tests keep their job store in a temporary directory and
+# run no job workers unless a test asks for them (tests/test_jobs*.py do).
+os.environ.setdefault("UAV_PLANNER_DATA_DIR", tempfile.mkdtemp(prefix="uav-planner-data-"))
+os.environ.setdefault("UAV_PLANNER_JOB_WORKERS", "0")
 
 
 @pytest.fixture(scope="session", autouse=True)

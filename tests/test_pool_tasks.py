@@ -39,7 +39,12 @@ def _document(doc: dict[str, Any], **extra: Any) -> dict[str, Any]:
 
 
 def scenario_task(
-    doc: Any, *, limits: Any = None, time_budget_s: float | None = None, fmt: str = "geojson"
+    doc: Any,
+    *,
+    limits: Any = None,
+    time_budget_s: float | None = None,
+    fmt: str = "geojson",
+    **_options: Any,
 ) -> Any:
     """Do what ``doc["action"]`` says (default: echo)."""
     action = doc.get("action", "echo") if isinstance(doc, dict) else "echo"

@@ -10,6 +10,8 @@ with its traceback (:mod:`service.http.middleware.context`).
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 from collections.abc import AsyncIterator, Callable
 from contextlib import AbstractAsyncContextManager, asynccontextmanager
@@ -20,6 +22,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from ..jobs import JobRunner, maintain, open_store
 from ..pool import WorkerPool
 from ..request.pointers import to_pointer
 from ..settings import Settings
@@ -77,16 +80,43 @@ def _start_pool(settings: Settings) -> WorkerPool:
     return WorkerPool.from_settings(settings)
 
 
+@asynccontextmanager
+async def _job_lane(app: FastAPI, settings: Settings) -> AsyncIterator[None]:
+    """The job store, and the job workers (their own pool) or, with none, the maintenance."""
+    store = await asyncio.to_thread(
+        open_store, settings.job_store, retention_s=settings.job_retention_s
+    )
+    runner = JobRunner(store, settings) if settings.job_workers else None
+    upkeep = None
+    if runner is not None:
+        await runner.start()
+    else:
+        upkeep = asyncio.create_task(maintain(store, settings), name="job-store-upkeep")
+    app.state.job_store, app.state.job_runner = store, runner
+    try:
+        yield
+    finally:
+        app.state.job_store = app.state.job_runner = None
+        if upkeep is not None:
+            upkeep.cancel()
+            await asyncio.gather(upkeep, return_exceptions=True)
+        if runner is not None:
+            await runner.close()
+        store.close()
+
+
 def _lifespan(
     settings: Settings, metrics: Metrics, *, start_pool: bool
 ) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
-    """Logging, then the worker pool (when ``start_pool``) for the life of the app."""
+    """Logging, then the worker pool and the job lane (when ``start_pool``) for the life of
+    the app."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         configure_logging(settings.log_level)
         install_error_limits(settings.error_log_interval_s)
         pool = None
+        jobs = contextlib.AsyncExitStack()
         if start_pool:
             pool = _start_pool(settings)
             await pool.start(wait_ready_s=settings.worker_start_timeout_s)
@@ -96,9 +126,11 @@ def _lifespan(
                 "planner pool started",
                 extra={"fields": {"workers": settings.workers, "queue": settings.queue_length}},
             )
+            await jobs.enter_async_context(_job_lane(app, settings))
         try:
             yield
         finally:
+            await jobs.aclose()
             if pool is not None:
                 log.info(
                     "draining in-flight plans", extra={"fields": {"in_flight": pool.in_flight}}
@@ -120,9 +152,22 @@ def _add_middleware(app: FastAPI, settings: Settings, metrics: Metrics) -> None:
         app.add_middleware(
             ProblemCORSMiddleware,
             allow_origins=settings.cors_allow_origins,
-            allow_methods=["GET", "POST"],
-            allow_headers=["Content-Type", "X-Request-ID", "Authorization", "X-API-Key", "Accept"],
-            expose_headers=["X-Request-ID", "Retry-After", "Content-Disposition", "X-Problem-Type"],
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=[
+                "Content-Type",
+                "X-Request-ID",
+                "Authorization",
+                "X-API-Key",
+                "Accept",
+                "Idempotency-Key",
+            ],
+            expose_headers=[
+                "X-Request-ID",
+                "Retry-After",
+                "Content-Disposition",
+                "X-Problem-Type",
+                "Location",
+            ],
             max_age=600,
         )
     app.add_middleware(HeaderRulesMiddleware)
@@ -157,7 +202,9 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.pool = None
+    app.state.job_store = app.state.job_runner = None
     app.include_router(routers.plans.router)
+    app.include_router(routers.jobs.router)
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
     routers.docs.install_docs(app)

@@ -27,6 +27,7 @@ from planner_core import (
 )
 from planner_core.errors import FieldPath
 
+from ..planning import SYNC_LIMIT
 from ..pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
 from ..request.pointers import to_pointer
 from ..request.structure import clip
@@ -112,6 +113,19 @@ _TYPES = [
     ProblemType("not-found", "Not found", 404, "No such path."),
     ProblemType("method-not-allowed", "Method not allowed", 405, "Wrong HTTP method."),
     ProblemType(
+        "result-not-ready",
+        "Plan job item has no result",
+        409,
+        "The item is queued or running (retry after Retry-After seconds), or was cancelled "
+        "(`status_of_item`).",
+    ),
+    ProblemType(
+        "job-expired",
+        "Plan job expired",
+        410,
+        "The job finished longer ago than job_retention_s; its results were removed.",
+    ),
+    ProblemType(
         "request-timeout",
         "Request body not received in time",
         408,
@@ -138,6 +152,13 @@ _TYPES = [
         "The document is malformed or self-contradictory; errors[] names every field.",
     ),
     ProblemType(
+        "idempotency-key-reused",
+        "Idempotency-Key reused",
+        422,
+        "The Idempotency-Key was used before with a different request body; `job` links the "
+        "job it names.",
+    ),
+    ProblemType(
         "no-feasible-route",
         "No feasible route",
         422,
@@ -149,7 +170,8 @@ _TYPES = [
         "Compute budget exceeded",
         422,
         "The plan would exceed a server limit; `limit` names it (max_nodes, time_budget_s, "
-        "memory) and `detail` says how to shrink the problem.",
+        "memory) and `detail` says how to shrink the problem. `sync_max_nodes`: too large "
+        "for a synchronous plan; `jobs` links the job API (POST /v1/plan-jobs) that plans it.",
     ),
     ProblemType(
         "client-closed-request",
@@ -322,11 +344,14 @@ def problem_for_exception(
             {"constraint": exc.constraint, "diagnostics": dict(exc.diagnostics)},
         )
     if isinstance(exc, ComputeBudgetExceededError):
+        extra: dict[str, Any] = {"limit": exc.limit}
+        if exc.limit == SYNC_LIMIT:
+            extra["jobs"] = "/v1/plan-jobs"
         return Problem(
             "compute-budget-exceeded",
             exc.detail,
             [{"pointer": to_pointer(exc.field), "detail": exc.detail}],
-            {"limit": exc.limit},
+            extra,
         )
     if isinstance(exc, PoolFullError):
         return Problem("overloaded", str(exc), headers=retry)

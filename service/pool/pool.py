@@ -328,6 +328,8 @@ class WorkerPool:
         in the worker; it returns the response document (a mapping).
     limits : mapping
         Keyword arguments of ``service.request.RequestLimits`` (built in the worker).
+    task_options : mapping, optional
+        Further keyword arguments of the task (e.g. ``sync_max_nodes``).
     time_budget_s : float or None
         Cooperative budget passed to the task (s).
     kill_grace_s : float
@@ -358,6 +360,7 @@ class WorkerPool:
         queue_length: int,
         task: str,
         limits: Mapping[str, int] | None = None,
+        task_options: Mapping[str, Any] | None = None,
         time_budget_s: float | None = 30.0,
         kill_grace_s: float = 2.0,
         max_tasks: int | None = None,
@@ -380,6 +383,7 @@ class WorkerPool:
         self.queue_length = queue_length
         self.task = task
         self.limits = dict(limits or {})
+        self.task_options = dict(task_options or {})
         self.time_budget_s = time_budget_s
         self.kill_grace_s = kill_grace_s
         self.max_tasks = max_tasks
@@ -419,6 +423,7 @@ class WorkerPool:
             "queue_length": settings.queue_length,
             "task": settings.task,
             "limits": settings.limits_kwargs(),
+            "task_options": settings.task_options(),
             "time_budget_s": settings.plan_time_budget_s,
             "kill_grace_s": settings.kill_grace_s,
             "max_tasks": settings.worker_max_tasks,
@@ -599,7 +604,14 @@ class WorkerPool:
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         proc = self._ctx.Process(
             target=worker_main,
-            args=(child_conn, self.task, self.limits, self.memory_mb, self.heartbeat_interval_s),
+            args=(
+                child_conn,
+                self.task,
+                self.limits,
+                self.memory_mb,
+                self.heartbeat_interval_s,
+                self.task_options,
+            ),
             name="uav-planner-worker",
             daemon=True,
         )

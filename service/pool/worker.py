@@ -27,6 +27,7 @@ go through one lock, so heartbeats never interleave with a result on the pipe.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import os
@@ -249,8 +250,12 @@ def worker_main(
     limits: Mapping[str, int],
     memory_mb: int | None,
     heartbeat_interval_s: float | None = None,
+    task_options: Mapping[str, Any] | None = None,
 ) -> None:
-    """Entry point of a worker process: warm up, report ready, serve jobs until told to stop."""
+    """Entry point of a worker process: warm up, report ready, serve jobs until told to stop.
+
+    ``task_options`` are further keyword arguments of every call of the task.
+    """
     # Ctrl-C, `timeout` and systemd signal the whole process group or cgroup: the parent
     # drains in-flight plans, then stops us itself (a message, or SIGKILL).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -259,6 +264,8 @@ def worker_main(
         importlib.import_module(name)
     importlib.import_module("planner_core").warm_up()  # compiled kernels; never raises
     fn = resolve_task(task_path)
+    if task_options:
+        fn = functools.partial(fn, **task_options)
     built_limits = RequestLimits(**limits)
     cached = kernel_cache_writable()
     channel = _Channel(conn)

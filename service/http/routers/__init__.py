@@ -1,6 +1,6 @@
-"""HTTP routers: plans (``/v1/plans``), health (``/healthz``, ``/readyz``), ``/metrics``, and
-the offline viewers ``/docs`` and ``/redoc`` (:mod:`.docs`)."""
+"""HTTP routers: plans (``/v1/plans``), plan jobs (``/v1/plan-jobs``), health (``/healthz``,
+``/readyz``), ``/metrics``, and the offline viewers ``/docs`` and ``/redoc`` (:mod:`.docs`)."""
 
-from . import docs, health, metrics, plans
+from . import docs, health, jobs, metrics, plans
 
-__all__ = ["docs", "health", "metrics", "plans"]
+__all__ = ["docs", "health", "jobs", "metrics", "plans"]

@@ -1,0 +1,510 @@
+"""The durable job store: one SQL schema and one set of statements for SQLite and PostgreSQL.
+
+Tables: ``plan_jobs`` (one row a job: idempotency key, body digest, timestamps, cancel
+flag), ``plan_job_items`` (one row a plan request of the job: status, the claiming worker,
+``attempts`` -- claims, counted when an item is handed to a worker -- and ``completions``
+-- guarded terminal updates, so a test can prove that every item completed exactly once),
+``plan_job_results`` (each item's rendering in every format) and ``plan_job_workers``
+(the job workers alive: heartbeat time and, on PostgreSQL, the key of the session advisory
+lock each holds).
+
+Every write that a client is told about is committed first (:meth:`JobStore.create_job`
+returns after the commit, before the 202).
+
+**Claiming.** :meth:`JobStore.claim` is one ``UPDATE ... WHERE (job_id, idx) = (SELECT ...
+LIMIT 1 FOR UPDATE SKIP LOCKED) RETURNING ...`` on PostgreSQL (without the lock clause on
+SQLite, whose writers are serialised by ``BEGIN IMMEDIATE``): two workers never claim the
+same item. **Completion** is guarded: ``WHERE status = 'running' AND owner = ? AND attempts
+= ?``, so a worker that lost its claim (declared dead, the item handed to another worker)
+cannot complete it a second time. **Lost workers**: an item whose owner is dead is queued
+again by :meth:`JobStore.reap`. A worker is dead when its heartbeat is older than the lease
+(both engines) or -- PostgreSQL, immediately -- when its session advisory lock can be taken:
+the server releases it when the worker's connection ends (the process died).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import random
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ITEM_STATUSES",
+    "Claim",
+    "IdempotencyConflictError",
+    "ItemView",
+    "JobStore",
+    "JobView",
+    "StoredResult",
+    "body_digest",
+    "open_store",
+]
+
+#: Item states; ``queued`` and ``running`` are the unfinished ones.
+ITEM_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
+_UNFINISHED = ("queued", "running")
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS plan_jobs (
+    id TEXT PRIMARY KEY,
+    idempotency_key TEXT UNIQUE,
+    body_sha256 TEXT NOT NULL,
+    total INTEGER NOT NULL,
+    created_at {real} NOT NULL,
+    finished_at {real},
+    expires_at {real},
+    expired INTEGER NOT NULL DEFAULT 0,
+    cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE IF NOT EXISTS plan_job_items (
+    job_id TEXT NOT NULL,
+    idx INTEGER NOT NULL,
+    queued_at {real} NOT NULL,
+    status TEXT NOT NULL,
+    request TEXT,
+    owner TEXT,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    completions INTEGER NOT NULL DEFAULT 0,
+    started_at {real},
+    finished_at {real},
+    problem TEXT,
+    PRIMARY KEY (job_id, idx)
+);
+CREATE INDEX IF NOT EXISTS plan_job_items_queue ON plan_job_items (status, queued_at);
+CREATE TABLE IF NOT EXISTS plan_job_results (
+    job_id TEXT NOT NULL,
+    idx INTEGER NOT NULL,
+    fmt TEXT NOT NULL,
+    media_type TEXT NOT NULL,
+    filename TEXT NOT NULL,
+    body {blob} NOT NULL,
+    PRIMARY KEY (job_id, idx, fmt)
+);
+CREATE TABLE IF NOT EXISTS plan_job_workers (
+    id TEXT PRIMARY KEY,
+    lock_key BIGINT NOT NULL,
+    heartbeat_at {real} NOT NULL
+);
+"""
+
+_CLAIM = """
+UPDATE plan_job_items SET status = 'running', owner = ?, attempts = attempts + 1,
+    started_at = ?
+WHERE (job_id, idx) = (
+    SELECT i.job_id, i.idx FROM plan_job_items i
+    WHERE i.status = 'queued' ORDER BY i.queued_at, i.job_id, i.idx LIMIT 1 {lock}
+)
+RETURNING job_id, idx, request, attempts
+"""
+
+_FINISH_JOB = """
+UPDATE plan_jobs SET finished_at = ?, expires_at = ?
+WHERE id = ? AND finished_at IS NULL AND NOT EXISTS (
+    SELECT 1 FROM plan_job_items WHERE job_id = ? AND status IN ('queued', 'running')
+)
+"""
+
+
+class IdempotencyConflictError(Exception):
+    """The ``Idempotency-Key`` was used before with a different request body."""
+
+    def __init__(self, job_id: str) -> None:
+        super().__init__(job_id)
+        self.job_id = job_id
+
+
+@dataclass(frozen=True, slots=True)
+class Claim:
+    """An item handed to a worker: the job, the index, the request and the attempt number."""
+
+    job_id: str
+    index: int
+    request: Any
+    attempt: int
+    owner: str
+
+
+@dataclass(frozen=True, slots=True)
+class ItemView:
+    """One item as clients see it (``problem``: the problem document of a failed item)."""
+
+    index: int
+    status: str
+    attempts: int
+    completions: int
+    started_at: float | None
+    finished_at: float | None
+    problem: dict[str, Any] | None
+
+
+@dataclass(frozen=True, slots=True)
+class JobView:
+    """A job and its items (times: POSIX seconds)."""
+
+    id: str
+    created_at: float
+    finished_at: float | None
+    expires_at: float | None
+    expired: bool
+    cancel_requested: bool
+    items: tuple[ItemView, ...] = field(default_factory=tuple)
+
+    def count(self, status: str) -> int:
+        """Items in ``status``."""
+        return sum(1 for item in self.items if item.status == status)
+
+    @property
+    def status(self) -> str:
+        """``queued``, ``running``, ``succeeded``, ``failed`` or ``cancelled``.
+
+        Unfinished: ``queued`` until an item started, then ``running``. Finished:
+        ``cancelled`` if any item was cancelled, ``failed`` if every item failed, else
+        ``succeeded`` (each item's own status says which ones failed).
+        """
+        if self.count("queued") == len(self.items):
+            return "queued"
+        if self.count("queued") or self.count("running"):
+            return "running"
+        if self.count("cancelled"):
+            return "cancelled"
+        return "failed" if self.count("failed") == len(self.items) else "succeeded"
+
+    @property
+    def started_at(self) -> float | None:
+        """When the first item started."""
+        times = [i.started_at for i in self.items if i.started_at is not None]
+        return min(times) if times else None
+
+
+@dataclass(frozen=True, slots=True)
+class StoredResult:
+    """One rendering of a succeeded item."""
+
+    body: bytes
+    media_type: str
+    filename: str
+
+
+def body_digest(requests: Sequence[Any]) -> str:
+    """SHA-256 of the canonical JSON of the job's requests (what an idempotency key binds)."""
+    text = json.dumps(list(requests), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class JobStore:
+    """The job tables on one connection (serialised by a lock; call from threads).
+
+    Parameters
+    ----------
+    url : str
+        ``sqlite:///path/to/jobs.sqlite3`` or ``postgresql://...``.
+    retention_s : float
+        Finished jobs are kept this long (s), then their results are removed.
+    """
+
+    def __init__(self, url: str, *, retention_s: float = 86_400.0) -> None:
+        self.url = url
+        self.retention_s = retention_s
+        self.postgres = url.startswith(("postgresql://", "postgres://"))
+        self._lock = threading.RLock()
+        self._conn: Any = self._connect()
+        types = {"real": "DOUBLE PRECISION", "blob": "BYTEA"} if self.postgres else {}
+        schema = _SCHEMA.format(real=types.get("real", "REAL"), blob=types.get("blob", "BLOB"))
+        with self._tx():
+            if self.postgres:  # one schema creation at a time across replicas
+                self._exec("SELECT pg_advisory_xact_lock(?)", (0x75617650,))
+            for statement in filter(str.strip, schema.split(";")):
+                self._exec(statement)
+        self._claim_sql = _CLAIM.format(lock="FOR UPDATE SKIP LOCKED" if self.postgres else "")
+
+    # ------------------------------------------------------------ plumbing
+    def _connect(self) -> Any:
+        if self.postgres:
+            import psycopg
+
+            return psycopg.connect(self.url, autocommit=True)
+        path = Path(self.url.removeprefix("sqlite:///").removeprefix("sqlite://"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        conn = sqlite3.connect(path, isolation_level=None, check_same_thread=False, timeout=30)
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=FULL")
+        return conn
+
+    def _exec(self, sql: str, params: Sequence[Any] = ()) -> Any:
+        if self.postgres:
+            sql = sql.replace("?", "%s")
+        return self._conn.execute(sql, tuple(params))
+
+    @contextlib.contextmanager
+    def _tx(self) -> Iterator[None]:
+        """One transaction (SQLite: ``BEGIN IMMEDIATE``, the write lock taken at once)."""
+        with self._lock:
+            if self.postgres:
+                with self._conn.transaction():
+                    yield
+                return
+            self._conn.execute("BEGIN IMMEDIATE")
+            try:
+                yield
+            except BaseException:
+                self._conn.execute("ROLLBACK")
+                raise
+            self._conn.execute("COMMIT")
+
+    def close(self) -> None:
+        """Close the connection (a worker's advisory lock is released with it)."""
+        with self._lock, contextlib.suppress(Exception):
+            self._conn.close()
+
+    # ------------------------------------------------------------ clients
+    def create_job(
+        self, requests: Sequence[Any], *, idempotency_key: str | None = None
+    ) -> tuple[str, bool]:
+        """Store a job; ``(job id, created)`` -- ``created`` is ``False`` for a replay.
+
+        Raises
+        ------
+        IdempotencyConflictError
+            ``idempotency_key`` names a job with a different body.
+        """
+        digest = body_digest(requests)
+        now = time.time()
+        job_id = str(uuid.uuid4())
+        with self._tx():
+            if idempotency_key is not None:
+                row = self._exec(
+                    "SELECT id, body_sha256 FROM plan_jobs WHERE idempotency_key = ?",
+                    (idempotency_key,),
+                ).fetchone()
+                if row is not None:
+                    if row[1] != digest:
+                        raise IdempotencyConflictError(row[0])
+                    return row[0], False
+            self._exec(
+                "INSERT INTO plan_jobs (id, idempotency_key, body_sha256, total, created_at) "
+                "VALUES (?, ?, ?, ?, ?)",
+                (job_id, idempotency_key, digest, len(requests), now),
+            )
+            for i, doc in enumerate(requests):
+                self._exec(
+                    "INSERT INTO plan_job_items (job_id, idx, queued_at, status, request) "
+                    "VALUES (?, ?, ?, 'queued', ?)",
+                    (job_id, i, now, json.dumps(doc, allow_nan=False)),
+                )
+        return job_id, True
+
+    def job(self, job_id: str) -> JobView | None:
+        """The job with its items, ``None`` when there is none."""
+        with self._lock:
+            row = self._exec(
+                "SELECT id, created_at, finished_at, expires_at, expired, cancel_requested "
+                "FROM plan_jobs WHERE id = ?",
+                (job_id,),
+            ).fetchone()
+            if row is None:
+                return None
+            items = self._exec(
+                "SELECT idx, status, attempts, completions, started_at, finished_at, problem "
+                "FROM plan_job_items WHERE job_id = ? ORDER BY idx",
+                (job_id,),
+            ).fetchall()
+        views = tuple(
+            ItemView(i, s, a, c, st, ft, json.loads(p) if p else None)
+            for i, s, a, c, st, ft, p in items
+        )
+        return JobView(row[0], row[1], row[2], row[3], bool(row[4]), bool(row[5]), views)
+
+    def result(self, job_id: str, index: int, fmt: str) -> StoredResult | None:
+        """The rendering of a succeeded item in ``fmt``."""
+        with self._lock:
+            row = self._exec(
+                "SELECT body, media_type, filename FROM plan_job_results "
+                "WHERE job_id = ? AND idx = ? AND fmt = ?",
+                (job_id, index, fmt),
+            ).fetchone()
+        return None if row is None else StoredResult(bytes(row[0]), row[1], row[2])
+
+    def cancel(self, job_id: str) -> None:
+        """Ask to cancel a job: queued items are cancelled now, running ones by their worker."""
+        now = time.time()
+        with self._tx():
+            self._exec("UPDATE plan_jobs SET cancel_requested = 1 WHERE id = ?", (job_id,))
+            self._exec(
+                "UPDATE plan_job_items SET status = 'cancelled', finished_at = ?, "
+                "completions = completions + 1 WHERE job_id = ? AND status = 'queued'",
+                (now, job_id),
+            )
+            self._finish_job(job_id, now)
+
+    def _finish_job(self, job_id: str, now: float) -> None:
+        self._exec(_FINISH_JOB, (now, now + self.retention_s, job_id, job_id))
+
+    # ------------------------------------------------------------ workers
+    def register_worker(self) -> str:
+        """A new worker id, its heartbeat and (PostgreSQL) its session advisory lock."""
+        worker_id = str(uuid.uuid4())
+        key = random.getrandbits(62)
+        with self._lock:
+            if self.postgres:
+                self._exec("SELECT pg_advisory_lock(?)", (key,))
+            with self._tx():
+                self._exec(
+                    "INSERT INTO plan_job_workers (id, lock_key, heartbeat_at) VALUES (?, ?, ?)",
+                    (worker_id, key, time.time()),
+                )
+        return worker_id
+
+    def heartbeat(self, worker_id: str) -> None:
+        """Renew a worker's lease."""
+        with self._tx():
+            self._exec(
+                "UPDATE plan_job_workers SET heartbeat_at = ? WHERE id = ?",
+                (time.time(), worker_id),
+            )
+
+    def unregister_worker(self, worker_id: str) -> None:
+        """Queue the worker's running items again and forget it (clean shutdown)."""
+        with self._tx():
+            self._requeue_owned(worker_id)
+            self._exec("DELETE FROM plan_job_workers WHERE id = ?", (worker_id,))
+
+    def _requeue_owned(self, owner: str) -> int:
+        cur = self._exec(
+            "UPDATE plan_job_items SET status = 'queued', owner = NULL "
+            "WHERE status = 'running' AND owner = ?",
+            (owner,),
+        )
+        return int(cur.rowcount or 0)
+
+    def claim(self, worker_id: str) -> Claim | None:
+        """Hand the oldest queued item to ``worker_id`` (``None``: the queue is empty)."""
+        with self._tx():
+            row = self._exec(self._claim_sql, (worker_id, time.time())).fetchone()
+        if row is None:
+            return None
+        return Claim(row[0], int(row[1]), json.loads(row[2]), int(row[3]), worker_id)
+
+    def cancel_requested(self, job_id: str) -> bool:
+        """Whether the job was cancelled (its running items must stop)."""
+        with self._lock:
+            row = self._exec(
+                "SELECT cancel_requested FROM plan_jobs WHERE id = ?", (job_id,)
+            ).fetchone()
+        return row is None or bool(row[0])
+
+    def complete(
+        self,
+        claim: Claim,
+        status: str,
+        *,
+        results: Sequence[tuple[str, StoredResult]] = (),
+        problem: dict[str, Any] | None = None,
+    ) -> bool:
+        """Finish a claimed item (``succeeded``, ``failed`` or ``cancelled``) with its results.
+
+        Guarded: nothing is written unless the item is still running under this claim;
+        returns whether it was.
+        """
+        now = time.time()
+        with self._tx():
+            cur = self._exec(
+                "UPDATE plan_job_items SET status = ?, finished_at = ?, problem = ?, "
+                "completions = completions + 1 WHERE job_id = ? AND idx = ? "
+                "AND status = 'running' AND owner = ? AND attempts = ?",
+                (
+                    status,
+                    now,
+                    None if problem is None else json.dumps(problem, default=str),
+                    claim.job_id,
+                    claim.index,
+                    claim.owner,
+                    claim.attempt,
+                ),
+            )
+            if cur.rowcount != 1:
+                return False
+            for fmt, r in results:
+                self._exec(
+                    "INSERT INTO plan_job_results (job_id, idx, fmt, media_type, filename, body) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (claim.job_id, claim.index, fmt, r.media_type, r.filename, r.body),
+                )
+            self._finish_job(claim.job_id, now)
+        return True
+
+    def release(self, claim: Claim) -> None:
+        """Put a claimed item back in the queue (its worker is shutting down)."""
+        with self._tx():
+            self._exec(
+                "UPDATE plan_job_items SET status = 'queued', owner = NULL "
+                "WHERE job_id = ? AND idx = ? AND status = 'running' AND owner = ?",
+                (claim.job_id, claim.index, claim.owner),
+            )
+
+    def reap(self, *, lease_s: float, me: str | None = None) -> int:
+        """Queue again the items of dead workers and forget those; the count requeued."""
+        now = time.time()
+        with self._lock:
+            rows = self._exec("SELECT id, lock_key, heartbeat_at FROM plan_job_workers").fetchall()
+            dead = [
+                wid for wid, key, beat in rows if wid != me and self._dead(key, beat, now, lease_s)
+            ]
+            owners = self._exec(
+                "SELECT DISTINCT owner FROM plan_job_items WHERE status = 'running'"
+            ).fetchall()
+            known = {wid for wid, _, _ in rows}
+            dead += [o for (o,) in owners if o is not None and o not in known and o != me]
+            count = 0
+            for wid in dead:
+                with self._tx():
+                    count += self._requeue_owned(wid)
+                    self._exec("DELETE FROM plan_job_workers WHERE id = ?", (wid,))
+        return count
+
+    def _dead(self, key: int, beat: float, now: float, lease_s: float) -> bool:
+        if now - beat > lease_s:
+            return True
+        if not self.postgres:
+            return False
+        got = self._exec("SELECT pg_try_advisory_lock(?)", (key,)).fetchone()[0]
+        if got:  # nobody holds it: the worker's session ended
+            self._exec("SELECT pg_advisory_unlock(?)", (key,))
+        return bool(got)
+
+    def purge(self) -> int:
+        """Remove the results of jobs past their retention (the job is then 'expired'), and
+        the jobs themselves one more retention later; the count of jobs expired now."""
+        now = time.time()
+        with self._tx():
+            expired = self._exec(
+                "SELECT id FROM plan_jobs WHERE expired = 0 AND expires_at < ?", (now,)
+            ).fetchall()
+            for (job_id,) in expired:
+                self._exec("DELETE FROM plan_job_results WHERE job_id = ?", (job_id,))
+                self._exec(
+                    "UPDATE plan_job_items SET request = NULL, problem = NULL WHERE job_id = ?",
+                    (job_id,),
+                )
+                self._exec("UPDATE plan_jobs SET expired = 1 WHERE id = ?", (job_id,))
+            gone = self._exec(
+                "SELECT id FROM plan_jobs WHERE expired = 1 AND expires_at < ?",
+                (now - self.retention_s,),
+            ).fetchall()
+            for (job_id,) in gone:
+                self._exec("DELETE FROM plan_job_items WHERE job_id = ?", (job_id,))
+                self._exec("DELETE FROM plan_jobs WHERE id = ?", (job_id,))
+        return len(expired)
+
+
+def open_store(url: str, *, retention_s: float) -> JobStore:
+    """Open (and create the tables of) the job store at ``url``."""
+    return JobStore(url, retention_s=retention_s)
