@@ -21,7 +21,17 @@ LOCK_ARGS   = --generate-hashes --universal --python-version 3.11 \
 # build isolation
 BUILD_REQS := setuptools>=68\nwheel\n
 
-.PHONY: run test lint typecheck bench openapi docs fuzz load lock clean
+.PHONY: run test lint typecheck bench openapi docs fuzz load lock clean postgres
+
+# The plan-job scale-out tests start a throw-away PostgreSQL server (tests/_postgres.py):
+# install the Debian package when initdb/pg_ctl are neither on PATH nor in
+# /usr/lib/postgresql/*/bin (CI runs as root; elsewhere through sudo).
+SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+postgres:
+	@if command -v initdb >/dev/null && command -v pg_ctl >/dev/null; then :; \
+	elif ls /usr/lib/postgresql/*/bin/pg_ctl >/dev/null 2>&1; then :; \
+	else $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y --no-install-recommends postgresql; fi
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -55,7 +65,7 @@ lint: $(VENV)/.installed-test
 typecheck: $(VENV)/.installed-test
 	$(BIN)/mypy planner_core service
 
-test: lint typecheck
+test: lint typecheck postgres
 	$(BIN)/python -m pytest -q
 	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_search_kernel.py tests/test_search_kernel_helpers.py tests/test_search.py tests/test_search_ranked.py tests/test_search_paper.py
 

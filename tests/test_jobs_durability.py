@@ -61,7 +61,9 @@ def test_sigkill_with_jobs_queued_and_running(tmp_path: pathlib.Path) -> None:
     try:
         for job in (a, b):
             assert wait_until(
-                lambda job=job: _job(srv.url, job["id"])["status"] == "succeeded", 180, interval_s=0.1
+                lambda job=job: _job(srv.url, job["id"])["status"] == "succeeded",
+                180,
+                interval_s=0.1,
             ), (_job(srv.url, job["id"]), srv.log_text()[-2000:])
         for job, requests in ((a, first), (b, second)):
             for i, doc in enumerate(requests):
@@ -85,5 +87,3 @@ def _job_rows(data: pathlib.Path, job_id: str) -> list[tuple[str, int, int]]:
             (job_id,),
         ).fetchall()
     return [tuple(r) for r in rows]
-
-

@@ -5,8 +5,8 @@ flag), ``plan_job_items`` (one row a plan request of the job: status, the claimi
 ``attempts`` -- claims, counted when an item is handed to a worker -- and ``completions``
 -- guarded terminal updates, so a test can prove that every item completed exactly once),
 ``plan_job_results`` (each item's rendering in every format) and ``plan_job_workers``
-(the job workers alive: heartbeat time and, on PostgreSQL, the key of the session advisory
-lock each holds).
+(the job workers alive: host, process id, heartbeat time and, on PostgreSQL, the key of the
+session advisory lock each holds).
 
 Every write that a client is told about is committed first (:meth:`JobStore.create_job`
 returns after the commit, before the 202).
@@ -27,7 +27,9 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import os
 import random
+import socket
 import sqlite3
 import threading
 import time
@@ -92,6 +94,8 @@ CREATE TABLE IF NOT EXISTS plan_job_results (
 CREATE TABLE IF NOT EXISTS plan_job_workers (
     id TEXT PRIMARY KEY,
     lock_key BIGINT NOT NULL,
+    host TEXT NOT NULL,
+    pid INTEGER NOT NULL,
     heartbeat_at {real} NOT NULL
 );
 """
@@ -358,8 +362,9 @@ class JobStore:
                 self._exec("SELECT pg_advisory_lock(?)", (key,))
             with self._tx():
                 self._exec(
-                    "INSERT INTO plan_job_workers (id, lock_key, heartbeat_at) VALUES (?, ?, ?)",
-                    (worker_id, key, time.time()),
+                    "INSERT INTO plan_job_workers (id, lock_key, host, pid, heartbeat_at) "
+                    "VALUES (?, ?, ?, ?, ?)",
+                    (worker_id, key, socket.gethostname(), os.getpid(), time.time()),
                 )
         return worker_id
 
