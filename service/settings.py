@@ -110,6 +110,11 @@ class Settings(BaseSettings):
             return [part.strip() for part in text.split(",") if part.strip()]
         return value
 
+    @field_validator("sync_max_nodes", "job_store_url", mode="before")
+    @classmethod
+    def _empty_is_unset(cls, value: Any) -> Any:
+        return None if isinstance(value, str) and not value.strip() else value
+
     @field_validator("api_key_sha256", mode="before")
     @classmethod
     def _key_hashes(cls, value: Any) -> Any:
