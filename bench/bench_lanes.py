@@ -48,7 +48,9 @@ def _heavy_sync(url: str, stop: threading.Event) -> None:
             client.post(url + "/v1/plans", json=HEAVY)
 
 
-def _with_heavy(load: Callable[[threading.Event], None], run: Callable[[], list[float]]) -> list[float]:
+def _with_heavy(
+    load: Callable[[threading.Event], None], run: Callable[[], list[float]]
+) -> list[float]:
     stop = threading.Event()
     threads = [threading.Thread(target=load, args=(stop,)) for _ in range(2)]
     for t in threads:
@@ -73,7 +75,9 @@ def _print(label: str, lat: list[float]) -> None:
 def main() -> None:
     """Run the three cells (about 2-3 minutes on two cores)."""
     n = int(os.environ.get("BENCH_LANES_N", "40"))
-    print(f"light = drone scenario, heavy = dense scenario; {n} light plans per cell, 2 sync workers")
+    print(
+        f"light = drone scenario, heavy = dense scenario; {n} light plans per cell, 2 sync workers"
+    )
     print("cell        plans  median_s     p99_s     max_s")
     with service_process(workers=2, job_workers=0) as url:
         _light_latencies(url, 2)  # warm

@@ -53,6 +53,13 @@ CONFIG = SchemathesisConfig.from_str(
     """
 [checks.positive_data_acceptance]
 expected-statuses = ["2xx", "401", "403", "422"]
+
+# a generated job id names no job (404); results of unfinished items are 409
+[[operations]]
+include-path-regex = "^/v1/plan-jobs/"
+checks.positive_data_acceptance.expected-statuses = [
+    "2xx", "401", "403", "404", "409", "410", "422"
+]
 """
 )
 
@@ -100,7 +107,8 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
     meta = case.meta
     if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
         return None
-    if case.operation.path != "/v1/plans" and not case.operation.path.startswith("/v1/plans/"):
+    path = case.operation.path
+    if path not in ("/v1/plans", "/v1/plan-jobs") and not path.startswith("/v1/plans/"):
         raise AssertionError(f"422 for a schema-valid {case.operation.label}")
     ctype = response.headers.get("content-type", [""])
     ctype = ctype[0] if isinstance(ctype, list) else str(ctype)
@@ -113,8 +121,11 @@ def positive_422_is_semantic(ctx: Any, response: Any, case: Any) -> bool | None:
     slug = str(problem.get("type", "")).rsplit(":", 1)[-1]
     assert slug in SEMANTIC_422, f"unexpected 422 problem {slug!r} for schema-valid data"
     if slug == "invalid-request" and all(e.get("parameter") is None for e in problem["errors"]):
+        body = _json_body(case)
+        batch = isinstance(body, dict) and isinstance(body.get("requests"), list)
         try:
-            PlanRequest.model_validate(_json_body(case))
+            for doc in body["requests"] if batch else [body]:  # a plan job: one or a batch
+                PlanRequest.model_validate(doc)
         except ValidationError as exc:
             # value_error: a model rule JSON Schema cannot state (a ring's last position
             # equals its first). Any other kind (type, range, enum, member) is drift.

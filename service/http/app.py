@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import re
 from collections.abc import AsyncIterator, Callable
 from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from typing import Any
@@ -44,6 +45,16 @@ API_VERSION = "1.0.0"
 log = logging.getLogger("service")
 
 
+def _allowed_methods(app: FastAPI, request: Request, default: str) -> str:
+    """The documented methods of the request's path (``GET`` and ``DELETE`` of a job are
+    two routes; Starlette's 405 names only the first one's), else ``default``."""
+    path = request.scope.get("path", "").removeprefix(request.scope.get("root_path", ""))
+    for template, item in app.openapi().get("paths", {}).items():
+        if re.fullmatch(re.sub(r"\{[^/]+\}", "[^/]+", template), path):
+            return ", ".join(sorted(method.upper() for method in item))
+    return default
+
+
 def _install_handlers(app: FastAPI) -> None:
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> Response:
@@ -59,6 +70,10 @@ def _install_handlers(app: FastAPI) -> None:
         problem = Problem(slug, str(exc.detail))
         if exc.headers:
             problem.headers.update(exc.headers)
+        if exc.status_code == 405:
+            problem.headers["Allow"] = _allowed_methods(
+                app, request, problem.headers.get("Allow", "")
+            )
         return problem_response(problem)
 
     @app.exception_handler(RequestValidationError)

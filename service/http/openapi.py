@@ -16,10 +16,12 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from ..formats import FORMATS, MEDIA_TYPES
+from ..schemas.jobs import PlanJobBatch
 from ..schemas.request import PlanRequest, paper_example
 from .dependencies import ACCEPTED_MEDIA_TYPES
 from .middleware.security import OPEN_PATHS, SECURITY_REQUIREMENT, SECURITY_SCHEMES
 from .problems import PROBLEM_MEDIA_TYPE, PROBLEM_TYPES
+from .routers.jobs import JOBS_PATH
 from .routers.plans import FORMAT_PATHS
 
 __all__ = ["build_openapi"]
@@ -61,6 +63,8 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     _add_plan_answers(plan_op)
     for fmt, op in fixed_ops.items():
         _add_fixed_format_answer(op, fmt)
+    _add_job_body(doc, doc["paths"][JOBS_PATH]["post"])
+    _add_job_result_answers(doc["paths"][JOBS_PATH + "/{job_id}/results/{index}"]["get"])
     _add_security(doc)
     return doc
 
@@ -164,6 +168,42 @@ def _add_plan_answers(plan_op: dict[str, Any]) -> None:
             "schema": {"type": "string"},
         }
     }
+
+
+def _add_job_body(doc: dict[str, Any], op: dict[str, Any]) -> None:
+    """``POST /v1/plan-jobs``: one plan request or a batch of them (``PlanJobBatch``)."""
+    batch = PlanJobBatch.model_json_schema(ref_template="#/components/schemas/{model}")
+    batch.pop("$defs", None)  # PlanRequest and its parts: already in components
+    doc["components"]["schemas"]["PlanJobBatch"] = batch
+    media: dict[str, Any] = {
+        "schema": {"oneOf": [_schema_ref("PlanRequest"), _schema_ref("PlanJobBatch")]}
+    }
+    examples = doc["components"].get("examples", {})
+    if "paper_scenario" in examples:
+        sweep = [
+            {**examples["paper_scenario"]["value"], "weights": {"length": 1 - w, "aoi": w}}
+            for w in (0.0, 0.5, 1.0)
+        ]
+        media["examples"] = {
+            "paper_scenario": {"$ref": "#/components/examples/paper_scenario"},
+            "weight_sweep": {
+                "summary": "A weight sweep: the paper scenario with three weightings",
+                "value": {"requests": sweep},
+            },
+        }
+    op["requestBody"] = {
+        "required": True,
+        "description": "One plan request (the body of POST /v1/plans) or a batch "
+        '`{"requests": [...]}`; every request is validated before the job is stored.',
+        "content": {"application/json": media},
+    }
+
+
+def _add_job_result_answers(op: dict[str, Any]) -> None:
+    """A job item's result: the formats of ``POST /v1/plans``."""
+    content = {MEDIA_TYPES[f]: _format_media(f) for f in FORMATS}
+    op["responses"]["200"]["content"] = content
+    op["responses"]["200"]["headers"] = copy.deepcopy(_DISPOSITION)
 
 
 def _add_security(doc: dict[str, Any]) -> None:

@@ -174,21 +174,6 @@ def validate_requests(doc: dict[str, Any], settings: Settings) -> list[Any]:
     return requests
 
 
-def _idempotency_key(value: str | None) -> str | None:
-    if value is None:
-        return None
-    key = value.strip()
-    if not key or len(key) > _MAX_KEY_CHARS or not key.isprintable():
-        raise ProblemError(
-            Problem.at(
-                "invalid-request",
-                f"Idempotency-Key must be 1 to {_MAX_KEY_CHARS} printable characters",
-                parameter="Idempotency-Key",
-            )
-        )
-    return key
-
-
 # ------------------------------------------------------------------ routes
 _ERRORS: dict[int | str, dict[str, Any]] = {
     400: {"model": ProblemModel, "description": _describe("malformed-json")},
@@ -258,12 +243,15 @@ async def create_plan_job(
         Header(
             alias="Idempotency-Key",
             description="Makes the POST idempotent: the same key with the same body returns "
-            "the first job; with another body it is a 422 problem.",
+            "the first job; with another body it is a 422 problem. 1 to 255 printable ASCII "
+            "characters, no leading or trailing space.",
+            min_length=1,
+            max_length=_MAX_KEY_CHARS,
+            pattern=r"^[!-~](?:[ -~]*[!-~])?$",
         ),
     ] = None,
 ) -> Response:
     """Validate every request and store the job; job workers plan it in their own lane."""
-    key = _idempotency_key(idempotency_key)
     check_content_type(request.headers.get("content-type"))
     body = await read_body_limited(
         request, max_bytes=settings.job_max_body_bytes, timeout_s=settings.request_read_timeout_s
@@ -271,7 +259,9 @@ async def create_plan_job(
     doc = read_json_object(body)
     requests = await asyncio.to_thread(validate_requests, doc, settings)
     try:
-        job_id, _ = await asyncio.to_thread(store.create_job, requests, idempotency_key=key)
+        job_id, _ = await asyncio.to_thread(
+            store.create_job, requests, idempotency_key=idempotency_key
+        )
     except IdempotencyConflictError as exc:
         raise ProblemError(
             Problem.at(
