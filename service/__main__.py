@@ -22,6 +22,20 @@ from .http.server import edge_protocol
 from .settings import Settings
 
 
+def _serve_job_workers() -> None:
+    """``python -m service worker``: at least one job worker, no HTTP."""
+    import asyncio
+
+    from .http.problems import job_problem_of
+    from .jobs import serve_workers
+
+    settings = Settings()
+    if settings.job_workers < 1:
+        settings = settings.model_copy(update={"job_workers": 1})
+    configure_logging(settings.log_level)
+    asyncio.run(serve_workers(settings, problem_of=job_problem_of(settings.retry_after_s)))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Parse ``--host``/``--port`` and serve ``service.http.app:app`` (or ``worker``)."""
     argv = sys.argv[1:] if argv is None else argv
@@ -30,9 +44,7 @@ def main(argv: list[str] | None = None) -> None:
             prog="python -m service worker",
             description="Run plan-job workers (no HTTP); settings from UAV_PLANNER_*.",
         ).parse_args(argv[1:])
-        from .jobs import run_worker_process
-
-        run_worker_process()
+        _serve_job_workers()
         return
     parser = argparse.ArgumentParser(prog="python -m service", description=__doc__)
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")

@@ -35,7 +35,7 @@ from .middleware.logs import configure_logging
 from .middleware.metrics import Metrics
 from .middleware.security import ApiKeyMiddleware
 from .openapi import build_openapi
-from .problems import Problem, ProblemError, problem_response
+from .problems import Problem, ProblemError, job_problem_of, problem_response
 from .server import install_error_limits
 
 __all__ = ["API_VERSION", "app", "create_app"]
@@ -101,7 +101,10 @@ async def _job_lane(app: FastAPI, settings: Settings) -> AsyncIterator[None]:
     store = await asyncio.to_thread(
         open_store, settings.job_store, retention_s=settings.job_retention_s
     )
-    runner = JobRunner(store, settings) if settings.job_workers else None
+    runner = None
+    if settings.job_workers:
+        problem_of = job_problem_of(settings.retry_after_s)
+        runner = JobRunner(store, settings, problem_of=problem_of)
     upkeep = None
     if runner is not None:
         await runner.start()

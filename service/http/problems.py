@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +44,7 @@ __all__ = [
     "Problem",
     "ProblemError",
     "ProblemType",
+    "job_problem_of",
     "problem_for_exception",
     "problem_response",
 ]
@@ -371,3 +373,13 @@ def problem_for_exception(
         return Problem("internal-error", "the planner failed unexpectedly (a bug, logged)")
     log.error("unhandled error", exc_info=exc)
     return Problem("internal-error", "the service failed unexpectedly (a bug, logged)")
+
+
+def job_problem_of(retry_after_s: int) -> Callable[[BaseException, Any], dict[str, Any]]:
+    """What the job workers store for a failed item: :func:`problem_for_exception`'s
+    document (answered later by ``GET /v1/plan-jobs/{id}/results/{index}``)."""
+
+    def problem_of(exc: BaseException, doc: Any) -> dict[str, Any]:
+        return problem_for_exception(exc, retry_after_s=retry_after_s, doc=doc).document()
+
+    return problem_of

@@ -1,6 +1,6 @@
 """Plan jobs: the durable store (:mod:`.store`) and the job workers (:mod:`.runner`)."""
 
-from .runner import JobRunner, maintain, run_worker_process
+from .runner import JobRunner, ProblemOf, maintain, serve_workers
 from .store import IdempotencyConflictError, JobStore, JobView, open_store
 
 __all__ = [
@@ -8,7 +8,8 @@ __all__ = [
     "JobRunner",
     "JobStore",
     "JobView",
+    "ProblemOf",
     "maintain",
     "open_store",
-    "run_worker_process",
+    "serve_workers",
 ]

@@ -12,7 +12,7 @@ another. A worker process lost while planning puts the item back in the queue (u
 Next to the loops, a maintenance task renews the runner's lease, queues again the items of
 dead runners (:meth:`JobStore.reap`) and removes expired results (:meth:`JobStore.purge`).
 The API process runs one with ``job_workers`` = 0 too (:func:`maintain`), without a lease.
-``python -m service worker`` runs a runner without HTTP (:func:`run_worker_process`).
+``python -m service worker`` runs a runner without HTTP (:func:`serve_workers`).
 """
 
 from __future__ import annotations
@@ -21,16 +21,19 @@ import asyncio
 import contextlib
 import logging
 import signal
+from collections.abc import Callable
 from typing import Any
 
-from ..http.middleware.logs import configure_logging
-from ..http.problems import problem_for_exception
 from ..planning import unbundle
 from ..pool import PlanOutcome, PoolClosedError, WorkerLostError, WorkerPool
 from ..settings import Settings
 from .store import Claim, JobStore, StoredResult, open_store
 
-__all__ = ["JobRunner", "maintain", "run_worker_process"]
+__all__ = ["JobRunner", "ProblemOf", "maintain", "serve_workers"]
+
+#: Maps a failed plan's exception (and its request) to the problem document stored for it
+#: (the HTTP layer's one mapping, passed in so that this layer does not import it).
+ProblemOf = Callable[[BaseException, Any], dict[str, Any]]
 
 log = logging.getLogger("service.jobs")
 
@@ -54,11 +57,13 @@ async def maintain(store: JobStore, settings: Settings, *, worker_id: str | None
 
 
 class JobRunner:
-    """``settings.job_workers`` claim loops over a pool of as many planner processes."""
+    """``settings.job_workers`` claim loops over a pool of as many planner processes;
+    ``problem_of`` gives a failed item's problem document."""
 
-    def __init__(self, store: JobStore, settings: Settings) -> None:
+    def __init__(self, store: JobStore, settings: Settings, *, problem_of: ProblemOf) -> None:
         self.store = store
         self.settings = settings
+        self.problem_of = problem_of
         self.pool = WorkerPool.from_settings(
             settings,
             workers=max(1, settings.job_workers),
@@ -160,17 +165,16 @@ class JobRunner:
             log.warning("job item %s/%s: %s; queued again", claim.job_id, claim.index, exc)
             await asyncio.to_thread(self.store.release, claim)
             return
-        problem = problem_for_exception(
-            exc, retry_after_s=self.settings.retry_after_s, doc=claim.request
-        )
-        await asyncio.to_thread(self.store.complete, claim, "failed", problem=problem.document())
+        problem = self.problem_of(exc, claim.request)
+        await asyncio.to_thread(self.store.complete, claim, "failed", problem=problem)
 
 
-async def _serve_workers(settings: Settings) -> None:
+async def serve_workers(settings: Settings, *, problem_of: ProblemOf) -> None:
+    """Job workers without HTTP until SIGTERM/SIGINT (``python -m service worker``)."""
     store = await asyncio.to_thread(
         open_store, settings.job_store, retention_s=settings.job_retention_s
     )
-    runner = JobRunner(store, settings)
+    runner = JobRunner(store, settings, problem_of=problem_of)
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGTERM, signal.SIGINT):
@@ -182,12 +186,3 @@ async def _serve_workers(settings: Settings) -> None:
         log.info("job workers stopping")
         await runner.close()
         store.close()
-
-
-def run_worker_process(settings: Settings | None = None, **_: Any) -> None:
-    """``python -m service worker``: job workers without HTTP until SIGTERM/SIGINT."""
-    settings = settings or Settings()
-    if settings.job_workers < 1:
-        settings = settings.model_copy(update={"job_workers": 1})
-    configure_logging(settings.log_level)
-    asyncio.run(_serve_workers(settings))

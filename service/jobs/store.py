@@ -339,15 +339,18 @@ class JobStore:
 
     def cancel(self, job_id: str) -> None:
         """Ask to cancel a job: queued items are cancelled now, running ones by their worker."""
-        now = time.time()
         with self._tx():
             self._exec("UPDATE plan_jobs SET cancel_requested = 1 WHERE id = ?", (job_id,))
-            self._exec(
-                "UPDATE plan_job_items SET status = 'cancelled', finished_at = ?, "
-                "completions = completions + 1 WHERE job_id = ? AND status = 'queued'",
-                (now, job_id),
-            )
-            self._finish_job(job_id, now)
+            self._cancel_queued(job_id)
+
+    def _cancel_queued(self, job_id: str) -> None:
+        now = time.time()
+        self._exec(
+            "UPDATE plan_job_items SET status = 'cancelled', finished_at = ?, "
+            "completions = completions + 1 WHERE job_id = ? AND status = 'queued'",
+            (now, job_id),
+        )
+        self._finish_job(job_id, now)
 
     def _finish_job(self, job_id: str, now: float) -> None:
         self._exec(_FINISH_JOB, (now, now + self.retention_s, job_id, job_id))
@@ -383,12 +386,26 @@ class JobStore:
             self._exec("DELETE FROM plan_job_workers WHERE id = ?", (worker_id,))
 
     def _requeue_owned(self, owner: str) -> int:
+        """Queue the items ``owner`` runs again (those of cancelled jobs are cancelled)."""
+        jobs = self._exec(
+            "SELECT DISTINCT job_id FROM plan_job_items WHERE status = 'running' AND owner = ?",
+            (owner,),
+        ).fetchall()
         cur = self._exec(
             "UPDATE plan_job_items SET status = 'queued', owner = NULL "
             "WHERE status = 'running' AND owner = ?",
             (owner,),
         )
+        self._settle_cancelled([job_id for (job_id,) in jobs])
         return int(cur.rowcount or 0)
+
+    def _settle_cancelled(self, job_ids: Sequence[str]) -> None:
+        for job_id in job_ids:
+            row = self._exec(
+                "SELECT cancel_requested FROM plan_jobs WHERE id = ?", (job_id,)
+            ).fetchone()
+            if row is not None and row[0]:
+                self._cancel_queued(job_id)
 
     def claim(self, worker_id: str) -> Claim | None:
         """Hand the oldest queued item to ``worker_id`` (``None``: the queue is empty)."""
@@ -454,6 +471,7 @@ class JobStore:
                 "WHERE job_id = ? AND idx = ? AND status = 'running' AND owner = ?",
                 (claim.job_id, claim.index, claim.owner),
             )
+            self._settle_cancelled([claim.job_id])
 
     def reap(self, *, lease_s: float, me: str | None = None) -> int:
         """Queue again the items of dead workers and forget those; the count requeued."""

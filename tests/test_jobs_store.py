@@ -1,0 +1,92 @@
+"""The job store's guarantees on SQLite (the same statements run on PostgreSQL in
+tests/test_jobs_scaleout.py): an item is claimed by one worker, a worker that lost its claim
+cannot complete it, a dead worker's items are queued again -- or cancelled when their job
+was cancelled -- and results expire after the retention time."""
+
+from __future__ import annotations
+
+import pathlib
+import time
+
+from _wait import wait_until
+
+from service.jobs.store import IdempotencyConflictError, JobStore, StoredResult, body_digest
+
+RESULT = [("geojson", StoredResult(b"{}", "application/geo+json", "plan.geojson"))]
+
+
+def store(tmp_path: pathlib.Path, retention_s: float = 60.0) -> JobStore:
+    return JobStore(f"sqlite:///{tmp_path / 'jobs.sqlite3'}", retention_s=retention_s)
+
+
+def test_each_item_is_claimed_once_in_order(tmp_path: pathlib.Path) -> None:
+    a, b = store(tmp_path), store(tmp_path)  # two processes' connections to one file
+    _, created = a.create_job([{"n": 0}, {"n": 1}, {"n": 2}])
+    assert created
+    wa, wb = a.register_worker(), b.register_worker()
+    claims = [a.claim(wa), b.claim(wb), a.claim(wa)]
+    assert [c.request["n"] for c in claims if c] == [0, 1, 2]
+    assert a.claim(wa) is None and b.claim(wb) is None
+    assert all(c is not None and c.attempt == 1 for c in claims)
+
+
+def test_lost_claim_cannot_complete_and_the_item_runs_again(tmp_path: pathlib.Path) -> None:
+    s = store(tmp_path)
+    job_id, _ = s.create_job([{"n": 0}])
+    dead, alive = s.register_worker(), s.register_worker()
+    first = s.claim(dead)
+    assert first is not None
+    # the dead worker's lease runs out: its item is queued again
+    assert wait_until(lambda: s.reap(lease_s=0.05, me=alive) == 1, 5)
+    second = s.claim(alive)
+    assert second is not None and second.attempt == 2
+    assert not s.complete(first, "succeeded", results=RESULT), "a lost claim must not complete"
+    assert s.complete(second, "succeeded", results=RESULT)
+    assert not s.complete(second, "succeeded", results=RESULT), "completes once"
+    job = s.job(job_id)
+    assert job is not None and job.status == "succeeded"
+    assert [(i.attempts, i.completions) for i in job.items] == [(2, 1)]
+    assert s.result(job_id, 0, "geojson") == RESULT[0][1]
+
+
+def test_requeued_item_of_a_cancelled_job_is_cancelled(tmp_path: pathlib.Path) -> None:
+    s = store(tmp_path)
+    job_id, _ = s.create_job([{"n": 0}, {"n": 1}])
+    dead, alive = s.register_worker(), s.register_worker()
+    claim = s.claim(dead)
+    assert claim is not None
+    s.cancel(job_id)
+    view = s.job(job_id)
+    assert view is not None and [i.status for i in view.items] == ["running", "cancelled"]
+    assert wait_until(lambda: s.reap(lease_s=0.05, me=alive) == 1, 5)
+    view = s.job(job_id)
+    assert view is not None and view.status == "cancelled" and view.finished_at is not None
+    assert s.claim(alive) is None
+
+
+def test_idempotency_key_binds_the_body(tmp_path: pathlib.Path) -> None:
+    s = store(tmp_path)
+    job_id, created = s.create_job([{"a": 1, "b": 2}], idempotency_key="k")
+    assert created
+    assert s.create_job([{"b": 2, "a": 1}], idempotency_key="k") == (job_id, False)
+    try:
+        s.create_job([{"a": 2}], idempotency_key="k")
+    except IdempotencyConflictError as exc:
+        assert exc.job_id == job_id
+    else:
+        raise AssertionError("another body under the same key must be refused")
+    assert body_digest([{"a": 1}]) != body_digest([{"a": 1.5}])
+
+
+def test_results_expire_then_the_job_goes(tmp_path: pathlib.Path) -> None:
+    s = store(tmp_path, retention_s=0.2)
+    job_id, _ = s.create_job([{"n": 0}])
+    w = s.register_worker()
+    claim = s.claim(w)
+    assert claim is not None and s.complete(claim, "succeeded", results=RESULT)
+    assert s.purge() == 0
+    time.sleep(0.25)  # the retention time itself is what is tested
+    assert s.purge() == 1
+    view = s.job(job_id)
+    assert view is not None and view.expired and s.result(job_id, 0, "geojson") is None
+    assert wait_until(lambda: s.purge() == 0 and s.job(job_id) is None, 5)
