@@ -53,6 +53,7 @@ __all__ = [
     "NodeKind",
     "NodeSet",
     "RingSpacing",
+    "candidate_count",
     "check_range",
     "generate_nodes",
     "regular_grid",
@@ -355,15 +356,34 @@ def generate_nodes(
     )
 
 
+def _fixed_nodes(mission: Mission, zones: ExpandedZones) -> int:
+    """Start, end, AOI, waypoint and no-go vertex candidates."""
+    return 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
+
+
+def _ring_points(mission: Mission) -> int:
+    """Candidates per ring (the approach line adds one)."""
+    return mission.options.points_per_ring + (mission.approach_azimuth_deg is not None)
+
+
+def candidate_count(mission: Mission, zones: ExpandedZones, *, rings: RingSpacing) -> int:
+    """Candidate nodes before any removal: what ``options.max_nodes`` bounds. O(1).
+
+    Known before the grid is allocated (after :func:`ring_spacing` and the zone expansion),
+    so a service can tell a large plan from a small one before building its graph.
+    """
+    return rings.rings * _ring_points(mission) + _fixed_nodes(mission, zones)
+
+
 def _check_node_budget(
     mission: Mission, zones: ExpandedZones, *, d_if_m: float, rings: RingSpacing
 ) -> None:
     """Refuse a grid over ``options.max_nodes`` before allocating it, with a spacing hint."""
     opt = mission.options
     spacing_m, n_rings = rings.spacing_m, rings.rings
-    p = opt.points_per_ring + (mission.approach_azimuth_deg is not None)
-    fixed = 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
-    raw = n_rings * p + fixed
+    p = _ring_points(mission)
+    fixed = _fixed_nodes(mission, zones)
+    raw = candidate_count(mission, zones, rings=rings)
     if raw <= opt.max_nodes:
         return
     fit_rings = max((opt.max_nodes - fixed) // p, 0)

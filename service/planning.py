@@ -26,6 +26,7 @@ __all__ = [
     "RENDER_ALLOWANCE_S",
     "SYNC_LIMIT",
     "PlanOutput",
+    "estimated_nodes",
     "plan_bundle",
     "plan_rendered",
     "unbundle",
@@ -87,9 +88,22 @@ def _sync_capped(mission: Mission, sync_max_nodes: int | None) -> Mission:
     return dataclasses.replace(mission, options=options)
 
 
+def estimated_nodes(mission: Mission) -> int:
+    """The candidate nodes of ``mission``'s grid, as the planner counts them against
+    ``options.max_nodes`` (zones expanded, no grid allocated; a few ms)."""
+    from planner_core.geodesy import LocalFrame
+    from planner_core.nodes import candidate_count, check_range, ring_spacing
+    from planner_core.zones import expand_zones
+
+    d_if = check_range(mission)
+    zones = expand_zones(mission, LocalFrame.for_endpoints(mission.start, mission.end))
+    return candidate_count(mission, zones, rings=ring_spacing(mission, d_if))
+
+
 def _planned(mission: Mission, deadline: Deadline, *, sync_max_nodes: int | None) -> PlanResult:
     """Plan ``mission``; a grid over ``sync_max_nodes`` (the planner's node estimate, made
-    before any graph is built) is refused as a plan for the job API."""
+    before any graph is built) is refused as a plan for the job API -- unless it exceeds
+    ``options.max_nodes`` as well (then the planner's own refusal is the answer)."""
     from planner_core.planner import plan  # lazy: keeps this module light to import
 
     capped = _sync_capped(mission, sync_max_nodes)
@@ -98,6 +112,8 @@ def _planned(mission: Mission, deadline: Deadline, *, sync_max_nodes: int | None
     except ComputeBudgetExceededError as exc:
         if capped is mission or exc.limit != "max_nodes":
             raise
+        if estimated_nodes(mission) > mission.options.max_nodes:
+            return plan(mission, deadline=deadline)  # refused at once, with its own advice
         raise ComputeBudgetExceededError(
             SYNC_LIMIT,
             f"the plan is too large to run synchronously: its grid is estimated above "

@@ -16,6 +16,8 @@ import pytest
 from _wait import wait_until
 
 from service.http.app import create_app
+from service.planning import estimated_nodes, plan_rendered
+from service.request import parse_request
 from service.settings import Settings
 
 with warnings.catch_warnings():
@@ -287,3 +289,13 @@ def test_job_lane_keeps_its_own_workers(client: TestClient) -> None:
     assert client.get(f"/v1/plan-jobs/{job['id']}").json()["items"][0]["status"] == "running"
     assert runner.pool.busy == 1
     client.delete(f"/v1/plan-jobs/{job['id']}")
+
+
+@pytest.mark.parametrize("name", ["paper", "drone", pytest.param("dense", marks=pytest.mark.slow)])
+def test_size_estimate_counts_the_planned_grid(name: str) -> None:
+    """The synchronous lane's estimate, made before planning, is the number of candidates
+    the planner then generates (the nodes it kept plus those it removed)."""
+    doc = scenario(name)
+    out = plan_rendered(doc)
+    generated = out.plan["node_count"] + sum(out.plan["nodes_removed"].values())
+    assert estimated_nodes(parse_request(doc)) == generated
