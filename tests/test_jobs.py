@@ -218,12 +218,17 @@ def test_bad_batch_shape(client: TestClient, body: Any, pointer: str) -> None:
     assert doc["errors"][0]["pointer"] == pointer
 
 
-def test_batch_over_the_limit(tmp_path: pathlib.Path) -> None:
-    settings = Settings(workers=1, job_workers=0, data_dir=tmp_path, job_max_items=2)
+def test_batch_over_the_limits(tmp_path: pathlib.Path) -> None:
+    settings = Settings(
+        workers=1, job_workers=0, data_dir=tmp_path, job_max_items=2, job_max_body_bytes=30_000
+    )
     with TestClient(create_app(settings), raise_server_exceptions=False) as c:
         r = c.post("/v1/plan-jobs", json={"requests": [scenario("drone")] * 3})
         doc = problem(r, 422, "invalid-request")
         assert doc["errors"][0]["pointer"] == "/requests" and doc["limit"] == "job_max_items"
+        big = b'{"requests": [' + b" " * 30_000 + b"]}"
+        doc = problem(c.post("/v1/plan-jobs", content=big, headers=JSON), 413, "body-too-large")
+        assert doc["max_body_bytes"] == 30_000
 
 
 def test_malformed_bodies(client: TestClient) -> None:

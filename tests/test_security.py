@@ -198,8 +198,8 @@ def test_cors_refuses_other_origins(secured: TestClient) -> None:
 
 def test_cors_refuses_a_method_not_allowed_as_a_problem(secured: TestClient) -> None:
     r = secured.options(
-        "/v1/plans", headers={"origin": ORIGIN, "access-control-request-method": "DELETE"}
-    )
+        "/v1/plans", headers={"origin": ORIGIN, "access-control-request-method": "PUT"}
+    )  # (DELETE is allowed: it cancels a plan job)
     assert r.status_code == 400
     assert r.json()["type"] == PREFIX + "cors-preflight-refused"
     assert r.json()["errors"][0]["parameter"] == "Access-Control-Request-Method"
