@@ -128,8 +128,10 @@ class JobRunner:
                 with contextlib.suppress(Exception):
                     await asyncio.shield(asyncio.to_thread(self.store.release, claim))
                 raise
-            except Exception:
+            except Exception:  # e.g. the store was unreachable: the item goes back
                 log.exception("job item %s/%s could not be finished", claim.job_id, claim.index)
+                with contextlib.suppress(Exception):
+                    await asyncio.to_thread(self.store.release, claim)
 
     async def _run(self, claim: Claim) -> None:
         """Plan one claimed item and store its outcome (or its cancellation)."""

@@ -220,6 +220,7 @@ class JobStore:
         self.retention_s = retention_s
         self.postgres = url.startswith(("postgresql://", "postgres://"))
         self._lock = threading.RLock()
+        self._lock_keys: list[int] = []
         self._conn: Any = self._connect()
         types = {"real": "DOUBLE PRECISION", "blob": "BYTEA"} if self.postgres else {}
         schema = _SCHEMA.format(real=types.get("real", "REAL"), blob=types.get("blob", "BLOB"))
@@ -249,9 +250,22 @@ class JobStore:
         return self._conn.execute(sql, tuple(params))
 
     @contextlib.contextmanager
+    def _session(self) -> Iterator[None]:
+        """The connection, to this thread alone; a PostgreSQL connection that broke (server
+        restart, network) is opened again and this process's worker locks taken again (its
+        items may have been handed to other workers meanwhile: their guarded completion
+        keeps each item completed once)."""
+        with self._lock:
+            if self.postgres and (self._conn.closed or self._conn.broken):
+                self._conn = self._connect()
+                for key in self._lock_keys:
+                    self._exec("SELECT pg_advisory_lock(?)", (key,))
+            yield
+
+    @contextlib.contextmanager
     def _tx(self) -> Iterator[None]:
         """One transaction (SQLite: ``BEGIN IMMEDIATE``, the write lock taken at once)."""
-        with self._lock:
+        with self._session():
             if self.postgres:
                 with self._conn.transaction():
                     yield
@@ -308,7 +322,7 @@ class JobStore:
 
     def job(self, job_id: str) -> JobView | None:
         """The job with its items, ``None`` when there is none."""
-        with self._lock:
+        with self._session():
             row = self._exec(
                 "SELECT id, created_at, finished_at, expires_at, expired, cancel_requested "
                 "FROM plan_jobs WHERE id = ?",
@@ -329,7 +343,7 @@ class JobStore:
 
     def result(self, job_id: str, index: int, fmt: str) -> StoredResult | None:
         """The rendering of a succeeded item in ``fmt``."""
-        with self._lock:
+        with self._session():
             row = self._exec(
                 "SELECT body, media_type, filename FROM plan_job_results "
                 "WHERE job_id = ? AND idx = ? AND fmt = ?",
@@ -360,9 +374,10 @@ class JobStore:
         """A new worker id, its heartbeat and (PostgreSQL) its session advisory lock."""
         worker_id = str(uuid.uuid4())
         key = random.getrandbits(62)
-        with self._lock:
+        with self._session():
             if self.postgres:
                 self._exec("SELECT pg_advisory_lock(?)", (key,))
+                self._lock_keys.append(key)
             with self._tx():
                 self._exec(
                     "INSERT INTO plan_job_workers (id, lock_key, host, pid, heartbeat_at) "
@@ -417,7 +432,7 @@ class JobStore:
 
     def cancel_requested(self, job_id: str) -> bool:
         """Whether the job was cancelled (its running items must stop)."""
-        with self._lock:
+        with self._session():
             row = self._exec(
                 "SELECT cancel_requested FROM plan_jobs WHERE id = ?", (job_id,)
             ).fetchone()
@@ -476,7 +491,7 @@ class JobStore:
     def reap(self, *, lease_s: float, me: str | None = None) -> int:
         """Queue again the items of dead workers and forget those; the count requeued."""
         now = time.time()
-        with self._lock:
+        with self._session():
             rows = self._exec("SELECT id, lock_key, heartbeat_at FROM plan_job_workers").fetchall()
             dead = [
                 wid for wid, key, beat in rows if wid != me and self._dead(key, beat, now, lease_s)
