@@ -10,7 +10,10 @@ with its traceback (:mod:`service.http.middleware.context`).
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
+import re
 from collections.abc import AsyncIterator, Callable
 from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from typing import Any
@@ -20,6 +23,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from ..jobs import JobRunner, maintain, open_store
 from ..pool import WorkerPool
 from ..request.pointers import to_pointer
 from ..settings import Settings
@@ -31,7 +35,7 @@ from .middleware.logs import configure_logging
 from .middleware.metrics import Metrics
 from .middleware.security import ApiKeyMiddleware
 from .openapi import build_openapi
-from .problems import Problem, ProblemError, problem_response
+from .problems import Problem, ProblemError, job_problem_of, problem_response
 from .server import install_error_limits
 
 __all__ = ["API_VERSION", "app", "create_app"]
@@ -39,6 +43,16 @@ __all__ = ["API_VERSION", "app", "create_app"]
 API_VERSION = "1.0.0"
 
 log = logging.getLogger("service")
+
+
+def _allowed_methods(app: FastAPI, request: Request, default: str) -> str:
+    """The documented methods of the request's path (``GET`` and ``DELETE`` of a job are
+    two routes; Starlette's 405 names only the first one's), else ``default``."""
+    path = request.scope.get("path", "").removeprefix(request.scope.get("root_path", ""))
+    for template, item in app.openapi().get("paths", {}).items():
+        if re.fullmatch(re.sub(r"\{[^/]+\}", "[^/]+", template), path):
+            return ", ".join(sorted(method.upper() for method in item))
+    return default
 
 
 def _install_handlers(app: FastAPI) -> None:
@@ -56,6 +70,10 @@ def _install_handlers(app: FastAPI) -> None:
         problem = Problem(slug, str(exc.detail))
         if exc.headers:
             problem.headers.update(exc.headers)
+        if exc.status_code == 405:
+            problem.headers["Allow"] = _allowed_methods(
+                app, request, problem.headers.get("Allow", "")
+            )
         return problem_response(problem)
 
     @app.exception_handler(RequestValidationError)
@@ -77,16 +95,46 @@ def _start_pool(settings: Settings) -> WorkerPool:
     return WorkerPool.from_settings(settings)
 
 
+@asynccontextmanager
+async def _job_lane(app: FastAPI, settings: Settings) -> AsyncIterator[None]:
+    """The job store, and the job workers (their own pool) or, with none, the maintenance."""
+    store = await asyncio.to_thread(
+        open_store, settings.job_store, retention_s=settings.job_retention_s
+    )
+    runner = None
+    if settings.job_workers:
+        problem_of = job_problem_of(settings.retry_after_s)
+        runner = JobRunner(store, settings, problem_of=problem_of)
+    upkeep = None
+    if runner is not None:
+        await runner.start()
+    else:
+        upkeep = asyncio.create_task(maintain(store, settings), name="job-store-upkeep")
+    app.state.job_store, app.state.job_runner = store, runner
+    try:
+        yield
+    finally:
+        app.state.job_store = app.state.job_runner = None
+        if upkeep is not None:
+            upkeep.cancel()
+            await asyncio.gather(upkeep, return_exceptions=True)
+        if runner is not None:
+            await runner.close()
+        store.close()
+
+
 def _lifespan(
     settings: Settings, metrics: Metrics, *, start_pool: bool
 ) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
-    """Logging, then the worker pool (when ``start_pool``) for the life of the app."""
+    """Logging, then the worker pool and the job lane (when ``start_pool``) for the life of
+    the app."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         configure_logging(settings.log_level)
         install_error_limits(settings.error_log_interval_s)
         pool = None
+        jobs = contextlib.AsyncExitStack()
         if start_pool:
             pool = _start_pool(settings)
             await pool.start(wait_ready_s=settings.worker_start_timeout_s)
@@ -96,9 +144,11 @@ def _lifespan(
                 "planner pool started",
                 extra={"fields": {"workers": settings.workers, "queue": settings.queue_length}},
             )
+            await jobs.enter_async_context(_job_lane(app, settings))
         try:
             yield
         finally:
+            await jobs.aclose()
             if pool is not None:
                 log.info(
                     "draining in-flight plans", extra={"fields": {"in_flight": pool.in_flight}}
@@ -120,9 +170,22 @@ def _add_middleware(app: FastAPI, settings: Settings, metrics: Metrics) -> None:
         app.add_middleware(
             ProblemCORSMiddleware,
             allow_origins=settings.cors_allow_origins,
-            allow_methods=["GET", "POST"],
-            allow_headers=["Content-Type", "X-Request-ID", "Authorization", "X-API-Key", "Accept"],
-            expose_headers=["X-Request-ID", "Retry-After", "Content-Disposition", "X-Problem-Type"],
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=[
+                "Content-Type",
+                "X-Request-ID",
+                "Authorization",
+                "X-API-Key",
+                "Accept",
+                "Idempotency-Key",
+            ],
+            expose_headers=[
+                "X-Request-ID",
+                "Retry-After",
+                "Content-Disposition",
+                "X-Problem-Type",
+                "Location",
+            ],
             max_age=600,
         )
     app.add_middleware(HeaderRulesMiddleware)
@@ -157,8 +220,10 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.pool = None
+    app.state.job_store = app.state.job_runner = None
     app.include_router(routers.plans.router)
     app.include_router(routers.airspace.router)
+    app.include_router(routers.jobs.router)
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
     routers.docs.install_docs(app)

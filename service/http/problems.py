@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +28,7 @@ from planner_core import (
 )
 from planner_core.errors import FieldPath
 
+from ..planning import SYNC_LIMIT
 from ..pool import PoolClosedError, PoolFullError, TaskBugError, WorkerLostError
 from ..request.pointers import to_pointer
 from ..request.structure import clip
@@ -42,6 +44,7 @@ __all__ = [
     "Problem",
     "ProblemError",
     "ProblemType",
+    "job_problem_of",
     "problem_for_exception",
     "problem_response",
 ]
@@ -112,6 +115,19 @@ _TYPES = [
     ProblemType("not-found", "Not found", 404, "No such path."),
     ProblemType("method-not-allowed", "Method not allowed", 405, "Wrong HTTP method."),
     ProblemType(
+        "result-not-ready",
+        "Plan job item has no result",
+        409,
+        "The item is queued or running (retry after Retry-After seconds), or was cancelled "
+        "(`status_of_item`).",
+    ),
+    ProblemType(
+        "job-expired",
+        "Plan job expired",
+        410,
+        "The job finished longer ago than job_retention_s; its results were removed.",
+    ),
+    ProblemType(
         "request-timeout",
         "Request body not received in time",
         408,
@@ -138,6 +154,13 @@ _TYPES = [
         "The document is malformed or self-contradictory; errors[] names every field.",
     ),
     ProblemType(
+        "idempotency-key-reused",
+        "Idempotency-Key reused",
+        422,
+        "The Idempotency-Key was used before with a different request body; `job` links the "
+        "job it names.",
+    ),
+    ProblemType(
         "no-feasible-route",
         "No feasible route",
         422,
@@ -149,7 +172,8 @@ _TYPES = [
         "Compute budget exceeded",
         422,
         "The plan would exceed a server limit; `limit` names it (max_nodes, time_budget_s, "
-        "memory) and `detail` says how to shrink the problem.",
+        "memory) and `detail` says how to shrink the problem. `sync_max_nodes`: too large "
+        "for a synchronous plan; `jobs` links the job API (POST /v1/plan-jobs) that plans it.",
     ),
     ProblemType(
         "client-closed-request",
@@ -322,11 +346,14 @@ def problem_for_exception(
             {"constraint": exc.constraint, "diagnostics": dict(exc.diagnostics)},
         )
     if isinstance(exc, ComputeBudgetExceededError):
+        extra: dict[str, Any] = {"limit": exc.limit}
+        if exc.limit == SYNC_LIMIT:
+            extra["jobs"] = "/v1/plan-jobs"
         return Problem(
             "compute-budget-exceeded",
             exc.detail,
             [{"pointer": to_pointer(exc.field), "detail": exc.detail}],
-            {"limit": exc.limit},
+            extra,
         )
     if isinstance(exc, PoolFullError):
         return Problem("overloaded", str(exc), headers=retry)
@@ -346,3 +373,13 @@ def problem_for_exception(
         return Problem("internal-error", "the planner failed unexpectedly (a bug, logged)")
     log.error("unhandled error", exc_info=exc)
     return Problem("internal-error", "the service failed unexpectedly (a bug, logged)")
+
+
+def job_problem_of(retry_after_s: int) -> Callable[[BaseException, Any], dict[str, Any]]:
+    """What the job workers store for a failed item: :func:`problem_for_exception`'s
+    document (answered later by ``GET /v1/plan-jobs/{id}/results/{index}``)."""
+
+    def problem_of(exc: BaseException, doc: Any) -> dict[str, Any]:
+        return problem_for_exception(exc, retry_after_s=retry_after_s, doc=doc).document()
+
+    return problem_of

@@ -218,9 +218,7 @@ def _read_feature(found: _Features, i: int, feature: rq.Feature) -> None:
                 )
             )
         found.waypoints.append(
-            ManualWaypoint(
-                ident, base, lon, lat, extra, required=wp.required, sequence=wp.sequence
-            )
+            ManualWaypoint(ident, base, lon, lat, extra, required=wp.required, sequence=wp.sequence)
         )
 
 
