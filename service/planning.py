@@ -175,7 +175,6 @@ def plan_rendered(
         fmt=fmt,
         deadline=_render_deadline(server, result.search.stats),
         max_bytes=limits.max_response_bytes,
-        airborne_start=mission.start_airborne,
     )
     return PlanOutput(rendered, plan_member(result))
 

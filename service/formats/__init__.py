@@ -216,7 +216,7 @@ def render(
     fmt: str = DEFAULT_FORMAT,
     deadline: Deadline | None = None,
     max_bytes: int | None = None,
-    airborne_start: bool = False,
+    airborne_start: bool | None = None,
 ) -> Rendered:
     """Render a plan in one format.
 
@@ -237,8 +237,8 @@ def render(
         rendering (:func:`~._common.estimated_size`).
     airborne_start : bool, optional
         The aircraft is already flying at I: ``qgc-plan`` has no take-off item, ``gpx``
-        puts I at the mission altitude. The hook for an airborne start; no request member
-        sets it yet.
+        puts I at the mission altitude. Default: the mission's ``start_airborne``
+        (``start.properties.airborne`` in a request).
 
     Returns
     -------
@@ -267,7 +267,8 @@ def render(
     try:
         renderer = _renderers()[fmt]
         if fmt in _TAKE_OFF_FORMATS:
-            body = renderer(result, airborne_start=airborne_start)
+            airborne = result.mission.start_airborne if airborne_start is None else airborne_start
+            body = renderer(result, airborne_start=airborne)
         else:
             body = renderer(result)
     except DensifyBudgetError:
