@@ -77,9 +77,14 @@ services:
     command: ["python", "-m", "service", "worker"]
     deploy:
       replicas: 2
-    # the image's HEALTHCHECK probes the HTTP port, which the worker does not serve
+    # not the image's HEALTHCHECK (the HTTP port, which the worker does not serve): the
+    # worker's own probe file, fresh while its maintenance pass reaches the job store
     healthcheck:
-      disable: true
+      test: ["CMD", "python", "-m", "service", "worker", "--probe", "ready"]
+      interval: 20s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
 
 volumes:
   pgdata:

@@ -40,10 +40,21 @@ def main(argv: list[str] | None = None) -> None:
     """Parse ``--host``/``--port`` and serve ``service.http.app:app`` (or ``worker``)."""
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["worker"]:
-        argparse.ArgumentParser(
+        worker = argparse.ArgumentParser(
             prog="python -m service worker",
             description="Run plan-job workers (no HTTP); settings from UAV_PLANNER_*.",
-        ).parse_args(argv[1:])
+        )
+        worker.add_argument(
+            "--probe",
+            choices=["live", "ready"],
+            help="check a running worker instead (exit 0 when its probe file is fresh: the "
+            "worker Deployment's liveness and readiness probes)",
+        )
+        args = worker.parse_args(argv[1:])
+        if args.probe is not None:
+            from .jobs import probe
+
+            sys.exit(0 if probe(Settings(), args.probe) else 1)
         _serve_job_workers()
         return
     parser = argparse.ArgumentParser(prog="python -m service", description=__doc__)

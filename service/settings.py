@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import tempfile
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -164,6 +165,13 @@ class Settings(BaseSettings):
     job_retention_s: float = Field(default=86_400.0, gt=0)
     """A finished job's results are kept this long (s); then it answers 410 for as long
     again, then 404."""
+
+    worker_probe_dir: Path = Field(
+        default_factory=lambda: Path(tempfile.gettempdir()) / "uav-planner-worker"
+    )
+    """Where ``python -m service worker`` touches its probe files ``live`` (each maintenance
+    pass) and ``ready`` (each pass that reached the job store); ``python -m service worker
+    --probe live|ready`` checks them (the worker Deployment's probes)."""
 
     job_lease_s: float = Field(default=30.0, gt=0)
     """A job worker without a heartbeat for this long (s) is dead and its running items are

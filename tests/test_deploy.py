@@ -190,13 +190,20 @@ def test_the_api_is_probed_on_healthz_and_readyz_of_the_exposed_port() -> None:
     assert startup["periodSeconds"] * startup["failureThreshold"] >= 20
 
 
-def test_the_worker_runs_python_m_service_worker_with_no_http_probe() -> None:
+def test_the_worker_runs_python_m_service_worker_with_its_own_probes() -> None:
     (c,) = _pod(DEPLOYMENTS["uav-mission-planner-worker"])["containers"]
     assert "command" not in c  # tini stays PID 1 (the image's ENTRYPOINT)
     assert c["args"] == WORKER_ARGS
     assert "ports" not in c
-    # nothing listens in the worker: an HTTP probe would restart it forever
-    assert not any(probe in c for probe in ("startupProbe", "readinessProbe", "livenessProbe"))
+    # nothing listens in the worker: no HTTP probe, the worker's probe command instead
+    for name, kind in (
+        ("startupProbe", "live"),
+        ("livenessProbe", "live"),
+        ("readinessProbe", "ready"),
+    ):
+        probe = c[name]
+        assert "httpGet" not in probe
+        assert probe["exec"]["command"] == [*WORKER_ARGS, "--probe", kind]
 
 
 def test_grace_period_exceeds_the_drain_with_the_configured_budget() -> None:
@@ -301,7 +308,8 @@ def test_compose_runs_two_read_only_api_replicas_and_two_workers_on_postgres() -
         url = env["UAV_PLANNER_JOB_STORE_URL"]
         assert re.match(r"postgresql://[^@]+@postgres:5432/", url), url
     assert services["worker"]["command"] == WORKER_ARGS
-    assert services["worker"]["healthcheck"] == {"disable": True}  # no HTTP in the worker
+    # no HTTP in the worker: its own probe
+    assert services["worker"]["healthcheck"]["test"] == ["CMD", *WORKER_ARGS, "--probe", "ready"]
     assert services["api"]["environment"]["UAV_PLANNER_JOB_WORKERS"] == "0"
     assert f"127.0.0.1:{_exposed_port()}/readyz" in _python_check(services["api"])
     assert "pg_isready" in services["postgres"]["healthcheck"]["test"]

@@ -1,8 +1,8 @@
 # Plan-job workers without HTTP: python -m service worker (the image's ENTRYPOINT, tini,
 # stays PID 1), taking jobs from the PostgreSQL job store the API writes to.
-# No probes: the process serves no port, and tini exits (the container restarts) when it
-# exits; a hung-worker check needs a health signal from the worker itself (docs/service.md,
-# "Deploying").
+# It serves no port: its probes run `python -m service worker --probe live|ready`, which
+# check the files its maintenance pass touches (live: the event loop runs; ready: it reached
+# the job store), fresh within three passes plus 5 s (docs/service.md, "Deploying").
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -46,6 +46,24 @@ spec:
                 secretKeyRef:
                   name: uav-mission-planner-db
                   key: job-store-url
+          startupProbe:
+            exec:
+              command: ["python", "-m", "service", "worker", "--probe", "live"]
+            periodSeconds: 5
+            timeoutSeconds: 5
+            failureThreshold: 24
+          livenessProbe:
+            exec:
+              command: ["python", "-m", "service", "worker", "--probe", "live"]
+            periodSeconds: 20
+            timeoutSeconds: 5
+            failureThreshold: 3
+          readinessProbe:
+            exec:
+              command: ["python", "-m", "service", "worker", "--probe", "ready"]
+            periodSeconds: 10
+            timeoutSeconds: 5
+            failureThreshold: 3
           resources:
             requests:
               cpu: "1"

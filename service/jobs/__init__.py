@@ -1,6 +1,6 @@
 """Plan jobs: the durable store (:mod:`.store`) and the job workers (:mod:`.runner`)."""
 
-from .runner import JobRunner, ProblemOf, maintain, serve_workers
+from .runner import JobRunner, ProblemOf, maintain, probe, serve_workers
 from .store import IdempotencyConflictError, JobStore, JobView, open_store
 
 __all__ = [
@@ -11,5 +11,6 @@ __all__ = [
     "ProblemOf",
     "maintain",
     "open_store",
+    "probe",
     "serve_workers",
 ]

@@ -21,7 +21,9 @@ import asyncio
 import contextlib
 import logging
 import signal
+import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from ..planning import unbundle
@@ -38,10 +40,27 @@ ProblemOf = Callable[[BaseException, Any], dict[str, Any]]
 log = logging.getLogger("service.jobs")
 
 
-async def maintain(store: JobStore, settings: Settings, *, worker_id: str | None = None) -> None:
-    """Forever: renew ``worker_id``'s lease, reap dead workers' items, purge expired jobs."""
-    interval = min(settings.job_lease_s / 3, 10.0)
+def maintenance_interval_s(settings: Settings) -> float:
+    """Seconds between two maintenance passes (a third of the lease, at most 10 s)."""
+    return min(settings.job_lease_s / 3, 10.0)
+
+
+async def maintain(
+    store: JobStore,
+    settings: Settings,
+    *,
+    worker_id: str | None = None,
+    probe_dir: Path | None = None,
+) -> None:
+    """Forever: renew ``worker_id``'s lease, reap dead workers' items, purge expired jobs.
+
+    With ``probe_dir``, every pass touches ``probe_dir/live`` (the event loop runs) and
+    every pass that reached the store ``probe_dir/ready``: the files the worker's probes
+    read (:func:`probe`).
+    """
+    interval = maintenance_interval_s(settings)
     while True:
+        reached = False
         try:
             if worker_id is not None:
                 await asyncio.to_thread(store.heartbeat, worker_id)
@@ -51,9 +70,33 @@ async def maintain(store: JobStore, settings: Settings, *, worker_id: str | None
             if requeued:
                 log.warning("queued %d job items of lost workers again", requeued)
             await asyncio.to_thread(store.purge)
+            reached = True
         except Exception:  # the database away for a while: try again next time
             log.exception("job store maintenance failed")
+        if probe_dir is not None:
+            _touch(probe_dir, "live")
+            if reached:
+                _touch(probe_dir, "ready")
         await asyncio.sleep(interval)
+
+
+def _touch(directory: Path, name: str) -> None:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / name).touch()
+    except OSError:  # a probe file that cannot be written fails its probe, nothing else
+        log.warning("cannot write the worker probe file %s", directory / name)
+
+
+def probe(settings: Settings, kind: str) -> bool:
+    """Whether the job workers' ``kind`` ("live" or "ready") file in
+    ``settings.worker_probe_dir`` is younger than three maintenance passes (plus 5 s)."""
+    path = settings.worker_probe_dir / kind
+    try:
+        age = time.time() - path.stat().st_mtime
+    except OSError:
+        return False
+    return age <= 3 * maintenance_interval_s(settings) + 5.0
 
 
 class JobRunner:
@@ -64,6 +107,8 @@ class JobRunner:
         self.store = store
         self.settings = settings
         self.problem_of = problem_of
+        #: where the maintenance touches the probe files (``python -m service worker``)
+        self.probe_dir: Path | None = None
         self.pool = WorkerPool.from_settings(
             settings,
             workers=max(1, settings.job_workers),
@@ -91,7 +136,10 @@ class JobRunner:
         ]
         self._tasks.append(
             asyncio.create_task(
-                maintain(self.store, self.settings, worker_id=self.worker_id), name="job-lease"
+                maintain(
+                    self.store, self.settings, worker_id=self.worker_id, probe_dir=self.probe_dir
+                ),
+                name="job-lease",
             )
         )
         log.info(
@@ -177,6 +225,7 @@ async def serve_workers(settings: Settings, *, problem_of: ProblemOf) -> None:
         open_store, settings.job_store, retention_s=settings.job_retention_s
     )
     runner = JobRunner(store, settings, problem_of=problem_of)
+    runner.probe_dir = settings.worker_probe_dir  # what the worker's probes read
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGTERM, signal.SIGINT):
