@@ -132,6 +132,17 @@ TimeoutMs = Annotated[
     Le(MAX_TIMEOUT_MS),
     WithJsonSchema({"type": "integer", "exclusiveMinimum": 0, "maximum": MAX_TIMEOUT_MS}),
 ]
+#: A required waypoint's sequence number: a JSON integer in 1..MAX_SEQUENCE (spelled out as
+#: for TimeoutMs).
+MAX_SEQUENCE = 100_000
+SequenceNumber = Annotated[
+    int,
+    Strict(),
+    BeforeValidator(_integral),
+    Ge(1),
+    Le(MAX_SEQUENCE),
+    WithJsonSchema({"type": "integer", "minimum": 1, "maximum": MAX_SEQUENCE}),
+]
 #: A feature id: a non-empty string or an integer (RFC 7946 allows both).
 FeatureId = Annotated[
     Annotated[str, Strict(), Field(min_length=1)]
@@ -441,9 +452,8 @@ class WaypointProperties(BaseModel):
         "waypoint as a constraint); one that cannot be reached is a 422 naming it, one inside "
         "a no-go zone a validation error naming both. Default false: a candidate node only.",
     )
-    sequence: Integer | None = Field(
+    sequence: SequenceNumber | None = Field(
         default=None,
-        ge=1,
         description="Order of the required waypoints that have one (ascending); the others "
         "are flown in any order. Only with required: true.",
     )
