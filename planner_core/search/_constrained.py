@@ -9,6 +9,12 @@ within the range (length plus the turn-free remaining length ``lb_m`` of their e
 cannot beat a known ``K``-th best feasible route (key plus the least key sum ``lbk`` to the
 target above the bound ``ub``).
 
+Side resources generalise it (:func:`~.exact.best_constrained_route`): rows of per-edge
+values whose route sums must end at most 0 (a route's share of a better route's corridor
+over the allowed fraction; a required waypoint's ``1 - visits``). Labels carry the sums and
+dominate on them too; they are pruned when a sum plus its least remaining sum is above 0,
+and by a turn-aware key bound (:func:`_key_to_go`).
+
 All labels of an edge are made while its tail node is processed (nodes in topological
 order), so each edge's labels are one contiguous run of a pool. Per node every incoming
 edge is checked against every outgoing one (the turn window and, in fillet mode, the fit
