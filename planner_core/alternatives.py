@@ -458,9 +458,8 @@ def select_routes(
         timed_out = True
     result, ran_out = box[-1]
     chosen = sorted(pick.chosen, key=rank_key)
-    stats = _selection_stats(result, pick, ran_out=ran_out, timed_out=timed_out)
-    if timed_out and deadline is not None and deadline.budget_s is not None:
-        stats["time_budget_s"] = float(deadline.budget_s)
+    budget_s = deadline.budget_s if timed_out and deadline is not None else None
+    stats = _selection_stats(result, pick, ran_out=ran_out, timed_out=timed_out, budget_s=budget_s)
     return chosen, replace(result, stats=stats), exhaustive and not timed_out
 
 
@@ -511,15 +510,20 @@ def _stream_pays(pick: _Pick) -> bool:
 
 
 def _selection_stats(
-    result: SearchResult, pick: _Pick, *, ran_out: bool, timed_out: bool
+    result: SearchResult,
+    pick: _Pick,
+    *,
+    ran_out: bool,
+    timed_out: bool,
+    budget_s: float | None = None,
 ) -> dict[str, float | int]:
     """The last search's stats (``pruned_by_length``...) with the selection's figures:
     ``distinct_routes`` (routes returned), ``selection_examined`` (distinct candidates
     examined), ``excluded_share`` and ``excluded_length`` (candidates turned down by
     ``max_share`` and by ``max_length_factor``), ``candidates_ran_out`` (1 when every
-    feasible route was examined) and ``time_budget_exhausted`` (1 when the deadline cut
-    the selection short; :func:`select_routes` then adds ``time_budget_s``)."""
-    return {
+    feasible route was examined), ``time_budget_exhausted`` (1 when the deadline cut the
+    selection short) and then ``time_budget_s`` (``budget_s``, when given)."""
+    stats: dict[str, float | int] = {
         **result.stats,
         "distinct_routes": len(pick.chosen),
         "selection_examined": pick.examined,
@@ -528,6 +532,9 @@ def _selection_stats(
         "candidates_ran_out": int(ran_out),
         "time_budget_exhausted": int(timed_out),
     }
+    if budget_s is not None:
+        stats["time_budget_s"] = float(budget_s)
+    return stats
 
 
 def _continue(searches: _Searches, first: SearchResult, pick: _Pick) -> tuple[SearchResult, bool]:

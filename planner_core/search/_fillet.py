@@ -276,6 +276,32 @@ def _write_labels_py(
 _write_labels = _jit(_write_labels_py, inline=True)
 
 
+def _insert_py(
+    cand: IntArray, cand_f: FloatArray, n_c: int, k: int, label: tuple[int, float, int, int, float]
+) -> int:
+    """Insert ``label = (key, length, edge, rank, tangent)`` into the ``n_c`` best
+    candidates (rows of ``cand``: key, edge, rank; of ``cand_f``: length, tangent), the
+    ``K``-th dropped when full; the new count. O(K)."""
+    kk, ll, a, r2, t = label
+    w = n_c - 1 if n_c < k else k - 2
+    while w >= 0 and _before(kk, ll, a, cand[0, w], cand_f[0, w], cand[1, w]):
+        cand[0, w + 1] = cand[0, w]
+        cand_f[0, w + 1] = cand_f[0, w]
+        cand[1, w + 1] = cand[1, w]
+        cand[2, w + 1] = cand[2, w]
+        cand_f[1, w + 1] = cand_f[1, w]
+        w -= 1
+    cand[0, w + 1] = kk
+    cand_f[0, w + 1] = ll
+    cand[1, w + 1] = a
+    cand[2, w + 1] = r2
+    cand_f[1, w + 1] = t
+    return min(n_c + 1, k)
+
+
+_insert = _jit(_insert_py, inline=True)
+
+
 def _outs_fillet_py(
     v: int,
     o0: int,
@@ -295,17 +321,16 @@ def _outs_fillet_py(
     arrival) and the ``n_top`` best of them in rank order; ``index = (dbl, bstart, base,
     scale)`` their doubled arrivals; ``p`` the problem's arrays (:func:`dp_nodes_fillet`).
     A window's edges come in rank order from the best ``n_top`` (:func:`_next_ranked`),
-    else from the node's sparse table (:func:`_start_table`, :func:`_pop_table`). The
-    per-pop label work stays written out here: as an inlined helper taking the label
-    arrays it made the kernel 1.5x slower (reference counting of array arguments).
+    else from the sparse table (:func:`_start_table`, :func:`_pop_table`); labels kept go
+    into the K best by :func:`_insert`. The scan and the label reads stay here: as inlined
+    helpers they made the kernel 1.5-2x slower (drone K=3 pass 9 -> 20 ms).
     """
     (_, usable, length, dep, arr, key, lenl, _, tang, _) = p[:10]
     (radius, alpha, _, clear, dirc, seg_ptr, seg, tol) = p[10:]
     ie, k0, l0, a_s, by_rank, n_top = live
     dbl, bstart, base, scale = index
     sort_scr, ivals, cand, cand_f = scratch
-    c_key, c_e, c_s = cand[0], cand[1], cand[2]
-    c_len, c_t = cand_f[0], cand_f[1]
+    c_key, c_e, c_len = cand[0], cand[1], cand_f[0]
     mask = (1 << _bit_length(2 * m)) - 1
     built = False
     for b in range(o0, o1):
@@ -318,9 +343,7 @@ def _outs_fillet_py(
             continue
         n_c = 0
         drop = BIG  # least key of a candidate dropped (or not looked at)
-        by_table = False
-        r = 0
-        n_int = 0
+        by_table, r, n_int = False, 0, 0  # scanning the best n_top, not the table
         while True:
             j = -1
             if not by_table:
@@ -356,20 +379,7 @@ def _outs_fillet_py(
                     continue
                 if n_c == k:
                     drop = min(drop, c_key[k - 1])
-                w = n_c - 1 if n_c < k else k - 2  # bounded insertion into the K best
-                while w >= 0 and _before(kk, ll, a, c_key[w], c_len[w], c_e[w]):
-                    c_key[w + 1] = c_key[w]
-                    c_len[w + 1] = c_len[w]
-                    c_e[w + 1] = c_e[w]
-                    c_s[w + 1] = c_s[w]
-                    c_t[w + 1] = c_t[w]
-                    w -= 1
-                c_key[w + 1] = kk
-                c_len[w + 1] = ll
-                c_e[w + 1] = a
-                c_s[w + 1] = r2
-                c_t[w + 1] = t
-                n_c = min(n_c + 1, k)
+                n_c = _insert(cand, cand_f, n_c, k, (kk, ll, a, r2, t))
         _write_labels(b, k, n_c, drop, cand, cand_f, p)
 
 
