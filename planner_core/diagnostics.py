@@ -193,7 +193,7 @@ def _relax_range(d: _Diagnosis) -> None:
             vehicle=replace(v, max_range_m=max(v.max_range_m, RELAXED_RANGE_FACTOR * d.d_if)),
         )
         try:
-            g2 = build_graph(wide, deadline=d.deadline)
+            g2 = build_graph(wide, deadline=d.deadline, order=d.graph.order)
         except PlannerError:
             g2 = None
         if g2 is not None:
@@ -265,10 +265,24 @@ def _zones_block(d: _Diagnosis) -> InfeasibleMissionError | None:
         "no chain of legs of the planning graph joins start and end around the no-go zones "
         f"{', '.join(names[i] for i in crossing)}: neither start nor end is enclosed, so a "
         "way round exists, "
-        "but it needs legs the graph does not have (legs that go back in its forward order, "
-        "which it excludes, or through gaps narrower than its nodes resolve); "
+        f"but it needs legs the graph does not have ({_missing_legs(d.g)}); "
         f"{n_into} legs reach the end, none reachable from the start ({d.g.n_nodes} nodes, "
         f"{d.g.n_edges} legs after expanding the zones)",
+    )
+
+
+def _missing_legs(graph: Graph) -> str:
+    """Why a graph may lack the legs of a way round, by its node order."""
+    if graph.order == "forward":
+        return (
+            "legs that go back in its forward order, which it excludes (options.order "
+            "'out_and_back' plans out and back), or through gaps narrower than its nodes "
+            "resolve"
+        )
+    return (
+        "it was planned out and back, and the way round goes out and back more than once, "
+        "or through gaps narrower than its nodes resolve (a smaller options.ring_spacing_m "
+        "or manual waypoints in the gaps)"
     )
 
 

@@ -9,22 +9,27 @@ is a DAG whose topological order is the node index.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .edges import build_edges, sort_order
+from .edges import EdgeSet, build_edges, sort_order
 from .errors import Deadline, PlanWarning
-from .geodesy import LocalFrame
-from .nodes import RingSpacing, check_range, generate_nodes
+from .geodesy import LocalFrame, geodesic_inverse
+from .nodes import NodeSet, RingSpacing, check_range, generate_nodes, out_and_back_extent_m
+from .out_and_back import out_and_back_layout
 from .zones import ExpandedZones, expand_zones
 
 if TYPE_CHECKING:
     from .mission import Mission
 
-__all__ = ["Graph", "build_graph"]
+__all__ = ["Graph", "RouteOrder", "build_graph", "route_order"]
+
+#: The node orders a graph can be built in: the paper's forward order, or out and back
+#: (:mod:`.out_and_back`).
+RouteOrder = Literal["forward", "out_and_back"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +75,12 @@ class Graph:
     ring_spacing : RingSpacing or None
         Spacing of the regular rings and its source (``options.ring_spacing_m`` or the
         default rule of :func:`~.nodes.ring_spacing`); None for graphs built by hand.
+    order : {"forward", "out_and_back"}
+        The node order (:func:`route_order`); ``"out_and_back"`` graphs hold copies of the
+        nodes (:mod:`.out_and_back`).
+    base_node : ndarray of int64, shape (N,) or None
+        For out-and-back graphs, the physical node each node is a copy of (copies share
+        it); None for forward graphs (every node its own).
     """
 
     lonlat: NDArray[np.float64]
@@ -90,6 +101,8 @@ class Graph:
     warnings: tuple[PlanWarning, ...] = ()
     generated_nodes: int = 0
     ring_spacing: RingSpacing | None = None
+    order: RouteOrder = "forward"
+    base_node: NDArray[np.int64] | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -102,7 +115,41 @@ class Graph:
         return int(self.src.shape[0])
 
 
-def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
+def route_order(mission: Mission, *, d_if_m: float) -> RouteOrder:
+    """The node order a mission is planned in (``options.order``; ``"auto"`` decides). O(A + W).
+
+    ``"auto"`` plans out and back when the mission is a loop -- the end within two turn
+    radii of the start (:data:`LOOP_TURN_RADII`), where the forward order has no
+    direction -- or when an AOI centre or manual waypoint within the range ellipse lies
+    more than twice as far from the start as the end does, so that the forward order
+    (monotone along the start-end line) cannot serve it; else forward. The planner also
+    falls back to out and back when the forward graph has no feasible route
+    (:func:`~planner_core.planner.plan`).
+    """
+    chosen = mission.options.order
+    if chosen != "auto":
+        return chosen
+    if d_if_m <= LOOP_TURN_RADII * mission.vehicle.turn_radius_m:
+        return "out_and_back"
+    lon = np.array([a.lon for a in mission.aois] + [w.lon for w in mission.waypoints])
+    lat = np.array([a.lat for a in mission.aois] + [w.lat for w in mission.waypoints])
+    if lon.size:
+        _, _, d_start = geodesic_inverse(mission.start[0], mission.start[1], lon, lat)
+        _, _, d_end = geodesic_inverse(lon, lat, mission.end[0], mission.end[1])
+        reachable = d_start + d_end <= mission.vehicle.max_range_m
+        if np.any(reachable & (d_start > 2.0 * d_if_m)):
+            return "out_and_back"
+    return "forward"
+
+
+#: ``"auto"`` plans a mission whose end lies within this many turn radii of its start as a
+#: loop (out and back).
+LOOP_TURN_RADII = 2.0
+
+
+def build_graph(
+    mission: Mission, *, deadline: Deadline | None = None, order: RouteOrder | None = None
+) -> Graph:
     """Build the search graph of a mission (paper sections III-IV).
 
     Parameters
@@ -110,6 +157,8 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
     mission : Mission
     deadline : Deadline, optional
         Checked between phases and between edge chunks.
+    order : {"forward", "out_and_back"}, optional
+        The node order; None: :func:`route_order`.
 
     Returns
     -------
@@ -132,32 +181,68 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
     Complexity O(M log M) for M candidate nodes, plus O(N^2 P) array work for the edges
     (N surviving nodes, P merged no-go parts; see :mod:`.edges`), O(V) more for each of the
     few legs the wedge certificates leave undecided, and one inverse geodesic per feasible
-    edge (split over two threads for large graphs).
+    edge (split over two threads for large graphs). The out-and-back graph tests each node
+    pair once too and has about twice the nodes and four times the edges.
     """
     dl = deadline if deadline is not None else Deadline()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     d_if = check_range(mission)
+    order = route_order(mission, d_if_m=d_if) if order is None else order
     frame = LocalFrame.for_endpoints(mission.start, mission.end)
     zones = expand_zones(mission, frame)
     t1 = time.perf_counter()
     timings["zones"] = (t1 - t0) * 1e3
     dl.check("zones")
-    nodes = generate_nodes(mission, frame, zones, d_if_m=d_if)
-    order = sort_order(nodes.lonlat, mission.start, mission.end, mission.vehicle.max_range_m)
-    lonlat = nodes.lonlat[order]
-    xy = nodes.xy[order]
+    extent = out_and_back_extent_m(mission, frame, zones, d_if) if order == "out_and_back" else None
+    nodes = generate_nodes(mission, frame, zones, d_if_m=d_if, extent_m=extent)
     t2 = time.perf_counter()
     timings["nodes"] = (t2 - t1) * 1e3
     dl.check("nodes")
-    edges = build_edges(lonlat, xy, zones, deadline=dl)
+    base: NDArray[np.int64] | None = None
+    if order == "out_and_back":
+        layout = out_and_back_layout(mission, nodes, zones, deadline=dl)
+        base, edges = layout.base, layout.edges
+        nodes = _copied(nodes, base, layout.rewarded)
+    else:
+        keep = sort_order(nodes.lonlat, mission.start, mission.end, mission.vehicle.max_range_m)
+        nodes = _copied(nodes, keep, np.ones(keep.shape[0], dtype=bool))
+        edges = build_edges(nodes.lonlat, nodes.xy, zones, deadline=dl)
     timings["edges"] = (time.perf_counter() - t2) * 1e3
+    return _graph(mission, nodes, edges, frame, zones, timings, order=order, base=base)
+
+
+def _copied(nodes: NodeSet, take: NDArray[np.int64], rewarded: NDArray[np.bool_]) -> NodeSet:
+    """The node set reindexed by ``take`` (a sort order, or copies); the copies where
+    ``rewarded`` is False are no AOI (``aoi_index`` -1). O(N)."""
+    aoi = np.where(rewarded, nodes.aoi_index[take], -1)
+    return replace(
+        nodes,
+        lonlat=nodes.lonlat[take],
+        xy=nodes.xy[take],
+        kinds=nodes.kinds[take],
+        aoi_index=aoi.astype(np.int64),
+        waypoint_index=nodes.waypoint_index[take],
+    )
+
+
+def _graph(
+    mission: Mission,
+    nodes: NodeSet,
+    edges: EdgeSet,
+    frame: LocalFrame,
+    zones: ExpandedZones,
+    timings: dict[str, float],
+    *,
+    order: RouteOrder,
+    base: NDArray[np.int64] | None,
+) -> Graph:
     return Graph(
-        lonlat=lonlat,
-        xy=xy,
-        kinds=nodes.kinds[order],
-        aoi_index=nodes.aoi_index[order],
-        waypoint_index=nodes.waypoint_index[order],
+        lonlat=nodes.lonlat,
+        xy=nodes.xy,
+        kinds=nodes.kinds,
+        aoi_index=nodes.aoi_index,
+        waypoint_index=nodes.waypoint_index,
         src=edges.src,
         dst=edges.dst,
         length_m=edges.length_m,
@@ -171,4 +256,6 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
         warnings=tuple(mission.warnings) + nodes.warnings,
         generated_nodes=nodes.generated,
         ring_spacing=nodes.ring_spacing,
+        order=order,
+        base_node=base,
     )

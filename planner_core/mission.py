@@ -52,6 +52,7 @@ def feature_label(item: Any) -> str:
 
 Algorithm = Literal["exact", "paper"]
 TurnModel = Literal["fillet", "point"]
+Order = Literal["auto", "forward", "out_and_back"]
 VehicleType = Literal["fixed_wing", "multirotor", "vtol"]
 Firmware = Literal["px4", "ardupilot", "generic"]
 
@@ -138,6 +139,11 @@ class Options:
         and the search keeps those arcs feasible (they fit their legs and stay out of the
         expanded zones); ``"point"``: the paper's polyline semantics (turns on the point).
         ``algorithm="paper"`` always plans in point mode.
+    order : {"auto", "forward", "out_and_back"}
+        The graph's node order: ``"forward"`` the paper's (every leg away from a point behind
+        the start), ``"out_and_back"`` loops and detours (:mod:`~planner_core.out_and_back`),
+        ``"auto"`` (default) chooses (:func:`~planner_core.graph.route_order`) and falls back
+        to out and back when the forward graph has no feasible route.
     waypoint_constant : float
         c of the waypoint term C3 = c / N_max.
     max_waypoints : int
@@ -184,6 +190,7 @@ class Options:
     include: frozenset[str] = frozenset()
     algorithm: Algorithm = "exact"
     turn_model: TurnModel = "fillet"
+    order: Order = "auto"
     waypoint_constant: float = 1.0
     max_waypoints: int = 20
     max_share: float = 0.6

@@ -57,6 +57,7 @@ __all__ = [
     "candidate_count",
     "check_range",
     "generate_nodes",
+    "out_and_back_extent_m",
     "regular_grid",
     "ring_bearings_deg",
     "ring_count",
@@ -173,6 +174,7 @@ def regular_grid(
     points_per_ring: int,
     n_rings: int,
     approach_azimuth_deg: float | None = None,
+    full_circle: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Regular nodes: semicircles around F facing I (paper Fig. 1).
 
@@ -186,6 +188,9 @@ def regular_grid(
     arrivals at their own directions, so without this a 120 deg approach could be flown at
     best some tens of degrees off.
 
+    ``full_circle`` (the out-and-back graph): full circles of ``2 p`` points at bearings
+    ``az(F->I) + (i + 0.5) * 180 / p``, the same angular density all round.
+
     Returns
     -------
     lon, lat : ndarray, shape (n_rings * p,)
@@ -197,7 +202,10 @@ def regular_grid(
     """
     dep, _, _ = geodesic_inverse(end[0], end[1], start[0], start[1])
     bearings = ring_bearings_deg(
-        float(dep[0]), points_per_ring=points_per_ring, approach_azimuth_deg=approach_azimuth_deg
+        float(dep[0]),
+        points_per_ring=points_per_ring,
+        approach_azimuth_deg=approach_azimuth_deg,
+        full_circle=full_circle,
     )
     p = bearings.shape[0]
     radii = np.arange(1, n_rings + 1, dtype=np.float64) * spacing_m
@@ -207,11 +215,16 @@ def regular_grid(
 
 
 def ring_bearings_deg(
-    end_to_start_deg: float, *, points_per_ring: int, approach_azimuth_deg: float | None = None
+    end_to_start_deg: float,
+    *,
+    points_per_ring: int,
+    approach_azimuth_deg: float | None = None,
+    full_circle: bool = False,
 ) -> NDArray[np.float64]:
     """Bearings from F of the points of one ring (deg), see :func:`regular_grid`. O(p)."""
     p = points_per_ring
-    bearings = end_to_start_deg + (np.arange(p, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
+    n = 2 * p if full_circle else p
+    bearings = end_to_start_deg + (np.arange(n, dtype=np.float64) + 0.5) * (180.0 / p) - 90.0
     if approach_azimuth_deg is not None:
         line = (approach_azimuth_deg + 180.0) % 360.0
         gap = angle_difference_deg(bearings, line)
@@ -261,20 +274,31 @@ class RingSpacing:
         turn radius R; ``"derived"``: the default rule gave the mission-size spacing
         ``d(I, F) * points_per_ring / target_regular_nodes(...)`` (> R).
     rings : int
-        Number of rings, ``ring_count(d(I, F), spacing_m)``.
+        Number of rings, ``ring_count(d(I, F), spacing_m)`` (of ``extent_m`` when given).
+    extent_m : float or None
+        Radius of the outermost ring's reach for the out-and-back graph
+        (:func:`out_and_back_extent_m`; the rings are then full circles with twice the points);
+        None for the paper's semicircles over ``d(I, F)``.
     """
 
     spacing_m: float
     source: Literal["given", "turn_radius", "derived"]
     rings: int
+    extent_m: float | None = None
 
     @property
     def derived(self) -> bool:
         """True unless ``options.ring_spacing_m`` gave the spacing."""
         return self.source != "given"
 
+    @property
+    def full_circle(self) -> bool:
+        """Whether the rings are full circles (the out-and-back graph) instead of the
+        paper's semicircles facing I."""
+        return self.extent_m is not None
 
-def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
+
+def ring_spacing(mission: Mission, d_if_m: float, *, extent_m: float | None = None) -> RingSpacing:
     """The ring spacing of a mission: ``options.ring_spacing_m`` when given, else
     ``max(R, d(I, F) * points_per_ring / target)`` with ``target`` of
     :func:`target_regular_nodes`. O(1).
@@ -288,6 +312,11 @@ def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
     zones. It is never below R. ``points_per_ring`` is the option's value (the extra
     approach-line point of each ring is not counted).
 
+    With ``extent_m`` (the out-and-back graph) the rings are full circles of twice
+    ``points_per_ring`` points reaching ``extent_m`` from F, and the rule reads ``extent_m``
+    for ``d(I, F)``, twice the points per ring and :data:`OUT_AND_BACK_SHARE` of the target
+    (the graph holds two copies of every node, and legs in both directions).
+
     Raises
     ------
     MissionValidationError
@@ -296,13 +325,15 @@ def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
     """
     opt = mission.options
     r = mission.vehicle.turn_radius_m
+    reach = d_if_m if extent_m is None else extent_m
     source: Literal["given", "turn_radius", "derived"]
     if opt.ring_spacing_m is not None:
         s, where, source = opt.ring_spacing_m, ("options", "ring_spacing_m"), "given"
     else:
         where = ("vehicle", "turn_radius_m")
-        ppr = max(opt.points_per_ring, 1)
-        wide = d_if_m * ppr / target_regular_nodes(d_if_m, r, ppr)
+        ppr = max(opt.points_per_ring, 1) * (1 if extent_m is None else 2)
+        share = 1.0 if extent_m is None else OUT_AND_BACK_SHARE
+        wide = reach * ppr / (share * target_regular_nodes(reach, r, ppr))
         s, source = (wide, "derived") if wide > r else (r, "turn_radius")
         if not (math.isfinite(r) and r > 0):  # a NaN or negative R is refused, never hidden
             s = r
@@ -312,11 +343,50 @@ def ring_spacing(mission: Mission, d_if_m: float) -> RingSpacing:
         raise MissionValidationError(
             [FieldError(("options", "points_per_ring"), "options.points_per_ring must be >= 1")]
         )
-    return RingSpacing(float(s), source, ring_count(d_if_m, float(s)))
+    return RingSpacing(float(s), source, ring_count(reach, float(s)), extent_m)
+
+
+#: The out-and-back graph aims at this fraction of the regular nodes of
+#: :func:`target_regular_nodes` (it copies every node, so its search graph stays about as
+#: large as a forward one).
+OUT_AND_BACK_SHARE = 0.5
+
+#: Room the out-and-back rings leave beyond the farthest feature, in turn radii.
+EXTENT_TURN_RADII = 4.0
+
+
+def out_and_back_extent_m(
+    mission: Mission, frame: LocalFrame, zones: ExpandedZones, d_if_m: float
+) -> float:
+    """How far from F the full-circle rings of the out-and-back graph reach (m). O(A + W + V).
+
+    The farthest of the start, the AOI circles, the manual waypoints and the expanded zone
+    vertices from F, plus :data:`EXTENT_TURN_RADII` turn radii (room to turn round beyond
+    it), and at most ``(max_range_m + d(I, F)) / 2``, the farthest from F that a point of
+    the range ellipse lies. Plane distances (within the frame's scale error of geodesic).
+    """
+    fx, fy = frame.to_xy(mission.end[0], mission.end[1])
+    far = d_if_m
+    for a in mission.aois:
+        ax, ay = frame.to_xy(a.lon, a.lat)
+        far = max(far, float(np.hypot(ax[0] - fx[0], ay[0] - fy[0])) + a.radius_m)
+    for w in mission.waypoints:
+        wx, wy = frame.to_xy(w.lon, w.lat)
+        far = max(far, float(np.hypot(wx[0] - fx[0], wy[0] - fy[0])))
+    v = zones.vertex_xy
+    if v.shape[0]:
+        far = max(far, float(np.max(np.hypot(v[:, 0] - fx[0], v[:, 1] - fy[0]))))
+    reach = far + EXTENT_TURN_RADII * mission.vehicle.turn_radius_m
+    return min(reach, 0.5 * (mission.vehicle.max_range_m + d_if_m))
 
 
 def generate_nodes(
-    mission: Mission, frame: LocalFrame, zones: ExpandedZones, *, d_if_m: float | None = None
+    mission: Mission,
+    frame: LocalFrame,
+    zones: ExpandedZones,
+    *,
+    d_if_m: float | None = None,
+    extent_m: float | None = None,
 ) -> NodeSet:
     """Generate the candidate nodes and remove the unacceptable ones.
 
@@ -327,6 +397,9 @@ def generate_nodes(
     zones : ExpandedZones
     d_if_m : float, optional
         ``d(I, F)`` if already known (m).
+    extent_m : float, optional
+        Full-circle rings reaching this far from F (m), for the out-and-back graph
+        (:func:`out_and_back_extent_m`); None: the paper's semicircles.
 
     Returns
     -------
@@ -347,7 +420,7 @@ def generate_nodes(
     """
     opt = mission.options
     d_if = check_range(mission) if d_if_m is None else d_if_m
-    rings = ring_spacing(mission, d_if)
+    rings = ring_spacing(mission, d_if, extent_m=extent_m)
     spacing, n_rings = rings.spacing_m, rings.rings
     _check_node_budget(mission, zones, d_if_m=d_if, rings=rings)
     _check_endpoints_clear(mission, frame, zones)
@@ -362,6 +435,7 @@ def generate_nodes(
         points_per_ring=opt.points_per_ring,
         n_rings=n_rings,
         approach_azimuth_deg=mission.approach_azimuth_deg,
+        full_circle=rings.full_circle,
     )
     c = _candidates(mission, frame, zones, (aoi_ll, aoi_idx), (wp_ll, wp_idx), regular)
     keep, why = _removals(mission, zones, c, removed)
@@ -386,9 +460,10 @@ def _fixed_nodes(mission: Mission, zones: ExpandedZones) -> int:
     return 2 + len(mission.aois) + len(mission.waypoints) + int(zones.vertex_xy.shape[0])
 
 
-def _ring_points(mission: Mission) -> int:
-    """Candidates per ring (the approach line adds one)."""
-    return mission.options.points_per_ring + (mission.approach_azimuth_deg is not None)
+def _ring_points(mission: Mission, rings: RingSpacing) -> int:
+    """Candidates per ring (the approach line adds one; full circles have twice the points)."""
+    p = mission.options.points_per_ring * (2 if rings.full_circle else 1)
+    return p + (mission.approach_azimuth_deg is not None)
 
 
 def candidate_count(mission: Mission, zones: ExpandedZones, *, rings: RingSpacing) -> int:
@@ -397,7 +472,7 @@ def candidate_count(mission: Mission, zones: ExpandedZones, *, rings: RingSpacin
     Known before the grid is allocated (after :func:`ring_spacing` and the zone expansion),
     so a service can tell a large plan from a small one before building its graph.
     """
-    return rings.rings * _ring_points(mission) + _fixed_nodes(mission, zones)
+    return rings.rings * _ring_points(mission, rings) + _fixed_nodes(mission, zones)
 
 
 def _check_node_budget(
@@ -406,15 +481,16 @@ def _check_node_budget(
     """Refuse a grid over ``options.max_nodes`` before allocating it, with a spacing hint."""
     opt = mission.options
     spacing_m, n_rings = rings.spacing_m, rings.rings
-    p = _ring_points(mission)
+    p = _ring_points(mission, rings)
     fixed = _fixed_nodes(mission, zones)
+    reach_m = d_if_m if rings.extent_m is None else rings.extent_m
     raw = candidate_count(mission, zones, rings=rings)
     if raw <= opt.max_nodes:
         return
     fit_rings = max((opt.max_nodes - fixed) // p, 0)
     verb = "raise" if rings.source == "given" else "set"
     hint = (
-        f"{verb} options.ring_spacing_m to at least {math.ceil(d_if_m / fit_rings)} m"
+        f"{verb} options.ring_spacing_m to at least {math.ceil(reach_m / fit_rings)} m"
         if fit_rings > 0
         else "simplify the no-go zones or remove AOIs/waypoints"
     )
@@ -424,7 +500,7 @@ def _check_node_budget(
         "max_nodes",
         f"the grid would have {raw} candidate nodes ({n_rings} rings x {p} points per ring "
         f"at {spacing_m:g} m spacing{_SOURCE_NOTE[rings.source]} over "
-        f"{d_if_m / 1000:.1f} km, plus {fixed} start/end/AOI/waypoint/no-go vertex nodes), "
+        f"{reach_m / 1000:.1f} km, plus {fixed} start/end/AOI/waypoint/no-go vertex nodes), "
         f"more than options.max_nodes = {opt.max_nodes}; {hint}",
         field=("options",),
     )

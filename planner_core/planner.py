@@ -7,8 +7,12 @@ alternatives -> routes and returns a :class:`PlanResult`, pure data; the service
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from .alternatives import select_routes, selection_warnings
 from .cost import EdgeCosts, mission_costs
@@ -17,6 +21,7 @@ from .errors import Deadline, PlanWarning
 from .fillets import fillet_turns
 from .graph import Graph, build_graph
 from .mission import Mission
+from .out_and_back import credited_once, double_credited, unrewarded_costs
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
 from .search import FilletTurns, RouteCandidate, SearchResult, rank_key
 
@@ -224,6 +229,101 @@ def _built_routes(
     )
 
 
+@dataclass
+class _Searched:
+    """One graph's costs, fillet constraints and route selection (:func:`_searched`)."""
+
+    costs: EdgeCosts
+    turns: FilletTurns | None
+    chosen: list[RouteCandidate]
+    result: SearchResult
+    exhaustive: bool
+    timings: dict[str, float]
+    warnings: list[PlanWarning] = field(default_factory=list)
+
+
+def _searched(mission: Mission, graph: Graph, *, deadline: Deadline | None) -> _Searched:
+    """Cost, fillet constraints and the k best distinct routes of one graph."""
+    timings = dict(graph.timings_ms)
+    t0 = time.perf_counter()
+    costs = mission_costs(mission, graph)
+    timings["cost"] = _ms(t0)
+    if deadline is not None:
+        deadline.check("cost")
+    t0 = time.perf_counter()
+    turns = fillet_turns(graph, mission)
+    timings["fillets"] = _ms(t0)
+    t0 = time.perf_counter()
+    chosen, result, exhaustive = select_routes(
+        graph, costs, mission, turns=turns, deadline=deadline
+    )
+    if graph.order == "out_and_back" and double_credited(graph.aoi_index, chosen[:1]):
+        chosen, result, exhaustive = _credited_once(
+            graph, costs, mission, turns=turns, deadline=deadline
+        )
+    elif graph.order == "out_and_back":
+        fixed = [credited_once(graph, c, costs) for c in chosen]
+        exhaustive = exhaustive and all(f is c for f, c in zip(fixed, chosen, strict=True))
+        chosen = sorted(fixed, key=rank_key)
+    timings["search"] = _ms(t0)
+    return _Searched(costs, turns, chosen, result, exhaustive, timings)
+
+
+def _credited_once(
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+    *,
+    turns: FilletTurns | None,
+    deadline: Deadline | None,
+) -> tuple[list[RouteCandidate], SearchResult, bool]:
+    """The k best routes of an out-and-back graph whose best route collected an AOI twice:
+    branch and bound on the AOIs collected twice (:mod:`.out_and_back`).
+
+    Each branch drops the value of some AOI copies (:func:`~.out_and_back.unrewarded_costs`)
+    and is bounded by its best route (one route a search, k = 1); the least-cost branch
+    whose best route collects nothing twice holds the true best route, and its k routes,
+    each collecting every value once (:func:`~.out_and_back.credited_once`), are returned.
+    Exhaustive only for k = 1 (the alternatives of one branch are not certified against
+    the others). At most 2^A branches for A AOIs collected twice; in practice a few.
+    """
+    one = replace(mission, options=replace(mission.options, routes=1))
+    heap: list[tuple[float, int, frozenset[int], list[int]]] = []
+    count = itertools.count()
+
+    def push(off: frozenset[int]) -> None:
+        found, _, _ = select_routes(
+            graph, unrewarded_costs(costs, graph, off), one, turns=turns, deadline=deadline
+        )
+        if found:
+            twice = double_credited(graph.aoi_index, found)
+            heapq.heappush(heap, (found[0].cost, next(count), off, twice))
+
+    push(frozenset())
+    while heap:
+        _, _, off, twice = heapq.heappop(heap)
+        if twice:
+            for copy in np.flatnonzero(graph.aoi_index == twice[0]).tolist():
+                push(off | {copy})
+            continue
+        chosen, result, exhaustive = select_routes(
+            graph, unrewarded_costs(costs, graph, off), mission, turns=turns, deadline=deadline
+        )
+        routes = sorted((credited_once(graph, c, costs) for c in chosen), key=rank_key)
+        return routes, result, exhaustive and mission.options.routes == 1
+    return [], SearchResult((), exhaustive=False, labels_per_edge=0), False
+
+
+def _fallback_warning() -> PlanWarning:
+    return PlanWarning(
+        "out-and-back-order",
+        ("options", "order"),
+        "the paper's forward order (every leg away from a point behind the start) has no "
+        "feasible route, so the routes were planned out and back: first away from the "
+        "start, then towards the end (options.order 'out_and_back', docs/loops.md)",
+    )
+
+
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     """Plan a mission: the k best routes under every hard constraint.
 
@@ -262,23 +362,15 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         base = deadline if deadline is not None else Deadline()
         deadline = base.capped(mission.options.timeout_ms / 1000.0)
     graph = build_graph(mission, deadline=deadline)
-    timings = dict(graph.timings_ms)
-
-    t0 = time.perf_counter()
-    costs = mission_costs(mission, graph)
-    timings["cost"] = _ms(t0)
-    if deadline is not None:
-        deadline.check("cost")
-
-    t0 = time.perf_counter()
-    turns = fillet_turns(graph, mission)
-    timings["fillets"] = _ms(t0)
-
-    t0 = time.perf_counter()
-    chosen, result, exhaustive = select_routes(
-        graph, costs, mission, turns=turns, deadline=deadline
-    )
-    timings["search"] = _ms(t0)
+    searched = _searched(mission, graph, deadline=deadline)
+    if not searched.chosen and mission.options.order == "auto" and graph.order == "forward":
+        # the forward order has no route: the out-and-back graph may (detours, approaches
+        # from beyond the end); if it has none either, its diagnosis (the wider graph)
+        graph = build_graph(mission, deadline=deadline, order="out_and_back")
+        searched = _searched(mission, graph, deadline=deadline)
+        searched.warnings.append(_fallback_warning())
+    costs, turns, result = searched.costs, searched.turns, searched.result
+    chosen, exhaustive, timings = searched.chosen, searched.exhaustive, searched.timings
     if not chosen:
         raise diagnose_infeasible(mission, graph, costs, turns=turns, deadline=deadline)
 
@@ -292,6 +384,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
 
     warnings = [
         *graph.warnings,
+        *searched.warnings,
         *_plan_warnings(mission, routes, result, exhaustive=exhaustive, merged=uncertified),
     ]
     return PlanResult(

@@ -28,15 +28,16 @@ __all__ = ["required_rows", "unreachable_required"]
 def required_rows(graph: Graph, mission: Mission) -> NDArray[np.float64] | None:
     """Side-resource rows, shape (R, E), of the R required waypoints; None without any.
 
-    Row r is 1 on the edges leaving the start, minus 1 on the edges into required node r:
-    a route's sum is ``1 - visits(r)``, at most 0 exactly when it flies through r. O(R E).
+    Row r is 1 on the edges leaving the start, minus 1 on the edges into required node r
+    (either copy on an out-and-back graph): a route's sum is ``1 - visits(r)``, at most 0
+    exactly when it flies through r. O(R E).
 
     Raises
     ------
     InfeasibleMissionError
         ``required_waypoint``: a required waypoint is not a node of the graph (the reason
         its removal gave, e.g. outside the range ellipse), or the sequence asks for two of
-        them against the forward order.
+        them against the forward order, or sequences on an out-and-back graph.
     """
     required = [(j, w) for j, w in enumerate(mission.waypoints) if w.required]
     if not required:
@@ -44,11 +45,13 @@ def required_rows(graph: Graph, mission: Mission) -> NDArray[np.float64] | None:
     leaving = (graph.src == 0).astype(np.float64)
     rows, ordered = [], []
     for j, w in required:
-        (nodes,) = np.nonzero(graph.waypoint_index == j)
+        (nodes,) = np.nonzero(graph.waypoint_index == j)  # an out-and-back graph has 2 copies
         if nodes.size == 0:
             raise _removed(graph, w)
-        rows.append(leaving - (graph.dst == int(nodes[0])))
+        rows.append(leaving - np.isin(graph.dst, nodes))
         if w.sequence is not None:
+            if graph.order != "forward":
+                raise _unordered(w)
             ordered.append((w.sequence, int(nodes[0]), w))
     ordered.sort(key=lambda t: (t[0], t[1]))
     for (s1, n1, w1), (s2, n2, w2) in itertools.pairwise(ordered):
@@ -62,6 +65,18 @@ def required_rows(graph: Graph, mission: Mission) -> NDArray[np.float64] | None:
                 field=(*w2.field, "properties", "sequence"),
             )
     return np.stack(rows)
+
+
+def _unordered(w: ManualWaypoint) -> InfeasibleMissionError:
+    """The 422 of a sequence on an out-and-back graph, whose copies it cannot order."""
+    return InfeasibleMissionError(
+        "required_waypoint",
+        f"required waypoint {feature_label(w)} has a sequence, which only the forward order "
+        "keeps; this mission is planned out and back (a loop, or options.order), where the "
+        "required waypoints are flown in whatever order is best: remove the sequence "
+        "numbers or plan with options.order 'forward'",
+        field=(*w.field, "properties", "sequence"),
+    )
 
 
 def _removed(graph: Graph, w: ManualWaypoint) -> InfeasibleMissionError:

@@ -699,14 +699,6 @@ CATALOGUE: list[Bad] = [
         edit(append(feature({"type": "Point", "coordinates": [11.5, 46.0]}, role="end"))),
     ),
     Bad(
-        "start-equals-end",
-        "start equal to end",
-        422,
-        "invalid-request",
-        f"{F}/1/geometry/coordinates",
-        edit(end_at([10.0, 45.0])),
-    ),
-    Bad(
         "start-in-zone",
         "start inside a no-go zone",
         422,

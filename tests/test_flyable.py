@@ -160,7 +160,8 @@ def test_point_mode_keeps_the_paper_semantics() -> None:
 
 def test_flyable_only_in_point_mode_is_a_422_with_the_numbers() -> None:
     """The end 1 km past the exit of an 890 m gap between two zones: point mode turns 66 deg
-    there; fillets of 3 km cannot, and the range forbids going around."""
+    there; fillets of 3 km cannot in the forward order, and the range forbids going around
+    (out and back, a turn round past the end lands on it)."""
     a = polygon_zone("north", [(10.3, 45.004), (10.7, 45.004), (10.7, 45.3), (10.3, 45.3)])
     b = polygon_zone("south", [(10.3, 44.996), (10.7, 44.996), (10.7, 44.7), (10.3, 44.7)])
     m = mission((10.0, 45.0), (10.705, 45.012), zones=(a, b), turn_radius_m=3000.0,
@@ -168,8 +169,10 @@ def test_flyable_only_in_point_mode_is_a_422_with_the_numbers() -> None:
     m = replace(m, vehicle=replace(m.vehicle, max_turn_deg=120.0))
     point = plan(replace(m, options=replace(m.options, turn_model="point")))
     assert point.routes
+    # out and back, the aircraft flies past the end and turns round onto it
+    assert plan(m).graph.order == "out_and_back"
     with pytest.raises(InfeasibleMissionError) as info:
-        plan(m)
+        plan(replace(m, options=replace(m.options, order="forward")))
     err = info.value
     assert err.constraint == "turn_radius"
     assert err.field == ("vehicle", "turn_radius_m")

@@ -518,12 +518,6 @@ BAD: list[tuple[str, Mutation, str, list[str]]] = [
         ["exactly one feature with role 'end'", "found none"],
     ),
     (
-        "start-equals-end",
-        setv([*F, 1, "geometry", "coordinates"], [10.0, 45.0]),
-        "/mission/features/1/geometry/coordinates",
-        ["same point as the start"],
-    ),
-    (
         "duplicate-ids",
         lambda d: (setv([*F, 2, "id"], "z")(d), setv([*F, 3, "id"], "z")(d)),
         "/mission/features/3/id",

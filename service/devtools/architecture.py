@@ -43,6 +43,7 @@ LAYERS: tuple[Layer, ...] = (
             ("planner_core/edges.py", "sorted order, forward legs clear of the zones"),
             ("planner_core/_numba.py", "the jit decorator of the compiled kernels"),
             ("planner_core/compile_kernels.py", "builds the kernel cache"),
+            ("planner_core/out_and_back.py", "out-and-back copies and legs: loops, detours"),
             ("planner_core/graph.py", "Graph arrays: mission -> zones -> nodes -> edges"),
             ("planner_core/cost.py", "eq. 4 edge costs (frozen CostModel)"),
             ("planner_core/fillets.py", "per-node obstacles of the fillets (FilletTurns)"),

@@ -153,6 +153,7 @@ def plan_member(result: PlanResult) -> dict[str, Any]:
     g, o = result.graph, result.mission.options
     return {
         "algorithm": o.algorithm,
+        "order": getattr(g, "order", "forward"),
         "node_count": g.n_nodes,
         "edge_count": g.n_edges,
         "candidate_edge_count": g.candidate_edges,

@@ -3,7 +3,7 @@
 :func:`parse_request` checks the server limits on the raw document, runs the pydantic models
 of :mod:`service.schemas.request` (their errors become field errors about the original
 document, :mod:`service.request.messages`), then checks what a schema cannot: exactly one
-start and one end, distinct start and end, unique ids, polygons (:mod:`.geometry`), the
+start and one end (they may coincide: a loop), unique ids, polygons (:mod:`.geometry`), the
 limits that depend on options, zone limits and airspace imports (:mod:`.airspace`). Zones that
 do not apply to the flight (altitude, time, restriction) are left out with a warning
 (:func:`planner_core.airspace.select_zones`). Every problem found is reported at once as a
@@ -20,7 +20,6 @@ from pydantic import ValidationError
 
 from planner_core.airspace import select_zones
 from planner_core.errors import FieldError, FieldPath, MissionValidationError, PlanWarning
-from planner_core.geodesy import GEOD
 from planner_core.mission import (
     AreaOfInterest,
     ManualWaypoint,
@@ -41,8 +40,6 @@ from .pointers import dotted
 
 __all__ = ["parse_request"]
 
-#: Start and end closer than this (m) are the same point.
-_SAME_POINT_M = 0.01
 _FEATURES: FieldPath = ("mission", "features")
 
 
@@ -269,15 +266,6 @@ def _endpoints(
         tolerance=ef.properties.approach_tolerance_deg,
         airborne=sf.properties.airborne,
     )
-    _, _, dist = GEOD.inv(out.start[0], out.start[1], out.end[0], out.end[1])
-    if dist < _SAME_POINT_M:
-        errors.append(
-            FieldError(
-                (*out.end_field, "geometry", "coordinates"),
-                f"mission.features[{ei}].geometry.coordinates: the end is the same point "
-                f"as the start (mission.features[{si}]); they must differ",
-            )
-        )
     if out.azimuth is None and "approach_tolerance_deg" in ef.properties.model_fields_set:
         at = (*out.end_field, "properties", "approach_tolerance_deg")
         warnings.append(

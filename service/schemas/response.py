@@ -160,6 +160,11 @@ class PlanMember(BaseModel):
 
     model_config = _OPEN
     algorithm: str = Field(description="exact or paper.")
+    order: Literal["forward", "out_and_back"] = Field(
+        default="forward",
+        description="The node order the routes were planned in (options.order): the paper's "
+        "forward order, or out and back (loops, detours; docs/loops.md).",
+    )
     node_count: int
     edge_count: int
     candidate_edge_count: int
