@@ -247,6 +247,26 @@ class Settings(BaseSettings):
     worker_memory_floor_mb: int = Field(default=1024, ge=64)
     """The default ``worker_memory_mb`` is never below this (MiB)."""
 
+    # the map page /ui (docs/service.md "Map page")
+    ui_tile_url: str | None = None
+    """Online raster basemap of ``/ui`` under the offline Natural Earth land layer, an
+    ``http(s)://`` URL template with ``{z}``, ``{x}``, ``{y}`` (its origin is added to the
+    page's Content-Security-Policy); unset = offline only."""
+
+    ui_tile_attribution: str = ""
+    """Attribution shown on ``/ui`` with ``ui_tile_url`` (e.g. the tile provider's notice)."""
+
+    @field_validator("ui_tile_url", mode="before")
+    @classmethod
+    def _tile_url(cls, value: Any) -> Any:
+        if not isinstance(value, str) or not value.strip():
+            return None if isinstance(value, str) else value
+        value = value.strip()
+        template = all(part in value for part in ("{z}", "{x}", "{y}"))
+        if not template or not re.fullmatch(r"https?://[^/\s'\";]+/\S*", value):
+            raise ValueError("an http(s):// URL template with {z}, {x} and {y}")
+        return value
+
     @property
     def drain_timeout_s(self) -> float:
         """Longest drain of in-flight plans on shutdown (s): a plan's budget and kill grace."""

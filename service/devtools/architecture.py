@@ -105,6 +105,7 @@ LAYERS: tuple[Layer, ...] = (
             ("service/http/middleware/metrics.py", "Prometheus metrics"),
             ("service/http/middleware/_asgi.py", "ASGI helpers"),
             ("service/http/routers/docs.py", "/docs, /redoc offline"),
+            ("service/http/routers/ui.py", "/ui map page, offline"),
             ("service/http/routers/health.py", "/healthz, /readyz"),
             ("service/http/routers/metrics.py", "/metrics"),
             ("service/http/routers/plans.py", "POST /v1/plans"),

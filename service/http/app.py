@@ -227,6 +227,7 @@ def create_app(settings: Settings | None = None, *, start_pool: bool = True) -> 
     app.include_router(routers.health.router)
     app.include_router(routers.metrics.router)
     routers.docs.install_docs(app)
+    routers.ui.install_ui(app, settings)
     _install_handlers(app)
     _add_middleware(app, settings, metrics)
 

@@ -1,12 +1,13 @@
 """Optional API keys (pure ASGI middleware) and the OpenAPI security schemes.
 
 Off by default (local use). With ``UAV_PLANNER_API_KEY_SHA256="hex1,hex2"`` every path but
-``/healthz`` and ``/readyz`` -- including ``/metrics``, ``/openapi.json``, ``/docs`` and
-``/redoc`` -- needs ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``. The server keeps
-only SHA-256 hashes of the keys; the presented key is hashed and compared with *every*
-configured hash by :func:`hmac.compare_digest` (constant time, no early exit). A request
-without credentials is 401 ``unauthorized`` with ``WWW-Authenticate: Bearer``; a wrong key is
-403 ``forbidden``. Keys are never logged.
+``/healthz``, ``/readyz`` and the map page's files (``/ui``, ``/ui/...``: no data; the page
+asks for the key and sends it with its API calls) -- including ``/metrics``,
+``/openapi.json``, ``/docs`` and ``/redoc`` -- needs ``Authorization: Bearer <key>`` or
+``X-API-Key: <key>``. The server keeps only SHA-256 hashes of the keys; the presented key is
+hashed and compared with *every* configured hash by :func:`hmac.compare_digest` (constant
+time, no early exit). A request without credentials is 401 ``unauthorized`` with
+``WWW-Authenticate: Bearer``; a wrong key is 403 ``forbidden``. Keys are never logged.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from ._asgi import ASGIApp, Receive, Scope, Send
 
 __all__ = [
     "OPEN_PATHS",
+    "OPEN_PREFIXES",
     "SECURITY_REQUIREMENT",
     "SECURITY_SCHEMES",
     "ApiKeyMiddleware",
@@ -32,7 +34,10 @@ __all__ = [
 log = logging.getLogger("service.security")
 
 #: Paths that never need a key (probes of orchestrators and load balancers).
-OPEN_PATHS = frozenset({"/healthz", "/readyz"})
+OPEN_PATHS = frozenset({"/healthz", "/readyz", "/ui"})
+
+#: Path prefixes that never need a key: the map page's files (``service.http.routers.ui``).
+OPEN_PREFIXES = ("/ui/",)
 
 REALM = "uav-mission-planner"
 
@@ -93,7 +98,8 @@ class ApiKeyMiddleware:
         self.hashes = tuple(bytes.fromhex(h) for h in sorted(key_hashes))
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope.get("path") in OPEN_PATHS:
+        path = scope.get("path", "")
+        if scope["type"] != "http" or path in OPEN_PATHS or path.startswith(OPEN_PREFIXES):
             await self.app(scope, receive, send)
             return
         key, had_auth = _credentials(scope)
