@@ -257,8 +257,10 @@
     document.body.dataset.missionVersion = String(Number(document.body.dataset.missionVersion || 0) + 1);
   }
 
+  const ICON_SIZES = { aoi: 10, nogo: 10, vertex: 10, draft: 10, azimuth: 14 };
   function icon(role, extra) {
-    return L.divIcon({ className: `pt pt-${role}${extra ? " " + extra : ""}`, iconSize: null });
+    const size = ICON_SIZES[role] || 16;  // the CSS sizes (border-box): anchored at the centre
+    return L.divIcon({ className: `pt pt-${role}${extra ? " " + extra : ""}`, iconSize: [size, size] });
   }
 
   function pointMarker(f, i, role) {
@@ -429,7 +431,8 @@
       const input = propertyInput(f, i, key);
       if (input) props.append(input);
     }
-    li.append(el("strong", { text: `${role} ${nameOf(f, i)}` }), ` (${kind}) `, remove, props);
+    const name = nameOf(f, i);
+    li.append(el("strong", { text: name }), name === role ? ` (${kind}) ` : ` ${role} (${kind}) `, remove, props);
     li.addEventListener("click", (event) => { if (event.target === li || event.target.tagName === "STRONG") select(i); });
     li.addEventListener("keydown", (event) => { if (event.target === li && event.key === "Enter") select(i); });
     return li;
@@ -717,11 +720,11 @@
   }
 
   const COLUMNS = [
-    ["cost", (p) => p.cost, (v) => v.toFixed(4)],
-    ["cost_terms.length", (p) => p.cost_terms.length, (v) => v.toFixed(4)],
-    ["cost_terms.aoi", (p) => p.cost_terms.aoi, (v) => v.toFixed(4)],
-    ["cost_terms.waypoints", (p) => p.cost_terms.waypoints, (v) => v.toFixed(4)],
-    ["cost_terms.heading", (p) => p.cost_terms.heading, (v) => v.toFixed(4)],
+    ["cost", (p) => p.cost, (v) => v.toFixed(3)],
+    ["cost_terms.length", (p) => p.cost_terms.length, (v) => v.toFixed(3)],
+    ["cost_terms.aoi", (p) => p.cost_terms.aoi, (v) => v.toFixed(3)],
+    ["cost_terms.waypoints", (p) => p.cost_terms.waypoints, (v) => v.toFixed(3)],
+    ["cost_terms.heading", (p) => p.cost_terms.heading, (v) => v.toFixed(3)],
     ["length_m", (p) => p.length_m, (v) => (v / 1000).toFixed(2)],
     ["track_length_m", (p) => p.track_length_m, (v) => (v / 1000).toFixed(2)],
     ["flight_time_s", (p) => p.flight_time_s, (v) => (v / 60).toFixed(1)],
