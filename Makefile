@@ -21,7 +21,7 @@ LOCK_ARGS   = --generate-hashes --universal --python-version 3.11 \
 # build isolation
 BUILD_REQS := setuptools>=68\nwheel\n
 
-.PHONY: run test lint typecheck bench openapi docs fuzz load lock base-image clean postgres
+.PHONY: run test lint typecheck bench openapi docs fuzz load lock base-image clean postgres chromium
 
 # The plan-job scale-out tests start a throw-away PostgreSQL server (tests/_postgres.py):
 # install the Debian package when initdb/pg_ctl are neither on PATH nor in
@@ -32,6 +32,14 @@ postgres:
 	elif ls /usr/lib/postgresql/*/bin/pg_ctl >/dev/null 2>&1; then :; \
 	else $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
 		apt-get install -y --no-install-recommends postgresql; fi
+
+# The map page's browser test (tests/test_ui_browser.py) drives Debian's headless Chromium
+# through playwright (never `playwright install`): install the package when it is missing.
+CHROMIUM ?= /usr/bin/chromium
+chromium:
+	@if [ -x $(CHROMIUM) ]; then :; \
+	else $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+		apt-get install -y --no-install-recommends chromium; fi
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -73,7 +81,7 @@ lint: $(VENV)/.installed-test
 typecheck: $(VENV)/.installed-test
 	$(BIN)/mypy planner_core service
 
-test: lint typecheck postgres
+test: lint typecheck postgres chromium
 	$(BIN)/python -m pytest -q
 	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_search_kernel.py tests/test_search_kernel_helpers.py tests/test_search.py tests/test_search_ranked.py tests/test_search_paper.py
 

@@ -1,0 +1,275 @@
+"""The map page /ui in a real browser: Debian's headless Chromium driven by playwright.
+
+A real ``python -m service`` with API keys on (the page asks for the key once). The page loads
+the paper-scale example, plans it, and its table must hold the numbers of the API's own answer
+to the same request (the body the page sent, posted again with httpx); a no-go zone drawn
+with the mouse across the best route changes the route; a plan job gives the same table; a
+too-short range is a 422 whose field is marked; every download is the API's rendering; and no
+request of the page leaves the service's origin, nor does the CSP refuse anything.
+
+Chromium is the system one (``make chromium``: apt's ``chromium``), never a browser of
+``playwright install``. ``UI_SCREENSHOT=docs/ui.png`` writes the README's screenshot.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import pathlib
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+from _server import Server
+
+from service.http.middleware.security import hash_key
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+
+pytestmark = pytest.mark.slow
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+KEY = "browser-test-key"
+STEP_MS = 60_000  # the longest any one step may take (a plan of the paper-scale example: ~1 s)
+TOTAL_S = 240  # the whole test
+COLUMNS = {
+    "cost": lambda p: p["cost"],
+    "cost_terms.length": lambda p: p["cost_terms"]["length"],
+    "cost_terms.aoi": lambda p: p["cost_terms"]["aoi"],
+    "cost_terms.waypoints": lambda p: p["cost_terms"]["waypoints"],
+    "cost_terms.heading": lambda p: p["cost_terms"]["heading"],
+    "length_m": lambda p: p["length_m"],
+    "track_length_m": lambda p: p["track_length_m"],
+    "flight_time_s": lambda p: p["flight_time_s"],
+    "turns": lambda p: len(p["turn_angles_deg"]),
+    "min_clearance_m": lambda p: p["min_clearance_m"],
+}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"{CHROMIUM} missing: run `make chromium`")
+    logs = tmp_path_factory.mktemp("ui-server")
+    srv = Server(
+        logs / "server.log",
+        wait=False,
+        task="service.planning:plan_rendered",
+        workers=2,
+        api_key_sha256=hash_key(KEY),
+        data_dir=logs / "data",
+        job_workers=1,  # tests/conftest.py turns them off by default
+        job_poll_interval_s=0.05,
+    )
+    try:
+        srv.wait_ready(timeout_s=120)  # a cold numba cache compiles the kernels first
+        yield srv
+    finally:
+        srv.stop()
+
+
+@pytest.fixture()
+def browser_page(server: Server, tmp_path: pathlib.Path) -> Iterator[Any]:
+    with playwright_api.sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path / "profile"),  # a fresh user-data-dir
+            executable_path=CHROMIUM,
+            args=ARGS,
+            headless=True,
+            viewport={"width": 1440, "height": 900},
+            accept_downloads=True,
+        )
+        context.set_default_timeout(STEP_MS)
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+def _api(server: Server, body: dict[str, Any], **params: str) -> httpx.Response:
+    return httpx.post(
+        server.url + "/v1/plans",
+        json=body,
+        params=params,
+        headers={"X-API-Key": KEY},
+        timeout=STEP_MS / 1000,
+    )
+
+
+def _table(page: Any) -> list[dict[str, str]]:
+    script = """rows => rows.map(tr => Object.fromEntries(
+        [...tr.querySelectorAll('td')].map(td => [td.dataset.key, td.dataset.value])))"""
+    rows: list[dict[str, str]] = page.eval_on_selector_all("#routes tbody tr", script)
+    return rows
+
+
+def _assert_table_is_the_answer(page: Any, answer: dict[str, Any]) -> None:
+    routes = sorted(
+        (f["properties"] for f in answer["features"] if f["properties"]["role"] == "route"),
+        key=lambda p: p["rank"],
+    )
+    rows = _table(page)
+    assert len(rows) == len(routes) >= 1
+    for row, props in zip(rows, routes, strict=True):
+        assert int(row["rank"]) == props["rank"]
+        for key, value_of in COLUMNS.items():
+            expected = value_of(props)
+            if expected is None:
+                assert row[key] == "", key
+            else:
+                assert float(row[key]) == expected, (props["rank"], key, row[key], expected)
+    warnings = answer["plan"]["warnings"]
+    shown = page.locator("#warnings li").all_inner_texts()
+    assert len(shown) == max(1, len(warnings))
+    for warning, text in zip(warnings, shown, strict=False):
+        assert text.startswith(f"{warning['code']}: ")
+
+
+def _plan(page: Any, path: str = "/v1/plans") -> dict[str, Any]:
+    """Press Plan; return the request body the page sent (to ``path``)."""
+    seq = int(page.evaluate("document.body.dataset.planSeq || '0'"))
+    with page.expect_request(lambda r: r.method == "POST" and r.url.endswith(path)) as sent:
+        page.click("#plan")
+    try:
+        page.wait_for_selector(f"body[data-plan-seq='{seq + 1}']")
+    except playwright_api.TimeoutError:
+        raise AssertionError(f"no plan shown; status: {page.inner_text('#status')!r}") from None
+    body: dict[str, Any] = json.loads(sent.value.post_data)
+    return body
+
+
+def _longest_leg_midpoint(route: dict[str, Any]) -> tuple[float, float]:
+    coords = route["geometry"]["coordinates"]
+    legs = list(itertools.pairwise(coords))
+    (lon1, lat1), (lon2, lat2) = max(legs, key=lambda leg: math.dist(leg[0], leg[1]))
+    return (lat1 + lat2) / 2, (lon1 + lon2) / 2
+
+
+def _draw_square(page: Any, lat: float, lon: float, half_deg: float) -> None:
+    """Draw a no-go polygon with the mouse: the tool, four clicks on the map, Finish."""
+    box = page.locator("#map").bounding_box()
+    page.click("[data-tool='nogo-polygon']")
+    for dlat, dlon in ((-1, -1), (-1, 1), (1, 1), (1, -1)):
+        x, y = page.evaluate(
+            "([lat, lon]) => { const p = window.uavUi.map.latLngToContainerPoint([lat, lon]);"
+            " return [p.x, p.y]; }",
+            [lat + dlat * half_deg, lon + dlon * half_deg],
+        )
+        page.mouse.click(box["x"] + x, box["y"] + y)
+    page.click("#finish-polygon")
+
+
+def _route(answer: dict[str, Any], rank: int) -> dict[str, Any]:
+    return next(
+        f
+        for f in answer["features"]
+        if f["properties"]["role"] == "route" and f["properties"]["rank"] == rank
+    )
+
+
+def test_map_page_plans_like_the_api(
+    server: Server, browser_page: Any, tmp_path: pathlib.Path
+) -> None:
+    started = time.monotonic()
+    requests: list[str] = []
+    problems: list[str] = []
+    browser_page.on("request", lambda r: requests.append(r.url))
+    page = browser_page.new_page()
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+
+    page.goto(server.url + "/ui")
+    page.wait_for_selector("#key-dialog[open]")  # keys are on: asked once
+    page.fill("#key-input", KEY)
+    page.press("#key-input", "Enter")
+    page.wait_for_selector("body[data-ready='1'][data-land='1']")
+    assert page.evaluate("sessionStorage.length") == 1
+    assert page.evaluate("localStorage.length") == 0
+
+    example = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
+    page.select_option("#example", "paper_scenario")
+    page.click("#load-example")
+    page.wait_for_function(
+        "n => document.querySelectorAll('#features li').length === n",
+        arg=len(example["mission"]["features"]),
+    )
+
+    # plan: the table holds the API's answer to the very request the page sent
+    body = _plan(page)
+    assert body["mission"] == example["mission"]
+    assert body["vehicle"] == example["vehicle"] and body["weights"] == example["weights"]
+    assert "track" in body["options"]["include"]
+    first = _api(server, body)
+    assert first.status_code == 200, first.text
+    _assert_table_is_the_answer(page, first.json())
+    page.wait_for_selector("body[data-expanded-zones]")
+    assert int(page.evaluate("document.body.dataset.expandedZones")) >= 8
+    page.wait_for_timeout(300)  # let the canvas land layer paint for the picture
+    shot = pathlib.Path(os.environ.get("UI_SCREENSHOT") or tmp_path / "ui.png")
+    page.screenshot(path=str(shot))
+
+    # downloads: each format is the API's rendering of the same request
+    for fmt, marker in (
+        ("geojson", b'"FeatureCollection"'),
+        ("qgc-plan", b'"fileType"'),
+        ("gpx", b"<gpx"),
+        ("kml", b"<kml"),
+        ("svg", b"<svg"),
+    ):
+        with page.expect_download() as download:
+            page.click(f"#downloads [data-format='{fmt}']")
+        data = pathlib.Path(download.value.path()).read_bytes()
+        assert marker in data[:2000], fmt
+
+    # a zone drawn across the best route: the best route changes
+    lat, lon = _longest_leg_midpoint(_route(first.json(), 1))
+    _draw_square(page, lat, lon, 0.04)
+    page.wait_for_function(
+        "n => document.querySelectorAll('#features li').length === n",
+        arg=len(example["mission"]["features"]) + 1,
+    )
+    body2 = _plan(page)
+    drawn = body2["mission"]["features"][-1]
+    assert drawn["properties"]["role"] == "nogo" and drawn["geometry"]["type"] == "Polygon"
+    second = _api(server, body2)
+    assert second.status_code == 200, second.text
+    _assert_table_is_the_answer(page, second.json())
+    old, new = _route(first.json(), 1), _route(second.json(), 1)
+    assert new["geometry"]["coordinates"] != old["geometry"]["coordinates"]
+
+    # the same request as a plan job (the lane of large missions): the same table
+    page.check("#use-job")
+    job_body = _plan(page, "/v1/plan-jobs")
+    assert job_body == body2
+    _assert_table_is_the_answer(page, second.json())
+    page.uncheck("#use-job")
+
+    # a 422: the range too short; the problem names the field and the page marks it
+    page.click("#params-box summary")
+    page.fill("#f-vehicle-max_range_m", "1000")
+    page.click("#plan")
+    page.wait_for_selector("body[data-problem='no-feasible-route']")
+    assert page.get_attribute("#f-vehicle-max_range_m", "aria-invalid") == "true"
+    assert "range" in page.inner_text("#problem")
+
+    origin = server.url
+    foreign = [u for u in requests if not u.startswith((origin + "/", "data:", "blob:"))]
+    assert not foreign, foreign
+    assert any(u.startswith(origin + "/v1/plan-jobs/") for u in requests)
+    assert not [p for p in problems if "Content Security Policy" in p or "page error" in p]
+    assert time.monotonic() - started < TOTAL_S
