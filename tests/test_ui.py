@@ -6,6 +6,7 @@ The browser test is tests/test_ui_browser.py (slow); these check the files and h
 from __future__ import annotations
 
 import json
+import math
 import pathlib
 import re
 import subprocess
@@ -19,7 +20,13 @@ from service.formats import FORMATS
 from service.formats.palette import ROUTE_COLOURS
 from service.http.app import create_app
 from service.http.middleware.security import hash_key
-from service.http.routers.ui import EXAMPLES, STATIC_PATH, example_files, ui_files
+from service.http.routers.ui import (
+    EXAMPLES,
+    ROUTE_DASHES,
+    STATIC_PATH,
+    example_files,
+    ui_files,
+)
 from service.settings import Settings
 
 with warnings.catch_warnings():
@@ -113,8 +120,8 @@ def test_no_file_the_page_loads_references_another_origin(client: TestClient) ->
         external = {u for u in external if u.startswith("http") or f'"{u}' in text}
         assert not external, (path, sorted(external)[:5])
     own = [ui_files().joinpath(n).read_text("utf-8") for n in ("index.html", "app.js", "app.css")]
-    for text in own:
-        assert "http://" not in text and "https://" not in text
+    for text in own:  # the SVG namespace of the table's swatches, nothing else
+        assert set(re.findall(r"https?://[^\s\"'`)]+", text)) <= {"http://www.w3.org/2000/svg"}
 
 
 def test_config_has_the_palette_examples_and_formats(client: TestClient) -> None:
@@ -122,6 +129,7 @@ def test_config_has_the_palette_examples_and_formats(client: TestClient) -> None
     assert r.status_code == 200
     config = r.json()
     assert config["route_colours"] == list(ROUTE_COLOURS)  # the SVG's colours, not a copy
+    assert config["route_dashes"] == list(ROUTE_DASHES)
     assert config["formats"] == list(FORMATS)
     assert config["tile_url"] is None
     assert set(config["examples"]) == {p.stem for p in (ROOT / "examples").glob("*.json")}
@@ -198,3 +206,44 @@ def test_package_data_ships_the_page(tmp_path: pathlib.Path) -> None:
             assert built.read_bytes() == path.read_bytes()
     for licence in ("leaflet/LICENSE", "topojson-client/LICENSE", "world-atlas/LICENSE"):
         assert (tmp_path / "service/http/ui/vendor" / licence).read_text().strip()
+
+
+#: Machado, Oliveira & Fernandes (2009) simulation matrices at full severity (linear RGB).
+_CVD = {
+    "protanopia": ((0.152286, 1.052583, -0.204868), (0.114503, 0.786281, 0.099216),
+                   (-0.003882, -0.048116, 1.051998)),
+    "deuteranopia": ((0.367322, 0.860646, -0.227968), (0.280085, 0.672501, 0.047413),
+                     (-0.011820, 0.042940, 0.968881)),
+    "tritanopia": ((1.255528, -0.076749, -0.178779), (-0.078411, 0.930809, 0.147602),
+                   (0.004733, 0.691367, 0.303900)),
+}  # fmt: skip
+
+
+def _lab(hex_colour: str, matrix: tuple[tuple[float, ...], ...]) -> tuple[float, float, float]:
+    """CIELAB (D65) of the colour as a reader with that colour vision sees it."""
+    srgb = [int(hex_colour[i : i + 2], 16) / 255 for i in (1, 3, 5)]
+    lin = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in srgb]
+    seen = [min(1.0, max(0.0, sum(m * c for m, c in zip(row, lin, strict=True)))) for row in matrix]
+    xyz_rows = ((0.4124, 0.3576, 0.1805), (0.2126, 0.7152, 0.0722), (0.0193, 0.1192, 0.9505))
+    white = (0.95047, 1.0, 1.08883)
+    x, y, z = (
+        sum(m * c for m, c in zip(row, seen, strict=True)) / w
+        for row, w in zip(xyz_rows, white, strict=True)
+    )
+    fx, fy, fz = (t ** (1 / 3) if t > 0.008856 else 7.787 * t + 16 / 116 for t in (x, y, z))
+    return 116 * fy - 16, 500 * (fx - fy), 200 * (fy - fz)
+
+
+@pytest.mark.parametrize("vision", sorted(_CVD))
+def test_route_styles_are_colour_blind_safe(vision: str) -> None:
+    """Ranks 1-3 (the paper's red, blue, black) stay far apart in colour; any two of the ten
+    ranks whose colours come close for this colour vision differ in their dash pattern."""
+    labs = [_lab(c, _CVD[vision]) for c in ROUTE_COLOURS]
+    dashes = [ROUTE_DASHES[r % len(ROUTE_DASHES)] for r in range(len(ROUTE_COLOURS))]
+    for i in range(len(labs)):
+        for j in range(i + 1, len(labs)):
+            delta_e = math.dist(labs[i], labs[j])  # CIE76
+            if j < 3:
+                assert delta_e > 30, (vision, i + 1, j + 1, delta_e)
+            if delta_e < 20:
+                assert dashes[i] != dashes[j], (vision, i + 1, j + 1, delta_e)

@@ -4,8 +4,10 @@ A real ``python -m service`` with API keys on (the page asks for the key once). 
 the paper-scale example, plans it, and its table must hold the numbers of the API's own answer
 to the same request (the body the page sent, posted again with httpx); a no-go zone drawn
 with the mouse across the best route changes the route; a plan job gives the same table; a
-too-short range is a 422 whose field is marked; every download is the API's rendering; and no
-request of the page leaves the service's origin, nor does the CSP refuse anything.
+too-short range is a 422 whose field is marked; a required waypoint added with the keyboard
+inside a no-go zone is a 422 whose feature is highlighted; every download is the API's
+rendering; and no request of the page leaves the service's origin, nor does the CSP refuse
+anything.
 
 Chromium is the system one (``make chromium``: apt's ``chromium``), never a browser of
 ``playwright install``. ``UI_SCREENSHOT=docs/ui.png`` writes the README's screenshot.
@@ -259,6 +261,19 @@ def test_map_page_plans_like_the_api(
     _assert_table_is_the_answer(page, second.json())
     page.uncheck("#use-job")
 
+    # the approach azimuth: typed, it draws the arrow; its tail dragged, it changes
+    end = next(i for i, f in enumerate(example["mission"]["features"]) if f["id"] == "end")
+    azimuth = f"#feat-{end}-approach_azimuth_deg"
+    page.fill(azimuth, "120")
+    page.press(azimuth, "Enter")
+    handle = page.locator(".pt-azimuth").bounding_box()
+    page.mouse.move(handle["x"] + 7, handle["y"] + 7)
+    page.mouse.down()
+    page.mouse.move(handle["x"] + 7, handle["y"] + 67, steps=5)  # below the tail: from south
+    page.mouse.up()
+    page.wait_for_function(f"document.querySelector('{azimuth}').value !== '120'")
+    assert float(page.input_value(azimuth)) != 120.0
+
     # a 422: the range too short; the problem names the field and the page marks it
     page.click("#params-box summary")
     page.fill("#f-vehicle-max_range_m", "1000")
@@ -266,6 +281,34 @@ def test_map_page_plans_like_the_api(
     page.wait_for_selector("body[data-problem='no-feasible-route']")
     assert page.get_attribute("#f-vehicle-max_range_m", "aria-invalid") == "true"
     assert "range" in page.inner_text("#problem")
+
+    # keyboard only: a required waypoint put at the map's cross inside a no-go circle is a
+    # 422 naming it, and the page highlights that feature
+    page.fill("#f-vehicle-max_range_m", str(example["vehicle"]["max_range_m"]))
+    circle = next(
+        f
+        for f in example["mission"]["features"]
+        if f["properties"]["role"] == "nogo" and f["geometry"]["type"] == "Point"
+    )
+    lon0, lat0 = circle["geometry"]["coordinates"]
+    page.evaluate(
+        "([lat, lon]) => window.uavUi.map.setView([lat, lon], 9, {animate: false})", [lat0, lon0]
+    )
+    page.focus("[data-tool='waypoint']")
+    page.keyboard.press("Enter")  # choose the tool
+    page.focus("#map")
+    page.keyboard.press("Enter")  # add its point at the cross
+    index = len(example["mission"]["features"]) + 1
+    page.wait_for_selector(f"#feat-{index}-required")
+    page.focus(f"#feat-{index}-required")
+    page.select_option(f"#feat-{index}-required", "true")
+    page.focus("#plan")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("body[data-problem='invalid-request']")
+    offending = page.eval_on_selector_all(
+        "#features li.offending", "items => items.map(li => Number(li.dataset.index))"
+    )
+    assert index in offending, (offending, page.inner_text("#problem"))
 
     origin = server.url
     foreign = [u for u in requests if not u.startswith((origin + "/", "data:", "blob:"))]

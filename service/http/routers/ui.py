@@ -7,8 +7,9 @@ step. The page talks to the public API only (``/openapi.json`` for the form's ra
 defaults, ``/v1/plans``, ``/v1/plan-jobs``), so it needs nothing the contract does not have.
 
 Also here: ``GET /ui/config.json`` (the online tile URL of the settings, the route colours of
-:mod:`service.formats.palette`, the bundled example names, the output formats) and ``GET
-/ui/examples/{name}.json`` (the example missions, ``service/data/examples/``).
+:mod:`service.formats.palette` and a dash pattern per rank, the bundled example names, the
+output formats) and ``GET /ui/examples/{name}.json`` (the example missions,
+``service/data/examples/``).
 
 Every answer under ``/ui`` carries :func:`content_security_policy`: scripts, styles and
 connections from this origin only (no inline script or style), images from here and the
@@ -37,6 +38,7 @@ from .docs import _CachedStaticFiles
 __all__ = [
     "EXAMPLES",
     "PAGE_PATH",
+    "ROUTE_DASHES",
     "STATIC_PATH",
     "content_security_policy",
     "example_files",
@@ -65,6 +67,12 @@ EXAMPLES: tuple[str, ...] = tuple(
         f.name.removesuffix(".json") for f in example_files().iterdir() if f.name.endswith(".json")
     )
 )
+
+
+#: The page's dash pattern per rank (SVG ``stroke-dasharray``; rank r uses entry (r - 1) %
+#: 6), drawn with the colours of :data:`~service.formats.palette.ROUTE_COLOURS`: ranks whose
+#: colours a colour-blind reader may confuse differ in their dashes (tests/test_ui.py).
+ROUTE_DASHES: tuple[str | None, ...] = (None, "12 7", "2 7", "14 5 2 5", "6 4", "2 4 8 4")
 
 
 def content_security_policy(settings: Settings) -> str:
@@ -105,6 +113,7 @@ def _config(settings: Settings) -> dict[str, Any]:
         "tile_url": settings.ui_tile_url,
         "tile_attribution": settings.ui_tile_attribution,
         "route_colours": list(ROUTE_COLOURS),
+        "route_dashes": list(ROUTE_DASHES),
         "examples": list(EXAMPLES),
         "formats": list(FORMATS),
         "max_routes": settings.max_routes,

@@ -21,7 +21,6 @@
   };
   const SECTIONS = [["vehicle", "VehicleModel"], ["weights", "WeightsModel"],
     ["options", "OptionsModel"]];
-  const DASHES = [null, "12 7", "2 7", "14 5 2 5", "6 4"];
   const S = {
     config: null, schema: null, features: [], extra: {}, sectionExtra: {},
     selected: null, tool: null, draft: [], offending: new Set(), lastRequest: null,
@@ -685,8 +684,9 @@
 
   /* ---- results: routes, tracks, expanded zones, table, warnings, problems ---- */
 
+  const SVG_NS = "http://www.w3.org/2000/svg";
   const colour = (rank) => S.config.route_colours[(rank - 1) % S.config.route_colours.length];
-  const dash = (rank) => DASHES[(rank - 1) % DASHES.length];
+  const dash = (rank) => S.config.route_dashes[(rank - 1) % S.config.route_dashes.length];
 
   function drawRoutes(routes, tracks) {
     for (const route of [...routes].reverse()) {  // worse ranks first and wider, as the SVG
@@ -734,8 +734,14 @@
 
   function routeRow(route) {
     const p = route.properties, rank = p.rank;
-    const swatch = el("span", { class: `swatch dash-${Math.min(3, rank)}`, "aria-hidden": "true" });
-    swatch.style.borderTopColor = colour(rank);
+    const swatch = document.createElementNS(SVG_NS, "svg");
+    swatch.setAttribute("class", "swatch");
+    swatch.setAttribute("viewBox", "0 0 36 8");
+    swatch.setAttribute("aria-hidden", "true");
+    const line = document.createElementNS(SVG_NS, "line");
+    for (const [k, v] of Object.entries({ x1: 0, y1: 4, x2: 36, y2: 4, stroke: colour(rank), "stroke-width": 3 })) line.setAttribute(k, String(v));
+    if (dash(rank)) line.setAttribute("stroke-dasharray", dash(rank));
+    swatch.append(line);
     const tr = el("tr", { tabindex: "0", "data-rank": String(rank), "aria-label": `route ${rank}` },
       el("td", { "data-key": "rank", "data-value": String(rank) }, swatch, String(rank)));
     for (const [key, get, show] of COLUMNS) {
