@@ -184,17 +184,16 @@ def _route(answer: dict[str, Any], rank: int) -> dict[str, Any]:
     )
 
 
-def test_map_page_plans_like_the_api(
-    server: Server, browser_page: Any, tmp_path: pathlib.Path
-) -> None:
-    started = time.monotonic()
-    requests: list[str] = []
-    problems: list[str] = []
-    browser_page.on("request", lambda r: requests.append(r.url))
-    page = browser_page.new_page()
-    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
-    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+EXAMPLE = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
+FEATURES = len(EXAMPLE["mission"]["features"])
 
+
+def _wait_features(page: Any, count: int) -> None:
+    page.wait_for_function("n => document.querySelectorAll('#features li').length === n", arg=count)
+
+
+def _open_with_key_and_example(page: Any, server: Server) -> None:
+    """Load /ui, give the key it asks for (kept in sessionStorage only), load the example."""
     page.goto(server.url + "/ui")
     page.wait_for_selector("#key-dialog[open]")  # keys are on: asked once
     page.fill("#key-input", KEY)
@@ -202,30 +201,13 @@ def test_map_page_plans_like_the_api(
     page.wait_for_selector("body[data-ready='1'][data-land='1']")
     assert page.evaluate("sessionStorage.length") == 1
     assert page.evaluate("localStorage.length") == 0
-
-    example = json.loads((ROOT / "examples" / "paper_scenario.json").read_text())
     page.select_option("#example", "paper_scenario")
     page.click("#load-example")
-    page.wait_for_function(
-        "n => document.querySelectorAll('#features li').length === n",
-        arg=len(example["mission"]["features"]),
-    )
+    _wait_features(page, FEATURES)
 
-    # plan: the table holds the API's answer to the very request the page sent
-    body = _plan(page)
-    assert body["mission"] == example["mission"]
-    assert body["vehicle"] == example["vehicle"] and body["weights"] == example["weights"]
-    assert "track" in body["options"]["include"]
-    first = _api(server, body)
-    assert first.status_code == 200, first.text
-    _assert_table_is_the_answer(page, first.json())
-    page.wait_for_selector("body[data-expanded-zones]")
-    assert int(page.evaluate("document.body.dataset.expandedZones")) >= 8
-    page.wait_for_timeout(300)  # let the canvas land layer paint for the picture
-    shot = pathlib.Path(os.environ.get("UI_SCREENSHOT") or tmp_path / "ui.png")
-    page.screenshot(path=str(shot))
 
-    # downloads: each format is the API's rendering of the same request
+def _check_downloads(page: Any) -> None:
+    """Each format is the API's rendering of the same request."""
     for fmt, marker in (
         ("geojson", b'"FeatureCollection"'),
         ("qgc-plan", b'"fileType"'),
@@ -238,77 +220,116 @@ def test_map_page_plans_like_the_api(
         data = pathlib.Path(download.value.path()).read_bytes()
         assert marker in data[:2000], fmt
 
-    # a zone drawn across the best route: the best route changes
-    lat, lon = _longest_leg_midpoint(_route(first.json(), 1))
-    _draw_square(page, lat, lon, 0.04)
-    page.wait_for_function(
-        "n => document.querySelectorAll('#features li').length === n",
-        arg=len(example["mission"]["features"]) + 1,
-    )
-    body2 = _plan(page)
-    drawn = body2["mission"]["features"][-1]
-    assert drawn["properties"]["role"] == "nogo" and drawn["geometry"]["type"] == "Polygon"
-    second = _api(server, body2)
-    assert second.status_code == 200, second.text
-    _assert_table_is_the_answer(page, second.json())
-    old, new = _route(first.json(), 1), _route(second.json(), 1)
-    assert new["geometry"]["coordinates"] != old["geometry"]["coordinates"]
 
-    # the same request as a plan job (the lane of large missions): the same table
-    page.check("#use-job")
-    job_body = _plan(page, "/v1/plan-jobs")
-    assert job_body == body2
-    _assert_table_is_the_answer(page, second.json())
-    page.uncheck("#use-job")
-
-    # the approach azimuth: typed, it draws the arrow; its tail dragged, it changes
-    end = next(i for i, f in enumerate(example["mission"]["features"]) if f["id"] == "end")
+def _check_azimuth_arrow(page: Any) -> None:
+    """Typed, the approach azimuth draws the arrow; its tail dragged, the azimuth changes."""
+    end = next(i for i, f in enumerate(EXAMPLE["mission"]["features"]) if f["id"] == "end")
     azimuth = f"#feat-{end}-approach_azimuth_deg"
     page.fill(azimuth, "120")
     page.press(azimuth, "Enter")
     handle = page.locator(".pt-azimuth").bounding_box()
     page.mouse.move(handle["x"] + 7, handle["y"] + 7)
     page.mouse.down()
-    page.mouse.move(handle["x"] + 7, handle["y"] + 67, steps=5)  # below the tail: from south
+    page.mouse.move(handle["x"] + 7, handle["y"] + 67, steps=5)
     page.mouse.up()
     page.wait_for_function(f"document.querySelector('{azimuth}').value !== '120'")
     assert float(page.input_value(azimuth)) != 120.0
 
-    # a 422: the range too short; the problem names the field and the page marks it
+
+def _check_field_problem(page: Any) -> None:
+    """The range too short: a 422 whose pointer names the field, marked in the form."""
     page.click("#params-box summary")
     page.fill("#f-vehicle-max_range_m", "1000")
     page.click("#plan")
     page.wait_for_selector("body[data-problem='no-feasible-route']")
     assert page.get_attribute("#f-vehicle-max_range_m", "aria-invalid") == "true"
     assert "range" in page.inner_text("#problem")
+    page.fill("#f-vehicle-max_range_m", str(EXAMPLE["vehicle"]["max_range_m"]))
 
-    # keyboard only: a required waypoint put at the map's cross inside a no-go circle is a
-    # 422 naming it, and the page highlights that feature
-    page.fill("#f-vehicle-max_range_m", str(example["vehicle"]["max_range_m"]))
+
+def _check_feature_problem_by_keyboard(page: Any, count: int) -> None:
+    """Keyboard only: a required waypoint put at the map's cross inside a no-go circle is a
+    422 naming it, and the page highlights that feature."""
     circle = next(
         f
-        for f in example["mission"]["features"]
+        for f in EXAMPLE["mission"]["features"]
         if f["properties"]["role"] == "nogo" and f["geometry"]["type"] == "Point"
     )
-    lon0, lat0 = circle["geometry"]["coordinates"]
+    lon, lat = circle["geometry"]["coordinates"]
     page.evaluate(
-        "([lat, lon]) => window.uavUi.map.setView([lat, lon], 9, {animate: false})", [lat0, lon0]
+        "([lat, lon]) => window.uavUi.map.setView([lat, lon], 9, {animate: false})", [lat, lon]
     )
     page.focus("[data-tool='waypoint']")
     page.keyboard.press("Enter")  # choose the tool
     page.focus("#map")
     page.keyboard.press("Enter")  # add its point at the cross
-    index = len(example["mission"]["features"]) + 1
-    page.wait_for_selector(f"#feat-{index}-required")
-    page.focus(f"#feat-{index}-required")
-    page.select_option(f"#feat-{index}-required", "true")
+    page.wait_for_selector(f"#feat-{count}-required")
+    page.focus(f"#feat-{count}-required")
+    page.select_option(f"#feat-{count}-required", "true")
     page.focus("#plan")
     page.keyboard.press("Enter")
     page.wait_for_selector("body[data-problem='invalid-request']")
     offending = page.eval_on_selector_all(
         "#features li.offending", "items => items.map(li => Number(li.dataset.index))"
     )
-    assert index in offending, (offending, page.inner_text("#problem"))
+    assert count in offending, (offending, page.inner_text("#problem"))
+
+
+def _check_first_plan(page: Any, server: Server, shot: pathlib.Path) -> dict[str, Any]:
+    """Plan: the table holds the API's answer to the very request the page sent."""
+    body = _plan(page)
+    assert body["mission"] == EXAMPLE["mission"]
+    assert body["vehicle"] == EXAMPLE["vehicle"] and body["weights"] == EXAMPLE["weights"]
+    assert "track" in body["options"]["include"]
+    answer = _api(server, body)
+    assert answer.status_code == 200, answer.text
+    _assert_table_is_the_answer(page, answer.json())
+    page.wait_for_selector("body[data-expanded-zones]")
+    assert int(page.evaluate("document.body.dataset.expandedZones")) >= 8
+    page.wait_for_timeout(300)  # let the canvas land layer paint for the picture
+    page.screenshot(path=str(shot))
+    first: dict[str, Any] = answer.json()
+    return first
+
+
+def _check_zone_changes_route(page: Any, server: Server, first: dict[str, Any]) -> None:
+    """A zone drawn across the best route changes it; a plan job answers the same."""
+    lat, lon = _longest_leg_midpoint(_route(first, 1))
+    _draw_square(page, lat, lon, 0.04)
+    _wait_features(page, FEATURES + 1)
+    body = _plan(page)
+    drawn = body["mission"]["features"][-1]
+    assert drawn["properties"]["role"] == "nogo" and drawn["geometry"]["type"] == "Polygon"
+    second = _api(server, body)
+    assert second.status_code == 200, second.text
+    _assert_table_is_the_answer(page, second.json())
+    old, new = _route(first, 1), _route(second.json(), 1)
+    assert new["geometry"]["coordinates"] != old["geometry"]["coordinates"]
+    page.check("#use-job")  # the lane of large missions: the same request, the same table
+    assert _plan(page, "/v1/plan-jobs") == body
+    _assert_table_is_the_answer(page, second.json())
+    page.uncheck("#use-job")
+
+
+def test_map_page_plans_like_the_api(
+    server: Server, browser_page: Any, tmp_path: pathlib.Path
+) -> None:
+    started = time.monotonic()
+    requests: list[str] = []
+    problems: list[str] = []
+    browser_page.on("request", lambda r: requests.append(r.url))
+    page = browser_page.new_page()
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+
+    _open_with_key_and_example(page, server)
+    shot = pathlib.Path(os.environ.get("UI_SCREENSHOT") or tmp_path / "ui.png")
+    first = _check_first_plan(page, server, shot)
+    _check_downloads(page)
+    _check_zone_changes_route(page, server, first)
+    _check_azimuth_arrow(page)
+    _check_field_problem(page)
+    _check_feature_problem_by_keyboard(page, FEATURES + 1)
 
     origin = server.url
     foreign = [u for u in requests if not u.startswith((origin + "/", "data:", "blob:"))]
