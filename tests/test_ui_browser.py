@@ -5,9 +5,10 @@ the paper-scale example, plans it, and its table must hold the numbers of the AP
 to the same request (the body the page sent, posted again with httpx); a no-go zone drawn
 with the mouse across the best route changes the route; a plan job gives the same table; a
 too-short range is a 422 whose field is marked; a required waypoint added with the keyboard
-inside a no-go zone is a 422 whose feature is highlighted; every download is the API's
-rendering; and no request of the page leaves the service's origin, nor does the CSP refuse
-anything.
+inside a no-go zone is a 422 whose feature is highlighted; the dense example, too large for
+the synchronous lane, goes through the plan-job API with a progress bar; every download is the
+API's rendering; and no request of the page leaves the service's origin, nor does the CSP
+refuse anything (about 30 s, most of it the dense plan).
 
 Chromium is the system one (``make chromium``: apt's ``chromium``), never a browser of
 ``playwright install``. ``UI_SCREENSHOT=docs/ui.png`` writes the README's screenshot.
@@ -311,6 +312,28 @@ def _check_zone_changes_route(page: Any, server: Server, first: dict[str, Any]) 
     page.uncheck("#use-job")
 
 
+def _check_large_mission_goes_to_a_job(page: Any, server: Server) -> None:
+    """examples/dense_scenario.json is above sync_max_nodes: the synchronous 422 sends the
+    page to the plan-job API, a progress bar shows, and the table is the job's result."""
+    page.select_option("#example", "dense_scenario")
+    page.click("#load-example")
+    seq = int(page.evaluate("document.body.dataset.planSeq"))
+    with page.expect_response(lambda r: r.url.endswith("/v1/plan-jobs")) as accepted:
+        page.click("#plan")
+    assert accepted.value.status == 202
+    job = accepted.value.json()
+    page.wait_for_selector("#progress:not([hidden])")
+    page.wait_for_selector(f"body[data-plan-seq='{seq + 1}']")
+    result = httpx.get(
+        f"{server.url}/v1/plan-jobs/{job['id']}/results/0",
+        headers={"X-API-Key": KEY},
+        timeout=STEP_MS / 1000,
+    )
+    assert result.status_code == 200, result.text
+    _assert_table_is_the_answer(page, result.json())
+    assert "plan job" in page.inner_text("#status")
+
+
 def test_map_page_plans_like_the_api(
     server: Server, browser_page: Any, tmp_path: pathlib.Path
 ) -> None:
@@ -330,6 +353,7 @@ def test_map_page_plans_like_the_api(
     _check_azimuth_arrow(page)
     _check_field_problem(page)
     _check_feature_problem_by_keyboard(page, FEATURES + 1)
+    _check_large_mission_goes_to_a_job(page, server)
 
     origin = server.url
     foreign = [u for u in requests if not u.startswith((origin + "/", "data:", "blob:"))]
