@@ -357,6 +357,11 @@
         const [lon, lat] = g.coordinates;
         missionLayer.addLayer(L.circle([lat, lon], { radius, ...zoneStyle(role, i) }).on("click", () => select(i)));
       }
+      if (S.offending.has(i)) {  // a point a problem names: a hatched halo around it
+        const [lon, lat] = g.coordinates;
+        missionLayer.addLayer(L.circleMarker([lat, lon], { radius: 16, color: "#111", weight: 3,
+          dashArray: "5 4", fillColor: "#ffd400", fillOpacity: 0.6, interactive: false }));
+      }
       missionLayer.addLayer(pointMarker(f, i, role));
       if (role === "end" && Number.isFinite(Number(f.properties.approach_azimuth_deg))
         && f.properties.approach_azimuth_deg !== null) missionLayer.addLayer(azimuthArrow(f));
