@@ -3,12 +3,13 @@
 A real ``python -m service`` with API keys on (the page asks for the key once). The page loads
 the paper-scale example, plans it, and its table must hold the numbers of the API's own answer
 to the same request (the body the page sent, posted again with httpx); a no-go zone drawn
-with the mouse across the best route changes the route; a plan job gives the same table; a
-too-short range is a 422 whose field is marked; a required waypoint added with the keyboard
-inside a no-go zone is a 422 whose feature is highlighted; the dense example, too large for
-the synchronous lane, goes through the plan-job API with a progress bar; every download is the
-API's rendering; and no request of the page leaves the service's origin, nor does the CSP
-refuse anything (about 30 s, most of it the dense plan).
+with the mouse across the best route changes the route; a plan job gives the same table; the
+saved request file is that request and opens again; a too-short range is a 422 whose field is
+marked; a required waypoint added with the keyboard inside a no-go zone is a 422 whose
+feature is highlighted; the dense example, too large for the synchronous lane, goes through
+the plan-job API with a progress bar; every download is the API's rendering; and no request
+of the page leaves the service's origin, nor does the CSP refuse anything (25-35 s, 6 of them
+the dense plan).
 
 Chromium is the system one (``make chromium``: apt's ``chromium``), never a browser of
 ``playwright install``. ``UI_SCREENSHOT=docs/ui.png`` writes the README's screenshot.
@@ -222,6 +223,19 @@ def _check_downloads(page: Any) -> None:
         assert marker in data[:2000], fmt
 
 
+def _check_save_and_open(page: Any, body: dict[str, Any]) -> None:
+    """Save request writes the request the page plans; opening that file loads it back."""
+    with page.expect_download() as download:
+        page.click("#save-request")
+    path = pathlib.Path(download.value.path())
+    assert json.loads(path.read_text()) == body
+    page.click("#clear-mission")
+    _wait_features(page, 0)
+    page.set_input_files("#open-file", str(path))
+    _wait_features(page, len(body["mission"]["features"]))
+    assert page.input_value("#f-vehicle-turn_radius_m") == str(body["vehicle"]["turn_radius_m"])
+
+
 def _check_azimuth_arrow(page: Any) -> None:
     """Typed, the approach azimuth draws the arrow; its tail dragged, the azimuth changes."""
     end = next(i for i, f in enumerate(EXAMPLE["mission"]["features"]) if f["id"] == "end")
@@ -310,6 +324,7 @@ def _check_zone_changes_route(page: Any, server: Server, first: dict[str, Any]) 
     assert _plan(page, "/v1/plan-jobs") == body
     _assert_table_is_the_answer(page, second.json())
     page.uncheck("#use-job")
+    _check_save_and_open(page, body)
 
 
 def _check_large_mission_goes_to_a_job(page: Any, server: Server) -> None:
