@@ -301,7 +301,8 @@ def _check_first_plan(page: Any, server: Server, shot: pathlib.Path) -> dict[str
     _assert_table_is_the_answer(page, answer.json())
     page.wait_for_selector("body[data-expanded-zones]")
     assert int(page.evaluate("document.body.dataset.expandedZones")) >= 8
-    page.wait_for_timeout(300)  # let the canvas land layer paint for the picture
+    # the canvas layers repaint on the next animation frame: wait for two, then the picture
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     page.screenshot(path=str(shot))
     first: dict[str, Any] = answer.json()
     return first
