@@ -930,7 +930,10 @@
     draftLayer = L.layerGroup().addTo(map);
     const c = await api("ui/config.json");
     S.config = await c.json();
-    if (S.config.tile_url) L.tileLayer(S.config.tile_url, { attribution: S.config.tile_attribution, maxZoom: 18 }).addTo(map);
+    if (S.config.tile_url) {  // Leaflet renders the attribution as HTML: pass it as text
+      const attribution = el("span", { text: S.config.tile_attribution || "" }).innerHTML;
+      L.tileLayer(S.config.tile_url, { attribution, maxZoom: 18 }).addTo(map);
+    }
     loadLand().catch((e) => status(`basemap: ${e.message}`));
     const o = await api("openapi.json");
     if (!o.ok) { status(`openapi.json: HTTP ${o.status}`); return; }
