@@ -49,6 +49,7 @@ from .search import (
     ranked_routes,
 )
 from .search.exact import CONSTRAINED_PAIRS
+from .search.free import free_routes
 
 __all__ = [
     "CERTIFY_PAIRS",
@@ -59,6 +60,8 @@ __all__ = [
     "SAME_PATH_SHARE",
     "corridor_m",
     "fewer_routes_reason",
+    "free_order_costs",
+    "select_free_routes",
     "select_routes",
     "selection_warnings",
 ]
@@ -363,6 +366,90 @@ class _Searches:
                 stats=stats,
             )
         return stream
+
+
+def free_order_costs(costs: EdgeCosts) -> EdgeCosts:
+    """Eq. 4 as a free-order route is costed: without the AOI term (a search over a graph
+    with cycles needs non-negative costs, and a route could collect a value on every pass).
+    O(E)."""
+    terms = costs.terms.copy()
+    terms[:, 1] = 0.0
+    total = terms.sum(axis=1)
+    total[~costs.feasible] = np.inf
+    return replace(costs, terms=terms, total=total)
+
+
+def select_free_routes(
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+    *,
+    turns: FilletTurns | None = None,
+) -> tuple[list[RouteCandidate], SearchResult, bool]:
+    """The k best distinct routes of a free-order graph (``graph.order == "free"``).
+
+    The best walk from :func:`~.search.free.free_routes` on ``costs``
+    (:func:`free_order_costs`; the heading term, in ``[-W_H, 0]`` on the one edge of each
+    route into F, is shifted by ``W_H`` there for the search, the same constant on every
+    route), then alternatives by the penalty method (legs along the routes chosen cost
+    more, true costs kept), through the distinctness policy of :func:`select_routes`.
+    Exhaustive only for k = 1 (the best walk is exact; the alternatives are not
+    certified). O(k L log L) for L labels a search.
+    """
+    o = mission.options
+    into_end = graph.dst == graph.n_nodes - 1
+    shift = float(-np.min(costs.terms[into_end, 3], initial=0.0))
+    search_cost = np.maximum(np.where(into_end, costs.total + shift, costs.total), 0.0)
+    pick = _Pick(
+        graph,
+        k=o.routes,
+        max_share=o.max_share,
+        tolerance_m=corridor_m(mission),
+        max_length_factor=o.max_length_factor,
+    )
+    walks, proven = _free_walk(graph, search_cost, mission, turns)
+    found = list(walks)
+    pick.offer_all(walks)
+    finite = search_cost[np.isfinite(search_cost)]
+    penalty = float(np.ptp(finite)) + 1.0 if finite.size else 1.0
+    for _ in range(2 * o.routes if pick.chosen else 0):
+        if pick.full:
+            break
+        along = _corridor_edges(graph, pick.chosen, tolerance_m=pick.tolerance_m)
+        more, _ = _free_walk(
+            graph, np.where(along, search_cost + penalty, search_cost), mission, turns
+        )
+        recosted = [replace(w, cost=float(np.sum(costs.total[w.edges]))) for w in more]
+        found += recosted
+        pick.offer_all(recosted)
+    routes = [replace(w, cost=float(np.sum(costs.total[w.edges]))) for w in found]
+    result = SearchResult(tuple(routes), exhaustive=proven, labels_per_edge=1)
+    stats = _selection_stats(result, pick, ran_out=False, timed_out=False)
+    return sorted(pick.chosen, key=rank_key), replace(result, stats=stats), proven and o.routes == 1
+
+
+def _free_walk(
+    graph: Graph, cost: NDArray[np.float64], mission: Mission, turns: FilletTurns | None
+) -> tuple[list[RouteCandidate], bool]:
+    """The cheapest walk on ``cost`` (:func:`~.search.free.free_routes`), costed on it."""
+    v = mission.vehicle
+    _, _, to_go = geodesic_inverse(
+        graph.lonlat[:, 0], graph.lonlat[:, 1], mission.end[0], mission.end[1]
+    )
+    return free_routes(
+        graph.n_nodes,
+        graph.src,
+        graph.dst,
+        cost,
+        graph.length_m,
+        graph.azimuth_departure_deg,
+        graph.azimuth_arrival_deg,
+        to_go_m=np.asarray(to_go, dtype=np.float64),
+        max_turn_deg=v.max_turn_deg,
+        max_length_m=v.max_range_m,
+        k=1,
+        turns=turns,
+    )
 
 
 def _fallback(searches: _Searches, k: int) -> SearchResult:

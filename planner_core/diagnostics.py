@@ -280,9 +280,10 @@ def _missing_legs(graph: Graph) -> str:
             "resolve"
         )
     return (
-        "it was planned out and back, and the way round goes out and back more than once, "
-        "or through gaps narrower than its nodes resolve (a smaller options.ring_spacing_m "
-        "or manual waypoints in the gaps)"
+        "it was planned out and back, and the way round goes out and back more than once "
+        "(options.order 'free' plans without any order; 'auto' tries it), or through gaps "
+        "narrower than its nodes resolve (a smaller options.ring_spacing_m or manual "
+        "waypoints in the gaps)"
     )
 
 

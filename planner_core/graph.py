@@ -3,7 +3,9 @@
 :func:`build_graph` runs the pipeline mission -> geodesy -> zones -> nodes -> edges and
 returns a :class:`Graph`. Nodes are in the paper's sorted order: index 0 is the start I,
 index ``n_nodes - 1`` the end F, and every edge goes forward (``src < dst``), so the graph
-is a DAG whose topological order is the node index.
+is a DAG whose topological order is the node index. The out-and-back order
+(:mod:`.out_and_back`) keeps that with two copies of the nodes; the free order has every leg
+in both directions (no DAG; only :mod:`.search.free` searches it).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from .edges import EdgeSet, build_edges, sort_order
 from .errors import Deadline, PlanWarning
 from .geodesy import LocalFrame, geodesic_inverse
 from .nodes import NodeSet, RingSpacing, check_range, generate_nodes, out_and_back_extent_m
-from .out_and_back import out_and_back_layout
+from .out_and_back import both_directions, out_and_back_layout
 from .zones import ExpandedZones, expand_zones
 
 if TYPE_CHECKING:
@@ -27,9 +29,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Graph", "RouteOrder", "build_graph", "route_order"]
 
-#: The node orders a graph can be built in: the paper's forward order, or out and back
-#: (:mod:`.out_and_back`).
-RouteOrder = Literal["forward", "out_and_back"]
+#: The node orders a graph can be built in: the paper's forward order, out and back
+#: (:mod:`.out_and_back`), or none (``"free"``: legs both ways, :mod:`.search.free`).
+RouteOrder = Literal["forward", "out_and_back", "free"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,9 +77,10 @@ class Graph:
     ring_spacing : RingSpacing or None
         Spacing of the regular rings and its source (``options.ring_spacing_m`` or the
         default rule of :func:`~.nodes.ring_spacing`); None for graphs built by hand.
-    order : {"forward", "out_and_back"}
+    order : {"forward", "out_and_back", "free"}
         The node order (:func:`route_order`); ``"out_and_back"`` graphs hold copies of the
-        nodes (:mod:`.out_and_back`).
+        nodes (:mod:`.out_and_back`); ``"free"`` graphs have every leg in both directions
+        (``src > dst`` too: no DAG, for :mod:`.search.free` only).
     base_node : ndarray of int64, shape (N,) or None
         For out-and-back graphs, the physical node each node is a copy of (copies share
         it); None for forward graphs (every node its own).
@@ -157,7 +160,7 @@ def build_graph(
     mission : Mission
     deadline : Deadline, optional
         Checked between phases and between edge chunks.
-    order : {"forward", "out_and_back"}, optional
+    order : {"forward", "out_and_back", "free"}, optional
         The node order; None: :func:`route_order`.
 
     Returns
@@ -194,7 +197,8 @@ def build_graph(
     t1 = time.perf_counter()
     timings["zones"] = (t1 - t0) * 1e3
     dl.check("zones")
-    extent = out_and_back_extent_m(mission, frame, zones, d_if) if order == "out_and_back" else None
+    wide = order != "forward"
+    extent = out_and_back_extent_m(mission, frame, zones, d_if) if wide else None
     nodes = generate_nodes(mission, frame, zones, d_if_m=d_if, extent_m=extent)
     t2 = time.perf_counter()
     timings["nodes"] = (t2 - t1) * 1e3
@@ -204,6 +208,8 @@ def build_graph(
         layout = out_and_back_layout(mission, nodes, zones, deadline=dl)
         base, edges = layout.base, layout.edges
         nodes = _copied(nodes, base, layout.rewarded)
+    elif order == "free":
+        edges = both_directions(build_edges(nodes.lonlat, nodes.xy, zones, deadline=dl))
     else:
         keep = sort_order(nodes.lonlat, mission.start, mission.end, mission.vehicle.max_range_m)
         nodes = _copied(nodes, keep, np.ones(keep.shape[0], dtype=bool))

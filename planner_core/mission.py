@@ -52,7 +52,7 @@ def feature_label(item: Any) -> str:
 
 Algorithm = Literal["exact", "paper"]
 TurnModel = Literal["fillet", "point"]
-Order = Literal["auto", "forward", "out_and_back"]
+Order = Literal["auto", "forward", "out_and_back", "free"]
 VehicleType = Literal["fixed_wing", "multirotor", "vtol"]
 Firmware = Literal["px4", "ardupilot", "generic"]
 
@@ -139,11 +139,12 @@ class Options:
         and the search keeps those arcs feasible (they fit their legs and stay out of the
         expanded zones); ``"point"``: the paper's polyline semantics (turns on the point).
         ``algorithm="paper"`` always plans in point mode.
-    order : {"auto", "forward", "out_and_back"}
+    order : {"auto", "forward", "out_and_back", "free"}
         The graph's node order: ``"forward"`` the paper's (every leg away from a point behind
         the start), ``"out_and_back"`` loops and detours (:mod:`~planner_core.out_and_back`),
-        ``"auto"`` (default) chooses (:func:`~planner_core.graph.route_order`) and falls back
-        to out and back when the forward graph has no feasible route.
+        ``"free"`` none (every leg both ways; :mod:`~planner_core.search.free`, AOI values
+        not collected), ``"auto"`` (default) chooses (:func:`~planner_core.graph.route_order`)
+        and falls back to out and back, then free, when a graph has no feasible route.
     waypoint_constant : float
         c of the waypoint term C3 = c / N_max.
     max_waypoints : int

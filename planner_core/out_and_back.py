@@ -51,6 +51,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "OutAndBack",
+    "both_directions",
     "credited_once",
     "double_credited",
     "out_and_back_layout",
@@ -133,15 +134,24 @@ def _copies_of(
     return copies
 
 
-def _legs(pairs: EdgeSet, copies: NDArray[np.int64], n_out: int) -> EdgeSet:
-    """Every directed leg between copies the phase rules allow, sorted. O(E log E)."""
+def both_directions(pairs: EdgeSet) -> EdgeSet:
+    """Every feasible pair as two legs (the reverse geodesic's azimuths are the forward ones
+    turned by 180 deg at the other end), none of zero length, sorted by ``(src, dst)``: the
+    legs of the free order. O(E log E)."""
     u = np.concatenate([pairs.src, pairs.dst])
     v = np.concatenate([pairs.dst, pairs.src])
     length = np.concatenate([pairs.length_m, pairs.length_m])
     dep = np.concatenate([pairs.azimuth_departure_deg, (pairs.azimuth_arrival_deg + 180.0) % 360.0])
     arr = np.concatenate([pairs.azimuth_arrival_deg, (pairs.azimuth_departure_deg + 180.0) % 360.0])
-    keep = length > 0.0  # I and F at the same point: no leg between them
-    u, v = u[keep], v[keep]
+    keep = np.flatnonzero(length > 0.0)  # I and F at the same point: no leg between them
+    order = keep[np.lexsort((v[keep], u[keep]))]
+    return EdgeSet(u[order], v[order], length[order], dep[order], arr[order], pairs.candidate_edges)
+
+
+def _legs(pairs: EdgeSet, copies: NDArray[np.int64], n_out: int) -> EdgeSet:
+    """Every directed leg between copies the phase rules allow, sorted. O(E log E)."""
+    legs = both_directions(pairs)
+    u, v = legs.src, legs.dst
     src_parts, dst_parts, which_parts = [], [], []
     for a in range(3):  # 9 combinations of copies, each vectorized over the pairs
         for b in range(3):
@@ -155,10 +165,17 @@ def _legs(pairs: EdgeSet, copies: NDArray[np.int64], n_out: int) -> EdgeSet:
             dst_parts.append(t[ok])
             which_parts.append(np.flatnonzero(ok))
     src, dst = np.concatenate(src_parts), np.concatenate(dst_parts)
-    which = np.flatnonzero(keep)[np.concatenate(which_parts)]
+    which = np.concatenate(which_parts)
     order = np.lexsort((dst, src))
     w = which[order]
-    return EdgeSet(src[order], dst[order], length[w], dep[w], arr[w], pairs.candidate_edges)
+    return EdgeSet(
+        src[order],
+        dst[order],
+        legs.length_m[w],
+        legs.azimuth_departure_deg[w],
+        legs.azimuth_arrival_deg[w],
+        pairs.candidate_edges,
+    )
 
 
 def double_credited(aoi_index: NDArray[np.int64], routes: list[RouteCandidate]) -> list[int]:

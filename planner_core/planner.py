@@ -14,12 +14,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .alternatives import select_routes, selection_warnings
+from .alternatives import (
+    free_order_costs,
+    select_free_routes,
+    select_routes,
+    selection_warnings,
+)
 from .cost import EdgeCosts, mission_costs
 from .diagnostics import diagnose_infeasible
-from .errors import Deadline, PlanWarning
+from .errors import Deadline, MissionValidationError, PlannerError, PlanWarning
 from .fillets import fillet_turns
-from .graph import Graph, build_graph
+from .graph import Graph, RouteOrder, build_graph
 from .mission import Mission
 from .out_and_back import credited_once, double_credited, unrewarded_costs
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
@@ -254,19 +259,38 @@ def _searched(mission: Mission, graph: Graph, *, deadline: Deadline | None) -> _
     turns = fillet_turns(graph, mission)
     timings["fillets"] = _ms(t0)
     t0 = time.perf_counter()
+    if graph.order == "free":
+        costs = free_order_costs(costs)
+    chosen, result, exhaustive = _selected(graph, costs, mission, turns=turns, deadline=deadline)
+    timings["search"] = _ms(t0)
+    return _Searched(costs, turns, chosen, result, exhaustive, timings)
+
+
+def _selected(
+    graph: Graph,
+    costs: EdgeCosts,
+    mission: Mission,
+    *,
+    turns: FilletTurns | None,
+    deadline: Deadline | None,
+) -> tuple[list[RouteCandidate], SearchResult, bool]:
+    """The route selection of a graph's order: the free-order search, or
+    :func:`~.alternatives.select_routes` (on an out-and-back graph each AOI's value once)."""
+    if graph.order == "free":
+        refused = _free_refused(mission)
+        if refused is not None:
+            raise MissionValidationError.single(("options", "order"), refused)
+        return select_free_routes(graph, costs, mission, turns=turns)
     chosen, result, exhaustive = select_routes(
         graph, costs, mission, turns=turns, deadline=deadline
     )
-    if graph.order == "out_and_back" and double_credited(graph.aoi_index, chosen[:1]):
-        chosen, result, exhaustive = _credited_once(
-            graph, costs, mission, turns=turns, deadline=deadline
-        )
-    elif graph.order == "out_and_back":
-        fixed = [credited_once(graph, c, costs) for c in chosen]
-        exhaustive = exhaustive and all(f is c for f, c in zip(fixed, chosen, strict=True))
-        chosen = sorted(fixed, key=rank_key)
-    timings["search"] = _ms(t0)
-    return _Searched(costs, turns, chosen, result, exhaustive, timings)
+    if graph.order != "out_and_back":
+        return chosen, result, exhaustive
+    if double_credited(graph.aoi_index, chosen[:1]):
+        return _credited_once(graph, costs, mission, turns=turns, deadline=deadline)
+    fixed = [credited_once(graph, c, costs) for c in chosen]
+    exhaustive = exhaustive and all(f is c for f, c in zip(fixed, chosen, strict=True))
+    return sorted(fixed, key=rank_key), result, exhaustive
 
 
 def _credited_once(
@@ -314,14 +338,69 @@ def _credited_once(
     return [], SearchResult((), exhaustive=False, labels_per_edge=0), False
 
 
-def _fallback_warning() -> PlanWarning:
-    return PlanWarning(
-        "out-and-back-order",
-        ("options", "order"),
-        "the paper's forward order (every leg away from a point behind the start) has no "
-        "feasible route, so the routes were planned out and back: first away from the "
-        "start, then towards the end (options.order 'out_and_back', docs/loops.md)",
-    )
+#: The orders ``"auto"`` tries after the first one, when it has no feasible route.
+_FALLBACKS: dict[str, tuple[RouteOrder, ...]] = {
+    "forward": ("out_and_back", "free"),
+    "out_and_back": ("free",),
+    "free": (),
+}
+
+
+def _fallback_warning(order: RouteOrder) -> PlanWarning:
+    if order == "out_and_back":
+        what = (
+            "the paper's forward order (every leg away from a point behind the start) has no "
+            "feasible route, so the routes were planned out and back: first away from the "
+            "start, then towards the end (options.order 'out_and_back', docs/loops.md)"
+        )
+    else:
+        what = (
+            "neither the forward order nor out and back has a feasible route, so the routes "
+            "were planned without any node order (options.order 'free', docs/loops.md)"
+        )
+    return PlanWarning(f"{order.replace('_', '-')}-order", ("options", "order"), what)
+
+
+def _free_refused(mission: Mission) -> str | None:
+    """Why a mission cannot be planned without a node order, or None."""
+    if mission.options.algorithm == "paper":
+        return "options.order 'free' needs options.algorithm 'exact' (the paper's is forward)"
+    if any(w.required for w in mission.waypoints):
+        return (
+            "required waypoints need an ordered graph (options.order 'forward' or "
+            "'out_and_back'): the free-order search has no way to force a waypoint onto a route"
+        )
+    return None
+
+
+def _free_warnings(mission: Mission) -> list[PlanWarning]:
+    """A free-order plan collects no AOI value: say so when the mission has any."""
+    if not mission.aois or mission.weights.aoi == 0.0:
+        return []
+    return [
+        PlanWarning(
+            "free-order-no-aoi-value",
+            ("weights", "aoi"),
+            "routes planned without a node order (options.order 'free') collect no AOI "
+            "value: the search over a graph with cycles needs non-negative costs, so their "
+            "cost leaves the AOI term out (cost_terms.aoi is 0)",
+        )
+    ]
+
+
+def _infeasible(
+    mission: Mission, tried: list[tuple[Graph, _Searched]], *, deadline: Deadline | None
+) -> PlannerError:
+    """The diagnosis of the widest ordered graph tried (a free-order graph is no DAG: the
+    out-and-back graph is diagnosed instead, built when it was not tried)."""
+    ordered = [(g, s) for g, s in tried if g.order != "free"]
+    if ordered:
+        graph, s = ordered[-1]
+        costs, turns = s.costs, s.turns
+    else:
+        graph = build_graph(mission, deadline=deadline, order="out_and_back")
+        costs, turns = mission_costs(mission, graph), fillet_turns(graph, mission)
+    return diagnose_infeasible(mission, graph, costs, turns=turns, deadline=deadline)
 
 
 def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
@@ -363,16 +442,21 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         deadline = base.capped(mission.options.timeout_ms / 1000.0)
     graph = build_graph(mission, deadline=deadline)
     searched = _searched(mission, graph, deadline=deadline)
-    if not searched.chosen and mission.options.order == "auto" and graph.order == "forward":
-        # the forward order has no route: the out-and-back graph may (detours, approaches
-        # from beyond the end); if it has none either, its diagnosis (the wider graph)
-        graph = build_graph(mission, deadline=deadline, order="out_and_back")
-        searched = _searched(mission, graph, deadline=deadline)
-        searched.warnings.append(_fallback_warning())
+    tried = [(graph, searched)]
+    if mission.options.order == "auto":
+        for order in _FALLBACKS[graph.order]:
+            if searched.chosen or (order == "free" and _free_refused(mission) is not None):
+                break
+            graph = build_graph(mission, deadline=deadline, order=order)
+            searched = _searched(mission, graph, deadline=deadline)
+            searched.warnings.append(_fallback_warning(order))
+            tried.append((graph, searched))
     costs, turns, result = searched.costs, searched.turns, searched.result
     chosen, exhaustive, timings = searched.chosen, searched.exhaustive, searched.timings
     if not chosen:
-        raise diagnose_infeasible(mission, graph, costs, turns=turns, deadline=deadline)
+        raise _infeasible(mission, tried, deadline=deadline)
+    if graph.order == "free":
+        searched.warnings += _free_warnings(mission)
 
     t0 = time.perf_counter()
     chosen, merged = _merged_routes(chosen, graph=graph, costs=costs, mission=mission, turns=turns)

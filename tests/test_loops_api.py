@@ -108,6 +108,40 @@ def beyond_doc() -> Any:
     )
 
 
+def maze_doc() -> Any:
+    """Four corridors joined at alternate ends: the route turns back three times, which
+    neither the forward order nor out and back allows (their 422s are checked below)."""
+
+    def ll(x_km: float, y_km: float) -> list[float]:  # km east, km north of S
+        return _at(_at(S, 90, x_km * 1000), 0, y_km * 1000)
+
+    def wall(fid: str, x0: float, x1: float, y0: float, y1: float) -> Any:
+        return _zone(fid, [ll(x0, y0), ll(x1, y0), ll(x1, y1), ll(x0, y1), ll(x0, y0)])
+
+    return _doc(
+        [
+            _pt("start", ll(-8, 8.3)),
+            _pt("end", ll(10, -4.3)),
+            wall("top", 0, 45.6, 10, 10.6),
+            wall("east", 45, 45.6, -7.2, 10.6),
+            wall("bottom", 0, 45.6, -7.2, -6.6),
+            wall("west", 0, 0.6, -7.2, 6.6),
+            wall("wall-1", 0, 38, 6, 6.6),
+            wall("wall-2", 12, 45, 1.7, 2.3),
+            wall("wall-3", 0, 38, -2.6, -2.0),
+        ],
+        {
+            "turn_radius_m": 300,
+            "max_turn_deg": 120,
+            "cruise_speed_mps": 30,
+            "max_range_m": 300000,
+            "nav_drift_mps": 0,
+        },
+        {"length": 1, "waypoints": 0.1},
+        2,
+    )
+
+
 @pytest.fixture(scope="module")
 def client() -> Iterator[TestClient]:
     with TestClient(create_app(Settings(workers=1, queue_length=4))) as c:
@@ -181,12 +215,32 @@ def test_out_and_back_missions_plan_over_http(client: TestClient, make: Any) -> 
         assert refused.status_code == 422, refused.text
 
 
+def test_a_maze_plans_in_the_free_order_and_the_ordered_422s_are_true(
+    client: TestClient,
+) -> None:
+    doc = maze_doc()
+    r = client.post("/v1/plans", json=doc)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["plan"]["order"] == "free"
+    assert "free-order" in {w["code"] for w in body["plan"]["warnings"]}
+    routes = check_routes(doc, body)
+    # the best route turns back three times: its vertices go east, west, east, west
+    c = np.asarray(routes[0]["geometry"]["coordinates"])
+    east = np.sign(np.diff(c[:, 0]))
+    assert np.count_nonzero(np.diff(east[east != 0])) >= 3
+    for order in ("forward", "out_and_back"):
+        doc["options"]["order"] = order
+        refused = client.post("/v1/plans", json=doc)
+        assert refused.status_code == 422 and refused.json()["constraint"] == "zones", order
+
+
 def test_the_loop_visits_both_aois_once(client: TestClient) -> None:
     routes = check_routes(loop_doc(), client.post("/v1/plans", json=loop_doc()).json())
     assert all(sorted(r["properties"]["aois_visited"]) == ["bridge", "mill"] for r in routes)
 
 
-@pytest.mark.parametrize("make", [loop_doc, c_shape_doc, beyond_doc])
+@pytest.mark.parametrize("make", [loop_doc, c_shape_doc, beyond_doc, maze_doc])
 def test_out_and_back_missions_plan_with_the_cli(
     tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str], make: Any
 ) -> None:
@@ -195,7 +249,7 @@ def test_out_and_back_missions_plan_with_the_cli(
     path.write_text(json.dumps(doc))
     assert main(["plan", str(path)]) == 0
     body = json.loads(capsys.readouterr().out)
-    assert body["plan"]["order"] == "out_and_back"
+    assert body["plan"]["order"] == ("free" if make is maze_doc else "out_and_back")
     check_routes(doc, body)
 
 

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Deadline
-from . import _arc, _constrained, _fillet, _kernels
+from . import _arc, _constrained, _fillet, _kernels, free
 from ._kernels import BIG
 from .problem import (
     DIR_BINS,
@@ -768,6 +768,7 @@ def warm_up() -> float:
         _run_dp_kernel(pf, 30.0, 4, None, (lb, 4.0))
         for q in (p, pf):  # with a side constraint (the certified alternatives)
             best_constrained_route(q, max_turn_deg=30.0, side=np.ones((1, p.n_edges)) - 1.5)
+        free.warm_up()  # the free-order search
         # the route builder's arc tests (planner_core.routes)
         _arc.arc_clearance(0.0, 30.0, 0.5, seg, 0, 1)
         _arc.dir_safe(turns.dir_clearance_m[0], 0.0, 30.0, 0.1)

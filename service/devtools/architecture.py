@@ -49,6 +49,7 @@ LAYERS: tuple[Layer, ...] = (
             ("planner_core/fillets.py", "per-node obstacles of the fillets (FilletTurns)"),
             ("planner_core/search/problem.py", "SearchProblem, FilletTurns, rank_key"),
             ("planner_core/search/exact.py", "exact turn-constrained k-best, ranked stream"),
+            ("planner_core/search/free.py", "free order: label-setting over edge states"),
             ("planner_core/search/_kernels.py", "compiled per-node label propagation"),
             ("planner_core/search/_fillet.py", "the same with fillets: fit and clearance"),
             ("planner_core/search/_arc.py", "compiled fillet-arc clearance tests"),

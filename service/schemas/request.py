@@ -708,16 +708,18 @@ class OptionsModel(BaseModel):
         'and stay out of the expanded zones). "point": the paper\'s polyline semantics, '
         'turns on the point (kept for reproduction; algorithm "paper" always uses it).',
     )
-    order: Literal["auto", "forward", "out_and_back"] = Field(
+    order: Literal["auto", "forward", "out_and_back", "free"] = Field(
         default="auto",
         description="The planning graph's node order. \"forward\": the paper's (every leg "
         'leads away from a point behind the start). "out_and_back": routes first away from '
         "the start, then towards the end (loops and return to launch, landings approached "
-        "from beyond the end, ways out through an opening facing away from the end; "
-        'docs/loops.md). "auto" (default): out and back when the end lies within two turn '
-        "radii of the start or an AOI or waypoint lies more than twice as far from the start "
-        "as the end, else forward, and out and back when the forward order has no feasible "
-        "route (warning out-and-back-order); plan.order says which was used.",
+        "from beyond the end, ways out through an opening facing away from the end). "
+        '"free": no order, every leg both ways (routes that turn back more than once; AOI '
+        'values are not collected). "auto" (default): out and back when the end lies within '
+        "two turn radii of the start or an AOI or waypoint lies more than twice as far from "
+        "the start as the end, else forward; then out and back, then free, when a graph has "
+        "no feasible route (warnings out-and-back-order, free-order). plan.order says which "
+        "was used; docs/loops.md.",
     )
     waypoint_constant: Number = Field(
         default=1.0, gt=0, le=MAX_WEIGHT, description="c of the waypoint term C3 = c / N_max."

@@ -160,10 +160,10 @@ class PlanMember(BaseModel):
 
     model_config = _OPEN
     algorithm: str = Field(description="exact or paper.")
-    order: Literal["forward", "out_and_back"] = Field(
+    order: Literal["forward", "out_and_back", "free"] = Field(
         default="forward",
         description="The node order the routes were planned in (options.order): the paper's "
-        "forward order, or out and back (loops, detours; docs/loops.md).",
+        "forward order, out and back (loops, detours), or none (free; docs/loops.md).",
     )
     node_count: int
     edge_count: int
