@@ -1,11 +1,13 @@
-"""Plan time of a loop (return to launch) on the paper-scale map (issue 12).
+"""Plan time of a loop (return to launch) on the paper-scale map, and of a maze (issue 12).
 
 ``examples/paper_scenario.json`` with its end moved onto its start (and no approach azimuth):
 take off, collect what the AOIs are worth within ``max_range_m``, land where it took off,
 planned out and back (docs/loops.md). Prints the median plan time (validation excluded,
 after one warm-up plan) for k = 1 and 3 with the default options, the graph's size, the
-route's length, AOIs and how many AOIs needed the count-once rows. Never asserts a time.
-Run with ``python -m bench loop`` (``BENCH_LOOP_REPEATS``, default 3).
+route's length and AOIs; then the same for ``examples/maze_scenario.json`` (four corridors
+joined at alternate ends: the forward order and out and back have no route, ``"auto"`` falls
+back to the free order), k = 1. Never asserts a time. Run with ``python -m bench loop``
+(``BENCH_LOOP_REPEATS``, default 3).
 """
 
 from __future__ import annotations
@@ -42,13 +44,23 @@ def loop_mission(k: int) -> Mission:
     return parse_request(doc)
 
 
+def maze_mission() -> Mission:
+    """``examples/maze_scenario.json``, one route."""
+    doc: dict[str, Any] = json.loads((ROOT / "examples" / "maze_scenario.json").read_text())
+    doc["options"] = {**doc.get("options", {}), "routes": 1}
+    return parse_request(doc)
+
+
 def main() -> None:
-    """Print one line per k."""
+    """Print one line per mission and k."""
     repeats = int(os.environ.get("BENCH_LOOP_REPEATS", "3"))
     warm_up()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
-    for k in (1, 3):
-        mission = loop_mission(k)
+    for name, k, mission in (
+        ("paper-scale loop", 1, loop_mission(1)),
+        ("paper-scale loop", 3, loop_mission(3)),
+        ("maze", 1, maze_mission()),
+    ):
         result = plan(mission)
         times = []
         for _ in range(repeats):
@@ -57,7 +69,7 @@ def main() -> None:
             times.append((time.perf_counter() - t0) * 1000.0)
         g, best = result.graph, result.routes[0]
         print(
-            f"paper-scale loop k={k}: median {statistics.median(times):.1f} ms "
+            f"{name} k={k}: median {statistics.median(times):.1f} ms "
             f"(min {min(times):.1f}), order {g.order}, {g.n_nodes} nodes, {g.n_edges} edges, "
             f"{len(result.routes)} routes, exhaustive {result.exhaustive}; best "
             f"{best.length_m / 1000:.1f} km, {len(best.aois_visited)} AOIs, cost {best.cost:.4f}",

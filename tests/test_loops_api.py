@@ -219,6 +219,9 @@ def test_a_maze_plans_in_the_free_order_and_the_ordered_422s_are_true(
     client: TestClient,
 ) -> None:
     doc = maze_doc()
+    root = pathlib.Path(__file__).resolve().parents[1]
+    shipped = json.loads((root / "examples" / "maze_scenario.json").read_text())
+    assert shipped == {**doc, "options": {"routes": 2}}  # the example is this mission
     r = client.post("/v1/plans", json=doc)
     assert r.status_code == 200, r.text
     body = r.json()
