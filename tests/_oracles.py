@@ -83,8 +83,9 @@ def all_paths(g: dict[str, Any], *, turn_limit: float | None = None) -> list[Pat
                 rec(path)
                 path.pop()
 
+    course = g.get("source_course_deg")  # a re-plan in flight: the source is a corner too
     for j in out.get(source, []):
-        if not math.isinf(cost[j]):
+        if not math.isinf(cost[j]) and (course is None or turn(dep[j], course) <= alpha):
             rec([j])
     return found
 
@@ -126,15 +127,26 @@ def flyable(g: dict[str, Any], path: Path, *, tolerance_m: float = 1e-3) -> bool
     """Whether a path can be flown with fillets of ``g["turn_radius_m"]``: every leg at
     least as long as the tangents ``R tan(turn / 2)`` of its two ends (none at the source
     and the target), and every fillet farther than ``tolerance_m`` from the plane segments
-    ``g["obstacles"]`` (shapely on the densified arcs; node positions ``g["xy"]``)."""
+    ``g["obstacles"]`` (shapely on the densified arcs; node positions ``g["xy"]``).
+
+    With ``g["source_course_deg"]`` (a re-plan in flight) the source is a corner from that
+    course: its tangent counts on the first leg, must be at most ``g["source_lead_m"]``
+    (default unbounded) and its arc must clear the obstacles too."""
     import shapely
 
     radius = float(g["turn_radius_m"])
     edges = path.edges
+    course = g.get("source_course_deg")
     dep = [float(g["azimuth_departure_deg"][j]) for j in edges]
     arr = [float(g["azimuth_arrival_deg"][j]) for j in edges]
-    turns = [turn(d, a) for a, d in zip(arr[:-1], dep[1:], strict=True)]
-    ends = [0.0, *(radius * math.tan(math.radians(t) / 2.0) for t in turns), 0.0]
+    corners = list(zip(arr[:-1], dep[1:], [int(g["dst"][j]) for j in edges[:-1]], strict=True))
+    if course is not None:
+        corners.insert(0, (float(course), dep[0], int(g["src"][edges[0]])))
+    turns = [turn(d, a) for a, d, _ in corners]
+    tangents = [radius * math.tan(math.radians(t) / 2.0) for t in turns]
+    ends = [*([] if course is not None else [0.0]), *tangents, 0.0]
+    if course is not None and ends[0] > float(g.get("source_lead_m", math.inf)):
+        return False
     for i, j in enumerate(edges):
         if ends[i] + ends[i + 1] > float(g["length_m"][j]) * (1.0 + 1e-12):
             return False
@@ -142,12 +154,11 @@ def flyable(g: dict[str, Any], path: Path, *, tolerance_m: float = 1e-3) -> bool
     if not obstacles:
         return True
     walls = shapely.MultiLineString([[(x0, y0), (x1, y1)] for x0, y0, x1, y1 in obstacles])
-    for i in range(len(edges) - 1):
-        if turn(dep[i + 1], arr[i]) <= 0.0:
+    for a_in, a_out, v in corners:
+        if turn(a_out, a_in) <= 0.0:
             continue
-        v = int(g["dst"][edges[i]])
         xy = (float(g["xy"][v][0]), float(g["xy"][v][1]))
-        arc = shapely.LineString(_arc_points(xy, arr[i], dep[i + 1], radius))
+        arc = shapely.LineString(_arc_points(xy, a_in, a_out, radius))
         if shapely.distance(arc, walls) <= tolerance_m:
             return False
     return True
@@ -239,6 +250,8 @@ def as_problem(g: dict[str, Any]) -> Any:
         source=g.get("source", 0),
         target=g.get("target"),
         turns=turns,
+        source_course_deg=g.get("source_course_deg"),
+        source_lead_m=g.get("source_lead_m", math.inf),
     )
 
 

@@ -144,21 +144,26 @@ def _source_labels_py(
     pool: tuple[IntArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
     e_start: IntArray,
     e_count: IntArray,
+    t0: FloatArray,
 ) -> int:
-    """The source's outgoing edges' labels (one each, if it can finish); the count."""
+    """The source's outgoing edges' labels (one each, if it can finish); the count.
+
+    ``t0``: per source edge its tangent (m) from the source course, ``inf`` for an edge
+    that cannot be the first leg (:meth:`~.problem.SearchProblem.source_tangents`)."""
     (_, dst, ekey, usable, length, _, _, out_ptr, _, _) = g
     p_key, p_len, p_s, p_pred, p_edge, p_h = pool
     cap = p_key.size
     used = 0
-    for b in range(out_ptr[source], out_ptr[source + 1]):
+    s0 = out_ptr[source]
+    for b in range(s0, out_ptr[source + 1]):
         e_start[b] = used
         e_count[b] = 0
-        ok = usable[b] and dst[b] <= target and used < cap
+        ok = usable[b] and t0[b - s0] < np.inf and dst[b] <= target and used < cap
         ok = ok and length[b] + lb_len[dst[b]] <= max_length and ekey[b] + lbk[dst[b]] <= ub
         if ok and not _side_prunes(p_h, -1, side, b, ekey[b], ub):
             p_key[used] = ekey[b]
             p_len[used] = length[b]
-            p_s[used] = 0.0
+            p_s[used] = t0[b - s0]
             p_pred[used] = -1
             p_edge[used] = b
             p_h[:, used] = side[0][:, b]
@@ -372,7 +377,8 @@ def constrained_routes(
     e_start = np.zeros(p.n_edges, dtype=np.int64)
     e_count = np.zeros(p.n_edges, dtype=np.int64)
     args = (float(max_length_m), int(ub), lb_len, lbk, g, sides)
-    used = _source_labels(int(p.source), int(p.target), *args, pool, e_start, e_count)
+    t0 = p.source_tangents(float(alpha))
+    used = _source_labels(int(p.source), int(p.target), *args, pool, e_start, e_count, t0)
     for v0, v1 in chunks:
         if check is not None:
             check()

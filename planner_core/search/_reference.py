@@ -164,7 +164,7 @@ def run_dp_numpy(
     routes per edge (a dropped label's slot goes to a worse one, but a kept long label can
     still crowd out a shorter one that only some continuations need).
     """
-    start = source_labels(p, k)
+    start = source_labels(p, k, alpha_deg=alpha)
     lab = np.concatenate((start.key, start.length.view(np.int64)), axis=1)  # (E, 2K)
     lp = start.pred
     for v in range(p.source + 1, p.target):

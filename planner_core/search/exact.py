@@ -144,19 +144,25 @@ def _node_chunks(p: SearchProblem, k: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in itertools.pairwise(bounds.tolist())]
 
 
-def source_labels(p: SearchProblem, k: int) -> Labels:
-    """Empty ``(E, K)`` labels with the source's outgoing edges labelled; O(E K)."""
+def source_labels(p: SearchProblem, k: int, *, alpha_deg: float) -> Labels:
+    """Empty ``(E, K)`` labels with the source's admissible outgoing edges labelled; O(E K).
+
+    Admissible and their tangents: :meth:`SearchProblem.source_tangents` with the turn limit
+    ``alpha_deg`` (every usable edge, tangent 0, without a source course).
+    """
     n_edges = p.n_edges
     key = np.full((n_edges, k), BIG, dtype=np.int64)
     length = np.zeros((n_edges, k), dtype=np.float64)
     pred_dtype = np.int32 if n_edges * k < 2**31 else np.int64
     pred = np.full((n_edges, k), -1, dtype=pred_dtype)
     s0, s1 = int(p.out_ptr[p.source]), int(p.out_ptr[p.source + 1])
-    key[s0:s1, 0] = np.where(p.usable[s0:s1], p.ekey[s0:s1], BIG)
+    t0 = p.source_tangents(alpha_deg)
+    key[s0:s1, 0] = np.where(np.isfinite(t0), p.ekey[s0:s1], BIG)
     length[s0:s1, 0] = p.length_m[s0:s1]
     if p.turns is None:
         return Labels(key=key, length=length, pred=pred)
     tangent = np.zeros((n_edges, k), dtype=np.float64)
+    tangent[s0:s1, 0] = np.where(np.isfinite(t0), t0, 0.0)
     lost = np.full(n_edges, BIG, dtype=np.int64)
     return Labels(key=key, length=length, pred=pred, tangent=tangent, lost=lost)
 
@@ -168,7 +174,7 @@ def _run_dp_kernel(
 
     Complexity O(E K log E) time, O(E K) memory.
     """
-    lab = source_labels(p, k)
+    lab = source_labels(p, k, alpha_deg=alpha)
     for v0, v1 in _node_chunks(p, k):
         if deadline is not None:
             deadline.check("search")

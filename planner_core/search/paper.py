@@ -45,6 +45,10 @@ Differences from exact
 - **Length** is only checked on the assembled routes (as in the paper), never during the
   search, and :attr:`~planner_core.search.SearchResult.exhaustive` is always False.
 
+**Start course** (:attr:`~.problem.SearchProblem.source_course_deg`, a re-plan in flight):
+the course is the "previous edge" of I: edges leaving I that fail the paper's turn test from
+it are unusable. The paper's algorithm has no fillets, at I as anywhere.
+
 Turn feasibility of ``I2j + j2F`` holds: the turn at ``b(j)`` was checked when ``calP_I^j``
 was set and the turn at ``e(j)`` when ``calP_j^F`` was set; every other link was checked when
 its own label was set.
@@ -53,7 +57,7 @@ its own label was set.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -229,6 +233,19 @@ def _check_paper(problem: SearchProblem, *, max_turn_deg: float, k: int) -> None
             raise ValueError("the paper's algorithm needs at most one edge per (src, dst) pair")
 
 
+def _with_course(problem: SearchProblem, alpha: float) -> SearchProblem:
+    """The problem with the source's edges outside the paper's turn test from the source
+    course made unusable (``+inf`` cost); the problem itself without a course. O(E)."""
+    course = problem.source_course_deg
+    if course is None:
+        return problem
+    s0, s1 = int(problem.out_ptr[problem.source]), int(problem.out_ptr[problem.source + 1])
+    cost = problem.cost.copy()
+    bad = ~_beta_ok(problem.azimuth_departure_deg[s0:s1], course, alpha)
+    cost[s0:s1][bad] = np.inf
+    return replace(problem, cost=cost)
+
+
 def paper_labels(
     problem: SearchProblem, *, max_turn_deg: float, deadline: Deadline | None = None
 ) -> PaperLabels:
@@ -239,7 +256,8 @@ def paper_labels(
     about (edges on the longest labelled path) + 1.
     """
     _check_paper(problem, max_turn_deg=max_turn_deg, k=1)
-    return _labels(problem, float(max_turn_deg), deadline)
+    alpha = float(max_turn_deg)
+    return _labels(_with_course(problem, alpha), alpha, deadline)
 
 
 def _labels(p: SearchProblem, alpha: float, deadline: Deadline | None) -> PaperLabels:
@@ -311,7 +329,7 @@ def paper_routes(
     Python work per candidate examined. See the module docstring, "Differences from exact".
     """
     _check_paper(problem, max_turn_deg=max_turn_deg, k=k)
-    p = problem
+    p = _with_course(problem, float(max_turn_deg))
     lab = _labels(p, float(max_turn_deg), deadline)
     with np.errstate(invalid="ignore"):
         vector = lab.edge_cost - p.cost + lab.rev_edge_cost

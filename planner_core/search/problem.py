@@ -204,6 +204,16 @@ class SearchProblem:
         Start and end node, ``0 <= source < target < n_nodes``.
     turns : FilletTurns or None
         Fillet constraints of the turns (None: turns on the point, the paper's model).
+    source_course_deg : float or None
+        Course (deg clockwise from north) the vehicle arrives at the source with (a re-plan
+        in flight): the first leg's departure must lie within the turn limit of it, and
+        in fillet mode the source is flown as a fillet from that course (its tangent
+        counts on the first leg, its arc must clear the source's obstacles). None: no
+        course, the first leg may leave in any direction (a take-off).
+    source_lead_m : float
+        Fillet mode with a course: the longest tangent ``R tan(turn / 2)`` (m) the fillet at
+        the source may start before it, the straight the vehicle flies on its course before
+        the source (``inf``: unbounded). See :meth:`source_tangents`.
     """
 
     n_nodes: int
@@ -216,6 +226,8 @@ class SearchProblem:
     source: int
     target: int
     turns: FilletTurns | None = None
+    source_course_deg: float | None = None
+    source_lead_m: float = math.inf
 
     def __post_init__(self) -> None:
         s, d, c, ln = self.src, self.dst, self.cost, self.length_m
@@ -242,6 +254,11 @@ class SearchProblem:
             raise ValueError("length_m must be finite and >= 0")
         if self.turns is not None and self.turns.clearance_m.size != self.n_nodes:
             raise ValueError("turns must have one clearance per node")
+        course = self.source_course_deg
+        if course is not None and not (math.isfinite(course) and 0.0 <= course < 360.0):
+            raise ValueError("source_course_deg must be in [0, 360)")
+        if not self.source_lead_m >= 0.0:
+            raise ValueError("source_lead_m must be >= 0")
 
     @classmethod
     def from_arrays(
@@ -257,6 +274,8 @@ class SearchProblem:
         source: int = 0,
         target: int | None = None,
         turns: FilletTurns | None = None,
+        source_course_deg: float | None = None,
+        source_lead_m: float = math.inf,
     ) -> SearchProblem:
         """Convert (contiguous int64 / float64 copies where needed) and validate; O(E).
 
@@ -273,6 +292,8 @@ class SearchProblem:
             source=int(source),
             target=int(n_nodes) - 1 if target is None else int(target),
             turns=turns,
+            source_course_deg=None if source_course_deg is None else float(source_course_deg),
+            source_lead_m=float(source_lead_m),
         )
 
     @classmethod
@@ -282,7 +303,9 @@ class SearchProblem:
         """The problem of a planning graph from start (node 0) to end (node N-1).
 
         ``costs`` is an :class:`~planner_core.cost.EdgeCosts` (its ``total`` is used) or a
-        per-edge cost array of shape (E,); ``turns`` the fillet constraints, if any. O(E).
+        per-edge cost array of shape (E,); ``turns`` the fillet constraints, if any; the
+        graph's start course and lead (:attr:`~planner_core.graph.Graph.start_course_deg`)
+        become :attr:`source_course_deg` and :attr:`source_lead_m`. O(E).
         """
         from ..cost import EdgeCosts
 
@@ -296,6 +319,8 @@ class SearchProblem:
             graph.azimuth_departure_deg,
             graph.azimuth_arrival_deg,
             turns=turns,
+            source_course_deg=graph.start_course_deg,
+            source_lead_m=graph.start_lead_m,
         )
 
     @property
@@ -370,6 +395,22 @@ class SearchProblem:
         from ._kernels import arrival_order
 
         return arrival_order(self.in_order, self.in_ptr, self.azimuth_arrival_deg)
+
+    def source_tangents(self, alpha_deg: float) -> FloatArray:
+        """Per edge leaving the source, the tangent (m) its turn from the course spends on
+        it; ``inf`` for an edge that cannot be the first leg.
+
+        Without :attr:`source_course_deg`: 0 for every usable edge (no turn at the source).
+        With it, an edge is admissible when usable, its departure within ``alpha_deg`` of
+        the course (the turn formula of every waypoint), and in fillet mode its tangent
+        ``R tan(turn / 2)`` at most :attr:`source_lead_m` and its own length, and the arc
+        clear of the source's obstacles (as the kernel tests every fillet); the tangent is
+        0 in point mode. Shape ``(out_ptr[source + 1] - out_ptr[source],)``; compiled loop
+        over those edges (:func:`~._start.source_tangents`).
+        """
+        from ._start import source_tangents
+
+        return source_tangents(self, float(alpha_deg))
 
     def route(self, edges: IntArray, *, certified: bool = True) -> RouteCandidate:
         """The :class:`RouteCandidate` of an edge sequence (costs summed); O(len(edges))."""
