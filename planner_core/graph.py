@@ -70,6 +70,12 @@ class Graph:
     ring_spacing : RingSpacing or None
         Spacing of the regular rings and its source (``options.ring_spacing_m`` or the
         default rule of :func:`~.nodes.ring_spacing`); None for graphs built by hand.
+    start_course_deg : float or None
+        Course (deg) the vehicle flies at the start (``Mission.start_heading_deg``): the
+        search's source course; None for a take-off.
+    start_lead_m : float
+        How far (m) before the start the vehicle flies its course straight
+        (``Mission.start_lead_in_m``): the longest tangent of the fillet at the start.
     """
 
     lonlat: NDArray[np.float64]
@@ -90,6 +96,8 @@ class Graph:
     warnings: tuple[PlanWarning, ...] = ()
     generated_nodes: int = 0
     ring_spacing: RingSpacing | None = None
+    start_course_deg: float | None = None
+    start_lead_m: float = 0.0
 
     @property
     def n_nodes(self) -> int:
@@ -171,4 +179,6 @@ def build_graph(mission: Mission, *, deadline: Deadline | None = None) -> Graph:
         warnings=tuple(mission.warnings) + nodes.warnings,
         generated_nodes=nodes.generated,
         ring_spacing=nodes.ring_spacing,
+        start_course_deg=mission.start_heading_deg,
+        start_lead_m=mission.start_lead_in_m,
     )

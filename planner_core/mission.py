@@ -289,6 +289,14 @@ class Mission:
     start_airborne : bool
         The aircraft is already flying at I (a re-plan in flight): the exports then have no
         take-off. Planning is the same.
+    start_heading_deg : float or None
+        Current course at I (deg clockwise from true north, [0, 360)): the first leg starts
+        with a turn from it within ``vehicle.max_turn_deg`` (in fillet mode a fillet of the
+        turn radius). None: no course (the first leg leaves in any direction).
+    start_lead_in_m : float
+        Distance (m) I lies ahead of the position sent, along the course: the commit point
+        the plan starts from (:func:`~planner_core.heading.commit_start`); 0 when I is the
+        position sent.
     nogo_zones, aois, waypoints : tuple
         The features of each role, in request order.
     start_field, end_field : tuple of str or int
@@ -305,6 +313,8 @@ class Mission:
     approach_azimuth_deg: float | None = None
     approach_tolerance_deg: float = 90.0
     start_airborne: bool = False
+    start_heading_deg: float | None = None
+    start_lead_in_m: float = 0.0
     nogo_zones: tuple[NoGoZone, ...] = ()
     aois: tuple[AreaOfInterest, ...] = ()
     waypoints: tuple[ManualWaypoint, ...] = ()

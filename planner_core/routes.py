@@ -45,6 +45,7 @@ __all__ = [
     "merge_straight_waypoints",
     "shared_fraction",
     "short_legs",
+    "start_turn_deg",
 ]
 
 #: Two legs closer than this (m, in the planning plane) fly the same path: the default corridor
@@ -80,7 +81,8 @@ class Route:
     flight_time_s : float
         ``track_length_m / cruise_speed_mps`` (s) (``length_m`` based without a track).
     turn_angles_deg : ndarray
-        Heading change at each intermediate waypoint (deg).
+        Heading change at each intermediate waypoint (deg); with a start course (a re-plan
+        in flight) the initial turn at the start comes first (``start_turn_deg``).
     aois_visited : tuple of str
         Ids of the AOIs whose centres the route passes, in flight order.
     approach_azimuth_deg : float
@@ -94,6 +96,9 @@ class Route:
         built without one (then the track properties fall back to the polyline).
     margin_entries : tuple of MarginEntry
         Arcs of the track that enter a drift-expanded or original no-go zone.
+    start_turn_deg : float or None
+        The initial turn (deg) from the start course onto the first leg; None without a
+        course.
     """
 
     rank: int
@@ -110,6 +115,7 @@ class Route:
     min_clearance_m: float | None
     track: Track | None = None
     margin_entries: tuple[MarginEntry, ...] = field(default=())
+    start_turn_deg: float | None = None
 
     @property
     def turn_radius_m(self) -> float:
@@ -287,14 +293,16 @@ def short_legs(route: Route, *, turn_radius_m: float) -> NDArray[np.int64]:
     end have no turn). Geodesic leg lengths from the route's waypoints. O(n).
     """
     n = int(route.lonlat.shape[0]) - 1
-    if n < 2:
+    start = route.start_turn_deg is not None  # the initial turn's tangent counts on leg 0
+    if n < 2 and not start:
         return np.zeros(0, dtype=np.int64)
     from .geodesy import geodesic_inverse
 
     ll = route.lonlat
     _, _, legs = geodesic_inverse(ll[:-1, 0], ll[:-1, 1], ll[1:, 0], ll[1:, 1])
     run_in = np.zeros(n + 1)
-    run_in[1:-1] = turn_radius_m * np.tan(np.radians(np.minimum(route.turn_angles_deg, 179.0)) / 2)
+    turns = np.minimum(route.turn_angles_deg, 179.0)
+    run_in[int(not start) : -1] = turn_radius_m * np.tan(np.radians(turns) / 2)
     need = run_in[:-1] + run_in[1:]
     return np.flatnonzero(np.asarray(legs) + 1e-6 < need).astype(np.int64)
 
@@ -306,6 +314,15 @@ def turn_angles_deg(graph: Graph, edges: NDArray[np.int64]) -> NDArray[np.float6
     return angle_difference_deg(
         graph.azimuth_departure_deg[edges[1:]], graph.azimuth_arrival_deg[edges[:-1]]
     )
+
+
+def start_turn_deg(graph: Graph, edges: NDArray[np.int64]) -> float | None:
+    """The initial turn (deg) from the graph's start course onto the first edge; None
+    without a course. O(1)."""
+    if graph.start_course_deg is None or edges.shape[0] == 0:
+        return None
+    dep = float(graph.azimuth_departure_deg[int(edges[0])])
+    return float(angle_difference_deg(dep, graph.start_course_deg))
 
 
 def build_route(
@@ -335,7 +352,11 @@ def build_route(
         graph.lonlat[nodes],
         turn_radius_m=mission.vehicle.turn_radius_m,
         densify_m=mission.options.densify_m,
+        start_course_deg=graph.start_course_deg,
+        lead_in_m=graph.start_lead_m,
     )
+    first = start_turn_deg(graph, edges)
+    turns = turn_angles_deg(graph, edges)
     clearance = track_clearance_m(track, graph.zones, graph.frame) if mission.nogo_zones else None
     entries = tuple(margin_entries(track, graph.zones, graph.frame)) if mission.nogo_zones else ()
     return Route(
@@ -347,12 +368,13 @@ def build_route(
         cost_terms=cost_terms,
         length_m=length_m,
         flight_time_s=track.track_length_m / mission.vehicle.cruise_speed_mps,
-        turn_angles_deg=turn_angles_deg(graph, edges),
+        turn_angles_deg=turns if first is None else np.concatenate(([first], turns)),
         aois_visited=aoi_ids,
         approach_azimuth_deg=float(graph.azimuth_arrival_deg[edges[-1]]),
         min_clearance_m=None if clearance is None else float(clearance),
         track=track,
         margin_entries=entries,
+        start_turn_deg=first,
     )
 
 
@@ -391,6 +413,8 @@ def _keeps_rules(
     """
     if float(graph.length_m[edges].sum()) > mission.vehicle.max_range_m:
         return False
+    if at == 0 and not _start_keeps(edges, graph=graph, mission=mission, turns=turns):
+        return False
     dep, arr = graph.azimuth_departure_deg, graph.azimuth_arrival_deg
     # turn[i]: at nodes[i + 1], between edges[i] and edges[i + 1]
     turn = angle_difference_deg(dep[edges[1:]], arr[edges[:-1]])
@@ -417,6 +441,42 @@ def _keeps_rules(
         if not arc_clearance(a_in, a_out, radius, turns.seg, s0, s1) > turns.tolerance_m:
             return False
     return True
+
+
+def _start_keeps(
+    edges: NDArray[np.int64], *, graph: Graph, mission: Mission, turns: FilletTurns | None
+) -> bool:
+    """Whether a new first leg ``edges[0]`` keeps the rules of the start course, as the
+    search tests them (:meth:`~planner_core.search.SearchProblem.source_tangents`): the
+    initial turn within ``vehicle.max_turn_deg``; with fillets its tangent at most the
+    lead-in, fitting the leg with the next turn's tangent, its arc clear at the start.
+    True without a course. O(1) plus the start's segments."""
+    first = start_turn_deg(graph, edges)
+    if first is None:
+        return True
+    if first > mission.vehicle.max_turn_deg:
+        return False
+    if turns is None:
+        return True
+    radius = float(turns.turn_radius_m)
+    t0 = float(tangent_m(first, radius))
+    nxt = 0.0
+    if edges.shape[0] > 1:
+        dep, arr = graph.azimuth_departure_deg, graph.azimuth_arrival_deg
+        nxt = float(tangent_m(angle_difference_deg(dep[edges[1]], arr[edges[0]]), radius))
+    if t0 > graph.start_lead_m or t0 + nxt > float(graph.length_m[edges[0]]) * (1.0 + FIT_REL):
+        return False
+    v, course, a_out = (
+        int(graph.src[edges[0]]),
+        graph.start_course_deg,
+        float(graph.azimuth_departure_deg[edges[0]]),
+    )
+    if t0 <= float(turns.clearance_m[v]) or course is None:
+        return True
+    if dir_safe(turns.dir_clearance_m[v], course, a_out, t0):
+        return True
+    s0, s1 = int(turns.seg_ptr[v]), int(turns.seg_ptr[v + 1])
+    return bool(arc_clearance(course, a_out, radius, turns.seg, s0, s1) > turns.tolerance_m)
 
 
 def merge_straight_waypoints(

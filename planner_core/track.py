@@ -36,7 +36,7 @@ Everything is numpy/pyproj; lon/lat in degrees, lengths in metres, angles in deg
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -97,6 +97,17 @@ class Track:
         ``lonlat[a:b]`` are the vertices of the arc of each intermediate waypoint.
     max_sagitta_m : float
         Largest distance (m) between an arc and its chords.
+    start_turn_deg : float or None
+        Start course given (a re-plan in flight): the initial turn (deg) from it onto the
+        first leg; None otherwise.
+    start_tangent_m : float
+        Distance (m) before the start where the initial arc begins (0 with point turns).
+    lead_in_m : float
+        Length (m) of the straight on the course flown before the start: ``lonlat`` then
+        begins that far before the start (the position sent), and ``track_length_m``
+        includes it.
+    start_arc_slice : tuple of (int, int) or None
+        ``lonlat[a:b]``, the vertices of the initial arc; None without one.
     """
 
     turn_radius_m: float
@@ -109,6 +120,10 @@ class Track:
     lonlat: NDArray[np.float64]
     arc_slices: tuple[tuple[int, int], ...]
     max_sagitta_m: float
+    start_turn_deg: float | None = None
+    start_tangent_m: float = 0.0
+    lead_in_m: float = 0.0
+    start_arc_slice: tuple[int, int] | None = None
 
 
 def _tangents(
@@ -148,6 +163,8 @@ def build_track(
     turn_radius_m: float,
     densify_m: float | None = None,
     max_vertices: int = MAX_TRACK_VERTICES,
+    start_course_deg: float | None = None,
+    lead_in_m: float = 0.0,
 ) -> Track:
     """The flown path of a waypoint polyline (see the module docstring).
 
@@ -162,6 +179,14 @@ def build_track(
         span more than :data:`MAX_ARC_STEP_DEG` of arc.
     max_vertices : int, optional
         Budget of arc vertices (chords are lengthened, uniformly, to fit it).
+    start_course_deg : float, optional
+        Course (deg) the vehicle flies into the start (a re-plan in flight): the start is
+        a corner too. With ``lead_in_m > 0`` and ``R > 0`` the track begins ``lead_in_m``
+        before the start on the course (the position sent, :mod:`~planner_core.heading`),
+        flies straight to the initial arc and turns onto the first leg; otherwise only
+        :attr:`Track.start_turn_deg` is set.
+    lead_in_m : float, optional
+        Length (m) of that straight lead-in.
 
     Returns
     -------
@@ -173,6 +198,10 @@ def build_track(
     one vectorized direct geodesic call for every fillet vertex).
     """
     pts = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+    if start_course_deg is not None:
+        return _from_course(
+            pts, turn_radius_m, densify_m, max_vertices, start_course_deg, lead_in_m
+        )
     n = pts.shape[0]
     dep, arr, legs = geodesic_inverse(pts[:-1, 0], pts[:-1, 1], pts[1:, 0], pts[1:, 1])
     legs = np.atleast_1d(np.asarray(legs, dtype=np.float64))
@@ -200,6 +229,42 @@ def build_track(
         lonlat=out,
         arc_slices=slices,
         max_sagitta_m=sagitta,
+    )
+
+
+def _from_course(
+    pts: NDArray[np.float64],
+    turn_radius_m: float,
+    densify_m: float | None,
+    max_vertices: int,
+    course_deg: float,
+    lead_in_m: float,
+) -> Track:
+    """:func:`build_track` of a start with a course: the polyline from the lead-in's first
+    point (``lead_in_m`` back along the course from the start), whose first corner is the
+    start, split into the initial turn and the route's own waypoints. O(n + m)."""
+    dep0, _, _ = geodesic_inverse(pts[0, 0], pts[0, 1], pts[1, 0], pts[1, 1])
+    first = float(angle_difference_deg(float(np.atleast_1d(dep0)[0]), course_deg))
+    if turn_radius_m <= 0.0 or lead_in_m <= 0.0:
+        plain = build_track(pts, turn_radius_m=turn_radius_m, densify_m=densify_m,
+                            max_vertices=max_vertices)  # fmt: skip
+        return replace(plain, start_turn_deg=first)
+    lon, lat = geodesic_forward(pts[0, 0], pts[0, 1], (course_deg + 180.0) % 360.0, lead_in_m)
+    back = np.array([[float(lon[0]), float(lat[0])]])
+    full = build_track(np.concatenate([back, pts]), turn_radius_m=turn_radius_m,
+                       densify_m=densify_m, max_vertices=max_vertices)  # fmt: skip
+    return replace(
+        full,
+        turn_angles_deg=full.turn_angles_deg[1:],
+        tangent_lengths_m=full.tangent_lengths_m[1:],
+        arc_radii_m=full.arc_radii_m[1:],
+        clamped=full.clamped[1:],
+        leg_lengths_m=full.leg_lengths_m[1:],
+        arc_slices=full.arc_slices[1:],
+        start_turn_deg=float(full.turn_angles_deg[0]),
+        start_tangent_m=float(full.tangent_lengths_m[0]),
+        lead_in_m=float(lead_in_m),
+        start_arc_slice=full.arc_slices[0],
     )
 
 
@@ -345,7 +410,8 @@ class MarginEntry:
     Attributes
     ----------
     waypoint : int
-        1-based index of the intermediate waypoint whose arc it is.
+        1-based index of the intermediate waypoint whose arc it is (0: the initial turn at
+        the start of a re-plan in flight).
     depth_m : float
         How far (m, > 0) the arc reaches inside the expanded zone's boundary.
     zone_depth_m : float
@@ -391,11 +457,14 @@ def margin_entries(track: Track, zones: ExpandedZones, frame: LocalFrame) -> lis
     xy = _plane_xy(track, frame)
     k = max(zones.scale_bound, frame.scale_bound(np.hypot(xy[:, 0], xy[:, 1])))
     out: list[MarginEntry] = []
-    for i, (a, b) in enumerate(track.arc_slices):
+    arcs = list(enumerate(track.arc_slices, start=1))
+    if track.start_arc_slice is not None:  # the initial turn, at the start (waypoint 0)
+        arcs.insert(0, (0, track.start_arc_slice))
+    for i, (a, b) in arcs:
         if b - a < 2:
             continue
         arc = xy[a:b]
         depth = _depth(zones.merged, arc, k)
         if depth > 0.0:
-            out.append(MarginEntry(i + 1, depth, _depth(zones.original_union, arc, k)))
+            out.append(MarginEntry(i, depth, _depth(zones.original_union, arc, k)))
     return out

@@ -251,6 +251,7 @@ class _Endpoints:
     azimuth: float | None = None
     tolerance: float = 90.0
     airborne: bool = False
+    heading: float | None = None
 
 
 def _endpoints(
@@ -268,6 +269,7 @@ def _endpoints(
         azimuth=ef.properties.approach_azimuth_deg,
         tolerance=ef.properties.approach_tolerance_deg,
         airborne=sf.properties.airborne,
+        heading=None if sf.properties.heading_deg is None else float(sf.properties.heading_deg),
     )
     _, _, dist = GEOD.inv(out.start[0], out.start[1], out.end[0], out.end[1])
     if dist < _SAME_POINT_M:
@@ -415,6 +417,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object) -> Mission
         approach_azimuth_deg=ends.azimuth,
         approach_tolerance_deg=ends.tolerance,
         start_airborne=ends.airborne,
+        start_heading_deg=ends.heading,
         nogo_zones=zones,
         aois=tuple(found.aois),
         waypoints=tuple(found.waypoints),

@@ -309,6 +309,19 @@ class StartProperties(BaseModel):
         ".plan begins with a waypoint at the start instead of a take-off, and the GPX puts "
         "the start at options.altitude_m. Default false: a take-off from the ground.",
     )
+    heading_deg: Number | None = Field(
+        default=None,
+        ge=0,
+        lt=360,
+        description="Current course at the start (deg clockwise from true north, [0, 360); "
+        "a re-plan in flight): the first leg starts with a turn from it within "
+        "vehicle.max_turn_deg, included in turn_angles_deg and the flown track. With "
+        "fillets the plan starts R tan(min(max_turn_deg, 179)/2) ahead of the start along "
+        "the course (a plan warning start-moved-ahead says where), so the initial arc "
+        "begins ahead of the aircraft. None: no course, the first leg leaves in any "
+        "direction.",
+        examples=[45],
+    )
 
 
 class EndProperties(BaseModel):
