@@ -70,7 +70,10 @@ class RouteProperties(BaseModel):
         "than its two tangents).",
     )
     waypoint_count: int = Field(ge=0, description="Intermediate waypoints (start/end excluded).")
-    turn_angles_deg: list[float] = Field(description="Heading change at each waypoint (deg).")
+    turn_angles_deg: list[float] = Field(
+        description="Heading change at each waypoint (deg); with start.properties.heading_deg "
+        "the first entry is the initial turn at the start, from the course onto the first leg."
+    )
     aois_visited: list[str] = Field(description="Ids of the areas of interest on the route.")
     approach_azimuth_deg: float | None = Field(
         default=None, description="Direction of travel on arrival (deg clockwise from north)."
