@@ -766,6 +766,14 @@ CATALOGUE: list[Bad] = [
         edit(set_at("mission", "features", 0, "properties", "airborne", value="yes")),
     ),
     Bad(
+        "heading-360",
+        "start heading_deg 360 (a course is in [0, 360))",
+        422,
+        "invalid-request",
+        f"{F}/0/properties/heading_deg",
+        edit(set_at("mission", "features", 0, "properties", "heading_deg", value=360)),
+    ),
+    Bad(
         "duplicate-ids",
         "two features with id `lake`",
         422,
