@@ -348,6 +348,9 @@ def _turn_limit_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
     if d.found(by_length, turn=v.max_turn_deg):
         d.checks["turn_limit"] = f"passes: routes within max_turn_deg {v.max_turn_deg:g} exist"
         return None
+    heading = _start_heading_blocks(d, by_length)
+    if heading is not None:
+        return heading
     lo, hi = v.max_turn_deg, 180.0
     while hi - lo > 0.5:
         mid = 0.5 * (lo + hi)
@@ -362,6 +365,34 @@ def _turn_limit_blocks(d: _Diagnosis) -> InfeasibleMissionError | None:
         f"every obstacle-free route needs a turn sharper than vehicle.max_turn_deg "
         f"{v.max_turn_deg:g} deg; the gentlest one needs about {hi:.1f} deg "
         "(raise max_turn_deg, or add manual waypoints to smooth the turns)",
+    )
+
+
+def _start_heading_blocks(
+    d: _Diagnosis, by_length: NDArray[np.float64]
+) -> InfeasibleMissionError | None:
+    """The start course (a re-plan in flight) when it alone blocks: routes within the turn
+    limit exist if the first leg may leave in any direction. Names ``heading_deg``."""
+    m, v = d.mission, d.mission.vehicle
+    if m.start_heading_deg is None or d.g.start_course_deg is None:
+        return None
+    free = replace(d.g, start_course_deg=None)
+    cost = by_length
+    if not _found(free, cost, turn=v.max_turn_deg, length=math.inf, deadline=d.deadline).routes:
+        return None
+    d.checks["turn_limit"] = (
+        f"blocks: routes within max_turn_deg {v.max_turn_deg:g} exist only with a first leg "
+        f"turning more than that from the start's heading_deg {m.start_heading_deg:g}"
+    )
+    return InfeasibleMissionError(
+        "turn_limit",
+        f"no obstacle-free route leaves the start within vehicle.max_turn_deg "
+        f"{v.max_turn_deg:g} deg of the course given by heading_deg ({m.start_heading_deg:.1f} "
+        "deg at the planned start); routes exist that turn more there (a re-plan needs the "
+        "aircraft to turn towards them first, or a larger max_turn_deg)",
+        field=(*m.start_field, "properties", "heading_deg"),
+        diagnostics=d.diagnostics,
+        graph=d.graph,
     )
 
 

@@ -18,6 +18,7 @@ import copy
 import json
 import math
 import pathlib
+import re
 import warnings
 from collections.abc import Iterator
 from typing import Any
@@ -201,6 +202,22 @@ def test_a_lead_in_into_a_zone_names_heading_deg(client: TestClient) -> None:
     assert "/mission/features/0/properties/heading_deg" in pointers
     doc["mission"]["features"][0]["properties"]["heading_deg"] = 60.0
     assert client.post("/v1/plans", json=doc).status_code == 200
+
+
+def test_a_course_no_route_can_turn_from_is_a_422_naming_heading_deg(client: TestClient) -> None:
+    """The README mission (end to the north-east, 60 deg turn limit) flown westward: every
+    route needs more than 60 deg at the start, none elsewhere."""
+    root = pathlib.Path(__file__).resolve().parents[1]
+    (block,) = re.findall(r"```json\n(.*?)```", (root / "README.md").read_text(), flags=re.S)
+    doc = json.loads(block)
+    assert client.post("/v1/plans", json=doc).status_code == 200
+    doc["mission"]["features"][0]["properties"]["heading_deg"] = 270
+    r = client.post("/v1/plans", json=doc)
+    assert r.status_code == 422, r.text
+    body = r.json()
+    assert body["type"].endswith("no-feasible-route")
+    assert "/mission/features/0/properties/heading_deg" in [e["pointer"] for e in body["errors"]]
+    assert "heading_deg" in body["detail"]
 
 
 @pytest.mark.parametrize("bad", [360, -1, "north", 720.5, None])
