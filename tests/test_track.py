@@ -380,3 +380,43 @@ def test_include_track_is_accepted_by_the_request_schema() -> None:
     with pytest.raises(MissionValidationError) as info:
         parse_request(doc)
     assert info.value.errors[0].field[:2] == ("options", "include")
+
+
+@pytest.mark.parametrize("site", SITES)
+@pytest.mark.parametrize("radius", RADII)
+@pytest.mark.parametrize("turn", [0.0, 45.0, 90.0])
+def test_start_course_flies_the_initial_turn_as_the_oracle(
+    site: tuple[float, float], radius: float, turn: float
+) -> None:
+    """A re-plan in flight: from the position sent P on course h, the planned start S is
+    ``lead`` ahead; the track starts at P and turns at S as the oracle flies the polyline
+    P, S, ... (pyproj course at S from the geodesic P -> S)."""
+    lead = radius * math.tan(math.radians(90.0) / 2.0)
+    h = 30.0
+    p = site
+    s = GEOD.fwd(p[0], p[1], h, lead)[:2]
+    course = (GEOD.inv(p[0], p[1], s[0], s[1])[1] + 180.0) % 360.0
+    rest = [GEOD.fwd(s[0], s[1], course + turn, 4.0 * radius + 50.0)[:2]]
+    az = GEOD.inv(s[0], s[1], rest[0][0], rest[0][1])[1] + 180.0
+    rest.append(GEOD.fwd(rest[0][0], rest[0][1], az - 40.0, 4.0 * radius + 50.0)[:2])
+    ll = np.array([s, *rest], dtype=np.float64)
+    track = build_track(ll, turn_radius_m=radius, start_course_deg=course, lead_in_m=lead)
+    oracle = oracle_track(np.array([p, *ll]), radius)
+    assert track.start_turn_deg == pytest.approx(turn, abs=1e-6)
+    assert track.start_tangent_m == pytest.approx(oracle.tangent_in_m[0], abs=_tol(radius))
+    assert track.start_tangent_m <= lead + 1e-6
+    np.testing.assert_allclose(track.tangent_lengths_m, oracle.tangent_in_m[1:], atol=_tol(radius))
+    assert track.track_length_m == pytest.approx(oracle.track_length_m, abs=2 * _tol(radius))
+    assert GEOD.inv(track.lonlat[0, 0], track.lonlat[0, 1], p[0], p[1])[2] < 1e-3
+    assert track.turn_angles_deg.shape == (1,) and len(track.arc_slices) == 1
+    if turn > 0.0:
+        assert track.start_arc_slice is not None
+        a, b = track.start_arc_slice
+        oracle_arc = oracle.arcs[0]
+        for q in track.lonlat[a:b]:
+            n = len(oracle_arc)
+            d = GEOD.inv(np.full(n, q[0]), np.full(n, q[1]), oracle_arc[:, 0], oracle_arc[:, 1])[2]
+            assert float(np.min(d)) < _tol(radius) + radius * 1e-4
+    point = build_track(ll, turn_radius_m=0.0, start_course_deg=course)
+    assert point.start_turn_deg == pytest.approx(turn, abs=1e-6)
+    assert point.lonlat.shape == ll.shape
