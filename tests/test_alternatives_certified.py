@@ -177,3 +177,49 @@ def test_routes_through_a_required_waypoint_are_the_greedy_choice(seed: int) -> 
     assert all(int(node) in c.nodes.tolist() for c in chosen)
     got = [int(problem.ekey[c.edges].sum()) for c in chosen]
     assert exhaustive and got == expected
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_alternatives_from_a_start_course_are_the_greedy_choice(seed: int) -> None:
+    """A re-plan in flight (``start_heading_deg``, point turns: the start stays put): the
+    brute force keeps the paths whose first leg leaves within the turn limit of the course."""
+    rng = np.random.default_rng(500 + seed)
+    m = _mission(seed)
+    az, _, _ = GEOD.inv(*m.start, *m.end)
+    off = m.vehicle.max_turn_deg * float(rng.uniform(0.5, 1.3)) * float(rng.choice([-1, 1]))
+    course = (float(az) + off) % 360.0  # often beyond the limit of the straight first leg
+    mission = replace(m, start_heading_deg=course)
+    graph = build_graph(mission)
+    assert graph.start_course_deg == course
+    costs = mission_costs(mission, graph)
+    turns = fillet_turns(graph, mission)
+    chosen, _, exhaustive = select_routes(graph, costs, mission, turns=turns)
+    problem = SearchProblem.from_graph(graph, costs, turns=turns)
+    paths = [
+        p
+        for p in _paths(problem, mission.vehicle.max_turn_deg, mission.vehicle.max_range_m)
+        if angle_difference_deg(float(graph.azimuth_departure_deg[p[0]]), course)
+        <= mission.vehicle.max_turn_deg
+    ]
+    expected = _greedy(mission, graph, problem, paths)
+    got = [int(problem.ekey[c.edges].sum()) for c in chosen]
+    assert got[:1] == expected[:1]
+    if exhaustive:
+        assert got == expected
+
+
+def test_start_courses_bind_in_most_of_those_missions() -> None:
+    """The brute force above is not vacuous: the course changes most best routes."""
+    changed = 0
+    for seed in range(12):
+        rng = np.random.default_rng(500 + seed)
+        m = _mission(seed)
+        az, _, _ = GEOD.inv(*m.start, *m.end)
+        off = m.vehicle.max_turn_deg * float(rng.uniform(0.5, 1.3)) * float(rng.choice([-1, 1]))
+        graph = build_graph(replace(m, start_heading_deg=(float(az) + off) % 360.0))
+        free = build_graph(m)
+        costs, free_costs = mission_costs(m, graph), mission_costs(m, free)
+        a = select_routes(graph, costs, m, turns=None)[0]
+        b = select_routes(free, free_costs, m, turns=None)[0]
+        changed += [c.edges.tolist() for c in a[:1]] != [c.edges.tolist() for c in b[:1]]
+    assert changed >= 4
