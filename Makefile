@@ -75,7 +75,7 @@ typecheck: $(VENV)/.installed-test
 
 test: lint typecheck postgres
 	$(BIN)/python -m pytest -q
-	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_search_kernel.py tests/test_search_kernel_helpers.py tests/test_search.py tests/test_search_ranked.py tests/test_search_paper.py
+	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_search_kernel.py tests/test_search_kernel_helpers.py tests/test_search.py tests/test_search_ranked.py tests/test_search_paper.py tests/test_search_heading.py
 
 bench: $(VENV)/.installed-test
 	$(BIN)/python -m bench

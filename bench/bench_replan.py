@@ -6,7 +6,8 @@ from take-off, then flies its best route's track (:mod:`planner_core.track`) to 
 (``start.properties.airborne``) with the course the track has there
 (``start.properties.heading_deg``: the geodesic azimuth of the track segment at that point),
 with the scenario's range and with the range left (``max_range_m`` less the track flown:
-the range then binds and the range-constrained pass runs). Prints the median plan time of
+the range then binds and the range-constrained pass runs), asking for the scenario's 3
+routes and for the best one only (``options.routes`` 1). Prints the median plan time of
 each (validation excluded, after one warm-up plan), its ratio to the plan from take-off and
 to the 0.1 s target, the routes found and the initial turn of the best one. Never asserts a
 time (the machine is shared). Run with ``python -m bench replan`` (``BENCH_REPLAN_REPEATS``
@@ -36,6 +37,8 @@ __all__ = ["main"]
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "examples" / "paper_scenario.json"
 FRACTIONS = (0.25, 0.5, 0.75)
+#: routes asked: the scenario's 3 alternatives, and the best route only
+KS = (3, 1)
 TARGET_MS = 100.0
 GEOD = pyproj.Geod(ellps="WGS84")
 
@@ -87,14 +90,15 @@ def main() -> None:
     doc = json.loads(SCENARIO.read_text())
     base_ms, base = _median_ms(parse_request(doc), repeats)
     print(f"paper_scenario from take-off       | plan median {base_ms:7.1f} ms", flush=True)
-    for fraction, range_left in itertools.product(FRACTIONS, (False, True)):
+    for k, fraction, range_left in itertools.product(KS, FRACTIONS, (False, True)):
         request = replan_request(doc, base, fraction, range_left=range_left)
+        request["options"] = {**request.get("options", {}), "routes": k}
         props = request["mission"]["features"][0]["properties"]
         ms, result = _median_ms(parse_request(request), repeats)
         best = result.routes[0]
         rng = "range left" if range_left else "full range"
         print(
-            f"re-plan at {fraction:4.0%} of the track, {rng} (course "
+            f"k={k} re-plan at {fraction:4.0%} of the track, {rng} (course "
             f"{props['heading_deg']:5.1f} deg) | plan median {ms:7.1f} ms "
             f"(x{ms / base_ms:4.2f} of take-off, x{ms / TARGET_MS:4.2f} of the 0.1 s target) "
             f"| search {result.timings_ms.get('search', 0.0):6.1f} ms | routes "
