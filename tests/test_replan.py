@@ -178,6 +178,27 @@ def test_a_course_that_forbids_the_best_route_changes_it(client: TestClient) -> 
     assert _routes(body)[0]["properties"]["cost"] > _routes(free)[0]["properties"]["cost"]
 
 
+@pytest.mark.parametrize("heading", [20.0, 200.0])
+def test_the_papers_algorithm_honours_the_course(client: TestClient, heading: float) -> None:
+    """options.algorithm "paper" (point turns, no commit point): every route's initial turn
+    is within the limit, and a course that forbids its no-course best route changes it."""
+    doc = _request(heading)
+    doc["options"] |= {"algorithm": "paper", "turn_model": "point"}
+    free = _request(None)
+    free["options"] |= {"algorithm": "paper", "turn_model": "point"}
+    best = _routes(client.post("/v1/plans", json=free).json())[0]["geometry"]["coordinates"]
+    r = client.post("/v1/plans", json=doc)
+    assert r.status_code == 200, r.text
+    for route in _routes(r.json()):
+        coords = route["geometry"]["coordinates"]
+        assert coords[0][:2] == pytest.approx(list(S))
+        assert _initial_turn(heading, coords[0], coords[1]) < MAX_TURN
+    a0, _, _ = GEOD.inv(best[0][0], best[0][1], best[1][0], best[1][1])
+    assert (_turn(float(a0), heading) >= MAX_TURN) == (heading == 200.0)
+    if heading == 200.0:
+        assert _routes(r.json())[0]["geometry"]["coordinates"] != best
+
+
 def test_an_airborne_start_with_a_heading_exports_no_take_off(client: TestClient) -> None:
     doc = _request(30.0, airborne=True)
     plan = client.post("/v1/plans/qgc-plan", json=doc).json()
