@@ -356,3 +356,28 @@ def test_generated_missions_have_no_useless_waypoints(seed: int) -> None:
     m = replace(m, weights=Weights(length=float(rng.uniform(0.0, 0.2)), aoi=1.0))
     result = plan(m)
     _check(result)
+
+
+def test_a_merge_breaking_the_turn_from_the_start_course_is_refused() -> None:
+    """A re-plan in flight: merging the first waypoint rotates the first leg; the initial
+    turn from the start course (pyproj azimuths) must stay within the limit too."""
+    start, end = (0.0, 0.0), (0.3, 0.0)
+    az, _, d = GEOD.inv(*start, *end)
+    w = GEOD.fwd(*start, az - 0.1, d / 2.0)[:2]
+    kinds = [NodeKind.START, NodeKind.REGULAR, NodeKind.END]
+    graph, costs, m = _toy([start, (float(w[0]), float(w[1])), end], kinds)
+    dep_w = float(GEOD.inv(*start, *w)[0])
+    course = (dep_w - 30.0) % 360.0
+    graph = replace(graph, start_course_deg=course)
+    before = abs((dep_w - course + 180.0) % 360.0 - 180.0)
+    after = abs((float(az) - course + 180.0) % 360.0 - 180.0)
+    assert before == pytest.approx(30.0) and after > before + 0.05
+    assert float(_turns_deg(graph.lonlat)[0]) < MERGE_TURN_DEG
+    cand = _path(graph, costs, [0, 1, 2])
+    tight = replace(m, vehicle=replace(m.vehicle, max_turn_deg=0.5 * (before + after)))
+    assert (
+        merge_straight_waypoints(cand, graph=graph, costs=costs, mission=tight, turns=None) is cand
+    )
+    loose = replace(m, vehicle=replace(m.vehicle, max_turn_deg=40.0))
+    out = merge_straight_waypoints(cand, graph=graph, costs=costs, mission=loose, turns=None)
+    assert out.nodes.tolist() == [0, 2]
