@@ -41,14 +41,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from .errors import MissionValidationError, PlanWarning
+from .errors import FieldError, MissionValidationError, PlanWarning
 from .geodesy import geodesic_forward, geodesic_inverse
 
 if TYPE_CHECKING:
     from .graph import Graph
     from .mission import Mission
 
-__all__ = ["START_TURN_CAP_DEG", "check_lead_in", "commit_distance_m", "commit_start"]
+__all__ = [
+    "START_TURN_CAP_DEG",
+    "check_lead_in",
+    "commit_distance_m",
+    "commit_start",
+    "moved_start_error",
+]
 
 #: Largest turn (deg) the lead-in is sized for: the track's cap (a reversal has no fillet).
 START_TURN_CAP_DEG = 179.0
@@ -163,4 +169,23 @@ def check_lead_in(mission: Mission, graph: Graph) -> None:
         f"(the room a fillet of vehicle.turn_radius_m {mission.vehicle.turn_radius_m:g} "
         f"needs to turn up to vehicle.max_turn_deg {mission.vehicle.max_turn_deg:g}), and "
         f"that lead-in enters {name} expanded by its clearance",
+    )
+
+
+def moved_start_error(error: MissionValidationError, mission: Mission) -> MissionValidationError:
+    """``error`` of building the graph of a committed mission, its start errors (e.g. the
+    commit point inside a zone) explained as the commit point's and moved to
+    ``heading_deg``; ``error`` itself when the start was not moved. O(errors)."""
+    lead = mission.start_lead_in_m
+    if lead <= 0.0 or not any(e.field == mission.start_field for e in error.errors):
+        return error
+    where = (*mission.start_field, "properties", "heading_deg")
+    note = (
+        f" (the planned start, {lead:.0f} m ahead of the position sent along heading_deg: the "
+        f"room a fillet of vehicle.turn_radius_m {mission.vehicle.turn_radius_m:g} needs to "
+        f"turn up to vehicle.max_turn_deg {mission.vehicle.max_turn_deg:g})"
+    )
+    return MissionValidationError(
+        FieldError(where, e.detail + note) if e.field == mission.start_field else e
+        for e in error.errors
     )

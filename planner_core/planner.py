@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from .alternatives import select_routes, selection_warnings
 from .cost import EdgeCosts, mission_costs
 from .diagnostics import diagnose_infeasible
-from .errors import Deadline, PlanWarning
+from .errors import Deadline, MissionValidationError, PlanWarning
 from .fillets import fillet_turns
 from .graph import Graph, build_graph
-from .heading import check_lead_in, commit_start
+from .heading import check_lead_in, commit_start, moved_start_error
 from .mission import Mission
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
 from .search import FilletTurns, RouteCandidate, SearchResult, rank_key
@@ -266,7 +266,10 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
         base = deadline if deadline is not None else Deadline()
         deadline = base.capped(mission.options.timeout_ms / 1000.0)
     mission = commit_start(mission)  # a start with a course in fillet mode: the commit point
-    graph = build_graph(mission, deadline=deadline)
+    try:
+        graph = build_graph(mission, deadline=deadline)
+    except MissionValidationError as e:
+        raise moved_start_error(e, mission) from e
     check_lead_in(mission, graph)
     timings = dict(graph.timings_ms)
 

@@ -223,6 +223,14 @@ def test_a_lead_in_into_a_zone_names_heading_deg(client: TestClient) -> None:
     assert "/mission/features/0/properties/heading_deg" in pointers
     doc["mission"]["features"][0]["properties"]["heading_deg"] = 60.0
     assert client.post("/v1/plans", json=doc).status_code == 200
+    lon, lat, _ = GEOD.fwd(S[0], S[1], 0.0, 2000.0)  # a zone on the commit point itself
+    doc["mission"]["features"][-1] = _point("nogo", float(lon), float(lat), radius_m=100)
+    doc["mission"]["features"][0]["properties"]["heading_deg"] = 0.0
+    r = client.post("/v1/plans", json=doc)
+    assert r.status_code == 422, r.text
+    (error,) = r.json()["errors"]
+    assert error["pointer"] == "/mission/features/0/properties/heading_deg"
+    assert "ahead of the position sent" in error["detail"]
 
 
 def test_a_course_no_route_can_turn_from_is_a_422_naming_heading_deg(client: TestClient) -> None:
