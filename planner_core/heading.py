@@ -41,11 +41,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from .errors import FieldError, MissionValidationError, PlanWarning
+from .errors import Deadline, FieldError, MissionValidationError, PlanWarning
 from .geodesy import geodesic_forward, geodesic_inverse
+from .graph import Graph, build_graph
 
 if TYPE_CHECKING:
-    from .graph import Graph
     from .mission import Mission
 
 __all__ = [
@@ -54,6 +54,7 @@ __all__ = [
     "commit_distance_m",
     "commit_start",
     "moved_start_error",
+    "planned_graph",
 ]
 
 #: Largest turn (deg) the lead-in is sized for: the track's cap (a reversal has no fillet).
@@ -189,3 +190,33 @@ def moved_start_error(error: MissionValidationError, mission: Mission) -> Missio
         FieldError(where, e.detail + note) if e.field == mission.start_field else e
         for e in error.errors
     )
+
+
+def planned_graph(mission: Mission, *, deadline: Deadline | None = None) -> tuple[Mission, Graph]:
+    """The mission as planned (:func:`commit_start`) and its graph, the lead-in checked.
+
+    Parameters
+    ----------
+    mission : Mission
+    deadline : Deadline, optional
+        Passed to :func:`~planner_core.graph.build_graph`.
+
+    Returns
+    -------
+    tuple of (Mission, Graph)
+        The committed mission (``PlanResult.mission``) and its graph.
+
+    Raises
+    ------
+    MissionValidationError
+        As :func:`~planner_core.graph.build_graph`, a commit point inside a zone named on
+        ``heading_deg`` (:func:`moved_start_error`), or a lead-in into a zone
+        (:func:`check_lead_in`).
+    """
+    mission = commit_start(mission)
+    try:
+        graph = build_graph(mission, deadline=deadline)
+    except MissionValidationError as e:
+        raise moved_start_error(e, mission) from e
+    check_lead_in(mission, graph)
+    return mission, graph

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from .alternatives import select_routes, selection_warnings
 from .cost import EdgeCosts, mission_costs
 from .diagnostics import diagnose_infeasible
-from .errors import Deadline, MissionValidationError, PlanWarning
+from .errors import Deadline, PlanWarning
 from .fillets import fillet_turns
-from .graph import Graph, build_graph
-from .heading import check_lead_in, commit_start, moved_start_error
+from .graph import Graph
+from .heading import planned_graph
 from .mission import Mission
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
 from .search import FilletTurns, RouteCandidate, SearchResult, rank_key
@@ -252,9 +252,6 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     -----
     Complexity: graph O(N^2) candidate legs, search O(E log E) (exact algorithm).
 
-    A start with a course (``start_heading_deg``) is planned from its commit point in
-    fillet mode (:mod:`.heading`; ``PlanResult.mission`` is the mission as planned).
-
     The chosen routes lose their useless waypoints (a turn below 0.5 deg, no AOI centre, no
     manual waypoint, not needed for clearance; :func:`~.routes.merge_straight_waypoints`)
     before they become :class:`Route` objects: cost terms, length and everything reported
@@ -265,12 +262,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     if mission.options.timeout_ms is not None:
         base = deadline if deadline is not None else Deadline()
         deadline = base.capped(mission.options.timeout_ms / 1000.0)
-    mission = commit_start(mission)  # a start with a course in fillet mode: the commit point
-    try:
-        graph = build_graph(mission, deadline=deadline)
-    except MissionValidationError as e:
-        raise moved_start_error(e, mission) from e
-    check_lead_in(mission, graph)
+    mission, graph = planned_graph(mission, deadline=deadline)  # a start course: .heading
     timings = dict(graph.timings_ms)
 
     t0 = time.perf_counter()
