@@ -449,6 +449,8 @@ def _free_walk(
         max_length_m=v.max_range_m,
         k=1,
         turns=turns,
+        source_course_deg=graph.start_course_deg,
+        source_lead_m=graph.start_lead_m,
     )
 
 

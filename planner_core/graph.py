@@ -84,6 +84,12 @@ class Graph:
     base_node : ndarray of int64, shape (N,) or None
         For out-and-back graphs, the physical node each node is a copy of (copies share
         it); None for forward graphs (every node its own).
+    start_course_deg : float or None
+        Course (deg) the vehicle flies at the start (``Mission.start_heading_deg``): the
+        search's source course; None for a take-off.
+    start_lead_m : float
+        How far (m) before the start the vehicle flies its course straight
+        (``Mission.start_lead_in_m``): the longest tangent of the fillet at the start.
     """
 
     lonlat: NDArray[np.float64]
@@ -106,6 +112,8 @@ class Graph:
     ring_spacing: RingSpacing | None = None
     order: RouteOrder = "forward"
     base_node: NDArray[np.int64] | None = None
+    start_course_deg: float | None = None
+    start_lead_m: float = 0.0
 
     @property
     def n_nodes(self) -> int:
@@ -264,4 +272,6 @@ def _graph(
         ring_spacing=nodes.ring_spacing,
         order=order,
         base_node=base,
+        start_course_deg=mission.start_heading_deg,
+        start_lead_m=mission.start_lead_in_m,
     )

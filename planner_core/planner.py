@@ -25,6 +25,7 @@ from .diagnostics import diagnose_infeasible
 from .errors import Deadline, MissionValidationError, PlannerError, PlanWarning
 from .fillets import fillet_turns
 from .graph import Graph, RouteOrder, build_graph
+from .heading import planned_graph
 from .mission import Mission
 from .out_and_back import credited_once, double_credited, unrewarded_costs
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
@@ -440,7 +441,7 @@ def plan(mission: Mission, *, deadline: Deadline | None = None) -> PlanResult:
     if mission.options.timeout_ms is not None:
         base = deadline if deadline is not None else Deadline()
         deadline = base.capped(mission.options.timeout_ms / 1000.0)
-    graph = build_graph(mission, deadline=deadline)
+    mission, graph = planned_graph(mission, deadline=deadline)  # a start course: .heading
     searched = _searched(mission, graph, deadline=deadline)
     tried = [(graph, searched)]
     if mission.options.order == "auto":

@@ -42,7 +42,7 @@ def _graph(seed: int) -> dict[str, np.ndarray | int | float]:
     }  # fmt: skip
 
 
-def _walks(g: dict, k: int) -> list[float]:
+def _walks(g: dict, k: int, course: float | None = None, lead: float = 0.0) -> list[float]:
     n, src, dst = int(g["n"]), g["src"].tolist(), g["dst"].tolist()
     length, az, cost = g["length"].tolist(), g["az"].tolist(), g["cost"].tolist()
     out: dict[int, list[int]] = {}
@@ -69,8 +69,14 @@ def _walks(g: dict, k: int) -> list[float]:
             rec(f, c + cost[f], ln + length[f], t)
 
     for e in out.get(0, []):
+        t0 = 0.0
+        if course is not None:  # a re-plan in flight: the first leg turns from the course
+            th = turn(course, az[e])
+            t0 = r * math.tan(math.radians(th) / 2) if r > 0 else 0.0
+            if th > g["turn"] + 1e-9 or t0 > lead or t0 > length[e] * (1 + 1e-12):
+                continue
         if length[e] <= g["max_len"]:
-            rec(e, cost[e], length[e], 0.0)
+            rec(e, cost[e], length[e], t0)
     return sorted(costs)[:k]
 
 
@@ -89,6 +95,21 @@ def test_free_search_returns_the_k_cheapest_walks(seed: int) -> None:
     for r in routes:
         assert r.nodes[0] == 0 and r.nodes[-1] == g["n"] - 1
         assert np.array_equal(g["src"][r.edges], r.nodes[:-1])
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_free_search_with_a_start_course_equals_brute_force(seed: int) -> None:
+    g = _graph(100 + seed)
+    k = 1 + seed % 3
+    course, lead = float(seed * 37 % 360), float(seed % 4) * 40.0
+    turns = None if g["radius"] == 0 else FilletTurns.without_obstacles(int(g["n"]), g["radius"])
+    routes, exhaustive = free_routes(
+        int(g["n"]), g["src"], g["dst"], g["cost"], g["length"], g["az"], g["az"],
+        to_go_m=g["to_go"], max_turn_deg=g["turn"], max_length_m=g["max_len"], k=k, turns=turns,
+        source_course_deg=course, source_lead_m=lead,
+    )  # fmt: skip
+    assert exhaustive
+    assert [r.cost for r in routes] == pytest.approx(_walks(g, k, course, lead), abs=1e-9)
 
 
 def test_free_search_refuses_negative_costs() -> None:

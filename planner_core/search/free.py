@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from .._numba import jit as _jit
 from ._arc import ARC_MAX_TURN_DEG
 from ._fillet import FIT_REL, _clear, _tangent
+from ._start import _source_tangents
 from .problem import FilletTurns, RouteCandidate
 
 __all__ = ["FREE_MAX_LABELS", "free_routes"]
@@ -104,9 +105,11 @@ def _free_py(
     arr: FloatArray, source: int, target: int, h_cost: FloatArray, h_len: FloatArray,
     max_turn: float, max_length: float, k: int, max_labels: int, radius: float,
     clearance: FloatArray, dirc: FloatArray, seg_ptr: IntArray, seg: FloatArray, tol: float,
+    start_t: FloatArray,
 ) -> tuple[IntArray, IntArray, IntArray, int, bool]:  # fmt: skip
     """The search of the module docstring: ``(label edge, label predecessor, the labels
-    settled into the target in order, labels created, exhaustive)``."""
+    settled into the target in order, labels created, exhaustive)``; ``start_t[b - s0]``
+    is the tangent of the source's edge ``b`` (``inf``: not a first leg)."""
     n_edges = dst.shape[0]
     l_edge = np.empty(max_labels, dtype=np.int64)
     l_pred = np.empty(max_labels, dtype=np.int64)
@@ -120,9 +123,12 @@ def _free_py(
     n = 0
     heap = [(0.0, 0)]
     heap.pop()
-    for f in range(out_ptr[source], out_ptr[source + 1]):
-        if math.isfinite(cost[f]) and length[f] + h_len[dst[f]] <= max_length and n < max_labels:
-            l_edge[n], l_pred[n], l_cost[n], l_len[n], l_t0[n] = f, -1, cost[f], length[f], 0.0
+    s0 = out_ptr[source]
+    for f in range(s0, out_ptr[source + 1]):
+        t = start_t[f - s0]
+        ok = math.isfinite(cost[f]) and t < math.inf and n < max_labels
+        if ok and length[f] + h_len[dst[f]] <= max_length:
+            l_edge[n], l_pred[n], l_cost[n], l_len[n], l_t0[n] = f, -1, cost[f], length[f], t
             heapq.heappush(heap, (cost[f] + h_cost[dst[f]], n))
             n += 1
     exhaustive = True
@@ -176,6 +182,8 @@ def free_routes(
     max_length_m: float,
     k: int,
     turns: FilletTurns | None = None,
+    source_course_deg: float | None = None,
+    source_lead_m: float = 0.0,
     max_labels: int = FREE_MAX_LABELS,
 ) -> tuple[list[RouteCandidate], bool]:
     """The ``k`` cheapest routes from node 0 to node ``n_nodes - 1`` of a directed graph
@@ -197,6 +205,9 @@ def free_routes(
     k : int
     turns : FilletTurns, optional
         Fillet constraints (None: point turns).
+    source_course_deg, source_lead_m : float or None, float
+        A re-plan in flight: the course at the start and the room before it (m); the first
+        leg is then a turn like any other (:mod:`._start`, the tests of the DAG searches).
     max_labels : int
         Label budget.
 
@@ -219,11 +230,21 @@ def free_routes(
     h_len = np.ascontiguousarray(to_go_m, dtype=np.float64)
     out_ptr = np.searchsorted(src, np.arange(n_nodes + 1)).astype(np.int64)
     t = turns if turns is not None else FilletTurns.without_obstacles(n_nodes, 0.0)
+    s0, s1 = int(out_ptr[0]), int(out_ptr[1])
+    start_t = np.zeros(s1 - s0)
+    if source_course_deg is not None:
+        fillet = (float(t.turn_radius_m), float(t.tolerance_m), t.clearance_m,
+                  t.dir_clearance_m, t.seg_ptr, t.seg)  # fmt: skip
+        edges = (np.isfinite(cost), length_m, azimuth_departure_deg)
+        _source_tangents(
+            s0, s1, 0, float(source_course_deg), float(max_turn_deg), float(source_lead_m),
+            edges, fillet, start_t,
+        )  # fmt: skip
     l_edge, l_pred, done, _, exhaustive = _free(
         out_ptr, dst, cost, length_m, azimuth_departure_deg, azimuth_arrival_deg,
         0, n_nodes - 1, per_m * h_len, h_len, float(max_turn_deg), float(max_length_m),
         int(k), int(max_labels), float(t.turn_radius_m), t.clearance_m, t.dir_clearance_m,
-        t.seg_ptr, t.seg, float(t.tolerance_m),
+        t.seg_ptr, t.seg, float(t.tolerance_m), start_t,
     )  # fmt: skip
     return [_route(int(i), l_edge, l_pred, src, dst, cost, length_m) for i in done], exhaustive
 

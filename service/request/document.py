@@ -248,6 +248,7 @@ class _Endpoints:
     azimuth: float | None = None
     tolerance: float = 90.0
     airborne: bool = False
+    heading: float | None = None
 
 
 def _endpoints(
@@ -265,6 +266,7 @@ def _endpoints(
         azimuth=ef.properties.approach_azimuth_deg,
         tolerance=ef.properties.approach_tolerance_deg,
         airborne=sf.properties.airborne,
+        heading=None if sf.properties.heading_deg is None else float(sf.properties.heading_deg),
     )
     if out.azimuth is None and "approach_tolerance_deg" in ef.properties.model_fields_set:
         at = (*out.end_field, "properties", "approach_tolerance_deg")
@@ -403,6 +405,7 @@ def _build(model: rq.PlanRequest, limits: RequestLimits, doc: object) -> Mission
         approach_azimuth_deg=ends.azimuth,
         approach_tolerance_deg=ends.tolerance,
         start_airborne=ends.airborne,
+        start_heading_deg=ends.heading,
         nogo_zones=zones,
         aois=tuple(found.aois),
         waypoints=tuple(found.waypoints),
