@@ -796,7 +796,8 @@
     S.planSeq += 1;
     document.body.dataset.planSeq = String(S.planSeq);
     const t = doc.plan && doc.plan.timings_ms ? ` in ${Math.round(doc.plan.timings_ms.total)} ms` : "";
-    status(`${routes.length} route${routes.length === 1 ? "" : "s"} planned${t}${source.kind === "job" ? " (plan job)" : ""}`);
+    const order = doc.plan && doc.plan.order && doc.plan.order !== "forward" ? `, order ${doc.plan.order.replace(/_/g, " ")}` : "";
+    status(`${routes.length} route${routes.length === 1 ? "" : "s"} planned${t}${order}${source.kind === "job" ? " (plan job)" : ""}`);
   }
 
   function featureIndex(pointer) {
