@@ -253,6 +253,8 @@ class _Searches:
         exact = self.required is not None
         self.max_pairs = CONSTRAINED_PAIRS if exact else CERTIFY_PAIRS
         self.max_work = None if exact else CERTIFY_WORK
+        #: length of every edge within the corridor of a route, by route and tolerance
+        self._corridors: dict[tuple[tuple[int, ...], float], NDArray[np.float64]] = {}
 
     def recosted(self, routes: tuple[RouteCandidate, ...]) -> list[RouteCandidate]:
         """``routes`` (found on other edge costs) with their true costs; O(route edges).
@@ -312,10 +314,14 @@ class _Searches:
         g = self.graph
         a, b = g.xy[g.src], g.xy[g.dst]
         seg_len = np.hypot(*(b - a).T)
-        rows = [
-            corridor_lengths(a, b, g.xy[c.nodes], tolerance_m=tolerance_m) - limit * seg_len
-            for c in better
-        ]
+        rows = []
+        for c in better:  # each route's corridor once per selection (ranks reuse it)
+            key = (tuple(c.nodes.tolist()), tolerance_m)
+            if key not in self._corridors:
+                self._corridors[key] = corridor_lengths(
+                    a, b, g.xy[c.nodes], tolerance_m=tolerance_m
+                )
+            rows.append(self._corridors[key] - limit * seg_len)
         return np.stack(rows)
 
     def best_constrained(

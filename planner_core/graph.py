@@ -132,8 +132,9 @@ def route_order(mission: Mission, *, d_if_m: float) -> RouteOrder:
     ``"auto"`` plans out and back when the mission is a loop -- the end within two turn
     radii of the start (:data:`LOOP_TURN_RADII`), where the forward order has no
     direction -- or when an AOI centre or manual waypoint within the range ellipse lies
-    more than twice as far from the start as the end does, so that the forward order
-    (monotone along the start-end line) cannot serve it; else forward. The planner also
+    more than :data:`LOOP_EXTENT_FACTOR` times as far from the start as the end does (a
+    survey round a launch point near the landing, which the forward order, monotone along
+    the start-end line, serves badly); else forward. The planner also
     falls back to out and back when the forward graph has no feasible route
     (:func:`~planner_core.planner.plan`).
     """
@@ -148,14 +149,20 @@ def route_order(mission: Mission, *, d_if_m: float) -> RouteOrder:
         _, _, d_start = geodesic_inverse(mission.start[0], mission.start[1], lon, lat)
         _, _, d_end = geodesic_inverse(lon, lat, mission.end[0], mission.end[1])
         reachable = d_start + d_end <= mission.vehicle.max_range_m
-        if np.any(reachable & (d_start > 2.0 * d_if_m)):
+        if np.any(reachable & (d_start > LOOP_EXTENT_FACTOR * d_if_m)):
             return "out_and_back"
     return "forward"
 
 
 #: ``"auto"`` plans a mission whose end lies within this many turn radii of its start as a
-#: loop (out and back).
+#: loop (out and back) ...
 LOOP_TURN_RADII = 2.0
+#: ... and one with an AOI or waypoint this many times as far from the start as the end. A
+#: re-plan in flight near its end, with AOIs left behind, stays forward: the paper-scale
+#: re-plan at 75 % of its route with the whole range (not the range left, where both orders
+#: agree) plans forward in 94 ms (AOI term -1.77); at 2 it went out and back, 0.72 s for
+#: -3.07. ``options.order: "out_and_back"`` asks for that.
+LOOP_EXTENT_FACTOR = 5.0
 
 
 def build_graph(

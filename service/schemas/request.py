@@ -729,7 +729,7 @@ class OptionsModel(BaseModel):
         "from beyond the end, ways out through an opening facing away from the end). "
         '"free": no order, every leg both ways (routes that turn back more than once; AOI '
         'values are not collected). "auto" (default): out and back when the end lies within '
-        "two turn radii of the start or an AOI or waypoint lies more than twice as far from "
+        "two turn radii of the start or an AOI or waypoint lies more than 5 times as far from "
         "the start as the end, else forward; then out and back, then free, when a graph has "
         "no feasible route (warnings out-and-back-order, free-order). plan.order says which "
         "was used; docs/loops.md.",
