@@ -359,6 +359,24 @@ def _stream(
                 yield route
 
     k = labels
+    if not within_range and math.isfinite(max_length_m):
+        # best effort anyway: the length-pruned pass alone. Its labels are those that can
+        # still finish within the range, so every route within the range an unpruned pass
+        # keeps, it keeps too (one pass instead of two)
+        lab, ranking, _ = _range_pass(
+            engine, p, alpha=alpha, k=k, max_length_m=max_length_m,
+            deadline=deadline, within_range=False,
+        )  # fmt: skip
+        _count_run(stats, lab, k)
+        stats["pruned_by_length"] = 1
+        tail = ranking.routes(
+            p, lab, start=0, stop=ranking.order.size, max_length_m=max_length_m, stats=stats
+        )
+        for route in fresh(tail):
+            yield replace(route, certified=False)
+            if len(seen) >= k:
+                return
+        return
     while True:
         lab = engine.run(p, alpha, k, deadline, None)
         _count_run(stats, lab, k)
@@ -533,8 +551,10 @@ def ranked_routes(
         Checked between chunks of nodes (a few milliseconds of work each; phase
         ``"search"``).
     within_range : bool, optional
-        Run the range-constrained exact pass where the range binds (False: best effort
-        there, e.g. for searches on penalised costs that certify nothing anyway).
+        Run the range-constrained exact pass where the range binds (False: best effort,
+        e.g. for searches on penalised costs that certify nothing anyway: then only the
+        length-pruned pass runs, whose routes within the range include the unpruned
+        pass's, and nothing is certified).
     stats : dict, optional
         Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``,
         ``labels_per_edge`` and ``labels`` (of the last pass), ``constrained``
