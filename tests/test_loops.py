@@ -58,7 +58,11 @@ def _loop_mission(seed: int) -> Mission:
         ),
         weights=Weights(length=1.0, aoi=float(rng.choice([0.3, 1.0])), waypoints=0.1),
         options=Options(
-            routes=1, points_per_ring=2, ring_spacing_m=9000.0, turn_model="point", order="auto"
+            routes=1,
+            points_per_ring=2,
+            ring_spacing_m=9000.0,
+            turn_model="point",
+            order="auto" if gap == 0 else "out_and_back",  # a loop is out and back by itself
         ),
         aois=tuple(aois),
         nogo_zones=zones,
