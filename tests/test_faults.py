@@ -66,8 +66,11 @@ def test_plan_over_memory_cap_is_422_memory_and_pool_survives(capped: Server) ->
     assert problem_type(r) == "compute-budget-exceeded"
     assert r.json()["limit"] == "memory"
     # the MemoryError was raised inside the worker: it freed the block and keeps serving
-    ready = httpx.get(capped.url + "/readyz").json()
-    assert ready["workers_live"] == 2
+    # (polled: on a loaded machine its heartbeat may lag the answer; that it was not
+    # replaced is the pid check below)
+    assert wait_until(
+        lambda: httpx.get(capped.url + "/readyz").json()["workers_live"] == 2, timeout_s=20
+    )
     pids = set()
     for _ in range(4):
         ok = httpx.post(capped.url + "/v1/plans", json={"echo": "after"}, timeout=20)
