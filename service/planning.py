@@ -92,12 +92,22 @@ def estimated_nodes(mission: Mission) -> int:
     """The candidate nodes of ``mission``'s grid, as the planner counts them against
     ``options.max_nodes`` (zones expanded, no grid allocated; a few ms)."""
     from planner_core.geodesy import LocalFrame
-    from planner_core.nodes import candidate_count, check_range, ring_spacing
+    from planner_core.graph import route_order
+    from planner_core.nodes import (
+        candidate_count,
+        check_range,
+        out_and_back_extent_m,
+        ring_spacing,
+    )
     from planner_core.zones import expand_zones
 
     d_if = check_range(mission)
-    zones = expand_zones(mission, LocalFrame.for_endpoints(mission.start, mission.end))
-    return candidate_count(mission, zones, rings=ring_spacing(mission, d_if))
+    frame = LocalFrame.for_endpoints(mission.start, mission.end)
+    zones = expand_zones(mission, frame)
+    extent = None  # the rings of the order the mission is planned in first
+    if route_order(mission, d_if_m=d_if) != "forward":
+        extent = out_and_back_extent_m(mission, frame, zones, d_if)
+    return candidate_count(mission, zones, rings=ring_spacing(mission, d_if, extent_m=extent))
 
 
 def _planned(mission: Mission, deadline: Deadline, *, sync_max_nodes: int | None) -> PlanResult:

@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 from _wait import wait_until
 
+from planner_core.graph import build_graph
 from service.http.app import create_app
 from service.planning import estimated_nodes, plan_rendered
 from service.request import parse_request
@@ -304,3 +305,13 @@ def test_size_estimate_counts_the_planned_grid(name: str) -> None:
     out = plan_rendered(doc)
     generated = out.plan["node_count"] + sum(out.plan["nodes_removed"].values())
     assert estimated_nodes(parse_request(doc)) == generated
+
+
+def test_size_estimate_of_a_loop_counts_its_full_circle_rings() -> None:
+    """A loop is planned out and back, on full-circle rings reaching its farthest AOI: the
+    estimate counts those (the graph copies its nodes; the candidates are counted once)."""
+    doc = json.loads((ROOT / "examples" / "loop_scenario.json").read_text())
+    mission = parse_request(doc)
+    graph = build_graph(mission)
+    assert graph.order == "out_and_back"
+    assert estimated_nodes(mission) == graph.generated_nodes > 100
