@@ -360,22 +360,12 @@ def _stream(
 
     k = labels
     if not within_range and math.isfinite(max_length_m):
-        # best effort anyway: the length-pruned pass alone. Its labels are those that can
-        # still finish within the range, so every route within the range an unpruned pass
-        # keeps, it keeps too (one pass instead of two)
-        lab, ranking, _ = _range_pass(
-            engine, p, alpha=alpha, k=k, max_length_m=max_length_m,
-            deadline=deadline, within_range=False,
-        )  # fmt: skip
-        _count_run(stats, lab, k)
-        stats["pruned_by_length"] = 1
+        lab, ranking = _pruned_only(engine, p, alpha=alpha, k=k, max_length_m=max_length_m,
+                                    deadline=deadline, stats=stats)  # fmt: skip
         tail = ranking.routes(
             p, lab, start=0, stop=ranking.order.size, max_length_m=max_length_m, stats=stats
         )
-        for route in fresh(tail):
-            yield replace(route, certified=False)
-            if len(seen) >= k:
-                return
+        yield from _uncertified(fresh(tail), seen, k)
         return
     while True:
         lab = engine.run(p, alpha, k, deadline, None)
@@ -415,15 +405,46 @@ def _stream(
             tail = ranking.routes(
                 p, lab, start=start, stop=ranking.order.size, max_length_m=max_length_m, stats=stats
             )
-            for route in fresh(tail):
-                yield replace(route, certified=False)
-                if len(seen) >= k:
-                    break
+            yield from _uncertified(fresh(tail), seen, k)
             if len(seen) < k:
                 return  # the candidates ran out
         if k >= cap:
             return
         k = min(2 * k, cap)
+
+
+def _uncertified(
+    routes: Iterator[RouteCandidate], seen: set[tuple[int, ...]], k: int
+) -> Iterator[RouteCandidate]:
+    """``routes`` (new ones, each added to ``seen`` as it comes) as best effort
+    (``certified=False``), until ``k`` routes have been seen in all."""
+    for route in routes:
+        yield replace(route, certified=False)
+        if len(seen) >= k:
+            return
+
+
+def _pruned_only(
+    engine: Engine,
+    p: SearchProblem,
+    *,
+    alpha: float,
+    k: int,
+    max_length_m: float,
+    deadline: Deadline | None,
+    stats: dict[str, float | int],
+) -> tuple[Labels, _TargetRanking]:
+    """The stream's one pass when nothing is to be certified (``within_range`` False): the
+    length-pruned pass alone. Its labels are those that can still finish within the range,
+    so every route within the range an unpruned pass keeps, it keeps too (one pass instead
+    of two)."""
+    lab, ranking, _ = _range_pass(
+        engine, p, alpha=alpha, k=k, max_length_m=max_length_m,
+        deadline=deadline, within_range=False,
+    )  # fmt: skip
+    _count_run(stats, lab, k)
+    stats["pruned_by_length"] = 1
+    return lab, ranking
 
 
 def _count_run(stats: dict[str, float | int], lab: Labels, k: int) -> None:
@@ -551,10 +572,8 @@ def ranked_routes(
         Checked between chunks of nodes (a few milliseconds of work each; phase
         ``"search"``).
     within_range : bool, optional
-        Run the range-constrained exact pass where the range binds (False: best effort,
-        e.g. for searches on penalised costs that certify nothing anyway: then only the
-        length-pruned pass runs, whose routes within the range include the unpruned
-        pass's, and nothing is certified).
+        Run the range-constrained exact pass where the range binds (False: best effort from
+        the length-pruned pass alone, e.g. on penalised costs that certify nothing anyway).
     stats : dict, optional
         Filled while the stream runs: ``runs`` (unpruned passes), ``widenings``,
         ``labels_per_edge`` and ``labels`` (of the last pass), ``constrained``
