@@ -60,7 +60,6 @@ __all__ = [
     "SAME_PATH_SHARE",
     "corridor_m",
     "fewer_routes_reason",
-    "free_order_costs",
     "select_free_routes",
     "select_routes",
     "selection_warnings",
@@ -374,17 +373,6 @@ class _Searches:
         return stream
 
 
-def free_order_costs(costs: EdgeCosts) -> EdgeCosts:
-    """Eq. 4 as a free-order route is costed: without the AOI term (a search over a graph
-    with cycles needs non-negative costs, and a route could collect a value on every pass).
-    O(E)."""
-    terms = costs.terms.copy()
-    terms[:, 1] = 0.0
-    total = terms.sum(axis=1)
-    total[~costs.feasible] = np.inf
-    return replace(costs, terms=terms, total=total)
-
-
 def select_free_routes(
     graph: Graph,
     costs: EdgeCosts,
@@ -394,10 +382,10 @@ def select_free_routes(
 ) -> tuple[list[RouteCandidate], SearchResult, bool]:
     """The k best distinct routes of a free-order graph (``graph.order == "free"``).
 
-    The best walk from :func:`~.search.free.free_routes` on ``costs``
-    (:func:`free_order_costs`; the heading term, in ``[-W_H, 0]`` on the one edge of each
-    route into F, is shifted by ``W_H`` there for the search, the same constant on every
-    route), then alternatives by the penalty method (legs along the routes chosen cost
+    The best walk from :func:`~.search.free.free_routes` on ``costs`` (without the AOI term,
+    :meth:`~.cost.EdgeCosts.without_aoi`; the heading term, in ``[-W_H, 0]`` on the one edge
+    of each route into F, is shifted by ``W_H`` there for the search, the same constant on
+    every route), then alternatives by the penalty method (legs along the routes chosen cost
     more, true costs kept), through the distinctness policy of :func:`select_routes`.
     Exhaustive only for k = 1 (the best walk is exact; the alternatives are not
     certified). O(k L log L) for L labels a search.
@@ -413,51 +401,57 @@ def select_free_routes(
         tolerance_m=corridor_m(mission),
         max_length_factor=o.max_length_factor,
     )
-    walks, proven = _free_walk(graph, search_cost, mission, turns)
-    found = list(walks)
-    pick.offer_all(walks)
+    _, _, to_go = geodesic_inverse(
+        graph.lonlat[:, 0], graph.lonlat[:, 1], mission.end[0], mission.end[1]
+    )
+    walk = _FreeWalk(graph, costs, mission, turns, np.asarray(to_go, dtype=np.float64))
+    found, proven = walk(search_cost)
+    pick.offer_all(found)
     finite = search_cost[np.isfinite(search_cost)]
     penalty = float(np.ptp(finite)) + 1.0 if finite.size else 1.0
     for _ in range(2 * o.routes if pick.chosen else 0):
         if pick.full:
             break
         along = _corridor_edges(graph, pick.chosen, tolerance_m=pick.tolerance_m)
-        more, _ = _free_walk(
-            graph, np.where(along, search_cost + penalty, search_cost), mission, turns
-        )
-        recosted = [replace(w, cost=float(np.sum(costs.total[w.edges]))) for w in more]
-        found += recosted
-        pick.offer_all(recosted)
-    routes = [replace(w, cost=float(np.sum(costs.total[w.edges]))) for w in found]
-    result = SearchResult(tuple(routes), exhaustive=proven, labels_per_edge=1)
+        more, _ = walk(np.where(along, search_cost + penalty, search_cost))
+        found += more
+        pick.offer_all(more)
+    result = SearchResult(tuple(found), exhaustive=proven, labels_per_edge=1)
     stats = _selection_stats(result, pick, ran_out=False, timed_out=False)
     return sorted(pick.chosen, key=rank_key), replace(result, stats=stats), proven and o.routes == 1
 
 
-def _free_walk(
-    graph: Graph, cost: NDArray[np.float64], mission: Mission, turns: FilletTurns | None
-) -> tuple[list[RouteCandidate], bool]:
-    """The cheapest walk on ``cost`` (:func:`~.search.free.free_routes`), costed on it."""
-    v = mission.vehicle
-    _, _, to_go = geodesic_inverse(
-        graph.lonlat[:, 0], graph.lonlat[:, 1], mission.end[0], mission.end[1]
-    )
-    return free_routes(
-        graph.n_nodes,
-        graph.src,
-        graph.dst,
-        cost,
-        graph.length_m,
-        graph.azimuth_departure_deg,
-        graph.azimuth_arrival_deg,
-        to_go_m=np.asarray(to_go, dtype=np.float64),
-        max_turn_deg=v.max_turn_deg,
-        max_length_m=v.max_range_m,
-        k=1,
-        turns=turns,
-        source_course_deg=graph.start_course_deg,
-        source_lead_m=graph.start_lead_m,
-    )
+@dataclass(frozen=True)
+class _FreeWalk:
+    """The cheapest walk of a free-order graph on given edge costs
+    (:func:`~.search.free.free_routes`), with its true cost (``costs``)."""
+
+    graph: Graph
+    costs: EdgeCosts
+    mission: Mission
+    turns: FilletTurns | None
+    to_go_m: NDArray[np.float64]
+
+    def __call__(self, cost: NDArray[np.float64]) -> tuple[list[RouteCandidate], bool]:
+        g, v = self.graph, self.mission.vehicle
+        walks, proven = free_routes(
+            g.n_nodes,
+            g.src,
+            g.dst,
+            cost,
+            g.length_m,
+            g.azimuth_departure_deg,
+            g.azimuth_arrival_deg,
+            to_go_m=self.to_go_m,
+            max_turn_deg=v.max_turn_deg,
+            max_length_m=v.max_range_m,
+            k=1,
+            turns=self.turns,
+            source_course_deg=g.start_course_deg,
+            source_lead_m=g.start_lead_m,
+        )
+        total = self.costs.total
+        return [replace(w, cost=float(np.sum(total[w.edges]))) for w in walks], proven
 
 
 def _fallback(searches: _Searches, k: int) -> SearchResult:

@@ -56,6 +56,22 @@ class EdgeCosts:
     feasible: NDArray[np.bool_]
     approach_deviation_deg: NDArray[np.float64]
 
+    def without_aoi(self, where: NDArray[np.bool_] | None = None) -> EdgeCosts:
+        """These costs with no AOI value collected on the edges ``where`` (None: on any).
+
+        For the orders that must not count an AOI's value (the free order, whose search needs
+        non-negative costs; the branches of an out-and-back plan that credit an AOI once).
+        O(E).
+        """
+        terms = self.terms.copy()
+        if where is None:
+            terms[:, 1] = 0.0
+        else:
+            terms[where, 1] = 0.0
+        total = terms.sum(axis=1)
+        total[~self.feasible] = np.inf
+        return EdgeCosts(terms, total, self.feasible, self.approach_deviation_deg)
+
 
 @dataclass(frozen=True, slots=True)
 class CostModel:

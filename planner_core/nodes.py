@@ -365,17 +365,14 @@ def out_and_back_extent_m(
     it), and at most ``(max_range_m + d(I, F)) / 2``, the farthest from F that a point of
     the range ellipse lies. Plane distances (within the frame's scale error of geodesic).
     """
-    fx, fy = frame.to_xy(mission.end[0], mission.end[1])
-    far = d_if_m
-    for a in mission.aois:
-        ax, ay = frame.to_xy(a.lon, a.lat)
-        far = max(far, float(np.hypot(ax[0] - fx[0], ay[0] - fy[0])) + a.radius_m)
-    for w in mission.waypoints:
-        wx, wy = frame.to_xy(w.lon, w.lat)
-        far = max(far, float(np.hypot(wx[0] - fx[0], wy[0] - fy[0])))
-    v = zones.vertex_xy
-    if v.shape[0]:
-        far = max(far, float(np.max(np.hypot(v[:, 0] - fx[0], v[:, 1] - fy[0]))))
+    items: list[AreaOfInterest | ManualWaypoint] = [*mission.aois, *mission.waypoints]
+    lon = np.array([mission.end[0]] + [it.lon for it in items], dtype=np.float64)
+    lat = np.array([mission.end[1]] + [it.lat for it in items], dtype=np.float64)
+    x, y = frame.to_xy(lon, lat)
+    pts = np.concatenate([np.column_stack([x, y]), zones.vertex_xy.reshape(-1, 2)])
+    extra = np.zeros(pts.shape[0])  # an AOI's circle, not only its centre
+    extra[1 : 1 + len(mission.aois)] = [a.radius_m for a in mission.aois]
+    far = max(d_if_m, float(np.max(np.hypot(*(pts - pts[0]).T) + extra)))
     reach = far + EXTENT_TURN_RADII * mission.vehicle.turn_radius_m
     return min(reach, 0.5 * (mission.vehicle.max_range_m + d_if_m))
 

@@ -22,7 +22,8 @@ twice. Its back phase also has an unrewarded copy (same point, ``aoi_index`` -1)
 flight has a path that collects each value once (:func:`credited_once`), and the planner
 branches and bounds on the AOIs the best route collects twice
 (:func:`~planner_core.planner.plan`): one branch collects AOI a only on the way out, the
-other only on the way back (:func:`unrewarded_costs`); each branch costs every route at
+other only on the way back (:meth:`~.cost.EdgeCosts.without_aoi` on the edges into one of
+its copies, :func:`into_nodes`); each branch costs every route at
 least its true cost and, for every route, one branch costs it exactly, so the first branch
 whose best route collects nothing twice holds the true best.
 
@@ -54,8 +55,8 @@ __all__ = [
     "both_directions",
     "credited_once",
     "double_credited",
+    "into_nodes",
     "out_and_back_layout",
-    "unrewarded_costs",
 ]
 
 
@@ -189,13 +190,10 @@ def double_credited(aoi_index: NDArray[np.int64], routes: list[RouteCandidate]) 
     return twice
 
 
-def unrewarded_costs(costs: EdgeCosts, graph: Graph, nodes: frozenset[int]) -> EdgeCosts:
-    """``costs`` with no AOI value collected on the edges into ``nodes``. O(E)."""
-    terms = costs.terms.copy()
-    terms[np.isin(graph.dst, np.fromiter(nodes, dtype=np.int64, count=len(nodes))), 1] = 0.0
-    total = terms.sum(axis=1)
-    total[~costs.feasible] = np.inf
-    return replace(costs, terms=terms, total=total)
+def into_nodes(graph: Graph, nodes: frozenset[int]) -> NDArray[np.bool_]:
+    """Which edges of ``graph`` end at one of ``nodes``, shape (E,). O(E)."""
+    wanted = np.fromiter(nodes, dtype=np.int64, count=len(nodes))
+    return np.asarray(np.isin(graph.dst, wanted), dtype=bool)
 
 
 def credited_once(graph: Graph, route: RouteCandidate, costs: EdgeCosts) -> RouteCandidate:

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .alternatives import (
-    free_order_costs,
     select_free_routes,
     select_routes,
     selection_warnings,
@@ -27,7 +26,7 @@ from .fillets import fillet_turns
 from .graph import Graph, RouteOrder, build_graph
 from .heading import planned_graph
 from .mission import Mission
-from .out_and_back import credited_once, double_credited, unrewarded_costs
+from .out_and_back import credited_once, double_credited, into_nodes
 from .routes import Route, build_route, merge_straight_waypoints, short_legs
 from .search import FilletTurns, RouteCandidate, SearchResult, rank_key
 
@@ -261,7 +260,7 @@ def _searched(mission: Mission, graph: Graph, *, deadline: Deadline | None) -> _
     timings["fillets"] = _ms(t0)
     t0 = time.perf_counter()
     if graph.order == "free":
-        costs = free_order_costs(costs)
+        costs = costs.without_aoi()  # a search over cycles needs non-negative costs
     chosen, result, exhaustive = _selected(graph, costs, mission, turns=turns, deadline=deadline)
     timings["search"] = _ms(t0)
     return _Searched(costs, turns, chosen, result, exhaustive, timings)
@@ -305,7 +304,7 @@ def _credited_once(
     """The k best routes of an out-and-back graph whose best route collected an AOI twice:
     branch and bound on the AOIs collected twice (:mod:`.out_and_back`).
 
-    Each branch drops the value of some AOI copies (:func:`~.out_and_back.unrewarded_costs`)
+    Each branch drops the value of some AOI copies (:meth:`~.cost.EdgeCosts.without_aoi`)
     and is bounded by its best route (one route a search, k = 1); the least-cost branch
     whose best route collects nothing twice holds the true best route, and its k routes,
     each collecting every value once (:func:`~.out_and_back.credited_once`), are returned.
@@ -318,7 +317,7 @@ def _credited_once(
 
     def push(off: frozenset[int]) -> None:
         found, _, _ = select_routes(
-            graph, unrewarded_costs(costs, graph, off), one, turns=turns, deadline=deadline
+            graph, costs.without_aoi(into_nodes(graph, off)), one, turns=turns, deadline=deadline
         )
         if found:
             twice = double_credited(graph.aoi_index, found)
@@ -332,7 +331,11 @@ def _credited_once(
                 push(off | {copy})
             continue
         chosen, result, exhaustive = select_routes(
-            graph, unrewarded_costs(costs, graph, off), mission, turns=turns, deadline=deadline
+            graph,
+            costs.without_aoi(into_nodes(graph, off)),
+            mission,
+            turns=turns,
+            deadline=deadline,
         )
         routes = sorted((credited_once(graph, c, costs) for c in chosen), key=rank_key)
         return routes, result, exhaustive and mission.options.routes == 1
