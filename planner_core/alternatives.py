@@ -275,11 +275,7 @@ class _Searches:
 
         ``max_labels`` None means ``k`` (no widening).
         """
-        problem = (
-            self.problem
-            if cost is None
-            else SearchProblem.from_graph(self.graph, cost, turns=self.turns)
-        )
+        problem = self.problem if cost is None else self.problem.with_cost(cost)
         if self.paper:
             return paper_routes(
                 problem,

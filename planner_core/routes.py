@@ -14,7 +14,6 @@ centre, no manual waypoint and not needed for clearance.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
@@ -177,7 +176,7 @@ def _within_linear(
     alpha: NDArray[np.float64],
     beta: NDArray[np.float64],
     lo: float | NDArray[np.float64],
-    hi: float,
+    hi: float | NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The interval of t where ``lo <= alpha + t beta <= hi`` (empty: start > end)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -189,42 +188,76 @@ def _within_linear(
     return start, end
 
 
+def _disk_interval(
+    wx: NDArray[np.float64],
+    wy: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    dd: NDArray[np.float64],
+    r: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Parameters ``t`` with ``|w + t d| <= r`` (``w``: segment start less the disk centre,
+    ``dd = d . d``); empty: start > end."""
+    b = 2.0 * (dx * wx + dy * wy)
+    cc = wx * wx + wy * wy - r * r
+    disc = b * b - 4.0 * dd * cc
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s0, s1 = (-b - root) / (2.0 * dd), (-b + root) / (2.0 * dd)
+    point = dd <= 0.0  # a zero-length segment: inside or not
+    ok = (disc >= 0.0) & ~point | point & (cc <= 0.0)
+    return np.where(ok, np.where(point, -np.inf, s0), np.inf), np.where(
+        ok, np.where(point, np.inf, s1), -np.inf
+    )
+
+
 def _capsule_interval(
     a: NDArray[np.float64], d: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64],
     r: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
-    """Parameters ``t`` of ``a + t d`` within ``r`` of the segment ``c e`` (a convex set, so
-    one interval: the hull of those of the two end disks and the rectangle). Shapes (E, 2)
-    and (2,); empty: start > end."""
-    starts, ends = [], []
-    dd = np.einsum("ij,ij->i", d, d)
-    for centre in (c, e):  # the end disks: |a - centre + t d|^2 <= r^2
-        w = a - centre
-        b = 2.0 * np.einsum("ij,ij->i", d, w)
-        cc = np.einsum("ij,ij->i", w, w) - r * r
-        disc = b * b - 4.0 * dd * cc
-        root = np.sqrt(np.maximum(disc, 0.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s0, s1 = (-b - root) / (2.0 * dd), (-b + root) / (2.0 * dd)
-        point = dd <= 0.0  # a zero-length segment: inside or not
-        ok = (disc >= 0.0) & ~point | point & (cc <= 0.0)
-        starts.append(np.where(ok, np.where(point, -np.inf, s0), np.inf))
-        ends.append(np.where(ok, np.where(point, np.inf, s1), -np.inf))
-    axis = e - c
-    n_axis = float(np.hypot(axis[0], axis[1]))
-    if n_axis > 0.0:  # the rectangle: |normal offset| <= r, 0 <= along <= |c e|
-        u = axis / n_axis
-        nrm = np.array([-u[1], u[0]])
-        w = a - c
-        s_perp, e_perp = _within_linear(w @ nrm, d @ nrm, -r, r)
-        s_along, e_along = _within_linear(w @ u, d @ u, 0.0, n_axis)
-        starts.append(np.maximum(s_perp, s_along))
-        ends.append(np.minimum(e_perp, e_along))
-    st, en = np.stack(starts), np.stack(ends)
+    """Parameters ``t`` of ``a + t d`` within ``r`` of the segments ``c e`` (each a convex
+    set, so one interval: the hull of those of the two end disks and the rectangle). ``a``,
+    ``d`` shape (E, 2), ``c``, ``e`` shape (L, 2); intervals shape (E, L), clipped to
+    [0, 1]; empty: start > end."""
+    ax, ay = a[:, 0, None], a[:, 1, None]
+    dx, dy = d[:, 0, None], d[:, 1, None]
+    cx, cy, ex, ey = c[None, :, 0], c[None, :, 1], e[None, :, 0], e[None, :, 1]
+    dd = dx * dx + dy * dy
+    s_c, e_c = _disk_interval(ax - cx, ay - cy, dx, dy, dd, r)
+    s_e, e_e = _disk_interval(ax - ex, ay - ey, dx, dy, dd, r)
+    n_axis = np.hypot(ex - cx, ey - cy)
+    rect = n_axis > 0.0  # the rectangle: |normal offset| <= r, 0 <= along <= |c e|
+    ux, uy = (ex - cx) / np.where(rect, n_axis, 1.0), (ey - cy) / np.where(rect, n_axis, 1.0)
+    wx, wy = ax - cx, ay - cy
+    s_perp, e_perp = _within_linear(wy * ux - wx * uy, dy * ux - dx * uy, -r, r)
+    s_along, e_along = _within_linear(wx * ux + wy * uy, dx * ux + dy * uy, 0.0, n_axis)
+    s_r = np.where(rect, np.maximum(s_perp, s_along), np.inf)
+    e_r = np.where(rect, np.minimum(e_perp, e_along), -np.inf)
+    st, en = np.stack([s_c, s_e, s_r]), np.stack([e_c, e_e, e_r])
     nonempty = st <= en
     start = np.min(np.where(nonempty, st, np.inf), axis=0)
     end = np.max(np.where(nonempty, en, -np.inf), axis=0)
     return np.maximum(start, 0.0), np.minimum(end, 1.0)
+
+
+#: Segment-leg pairs handled per block by :func:`corridor_lengths` (bounds its memory).
+_PAIR_BLOCK = 2**16
+
+
+def _reach_m(
+    mid: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Distance (m) of each point ``mid`` (E, 2) to the polyline of legs ``c e`` (L, 2)."""
+    ax_, ay_ = e[:, 0] - c[:, 0], e[:, 1] - c[:, 1]
+    sq = np.maximum(ax_ * ax_ + ay_ * ay_, 1e-300)
+    out = np.empty(mid.shape[0])
+    rows = max(1, _PAIR_BLOCK // max(c.shape[0], 1))
+    for i in range(0, mid.shape[0], rows):
+        wx = mid[i : i + rows, 0, None] - c[None, :, 0]
+        wy = mid[i : i + rows, 1, None] - c[None, :, 1]
+        t = np.clip((wx * ax_ + wy * ay_) / sq, 0.0, 1.0)
+        out[i : i + rows] = np.min(np.hypot(wx - t * ax_, wy - t * ay_), axis=1)
+    return out
 
 
 def corridor_lengths(
@@ -253,8 +286,8 @@ def corridor_lengths(
     Returns
     -------
     ndarray, shape (E,)
-        Complexity O(E) distance tests to the route, then O(E' n log n) array work for the
-        E' segments near it (a loop over the route's n - 1 legs).
+        Complexity O(E n) distance tests to the route, then O(E' n log n) for the E'
+        segments near it; array work in blocks of :data:`_PAIR_BLOCK` segment-leg pairs.
     """
     a_all = np.asarray(seg_a, dtype=np.float64).reshape(-1, 2)
     d_all = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2) - a_all
@@ -262,26 +295,22 @@ def corridor_lengths(
     out = np.zeros(a_all.shape[0])
     if pts.shape[0] < 2 or a_all.shape[0] == 0:
         return out
+    c, e = pts[:-1], pts[1:]
     # only segments whose middle lies within tolerance + half their length of the route
-    mid = a_all + 0.5 * d_all
-    reach = np.full(a_all.shape[0], np.inf)
-    for c, e in itertools.pairwise(pts):  # distance of the middles to each leg
-        axis = e - c
-        t = np.clip((mid - c) @ axis / max(float(axis @ axis), 1e-300), 0.0, 1.0)
-        off = mid - (c + t[:, None] * axis)
-        np.minimum(reach, np.hypot(off[:, 0], off[:, 1]), out=reach)
+    reach = _reach_m(a_all + 0.5 * d_all, c, e)
     (near,) = np.nonzero(reach <= tolerance_m + 0.5 * np.hypot(d_all[:, 0], d_all[:, 1]) + 1e-9)
-    a, d = a_all[near], d_all[near]
-    legs = [_capsule_interval(a, d, pts[i], pts[i + 1], tolerance_m) for i in range(len(pts) - 1)]
-    start = np.stack([s for s, _ in legs], axis=1)
-    end = np.stack([e for _, e in legs], axis=1)
-    end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
-    order = np.argsort(start, axis=1)
-    start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
-    reach = np.maximum.accumulate(end, axis=1)
-    before = np.concatenate([np.full((a.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
-    covered = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
-    out[near] = covered * np.hypot(d[:, 0], d[:, 1])
+    rows = max(1, _PAIR_BLOCK // c.shape[0])
+    for i in range(0, near.size, rows):
+        block = near[i : i + rows]
+        a, d = a_all[block], d_all[block]
+        start, end = _capsule_interval(a, d, c, e, tolerance_m)
+        end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
+        order = np.argsort(start, axis=1)
+        start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
+        covered_to = np.maximum.accumulate(end, axis=1)
+        before = np.concatenate([np.full((block.size, 1), -np.inf), covered_to[:, :-1]], axis=1)
+        covered = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
+        out[block] = covered * np.hypot(d[:, 0], d[:, 1])
     return out
 
 

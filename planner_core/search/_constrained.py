@@ -17,10 +17,12 @@ and by a turn-aware key bound (:func:`_key_to_go`).
 
 All labels of an edge are made while its tail node is processed (nodes in topological
 order), so each edge's labels are one contiguous run of a pool. Per node every incoming
-edge is checked against every outgoing one (the turn window and, in fillet mode, the fit
-and the arc clearance as in :mod:`._fillet`), then each outgoing edge's candidates are
-sorted and filtered by ``K``-dominance: O(sum over nodes of in x out x labels) time. The
-pass stops (returns -1) when the pool is full; the caller then falls back to best effort.
+edge that holds labels is checked against every outgoing one (the turn window and, in
+fillet mode, the fit and the arc clearance as in :mod:`._fillet`), then each outgoing
+edge's candidates are sorted and filtered by ``K``-dominance: O(E + sum over nodes of
+labelled in x out x labels) time (the bounds leave most edges without labels: on the
+paper scenario re-planned in flight 959 of 28,904, so 27 ms became 6). The pass stops
+(returns -1) when the pool is full; the caller then falls back to best effort.
 """
 
 from __future__ import annotations
@@ -236,6 +238,24 @@ def _keep_py(
 _keep = _jit(_keep_py, inline=True)
 
 
+def _labelled_in_py(
+    v: int, in_order: IntArray, in_ptr: IntArray, e_count: IntArray, live: IntArray
+) -> int:
+    """Write the incoming edges of ``v`` that hold labels to ``live``; their count. Most
+    edges hold none (the bounds prune them), so the pairs of the rest are never tested:
+    O(in-degree)."""
+    n = 0
+    for q in range(in_ptr[v], in_ptr[v + 1]):
+        a = in_order[q]
+        if e_count[a] > 0:
+            live[n] = a
+            n += 1
+    return n
+
+
+_labelled_in = _jit(_labelled_in_py, inline=True)
+
+
 def _constrained_py(
     v_begin: int,
     v_end: int,
@@ -268,21 +288,23 @@ def _constrained_py(
     h = side[0]
     ci = np.empty((2, 1024), dtype=np.int64)
     cf = np.empty((3 + h.shape[0], 1024), dtype=np.float64)
+    live = np.empty(in_order.size, dtype=np.int64)
     for v in range(v_begin, v_end):
+        n_live = _labelled_in(v, in_order, in_ptr, e_count, live)
         for b in range(out_ptr[v], out_ptr[v + 1]):
             e_start[b] = used
             e_count[b] = 0
-            if not usable[b] or dst[b] > target:
+            if n_live == 0 or not usable[b] or dst[b] > target:
                 continue
             w = dst[b]
             lnb = length[b]
             alpha_b = min(alpha, _fit_deg(lnb, radius)) if fillet else alpha
             floor = max(0.0, lnb - t_alpha) if w != target else np.inf  # s is free into F
             n_c = 0
-            for q in range(in_ptr[v], in_ptr[v + 1]):
-                a = in_order[q]
+            for q in range(n_live):
+                a = live[q]
                 theta = _turn(dep[b], arr[a])
-                if e_count[a] == 0 or theta > alpha_b:
+                if theta > alpha_b:
                     continue
                 t = _tangent(theta, radius) if fillet else 0.0
                 if t > clear[v] and not _clear(

@@ -18,7 +18,7 @@ route's float cost (equal unless two costs lie within about ``n_edges / 2`` quan
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -322,6 +322,18 @@ class SearchProblem:
             source_course_deg=graph.start_course_deg,
             source_lead_m=graph.start_lead_m,
         )
+
+    #: the cached properties that depend on the graph's structure alone, not on its costs
+    _STRUCTURE = ("out_ptr", "in_ptr", "in_order", "floor_log2", "in_by_arrival", "transitions")
+
+    def with_cost(self, cost: ArrayLike) -> SearchProblem:
+        """The same problem on other edge costs (e.g. penalised), shape (E,): the structure
+        already computed (incoming-edge orders, pointers) is shared, not recomputed. O(E)."""
+        out = replace(self, cost=_flat(cost, np.float64))  # type: ignore[arg-type]
+        for name in self._STRUCTURE:
+            if name in self.__dict__:
+                out.__dict__[name] = self.__dict__[name]
+        return out
 
     @property
     def n_edges(self) -> int:
