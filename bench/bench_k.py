@@ -12,16 +12,18 @@ Never asserts a time (the machine is shared). Run with ``python -m bench k``
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import os
 import pathlib
 import statistics
-import time
 from typing import Any
 
 from planner_core import Mission, plan
 from planner_core.planner import warm_up
 from service.request import parse_request
+
+from ._timing import times_ms
 
 __all__ = ["main"]
 
@@ -36,16 +38,6 @@ def _mission(name: str, **options: Any) -> Mission:
     return parse_request(doc)
 
 
-def _median_ms(mission: Mission, repeats: int) -> tuple[float, Any]:
-    result = plan(mission)  # warm-up (and the figures)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        plan(mission)
-        times.append((time.perf_counter() - t0) * 1000.0)
-    return statistics.median(times), result
-
-
 def main() -> None:
     """Print the table (a minute or two: 2 scenarios x 3 k x 2 settings x repeats)."""
     repeats = int(os.environ.get("BENCH_K_REPEATS", "5"))
@@ -55,7 +47,9 @@ def main() -> None:
         medians: dict[tuple[str, int], float] = {}
         for label, options in (("default", {}), ("max_share 1", {"max_share": 1})):
             for k in KS:
-                ms, result = _median_ms(_mission(name, routes=k, **options), repeats)
+                mission = _mission(name, routes=k, **options)
+                times, result = times_ms(functools.partial(plan, mission), repeats)
+                ms = statistics.median(times)
                 medians[(label, k)] = ms
                 s = result.search.stats
                 print(

@@ -13,16 +13,18 @@ back to the free order), k = 1. Never asserts a time. Run with ``python -m bench
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import os
 import pathlib
 import statistics
-import time
 from typing import Any
 
 from planner_core import Mission, plan
 from planner_core.planner import warm_up
 from service.request import parse_request
+
+from ._timing import times_ms
 
 __all__ = ["main"]
 
@@ -61,12 +63,7 @@ def main() -> None:
         ("paper-scale loop", 3, loop_mission(3)),
         ("maze", 1, maze_mission()),
     ):
-        result = plan(mission)
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            plan(mission)
-            times.append((time.perf_counter() - t0) * 1000.0)
+        times, result = times_ms(functools.partial(plan, mission), repeats)
         g, best = result.graph, result.routes[0]
         print(
             f"{name} k={k}: median {statistics.median(times):.1f} ms "

@@ -15,7 +15,6 @@ import json
 import os
 import pathlib
 import statistics
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +24,8 @@ from planner_core import CostModel, Mission, build_graph, plan
 from planner_core.search import SearchProblem, k_best_routes
 from planner_core.search._reference import k_best_routes_quadratic
 from service.request import parse_request
+
+from ._timing import times_ms
 
 __all__ = ["main"]
 
@@ -44,16 +45,6 @@ def _mission(name: str, weights: tuple[float, ...], approach: float | None) -> M
             if f["properties"]["role"] == "end":
                 f["properties"]["approach_azimuth_deg"] = approach
     return parse_request(doc)
-
-
-def _times_ms(fn: Callable[[], object], repeats: int) -> list[float]:
-    fn()  # warm-up
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append((time.perf_counter() - t0) * 1000.0)
-    return out
 
 
 def _search_kwargs(mission: Mission) -> dict[str, Any]:
@@ -78,9 +69,9 @@ def _search(fn: Callable[..., object], kw: dict[str, Any]) -> object:
 def _row(label: str, mission: Mission, repeats: int) -> None:
     result = plan(mission)
     kw = _search_kwargs(mission)
-    whole = _times_ms(lambda: plan(mission), repeats)
-    exact = _times_ms(lambda: _search(k_best_routes, kw), repeats)
-    quad = _times_ms(lambda: _search(k_best_routes_quadratic, kw), max(repeats // 2, 1))
+    whole, _ = times_ms(lambda: plan(mission), repeats)
+    exact, _ = times_ms(lambda: _search(k_best_routes, kw), repeats)
+    quad, _ = times_ms(lambda: _search(k_best_routes_quadratic, kw), max(repeats // 2, 1))
     ratio = statistics.median(quad) / statistics.median(exact)
     print(
         f"{label:<26} nodes {result.graph.n_nodes:>5} edges {result.graph.n_edges:>8} "

@@ -17,20 +17,22 @@ sets the repeats, default 7).
 from __future__ import annotations
 
 import copy
+import functools
 import itertools
 import json
 import os
 import pathlib
 import statistics
-import time
 from typing import Any
 
 import numpy as np
 import pyproj
 
-from planner_core import Mission, PlanResult, plan
+from planner_core import PlanResult, plan
 from planner_core.planner import warm_up
 from service.request import parse_request
+
+from ._timing import times_ms
 
 __all__ = ["main"]
 
@@ -41,16 +43,6 @@ FRACTIONS = (0.25, 0.5, 0.75)
 KS = (3, 1)
 TARGET_MS = 100.0
 GEOD = pyproj.Geod(ellps="WGS84")
-
-
-def _median_ms(mission: Mission, repeats: int) -> tuple[float, PlanResult]:
-    result = plan(mission)  # warm-up (and the figures)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        plan(mission)
-        times.append((time.perf_counter() - t0) * 1000.0)
-    return statistics.median(times), result
 
 
 def along_track(lonlat: np.ndarray, distance_m: float) -> tuple[float, float, float]:
@@ -88,13 +80,17 @@ def main() -> None:
     warm_up()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
     doc = json.loads(SCENARIO.read_text())
-    base_ms, base = _median_ms(parse_request(doc), repeats)
+    base_mission = parse_request(doc)
+    base_times, base = times_ms(lambda: plan(base_mission), repeats)
+    base_ms = statistics.median(base_times)
     print(f"paper_scenario from take-off       | plan median {base_ms:7.1f} ms", flush=True)
     for k, fraction, range_left in itertools.product(KS, FRACTIONS, (False, True)):
         request = replan_request(doc, base, fraction, range_left=range_left)
         request["options"] = {**request.get("options", {}), "routes": k}
         props = request["mission"]["features"][0]["properties"]
-        ms, result = _median_ms(parse_request(request), repeats)
+        mission = parse_request(request)
+        times, result = times_ms(functools.partial(plan, mission), repeats)
+        ms = statistics.median(times)
         best = result.routes[0]
         rng = "range left" if range_left else "full range"
         print(

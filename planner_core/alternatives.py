@@ -39,30 +39,36 @@ from .routes import corridor_lengths, shared_fraction
 from .search import (
     DEFAULT_MAX_LABELS,
     FilletTurns,
+    KeyBounds,
     RouteCandidate,
     SearchProblem,
     SearchResult,
     best_constrained_route,
     k_best_routes,
+    key_bounds,
     paper_routes,
     rank_key,
     ranked_routes,
+    side_key_bounds,
 )
 from .search.exact import CONSTRAINED_PAIRS
 from .search.free import free_routes
 
 __all__ = [
     "CERTIFY_PAIRS",
-    "CERTIFY_WORK",
+    "CERTIFY_WORK_MIN",
+    "CERTIFY_WORK_PER_PAIR",
     "CORRIDOR_FRACTION",
     "MAX_CANDIDATES",
     "MIN_CORRIDOR_M",
     "SAME_PATH_SHARE",
+    "UNCERTIFIED",
     "corridor_m",
     "fewer_routes_reason",
     "select_free_routes",
     "select_routes",
     "selection_warnings",
+    "uncertified_reason",
 ]
 
 #: A route sharing more than this fraction of its length with a better one (within the
@@ -73,16 +79,24 @@ SAME_PATH_SHARE = 0.999
 #: Most ranked candidates examined for distinct routes before the penalty method.
 MAX_CANDIDATES = 16
 
-#: The distinct routes after the best are certified (:func:`_certified`) on graphs with at
-#: most this many (incoming, outgoing) transitions (the README example has 38,241: about 1
-#: ms a rank), with at most this many label-dominance tests a rank. On the flat cost
-#: landscapes of larger graphs the label sets grow too fast: the paper scenario (1.5e6
-#: transitions) and the drone example (2.8e6) were not settled within 4e8 tests (1-2 s),
-#: so they skip it (their alternatives come from the penalty method, not certified). A rank
-#: the budget cannot settle costs a few tens of ms (the drone example at a given 200 m
-#: spacing: 49 ms a plan instead of 24).
-CERTIFY_PAIRS = 1_000_000
-CERTIFY_WORK = 5_000_000
+#: The distinct routes after the best are certified (:func:`_certified`, with
+#: ``options.certify_alternatives`` "auto") on graphs of at most this many (incoming,
+#: outgoing) transitions, within this many label-dominance tests per transition in all (at
+#: least ``CERTIFY_WORK_MIN``): the budget follows the size of the search, so a rank the
+#: budget cannot settle costs a bounded multiple of a search pass. The paper scenario (1.5e6
+#: transitions; 2.1e6 with fig. 4's approach heading) is settled with each of its weight
+#: settings within 6e5 to 8e7 tests (0.05-0.4 s a plan); on flat cost landscapes the label
+#: sets explode (the drone example at a given 200 m spacing: a third rank not settled within
+#: 2e8 tests, 0.4 s), and the drone example at its derived spacing (2.8e6 transitions) is not
+#: tried, to keep its plan under 0.1 s.
+CERTIFY_PAIRS = 2_500_000
+CERTIFY_WORK_PER_PAIR = 100
+CERTIFY_WORK_MIN = 5_000_000
+
+#: :func:`_deepened`: labels an edge of its quick best-effort search, and the fractions of
+#: the way from the better route's key to the held route's at which it caps its exact ones.
+QUICK_LABELS = 4
+DEEPEN_FRACTIONS = (0.25, 0.5)
 
 #: Sharing is measured within this fraction of the start-end geodesic distance ...
 CORRIDOR_FRACTION = 0.01
@@ -247,13 +261,22 @@ class _Searches:
                 "required waypoints need options.algorithm 'exact' (the paper's algorithm "
                 "has no way to force a waypoint onto a route)",
             )
-        # the constrained searches: a cheap attempt at certifying alternatives, or, with
-        # required waypoints, the search itself (then bounded by its label capacity only)
-        exact = self.required is not None
-        self.max_pairs = CONSTRAINED_PAIRS if exact else CERTIFY_PAIRS
-        self.max_work = None if exact else CERTIFY_WORK
+        # the constrained searches: certifying the alternatives (options.certify_alternatives),
+        # or, with required waypoints, the search itself (then bounded by its label
+        # capacity and the deadline only, as "always")
+        mode = mission.options.certify_alternatives
+        wide = self.required is not None or mode == "always"
+        self.certify = wide or (mode == "auto" and not mission.start_airborne)
+        self.max_pairs = CONSTRAINED_PAIRS if wide else CERTIFY_PAIRS
+        #: dominance tests left to the selection's constrained searches (None: no limit)
+        budget = max(CERTIFY_WORK_MIN, CERTIFY_WORK_PER_PAIR * self.problem.transitions)
+        self.work_left: int | None = None if wide else budget
+        #: why the alternatives were not certified, if they were not (UNCERTIFIED keys)
+        self.uncertified = "" if self.certify else "option"
         #: length of every edge within the corridor of a route, by route and tolerance
         self._corridors: dict[tuple[tuple[int, ...], float], NDArray[np.float64]] = {}
+        #: key bounds of the constrained searches, by range (one per selection)
+        self._bounds: dict[float, KeyBounds] = {}
 
     def recosted(self, routes: tuple[RouteCandidate, ...]) -> list[RouteCandidate]:
         """``routes`` (found on other edge costs) with their true costs; O(route edges).
@@ -319,23 +342,53 @@ class _Searches:
             rows.append(self._corridors[key] - limit * seg_len)
         return np.stack(rows)
 
+    def side_bounds(self, side: NDArray[np.float64], *, max_length_m: float) -> KeyBounds:
+        """The key bounds of the constrained searches under ``side`` (and the required
+        waypoints' rows): those of the range, kept for the selection, and those of the side
+        rows (:func:`~planner_core.search.side_key_bounds`)."""
+        base = self._range_bounds(max_length_m)
+        return side_key_bounds(self.problem, self.turn, max_length_m, self._full(side), base)
+
+    def _range_bounds(self, max_length_m: float) -> KeyBounds:
+        if max_length_m not in self._bounds:
+            self._bounds[max_length_m] = key_bounds(self.problem, self.turn, max_length_m)
+        return self._bounds[max_length_m]
+
+    def _full(self, side: NDArray[np.float64]) -> NDArray[np.float64]:
+        return side if self.required is None else np.concatenate([self.required, side])
+
     def best_constrained(
-        self, side: NDArray[np.float64], *, max_length_m: float, ub_key: int | None
+        self,
+        side: NDArray[np.float64],
+        *,
+        max_length_m: float,
+        ub_key: int | None,
+        bounds: KeyBounds | None = None,
+        labels_per_edge: int | None = None,
     ) -> SearchResult:
         """The exact cheapest route under the side constraints and those of the required
-        waypoints (:func:`~planner_core.search.best_constrained_route`)."""
-        if self.required is not None:
-            side = np.concatenate([self.required, side])
-        return best_constrained_route(
+        waypoints (:func:`~planner_core.search.best_constrained_route`); ``bounds`` from
+        :meth:`side_bounds` (None: those of the range)."""
+        side = self._full(side)
+        if self.problem.transitions > self.max_pairs:  # not searched: no bounds either
+            return best_constrained_route(
+                self.problem, max_turn_deg=self.turn, side=side, max_pairs=self.max_pairs
+            )
+        res = best_constrained_route(
             self.problem,
             max_turn_deg=self.turn,
             side=side,
             max_length_m=max_length_m,
             ub_key=ub_key,
             max_pairs=self.max_pairs,
-            max_work=self.max_work,
+            max_work=self.work_left,
             deadline=self.deadline,
+            bounds=self._range_bounds(max_length_m) if bounds is None else bounds,
+            labels_per_edge=labels_per_edge,
         )
+        if self.work_left is not None:
+            self.work_left = max(self.work_left - int(res.stats.get("work", 0)), 0)
+        return res
 
     def more(self, n_first: int, stats: dict[str, float | int]) -> Iterator[RouteCandidate]:
         """The ranked candidates to continue after a first batch of ``n_first``.
@@ -545,6 +598,8 @@ def select_routes(
     chosen = sorted(pick.chosen, key=rank_key)
     budget_s = deadline.budget_s if timed_out and deadline is not None else None
     stats = _selection_stats(result, pick, ran_out=ran_out, timed_out=timed_out, budget_s=budget_s)
+    if searches.uncertified and len(chosen) > 1 and not (exhaustive and not timed_out):
+        stats["alternatives_uncertified"] = UNCERTIFIED.index(searches.uncertified) + 1
     return chosen, replace(result, stats=stats), exhaustive and not timed_out
 
 
@@ -592,6 +647,37 @@ def _stream_pays(pick: _Pick) -> bool:
     then goes straight after alternatives. O(1).
     """
     return pick.max_share >= 1.0 or len(pick.chosen) >= 2
+
+
+#: Why the alternatives after the best were not certified: ``stats["alternatives_uncertified"]``
+#: is 1 + the index here (:func:`uncertified_reason`).
+UNCERTIFIED = ("option", "graph", "budget")
+
+
+def uncertified_reason(mission: Mission, stats: dict[str, float | int]) -> str | None:
+    """Why :func:`select_routes` did not certify the alternatives after the best route, a
+    clause for the ``best-effort-ranking`` warning; None when it did or did not need to."""
+    code = int(stats.get("alternatives_uncertified", 0))
+    if not code:
+        return None
+    why = UNCERTIFIED[code - 1]
+    mode = mission.options.certify_alternatives
+    if why == "option":
+        return "the alternatives after the best route were not proven the cheapest distinct " + (
+            'ones (options.certify_alternatives "never")'
+            if mode == "never"
+            else 'ones: in flight (an airborne start) options.certify_alternatives "auto" '
+            'answers first; "always" proves them'
+        )
+    if why == "graph":
+        return (
+            f'the graph is larger than options.certify_alternatives "auto" proves the '
+            f'alternatives on ({CERTIFY_PAIRS:,} turn transitions); "always" tries'
+        )
+    return (
+        "the search proving the alternatives the cheapest distinct ones ran out of its "
+        'work budget (options.certify_alternatives "always" searches until the time budget)'
+    )
 
 
 def _selection_stats(
@@ -668,13 +754,14 @@ def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
     route the pick holds at rank j (from the stream or the penalty method); it joins the
     pick. ``proven`` when the best route is certified and every rank was settled, also when
     no route is left for one (``none_left``: fewer than k distinct routes exist). False
-    when a search ran over its budget (:data:`CERTIFY_WORK`), on graphs with more than
+    when a search ran over its budget (:data:`CERTIFY_WORK_PER_PAIR`), on graphs with more than
     :data:`CERTIFY_PAIRS` transitions and on the paper's algorithm: the pick then keeps
     what it holds. O(k) constrained searches.
     """
-    if searches.paper or not pick.chosen or not pick.chosen[0].certified:
+    if searches.paper or not searches.certify or not pick.chosen or not pick.chosen[0].certified:
         return False, False
     if searches.problem.transitions > searches.max_pairs:
+        searches.uncertified = "graph"
         return False, False
     factor = pick.max_length_factor
     for slot in range(1, pick.k):
@@ -685,8 +772,13 @@ def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
         held = pick.chosen[slot] if len(pick.chosen) > slot else None
         side = searches.share_excess(better, limit=pick.limit, tolerance_m=pick.tolerance_m)
         ub = None if held is None else searches.key(held)
-        res = searches.best_constrained(side, max_length_m=max_len, ub_key=ub)
+        res, quick = _deepened(
+            searches, side, max_length_m=max_len, floor=searches.key(better[-1]), ub=ub
+        )
         if not res.exhaustive:
+            searches.uncertified = "budget"
+            if quick is not None:  # not proven, but distinct and cheaper than the held one
+                pick.insert(quick)
             return False, False
         if not res.routes:  # proven: no other distinct route (unless the pick disagrees)
             return held is None, held is None
@@ -697,6 +789,46 @@ def _certified(searches: _Searches, pick: _Pick) -> tuple[bool, bool]:
         if not same_prefix or searches.key(now[slot]) != searches.key(found):
             return False, False
     return True, False
+
+
+def _deepened(
+    searches: _Searches, side: NDArray[np.float64], *, max_length_m: float, floor: int,
+    ub: int | None,
+) -> tuple[SearchResult, RouteCandidate | None]:  # fmt: skip
+    """The exact best route under ``side`` (:meth:`_Searches.best_constrained`), searched
+    under caps on its key that rise towards ``ub`` (the key of a route known to qualify;
+    None: none known); and the quick search's route when it was cheaper than ``ub``
+    (qualifying, not proven).
+
+    The labels a constrained search keeps grow fast with its cap, and the route the
+    penalty method holds can be far dearer than the best one (the paper scenario's second
+    distinct route costs -5.076, the held one -4.412). So: first a quick best-effort
+    search (:data:`QUICK_LABELS` labels an edge) whose route, if cheaper, lowers ``ub``;
+    then exact searches under the caps ``floor + f (ub - floor)`` for f in
+    :data:`DEEPEN_FRACTIONS` (``floor``: a lower bound, the better route's key), then
+    under ``ub``. A search under a cap is exact for the routes of key up to it: the first
+    that finds a route gives the answer, one that finds none proves none is cheaper; the
+    first over its budget ends the series (a higher cap needs more). O(steps) constrained
+    searches sharing one set of key bounds (:meth:`_Searches.side_bounds`).
+    """
+    bounds = searches.side_bounds(side, max_length_m=max_length_m)
+    quick = searches.best_constrained(
+        side, max_length_m=max_length_m, ub_key=ub, bounds=bounds, labels_per_edge=QUICK_LABELS
+    )
+    found = quick.routes[0] if quick.routes else None
+    if found is not None:
+        key = searches.key(found)
+        ub = key if ub is None else min(ub, key)
+    if ub is not None and ub > floor:
+        for f in DEEPEN_FRACTIONS:
+            cap = floor + int((ub - floor) * f)
+            res = searches.best_constrained(
+                side, max_length_m=max_length_m, ub_key=cap, bounds=bounds
+            )
+            if not res.exhaustive or res.routes:
+                return res, found
+    res = searches.best_constrained(side, max_length_m=max_length_m, ub_key=ub, bounds=bounds)
+    return res, found
 
 
 def _required_selection(

@@ -53,6 +53,7 @@ def feature_label(item: Any) -> str:
 Algorithm = Literal["exact", "paper"]
 TurnModel = Literal["fillet", "point"]
 Order = Literal["auto", "forward", "out_and_back", "free"]
+CertifyMode = Literal["auto", "always", "never"]
 VehicleType = Literal["fixed_wing", "multirotor", "vtol"]
 Firmware = Literal["px4", "ardupilot", "generic"]
 
@@ -160,6 +161,15 @@ class Options:
     max_length_factor : float or None
         > 1: a returned route is at most this many times as long as the best one (legs,
         ``length_m``); ``None`` (default): no limit.
+    certify_alternatives : {"auto", "always", "never"}
+        Whether the routes after the best are proven the cheapest distinct ones
+        (:func:`~planner_core.alternatives.select_routes`): ``"auto"`` (default) from the
+        ground on graphs up to :data:`~planner_core.alternatives.CERTIFY_PAIRS` transitions
+        within :data:`~planner_core.alternatives.CERTIFY_WORK_PER_PAIR` label tests a
+        transition, not in flight (``start_airborne``: the answer's time first);
+        ``"always"`` on every graph the exact constrained search takes, until proven or the
+        time budget runs out; ``"never"``: the alternatives of the ranked stream and the
+        penalty method. The best route is exact in every mode.
     timeout_ms : int or None
         > 0: this request's time budget (ms), capped by the server's; ``None`` (default):
         the server's budget. Applied by the caller's :class:`~planner_core.errors.Deadline`
@@ -196,6 +206,7 @@ class Options:
     max_waypoints: int = 20
     max_share: float = 0.6
     max_length_factor: float | None = None
+    certify_alternatives: CertifyMode = "auto"
     timeout_ms: int | None = None
     max_nodes: int = 5000
     densify_m: float | None = None
@@ -296,7 +307,8 @@ class Mission:
         delta-psi_max; edges into F deviating more are infeasible when an azimuth is given.
     start_airborne : bool
         The aircraft is already flying at I (a re-plan in flight): the exports then have no
-        take-off. Planning is the same.
+        take-off, and ``options.certify_alternatives`` "auto" does not certify the
+        alternatives. Planning is otherwise the same.
     start_heading_deg : float or None
         Current course at I (deg clockwise from true north, [0, 360)): the first leg starts
         with a turn from it within ``vehicle.max_turn_deg`` (in fillet mode a fillet of the

@@ -18,6 +18,7 @@ from .alternatives import (
     select_free_routes,
     select_routes,
     selection_warnings,
+    uncertified_reason,
 )
 from .cost import EdgeCosts, mission_costs
 from .diagnostics import diagnose_infeasible
@@ -144,6 +145,7 @@ def _plan_warnings(
     o = mission.options
     warnings = selection_warnings(mission, len(routes), result, exhaustive=exhaustive)
     if not exhaustive:
+        field: tuple[str, ...] = ("options", "algorithm") if o.algorithm == "paper" else ()
         if o.algorithm == "paper":
             why = "the paper's multiple-route procedure does not certify its ranking"
         elif result.stats.get("time_budget_exhausted"):
@@ -153,6 +155,8 @@ def _plan_warnings(
                 "waypoints on straight legs were merged out of the routes after the "
                 "search, and its certificate covers the routes it ranked, not the merged ones"
             )
+        elif (reason := uncertified_reason(mission, result.stats)) is not None:
+            why, field = reason, ("options", "certify_alternatives")
         elif result.stats.get("pruned_by_length"):
             why = (
                 "with vehicle.max_range_m binding, the search could not certify that no "
@@ -163,7 +167,7 @@ def _plan_warnings(
         warnings.append(
             PlanWarning(
                 "best-effort-ranking",
-                ("options", "algorithm") if o.algorithm == "paper" else (),
+                field,
                 f"the ranking is best effort: every route meets every constraint, "
                 f"but {why} (plan.exhaustive is false)",
             )

@@ -215,13 +215,12 @@ def _capsule_interval(
     a: NDArray[np.float64], d: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64],
     r: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
-    """Parameters ``t`` of ``a + t d`` within ``r`` of the segments ``c e`` (each a convex
-    set, so one interval: the hull of those of the two end disks and the rectangle). ``a``,
-    ``d`` shape (E, 2), ``c``, ``e`` shape (L, 2); intervals shape (E, L), clipped to
-    [0, 1]; empty: start > end."""
-    ax, ay = a[:, 0, None], a[:, 1, None]
-    dx, dy = d[:, 0, None], d[:, 1, None]
-    cx, cy, ex, ey = c[None, :, 0], c[None, :, 1], e[None, :, 0], e[None, :, 1]
+    """Per pair ``i``, the parameters ``t`` of ``a[i] + t d[i]`` within ``r`` of the
+    segment ``c[i] e[i]`` (a convex set, so one interval: the hull of those of the two end
+    disks and the rectangle). All shape (P, 2); intervals shape (P,), clipped to [0, 1];
+    empty: start > end."""
+    ax, ay, dx, dy = a[:, 0], a[:, 1], d[:, 0], d[:, 1]
+    cx, cy, ex, ey = c[:, 0], c[:, 1], e[:, 0], e[:, 1]
     dd = dx * dx + dy * dy
     s_c, e_c = _disk_interval(ax - cx, ay - cy, dx, dy, dd, r)
     s_e, e_e = _disk_interval(ax - ex, ay - ey, dx, dy, dd, r)
@@ -244,19 +243,15 @@ def _capsule_interval(
 _PAIR_BLOCK = 2**16
 
 
-def _reach_m(
-    mid: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Distance (m) of each point ``mid`` (E, 2) to the polyline of legs ``c e`` (L, 2)."""
-    ax_, ay_ = e[:, 0] - c[:, 0], e[:, 1] - c[:, 1]
-    sq = np.maximum(ax_ * ax_ + ay_ * ay_, 1e-300)
-    out = np.empty(mid.shape[0])
-    rows = max(1, _PAIR_BLOCK // max(c.shape[0], 1))
-    for i in range(0, mid.shape[0], rows):
-        wx = mid[i : i + rows, 0, None] - c[None, :, 0]
-        wy = mid[i : i + rows, 1, None] - c[None, :, 1]
-        t = np.clip((wx * ax_ + wy * ay_) / sq, 0.0, 1.0)
-        out[i : i + rows] = np.min(np.hypot(wx - t * ax_, wy - t * ay_), axis=1)
+def _covered(start: NDArray[np.float64], end: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per row, the measure of the union of the intervals ``[start, end]`` (shape (B, L);
+    empty where start >= end). O(B L log L)."""
+    end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
+    order = np.argsort(start, axis=1)
+    start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
+    reach = np.maximum.accumulate(end, axis=1)
+    before = np.concatenate([np.full((start.shape[0], 1), -np.inf), reach[:, :-1]], axis=1)
+    out: NDArray[np.float64] = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
     return out
 
 
@@ -286,31 +281,37 @@ def corridor_lengths(
     Returns
     -------
     ndarray, shape (E,)
-        Complexity O(E n) distance tests to the route, then O(E' n log n) for the E'
-        segments near it; array work in blocks of :data:`_PAIR_BLOCK` segment-leg pairs.
+        Complexity O(E n) bounding-box tests (a segment meets a leg's capsule only where
+        its box meets the leg's box grown by ``tolerance_m``), then closed-form intervals
+        for the P pairs that pass, O(P + E' n log n) for the E' segments with one; array
+        work in blocks of :data:`_PAIR_BLOCK` segment-leg pairs.
     """
     a_all = np.asarray(seg_a, dtype=np.float64).reshape(-1, 2)
-    d_all = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2) - a_all
+    b_all = np.asarray(seg_b, dtype=np.float64).reshape(-1, 2)
     pts = np.asarray(better_xy, dtype=np.float64)
     out = np.zeros(a_all.shape[0])
     if pts.shape[0] < 2 or a_all.shape[0] == 0:
         return out
     c, e = pts[:-1], pts[1:]
-    # only segments whose middle lies within tolerance + half their length of the route
-    reach = _reach_m(a_all + 0.5 * d_all, c, e)
-    (near,) = np.nonzero(reach <= tolerance_m + 0.5 * np.hypot(d_all[:, 0], d_all[:, 1]) + 1e-9)
+    leg_lo, leg_hi = np.minimum(c, e) - tolerance_m, np.maximum(c, e) + tolerance_m
+    seg_lo, seg_hi = np.minimum(a_all, b_all), np.maximum(a_all, b_all)
     rows = max(1, _PAIR_BLOCK // c.shape[0])
-    for i in range(0, near.size, rows):
-        block = near[i : i + rows]
-        a, d = a_all[block], d_all[block]
-        start, end = _capsule_interval(a, d, c, e, tolerance_m)
-        end = np.where(start < end, end, -np.inf)  # empty intervals count nothing
-        order = np.argsort(start, axis=1)
-        start, end = np.take_along_axis(start, order, 1), np.take_along_axis(end, order, 1)
-        covered_to = np.maximum.accumulate(end, axis=1)
-        before = np.concatenate([np.full((block.size, 1), -np.inf), covered_to[:, :-1]], axis=1)
-        covered = np.sum(np.maximum(end - np.maximum(start, before), 0.0), axis=1)
-        out[block] = covered * np.hypot(d[:, 0], d[:, 1])
+    for i in range(0, a_all.shape[0], rows):
+        lo, hi = seg_lo[i : i + rows], seg_hi[i : i + rows]
+        hit = (lo[:, 0, None] <= leg_hi[:, 0]) & (hi[:, 0, None] >= leg_lo[:, 0])
+        hit &= (lo[:, 1, None] <= leg_hi[:, 1]) & (hi[:, 1, None] >= leg_lo[:, 1])
+        (near,) = np.nonzero(np.any(hit, axis=1))
+        if near.size == 0:
+            continue
+        hit = hit[near]
+        ei, li = np.nonzero(hit)
+        seg = i + near[ei]
+        a, d = a_all[seg], b_all[seg] - a_all[seg]
+        s, t = _capsule_interval(a, d, c[li], e[li], tolerance_m)
+        start, end = np.full(hit.shape, np.inf), np.full(hit.shape, -np.inf)
+        start[ei, li], end[ei, li] = s, t
+        d_near = b_all[i + near] - a_all[i + near]
+        out[i + near] = _covered(start, end) * np.hypot(d_near[:, 0], d_near[:, 1])
     return out
 
 

@@ -263,9 +263,11 @@ def paper_mission(**options: Any) -> Mission:
 
 
 def test_max_length_factor_bounds_the_alternatives() -> None:
-    # the paper scenario: every distinct alternative is more than 1 % longer than the best
+    # the paper scenario without certification: every distinct alternative the ranked
+    # stream and the penalty method find is more than 1 % longer than the best (the
+    # certified search finds shorter ones, as the test below shows)
     best = plan(paper_mission()).routes[0].length_m
-    mission = paper_mission(max_length_factor=1.01)
+    mission = paper_mission(max_length_factor=1.01, certify_alternatives="never")
     result = plan(mission)
     assert [r.length_m for r in result.routes][:1] == [best]
     assert all(r.length_m <= 1.01 * best for r in result.routes)
@@ -289,6 +291,17 @@ def test_max_length_factor_bounds_the_alternatives() -> None:
     factor = 1.01 * max(r.length_m for r in loose.routes[1:]) / loose.routes[0].length_m
     wide = plan(readme_mission(max_length_factor=factor))
     assert [r.nodes.tolist() for r in wide.routes] == [r.nodes.tolist() for r in loose.routes]
+
+
+def test_certified_alternatives_within_a_length_factor() -> None:
+    # certified, the alternatives are the cheapest distinct ones within the factor
+    best = plan(paper_mission()).routes[0].length_m
+    result = plan(paper_mission(max_length_factor=1.002))
+    assert result.exhaustive and len(result.routes) == 3
+    assert all(r.length_m <= 1.002 * best + 1e-6 for r in result.routes)
+    assert result.search.stats["excluded_length"] > 0  # the factor excluded candidates
+    loose = plan(paper_mission(max_length_factor=1.01))
+    assert loose.exhaustive and loose.routes[2].cost <= result.routes[2].cost
 
 
 def test_fewer_routes_when_the_candidates_run_out() -> None:
@@ -487,7 +500,7 @@ def test_selection_stats_when_nothing_is_missing() -> None:
 
 
 def test_plan_warnings_say_why_fewer_routes_came_back(monkeypatch: pytest.MonkeyPatch) -> None:
-    mission = paper_mission(max_length_factor=1.01)
+    mission = paper_mission(max_length_factor=1.01, certify_alternatives="never")
     result = plan(mission)
     (fewer,) = [w for w in result.warnings if w.code == "fewer-routes"]
     assert "the max_length_factor 1.01 excluded" in fewer.detail

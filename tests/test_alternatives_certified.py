@@ -125,9 +125,10 @@ def _greedy(mission: Mission, graph: Any, problem: SearchProblem, paths: list[li
     return [rank(p)[0] for p in chosen]
 
 
-def _select(seed: int) -> tuple[list[int], list[int], bool]:
-    """(keys chosen, keys of the brute-force greedy choice, exhaustive) of a mission."""
-    mission = _mission(seed)
+def _select(seed: int, mission: Mission | None = None) -> tuple[list[int], list[int], bool]:
+    """(keys chosen, keys of the brute-force greedy choice, exhaustive) of a mission (the
+    seed's by default)."""
+    mission = _mission(seed) if mission is None else mission
     graph = build_graph(mission)
     costs = mission_costs(mission, graph)
     turns = fillet_turns(graph, mission)
@@ -148,6 +149,36 @@ def test_certified_alternatives_are_the_greedy_choice_over_every_route(seed: int
 
 def test_most_small_missions_are_certified() -> None:
     assert sum(_select(seed)[2] for seed in range(16)) >= 12
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_certify_alternatives_modes(seed: int) -> None:
+    """In flight (airborne) "auto" answers without proving the alternatives by the
+    constrained search, "always" proves them, "never" never runs it; the best route is the
+    same in every mode, and whatever is said proven is the brute-force choice."""
+    m = _mission(seed)
+    graph = build_graph(m)
+    costs = mission_costs(m, graph)
+    problem = SearchProblem.from_graph(graph, costs)
+    expected = _greedy(
+        m, graph, problem, _paths(problem, m.vehicle.max_turn_deg, m.vehicle.max_range_m)
+    )
+
+    def select(mode: str, airborne: bool) -> tuple[list[int], Any, bool]:
+        options = replace(m.options, certify_alternatives=mode)  # type: ignore[arg-type]
+        mission = replace(m, options=options, start_airborne=airborne)
+        chosen, result, exhaustive = select_routes(graph, costs, mission)
+        return [int(problem.ekey[c.edges].sum()) for c in chosen], result, exhaustive
+
+    ground, always = select("auto", False), select("always", True)
+    assert always[0] == ground[0] and always[2] == ground[2]
+    for got, result, exhaustive in (ground, always, select("auto", True), select("never", False)):
+        assert got[:1] == expected[:1]
+        if exhaustive:
+            assert got == expected
+        elif len(got) > 1 and got == ground[0] and ground[2]:
+            # the same routes, not proven: the option turned the constrained search off
+            assert result.stats["alternatives_uncertified"] == 1
 
 
 def _with_required(seed: int) -> Mission:

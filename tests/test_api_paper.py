@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import pathlib
 import warnings
 from collections.abc import Iterator
 
+import numpy as np
+import pyproj
 import pytest
+import shapely
 
 from service.http.app import create_app
 from service.schemas.response import PlanResponse
@@ -19,6 +23,7 @@ with warnings.catch_warnings():
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_scenario.json"
+GEOD = pyproj.Geod(ellps="WGS84")
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +55,64 @@ def test_paper_scenario_end_to_end(client: TestClient) -> None:
     # the phase timings reached the metrics
     metrics = client.get("/metrics").text
     assert 'uav_planner_plan_phase_seconds_count{phase="search"} 1.0' in metrics
+
+
+#: The paper's three weight settings (W_L, W_D, W_N, W_H) and approach azimuths (figs 3-5).
+PAPER_SETTINGS = (
+    ((0.0, 1.0, 0.0, 0.0), None),
+    ((0.0, 1.0, 0.0, 10.0), 120.0),
+    ((1.0, 1.0, 20.0, 0.0), None),
+)
+
+
+def _shared(a: list[list[float]], b: list[list[float]], corridor_m: float) -> float:
+    """Fraction of route ``a``'s length within ``corridor_m`` of route ``b``: shapely on the
+    routes projected azimuthal-equidistant about ``a``'s middle waypoint (not the planner's
+    plane), legs densified every km along the geodesic."""
+    lon0, lat0 = a[len(a) // 2]
+    aeqd = pyproj.Proj(proj="aeqd", lon_0=lon0, lat_0=lat0, ellps="WGS84")
+
+    def line(coords: list[list[float]]) -> shapely.LineString:
+        pts: list[tuple[float, float]] = []
+        for (lon1, lat1), (lon2, lat2) in itertools.pairwise(coords):
+            _, _, d = GEOD.inv(lon1, lat1, lon2, lat2)
+            n = max(int(d // 1000.0), 1)
+            mid = GEOD.npts(lon1, lat1, lon2, lat2, n - 1) if n > 1 else []
+            pts += [(lon1, lat1), *mid]
+        pts.append(tuple(coords[-1]))  # type: ignore[arg-type]
+        x, y = aeqd(*np.array(pts).T)
+        return shapely.LineString(np.column_stack([x, y]))
+
+    la, lb = line(a), line(b)
+    return float(la.intersection(lb.buffer(corridor_m, quad_segs=32)).length / la.length)
+
+
+@pytest.mark.parametrize("turn_model", ["fillet", "point"])
+@pytest.mark.parametrize(("weights", "approach"), PAPER_SETTINGS)
+def test_the_paper_scenario_alternatives_are_proven_distinct(
+    client: TestClient, weights: tuple[float, ...], approach: float | None, turn_model: str
+) -> None:
+    """With the default options the three routes of each of the paper's settings are the
+    proven cheapest distinct ones (plan.exhaustive), and each flies at most max_share of its
+    length along a better one, measured apart from the planner."""
+    doc = json.loads(EXAMPLE.read_text())
+    doc["weights"] = dict(zip(("length", "aoi", "waypoints", "heading"), weights, strict=True))
+    doc["options"] = {"routes": 3, "turn_model": turn_model}
+    (start,) = [f for f in doc["mission"]["features"] if f["properties"]["role"] == "start"]
+    (end,) = [f for f in doc["mission"]["features"] if f["properties"]["role"] == "end"]
+    if approach is not None:
+        end["properties"]["approach_azimuth_deg"] = approach
+    r = client.post("/v1/plans", json=doc)
+    assert r.status_code == 200, r.text[:2000]
+    body = r.json()
+    assert body["plan"]["exhaustive"] is True
+    assert "best-effort-ranking" not in {w["code"] for w in body["plan"]["warnings"]}
+    routes = [f["geometry"]["coordinates"] for f in body["features"]]
+    assert len(routes) == 3
+    _, _, d = GEOD.inv(*start["geometry"]["coordinates"], *end["geometry"]["coordinates"])
+    corridor = max(30.0, 0.01 * d)
+    for i, j in itertools.combinations(range(3), 2):
+        assert _shared(routes[j], routes[i], corridor) <= 0.6 + 0.02
 
 
 def test_real_validation_errors_are_422_with_pointers(client: TestClient) -> None:

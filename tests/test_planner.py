@@ -228,7 +228,8 @@ def test_equal_cost_collinear_duplicates_are_reported_once() -> None:
 def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> None:
     # W = 0/1/0/0 on the paper scenario: length and waypoints are free, so thousands of
     # equal-cost variants of the best route exist; the default max_share (0.6, within a
-    # corridor of 1 % of d(I, F)) still yields 3 alternatives.
+    # corridor of 1 % of d(I, F)) still yields 3 alternatives, proven the cheapest distinct
+    # ones (the certification's searches under rising cost caps).
     from planner_core.alternatives import corridor_m
     from service.request import parse_request
 
@@ -244,7 +245,7 @@ def test_alternatives_are_found_when_equal_cost_variants_flood_the_ranking() -> 
     for i in range(3):
         for j in range(i):
             assert _sampled_share(xy[j], xy[i], tol=corridor) <= 0.6 + 0.01
-    assert document(result)["plan"]["exhaustive"] is False
+    assert document(result)["plan"]["exhaustive"] is True
 
 
 def test_a_feasible_route_is_never_reported_missing(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -6,6 +6,11 @@ their share of a better route's corridor). The oracle (``tests/_oracles.py``) en
 every path of small random DAGs (point and fillet mode, with obstacles), filters it by the
 range and by the side sums computed here from the path's edges, and takes the cheapest.
 Side values are multiples of 0.25, so sums land exactly on 0 (allowed) as well.
+
+The key bounds that prune the search (:func:`~planner_core.search.key_bounds`, Lagrangian
+relaxations of the range and the side rows) are checked as lower bounds against every
+continuation of every enumerated path, and the searches under caps on the key (how the
+alternatives deepen towards a held route) against the brute-force optimum.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import pytest
 from _oracles import QUANTUM, as_problem
 from test_search_range import _graph
 
-from planner_core.search import best_constrained_route
+from planner_core.search import best_constrained_route, key_bounds, side_key_bounds
 
 
 def _side(seed: int, n_edges: int, rows: int) -> np.ndarray:
@@ -66,3 +71,62 @@ def test_a_spent_budget_is_not_a_proof() -> None:
         problem, max_turn_deg=g["max_turn_deg"], side=side, max_pairs=0
     )
     assert skipped.routes == () and skipped.exhaustive is False
+
+
+def _limit(seed: int, every: list) -> float:
+    return sorted(p.length for p in every)[len(every) // 2] if seed % 2 == 0 else np.inf
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_the_key_bounds_are_lower_bounds_of_every_continuation(seed: int) -> None:
+    g, every = _graph(seed)
+    problem = as_problem(g)
+    side = _side(seed, problem.n_edges, rows=1 + seed % 2)
+    limit = _limit(seed, every)
+    base = key_bounds(problem, g["max_turn_deg"], limit)
+    bounds = side_key_bounds(problem, g["max_turn_deg"], limit, side, base)
+    assert bounds.lag.shape[0] == bounds.lam.size == bounds.mu.size > base.lag.shape[0]
+    assert np.all(bounds.lam >= 0.0) and np.all(bounds.mu >= 0.0)
+    key = problem.ekey.astype(np.float64)
+    length = np.asarray(g["length_m"], dtype=np.float64)
+    total = side.sum(axis=0)
+    for path in every:
+        edges = list(path.edges)
+        for i, b in enumerate(edges):
+            rest = edges[i + 1 :]
+            for m in range(bounds.lag.shape[0]):
+                value = key[rest].sum() + bounds.lam[m] * length[rest].sum()
+                value += bounds.mu[m] * total[rest].sum()
+                assert bounds.lag[m, b] <= value + 1e-9 * (abs(value) + 1.0)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_searches_under_caps_and_the_quick_search(seed: int) -> None:
+    g, every = _graph(seed)
+    problem = as_problem(g)
+    side = _side(seed, problem.n_edges, rows=1 + seed % 3)
+    limit = _limit(seed, every)
+    alpha = g["max_turn_deg"]
+    feasible = [
+        p for p in every if p.length <= limit and np.all(side[:, list(p.edges)].sum(axis=1) <= 0.0)
+    ]
+    bounds = side_key_bounds(problem, alpha, limit, side, key_bounds(problem, alpha, limit))
+    keys = sorted(int(problem.ekey[list(p.edges)].sum()) for p in feasible)
+    caps = [keys[0] - 1, keys[0], keys[-1]] if keys else [0]
+    for cap in caps:  # exact for the routes of key up to the cap
+        res = best_constrained_route(
+            problem, max_turn_deg=alpha, side=side, max_length_m=limit, ub_key=cap, bounds=bounds
+        )
+        assert res.exhaustive
+        if keys and cap >= keys[0]:
+            assert _qkey(g, res.routes[0].edges) == min(p.qcost for p in feasible)
+        else:
+            assert res.routes == ()
+    quick = best_constrained_route(
+        problem, max_turn_deg=alpha, side=side, max_length_m=limit, labels_per_edge=1
+    )
+    assert quick.exhaustive is False  # a heuristic: never a proof
+    for route in quick.routes:  # but what it finds qualifies
+        assert not route.certified and route.length_m <= limit
+        assert np.all(side[:, route.edges].sum(axis=1) <= 1e-9)
+        assert any(list(p.edges) == route.edges.tolist() for p in every)

@@ -19,6 +19,7 @@ only; never imported by the planner).
 
 from __future__ import annotations
 
+from ._constrained import KeyBounds, key_bounds, side_key_bounds
 from .exact import (
     DEFAULT_MAX_LABELS,
     LABEL_BUDGET,
@@ -42,15 +43,18 @@ __all__ = [
     "DEFAULT_MAX_LABELS",
     "LABEL_BUDGET",
     "FilletTurns",
+    "KeyBounds",
     "PaperLabels",
     "RouteCandidate",
     "SearchProblem",
     "SearchResult",
     "best_constrained_route",
     "k_best_routes",
+    "key_bounds",
     "paper_labels",
     "paper_routes",
     "rank_key",
     "ranked_routes",
+    "side_key_bounds",
     "warm_up",
 ]

@@ -13,7 +13,8 @@ Side resources generalise it (:func:`~.exact.best_constrained_route`): rows of p
 values whose route sums must end at most 0 (a route's share of a better route's corridor
 over the allowed fraction; a required waypoint's ``1 - visits``). Labels carry the sums and
 dominate on them too; they are pruned when a sum plus its least remaining sum is above 0,
-and by a turn-aware key bound (:func:`_key_to_go`).
+and by turn-aware key bounds, with the range relaxed by Lagrangian multipliers
+(:func:`key_bounds`).
 
 All labels of an edge are made while its tail node is processed (nodes in topological
 order), so each edge's labels are one contiguous run of a pool. Per node every incoming
@@ -28,20 +29,21 @@ paper scenario re-planned in flight 959 of 28,904, so 27 ms became 6). The pass 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._numba import jit as _jit
-from ._fillet import FIT_REL, _clear, _fit_deg, _tangent
-from ._kernels import _turn, remaining_length_bound
+from ._fillet import FIT_REL, _clear, _fit_deg, _tangent, remaining_key_bound
+from ._kernels import BIG, _turn, remaining_length_bound
 from .problem import DIR_BINS
 
 if TYPE_CHECKING:
     from .problem import SearchProblem
 
-__all__ = ["constrained_routes"]
+__all__ = ["KeyBounds", "constrained_routes", "key_bounds", "side_key_bounds"]
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -113,22 +115,29 @@ _sort_candidates = _jit(_sort_candidates_py, inline=True)
 
 
 def _side_prunes_py(
-    p_h: FloatArray, i: int, side: tuple[Any, ...], b: int, nk: int, ub: int
+    p_h: FloatArray, i: int, side: tuple[Any, ...], b: int, nk: int, ub: int, left_m: float
 ) -> bool:
     """Whether label ``i`` (-1: none) extended by edge ``b`` (key ``nk``) cannot end
     feasible and within ``ub``.
 
     Infeasible: a side sum plus its least remaining sum above :data:`SIDE_TOL`. Beyond
-    ``ub``: ``nk`` plus the least key of the turn-feasible continuations after ``b``
-    (``lag[b]``) above ``ub``. O(resources).
+    ``ub``: for a row of :class:`KeyBounds`, ``nk`` plus its bound of the continuations
+    after ``b`` with ``left_m`` of range left and the label's side sums above ``ub``.
+    O(resources + bound rows).
     """
-    h, lb_h, dst, lag = side[0], side[1], side[2], side[3]
+    h, lb_h, dst, lag, lam, mu = side[0], side[1], side[2], side[3], side[5], side[6]
     w = dst[b]
+    total = -h.shape[0] * SIDE_TOL  # the side sums, less what they may exceed 0 by
     for j in range(h.shape[0]):
         sj = (p_h[j, i] if i >= 0 else 0.0) + h[j, b]
         if sj + lb_h[j, w] > SIDE_TOL:
             return True
-    return bool(nk + lag[b] > ub + KEY_TOL * (abs(ub) + 1.0))
+        total += sj
+    tol = KEY_TOL * (abs(ub) + 1.0)
+    for m in range(lag.shape[0]):  # lag[m, b]: see KeyBounds
+        if nk + lag[m, b] - lam[m] * max(left_m, 0.0) + mu[m] * total > ub + tol:
+            return True
+    return False
 
 
 _side_prunes = _jit(_side_prunes_py, inline=True)
@@ -162,7 +171,7 @@ def _source_labels_py(
         e_count[b] = 0
         ok = usable[b] and t0[b - s0] < np.inf and dst[b] <= target and used < cap
         ok = ok and length[b] + lb_len[dst[b]] <= max_length and ekey[b] + lbk[dst[b]] <= ub
-        if ok and not _side_prunes(p_h, -1, side, b, ekey[b], ub):
+        if ok and not _side_prunes(p_h, -1, side, b, ekey[b], ub, max_length - length[b]):
             p_key[used] = ekey[b]
             p_len[used] = length[b]
             p_s[used] = t0[b - s0]
@@ -202,9 +211,9 @@ def _keep_py(
     work: IntArray,
 ) -> tuple[int, int]:
     """Append to the pool, as edge ``b``'s labels, the ``n_c`` candidates that fewer than
-    ``k`` others dominate: ``(labels used, labels kept)``, ``(-1, 0)`` when the pool is
-    full or the dominance tests counted in ``work[0]`` pass ``work[1]``.
-    O(n_c log n_c + n_c kept)."""
+    ``k`` others dominate (the ``work[2]`` cheapest of them at most): ``(labels used,
+    labels kept)``, ``(-1, 0)`` when the pool is full or the dominance tests counted in
+    ``work[0]`` pass ``work[1]``. O(n_c log n_c + n_c kept)."""
     p_key, p_len, p_s, p_pred, p_edge, p_h = pool
     n_side = p_h.shape[0]
     order = np.empty(n_c, dtype=np.int64)
@@ -212,6 +221,8 @@ def _keep_py(
     _sort_candidates(ci[0], cf[0], n_c, order)
     n_kept = 0
     for r in range(n_c):
+        if n_kept >= work[2]:
+            break
         c = order[r]
         work[0] += n_kept
         if work[0] > work[1]:
@@ -277,8 +288,9 @@ def _constrained_py(
     pool after its first ``used``; returns the labels used, -1 when the pool is full.
 
     ``g = (src, dst, ekey, usable, length, dep, arr, out_ptr, in_order, in_ptr)``;
-    ``side = (h, lb_h, dst)``: side resources (J, E) whose route sums must end <= 0 and
-    their least remaining sums (J, N);
+    ``side = (h, lb_h, dst, lag, work, lam, mu)``: side resources (J, E) whose route sums
+    must end <= 0, their least remaining sums (J, N), the :class:`KeyBounds` rows and the
+    work counters of :func:`_keep`;
     ``f = (radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet)``;
     ``pool = (key, length, tangent, pred, edge, side sums)`` with capacity ``key.size``.
     """
@@ -317,7 +329,7 @@ def _constrained_py(
                     nl = p_len[i] + lnb
                     if p_s[i] > room or nl + lb_len[w] > max_length or nk + lbk[w] > ub:
                         continue
-                    if _side_prunes(p_h, i, side, b, nk, ub):
+                    if _side_prunes(p_h, i, side, b, nk, ub, max_length - nl):
                         continue
                     if n_c == ci.shape[1]:
                         ci, cf = _grown(ci, cf)
@@ -339,6 +351,24 @@ def _constrained_py(
 _constrained = _jit(_constrained_py)
 
 
+def _fillet_args(p: SearchProblem, alpha: float) -> tuple[Any, ...]:
+    """``(radius, alpha, t_alpha, clear, dirc, seg_ptr, seg, tol, fillet)`` of the kernel:
+    the fillet constraints of ``p.turns``, or neutral ones in point mode."""
+    turns, n = p.turns, p.n_nodes
+    radius = 0.0 if turns is None else float(turns.turn_radius_m)
+    return (
+        radius,
+        alpha,
+        float(radius * np.tan(np.radians(min(alpha, 180.0)) * 0.5)),
+        np.full(n, np.inf) if turns is None else turns.clearance_m,
+        np.full((n, DIR_BINS), np.inf) if turns is None else turns.dir_clearance_m,
+        np.zeros(n + 1, dtype=np.int64) if turns is None else turns.seg_ptr,
+        np.zeros((0, 4)) if turns is None else turns.seg,
+        1e-3 if turns is None else float(turns.tolerance_m),
+        turns is not None,
+    )
+
+
 def constrained_routes(
     problem: SearchProblem,
     *,
@@ -353,6 +383,9 @@ def constrained_routes(
     check: Callable[[], None] | None = None,
     side: FloatArray | None = None,
     work_limit: int | None = None,
+    bounds: KeyBounds | None = None,
+    stats: dict[str, float | int] | None = None,
+    labels_per_edge: int | None = None,
 ) -> list[IntArray] | None:
     """The ``k`` best routes within ``max_length_m`` (edge sequences, best first), exact;
     None when more than ``capacity`` labels would be needed.
@@ -363,31 +396,27 @@ def constrained_routes(
     ``side``: optional side resources, shape (J, E): only routes whose sum of every row
     is at most 0 (:data:`SIDE_TOL`) count; labels carry the sums and dominate on them too,
     and are pruned with their least remaining sums (turn-free, a reverse pass per row) and
-    with the turn-aware key bound of :func:`_key_to_go`. Also None after ``work_limit``
-    (default :data:`WORK_LIMIT`) dominance tests.
+    with the key bounds ``bounds`` (:func:`key_bounds`, computed when None). Also None
+    after ``work_limit`` (default :data:`WORK_LIMIT`) dominance tests; ``stats["work"]``
+    (when given) receives the tests made. ``labels_per_edge``: keep at most that many
+    labels an edge (the cheapest undominated ones), a heuristic: the routes are feasible
+    but not proven the best.
     """
     p = problem
-    turns = p.turns
-    radius = 0.0 if turns is None else float(turns.turn_radius_m)
-    n = p.n_nodes
-    f = (
-        radius,
-        float(alpha),
-        float(radius * np.tan(np.radians(min(float(alpha), 180.0)) * 0.5)),
-        np.full(n, np.inf) if turns is None else turns.clearance_m,
-        np.full((n, DIR_BINS), np.inf) if turns is None else turns.dir_clearance_m,
-        np.zeros(n + 1, dtype=np.int64) if turns is None else turns.seg_ptr,
-        np.zeros((0, 4)) if turns is None else turns.seg,
-        1e-3 if turns is None else float(turns.tolerance_m),
-        turns is not None,
-    )
+    f = _fillet_args(p, float(alpha))
     g = (
         p.src, p.dst, p.ekey, p.usable, p.length_m, p.azimuth_departure_deg,
         p.azimuth_arrival_deg, p.out_ptr, p.in_order, p.in_ptr,
     )  # fmt: skip
     h = np.zeros((0, p.n_edges)) if side is None else np.ascontiguousarray(side, np.float64)
-    work = np.array([0, WORK_LIMIT if work_limit is None else work_limit], dtype=np.int64)
-    sides = (h, _side_bounds(p, h), p.dst, _key_to_go(p, float(alpha), h.shape[0]), work)
+    # dominance tests made, their limit, labels kept an edge
+    limits = [WORK_LIMIT if x is None else x for x in (work_limit, labels_per_edge)]
+    work = np.array([0, *limits], dtype=np.int64)
+    if h.shape[0] == 0:  # the range pass: the turn-free bound only
+        kb = KeyBounds(np.zeros((0, p.n_edges)), np.zeros(0), np.zeros(0))
+    else:
+        kb = key_bounds(p, float(alpha), float(max_length_m)) if bounds is None else bounds
+    sides = (h, _side_bounds(p, h), p.dst, kb.lag, work, kb.lam, kb.mu)
     pool = (
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.float64),
@@ -405,6 +434,8 @@ def constrained_routes(
         if check is not None:
             check()
         used = _constrained(v0, v1, used, int(k), int(p.target), *args, f, pool, e_start, e_count)
+        if stats is not None:
+            stats["work"] = int(work[0])
         if used < 0:
             return None
     return _best_at_target(p, pool, e_start, e_count, k)
@@ -422,39 +453,130 @@ def _turn_to_go_py(
     alpha: float,
     togo: FloatArray,
 ) -> None:
-    """``togo[b]``: least sum of ``w`` over the turn-feasible paths from edge ``b`` (its
-    own ``w`` included) to the target, point turns (a relaxation of fillet mode); inf where
-    none. Nodes in reverse order; O(sum over nodes of in x out)."""
+    """``togo[m, b]``: least sum of row ``m`` of ``w`` (shape (M, E)) over the
+    turn-feasible paths from edge ``b`` (its own ``w`` included) to the target, point turns
+    (a relaxation of fillet mode); inf where none. Nodes in reverse order, every row in
+    the same pass; O(M x sum over nodes of in x out)."""
+    n_rows = w.shape[0]
+    best = np.empty(n_rows)
     for v in range(target - 1, source - 1, -1):
         for b in range(out_ptr[v], out_ptr[v + 1]):
             x = dst[b]
             if not usable[b] or x > target:
                 continue
             if x == target:
-                togo[b] = w[b]
+                togo[:, b] = w[:, b]
                 continue
-            best = np.inf
+            best[:] = np.inf
             for c in range(out_ptr[x], out_ptr[x + 1]):
-                if togo[c] < best and _turn(dep[c], arr[b]) <= alpha:
-                    best = togo[c]
-            togo[b] = w[b] + best
+                better = False  # the turn test only where some row would improve
+                for m in range(n_rows):
+                    if togo[m, c] < best[m]:
+                        better = True
+                        break
+                if better and _turn(dep[c], arr[b]) <= alpha:
+                    for m in range(n_rows):
+                        best[m] = min(best[m], togo[m, c])
+            for m in range(n_rows):
+                togo[m, b] = w[m, b] + best[m]
 
 
 _turn_to_go = _jit(_turn_to_go_py)
 
 
-def _key_to_go(p: SearchProblem, alpha: float, n_side: int) -> FloatArray:
-    """Per edge the least key sum of the turn-feasible continuations after it
-    (:func:`_turn_to_go` less the edge's own key), a bound sharper than the turn-free
-    :func:`~._fillet.remaining_key_bound` where turns bind; -inf (no bound) without side
-    rows, whose passes have their own. O(sum over nodes of in x out)."""
-    if n_side == 0:
-        return np.full(p.n_edges, -np.inf)
-    w = p.ekey.astype(np.float64)
-    togo = np.full(p.n_edges, np.inf)
+@dataclass(frozen=True)
+class KeyBounds:
+    """Lower bounds of the key of every continuation of a label, for the side passes.
+
+    Row ``m`` holds, per edge ``b``, the least ``key + lam[m] length + mu[m] side`` over
+    the turn-feasible paths from ``b``'s head to the target (``side``: the sum of the side
+    rows; point turns, a relaxation of fillet mode; ``b`` itself excluded). A label of key
+    ``nk``, length ``nl`` and side sums ``s`` on ``b``, with ``left_m = max_length_m - nl``
+    of range left, ends feasible only with a key of at least ``nk + lag[m, b] - lam[m]
+    left_m + mu[m] sum(s)`` (the Lagrangian relaxation of the range and of the side
+    constraints; row 0, all multipliers 0, is the turn-aware key bound). Where the range
+    binds, the rows with ``lam`` > 0 prune the labels that spent range the best routes
+    need (on the paper scenario's third distinct route: 186,000 labels, 710 ms -> 47,000,
+    61 ms); those with ``mu`` > 0 the labels that flew a better route's corridor.
+    """
+
+    lag: FloatArray  # shape (M, E)
+    lam: FloatArray  # shape (M,), key units per metre of length
+    mu: FloatArray  # shape (M,), key units per unit of side sum
+
+
+#: Multipliers of the range tried: ``scale * 2**i`` for ``|i| <= LAMBDA_SPAN`` ...
+LAMBDA_SPAN = 4
+#: ... of which the rows of this many (the best bounds at the source) are kept.
+LAMBDA_ROWS = 3
+
+
+def key_bounds(p: SearchProblem, alpha: float, max_length_m: float) -> KeyBounds:
+    """The :class:`KeyBounds` of a problem: row 0 without the range, then (finite range)
+    the :data:`LAMBDA_ROWS` multipliers of the grid ``scale * 2**i``, ``|i| <=``
+    :data:`LAMBDA_SPAN` (``scale``: the least key to the target, turns ignored, over
+    ``max_length_m``), whose Lagrangian bound at the source (``min over routes of key +
+    lam length, less lam max_length_m``) is best. One reverse pass over the transitions
+    for all rows, once per problem and range (the caller keeps it for all its passes):
+    O(grid x sum over nodes of in x out)."""
+    w0 = p.ekey.astype(np.float64)
+    lams = np.zeros(1)
+    if np.isfinite(max_length_m) and max_length_m > 0.0:
+        least = float(remaining_key_bound(p)[p.source])
+        scale = max(abs(least) if least < BIG else 0.0, float(1 << p.shift)) / max_length_m
+        grid = scale * 2.0 ** np.arange(-LAMBDA_SPAN, LAMBDA_SPAN + 1, dtype=np.float64)
+        lams = np.concatenate([lams, grid])
+    w = w0[None] + lams[:, None] * p.length_m[None]
+    rows = _continuation(p, alpha, w)
+    if lams.size == 1:
+        return KeyBounds(rows, lams, np.zeros(1))
+    keep = 1 + _best_duals(p, w[1:], rows[1:], lams[1:] * max_length_m)
+    keep = np.r_[0, keep]
+    return KeyBounds(rows[keep], lams[keep], np.zeros(keep.size))
+
+
+def side_key_bounds(
+    p: SearchProblem, alpha: float, max_length_m: float, side: FloatArray, base: KeyBounds
+) -> KeyBounds:
+    """``base`` (:func:`key_bounds`) and :data:`LAMBDA_ROWS` rows with side multipliers
+    ``mu``: the grid ``scale * 2**i``, ``|i| <=`` :data:`LAMBDA_SPAN`, with the range
+    multiplier of ``base``'s best row, the best bounds at the source kept. For the series
+    of searches under the same side rows ``side`` (J, E). One reverse pass."""
+    if side.shape[0] == 0:
+        return base
+    lam = float(base.lam[1]) if base.lam.size > 1 else 0.0
+    least = float(remaining_key_bound(p)[p.source])
+    reach = max_length_m if np.isfinite(max_length_m) else float(np.sum(p.length_m))
+    scale = max(abs(least) if least < BIG else 0.0, float(1 << p.shift)) / max(reach, 1.0)
+    mus = scale * 2.0 ** np.arange(-LAMBDA_SPAN, LAMBDA_SPAN + 1, dtype=np.float64)
+    w0 = p.ekey.astype(np.float64) + lam * p.length_m
+    w = w0[None] + mus[:, None] * np.sum(side, axis=0)[None]
+    rows = _continuation(p, alpha, w)
+    left = lam * max_length_m if lam > 0.0 else 0.0
+    keep = _best_duals(p, w, rows, np.full(mus.size, left))
+    return KeyBounds(
+        np.vstack([base.lag, rows[keep]]),
+        np.concatenate([base.lam, np.full(keep.size, lam)]),
+        np.concatenate([base.mu, mus[keep]]),
+    )
+
+
+def _best_duals(p: SearchProblem, w: FloatArray, rows: FloatArray, less: FloatArray) -> IntArray:
+    """Indices of the :data:`LAMBDA_ROWS` rows whose bound at the source (least route sum
+    of the row, less ``less``) is highest."""
+    o0, o1 = p.out_ptr[p.source], p.out_ptr[p.source + 1]
+    dual = np.min(w[:, o0:o1] + rows[:, o0:o1], axis=1, initial=np.inf) - less
+    out: IntArray = np.argsort(-dual, kind="stable")[:LAMBDA_ROWS]
+    return out
+
+
+def _continuation(p: SearchProblem, alpha: float, w: FloatArray) -> FloatArray:
+    """Per row of ``w`` (M, E) and edge the least sum of the row over the turn-feasible
+    continuations after the edge (:func:`_turn_to_go` less the edge's own value)."""
+    togo = np.full(w.shape, np.inf)
     _turn_to_go(
-        int(p.source), int(p.target), p.dst, p.usable, w, p.azimuth_departure_deg,
-        p.azimuth_arrival_deg, p.out_ptr, float(alpha), togo,
+        int(p.source), int(p.target), p.dst, p.usable, np.ascontiguousarray(w),
+        p.azimuth_departure_deg, p.azimuth_arrival_deg, p.out_ptr, float(alpha), togo,
     )  # fmt: skip
     out: FloatArray = togo - w
     return out

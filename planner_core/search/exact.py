@@ -695,6 +695,8 @@ def best_constrained_route(
     max_pairs: int = CONSTRAINED_PAIRS,
     max_work: int | None = None,
     deadline: Deadline | None = None,
+    bounds: _constrained.KeyBounds | None = None,
+    labels_per_edge: int | None = None,
 ) -> SearchResult:
     """The cheapest turn-feasible route within ``max_length_m`` whose sum of every row of
     ``side`` is at most 0, exact (the range-constrained pass of :mod:`._constrained` with
@@ -722,6 +724,14 @@ def best_constrained_route(
         Most label-dominance tests before the search gives up (default: no limit).
     deadline : Deadline, optional
         Checked between chunks of nodes (phase ``"search"``).
+    bounds : KeyBounds, optional
+        The problem's key bounds for ``max_turn_deg`` and ``max_length_m``
+        (:func:`~._constrained.key_bounds`; computed when None): pass them to a series of
+        searches on one problem.
+    labels_per_edge : int, optional
+        Best effort: keep at most this many labels an edge (the cheapest undominated). The
+        route found satisfies every constraint but is not proven the cheapest
+        (``exhaustive`` False): a quick upper bound for an exact search.
 
     Returns
     -------
@@ -729,12 +739,14 @@ def best_constrained_route(
         At most one route (``certified``); ``exhaustive`` True when the answer is proven
         (also when no route satisfies the constraints), False when the graph has more than
         ``max_pairs`` transitions or the :data:`CONSTRAINED_LABELS` or ``max_work`` budget
-        ran out (then no route).
+        ran out (then no route). ``stats``: ``constrained_pairs`` (the transitions) and
+        ``work`` (the dominance tests made).
 
     Notes
     -----
-    Complexity: O(sum over nodes of in x out x labels) with labels Pareto-optimal in (key,
-    length, tangent, side sums), pruned by turn-free lower bounds; O(J E) for the bounds.
+    Complexity: O(E + sum over nodes of labelled in x out x labels) with labels
+    Pareto-optimal in (key, length, tangent, side sums), pruned by turn-free lower bounds
+    (O(J E)) and the key bounds (a few passes over the transitions when not given).
     """
     p = problem
     pairs = p.transitions
@@ -754,11 +766,15 @@ def best_constrained_route(
         check=None if deadline is None else lambda: deadline.check("search"),
         side=side,
         work_limit=max_work,
+        bounds=bounds,
+        stats=stats,
+        labels_per_edge=labels_per_edge,
     )
     if edges is None:
         return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats=stats)
-    routes = tuple(p.route(e, certified=True) for e in edges)
-    return SearchResult(routes=routes, exhaustive=True, labels_per_edge=1, stats=stats)
+    exact = labels_per_edge is None
+    routes = tuple(p.route(e, certified=exact) for e in edges)
+    return SearchResult(routes=routes, exhaustive=exact, labels_per_edge=1, stats=stats)
 
 
 def warm_up() -> float:

@@ -762,6 +762,17 @@ class OptionsModel(BaseModel):
         f"(geodesic legs, length_m; > 1, at most {MAX_LENGTH_FACTOR:g}); none (default): no "
         "limit. Alternatives it excludes are counted in the fewer-routes warning.",
     )
+    certify_alternatives: Literal["auto", "always", "never"] = Field(
+        default="auto",
+        description="Whether the alternatives after the best route are proven the cheapest "
+        "distinct ones (plan.exhaustive true) by an exact search under the max_share "
+        '(and max_length_factor) constraints. "auto" (default): for plans from the ground, '
+        "on graphs of up to 2,000,000 turn transitions (the paper's 3 x 3 deg scenario has "
+        "1.5 million) within a fixed work budget; not for an airborne start (a re-plan in "
+        'flight answers first). "always": on every graph the exact search takes, until '
+        'proven or the time budget runs out. "never": alternatives from the ranked search '
+        "and the penalty method only. The best route is exact in every mode.",
+    )
     timeout_ms: TimeoutMs | None = Field(
         default=None,
         description="This request's time budget (ms), capped by the server's "
