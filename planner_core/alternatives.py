@@ -676,7 +676,8 @@ def uncertified_reason(mission: Mission, stats: dict[str, float | int]) -> str |
         )
     return (
         "the search proving the alternatives the cheapest distinct ones ran out of its "
-        'work budget (options.certify_alternatives "always" searches until the time budget)'
+        'work or label budget (options.certify_alternatives "always" searches until the '
+        "time budget)"
     )
 
 

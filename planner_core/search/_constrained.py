@@ -135,7 +135,10 @@ def _side_prunes_py(
         total += sj
     tol = KEY_TOL * (abs(ub) + 1.0)
     for m in range(lag.shape[0]):  # lag[m, b]: see KeyBounds
-        if nk + lag[m, b] - lam[m] * max(left_m, 0.0) + mu[m] * total > ub + tol:
+        bound = nk + lag[m, b] + mu[m] * total
+        if lam[m] > 0.0:  # (0 x an infinite range left would be nan: no pruning at all)
+            bound -= lam[m] * max(left_m, 0.0)
+        if bound > ub + tol:
             return True
     return False
 
