@@ -525,16 +525,12 @@ def key_bounds(p: SearchProblem, alpha: float, max_length_m: float) -> KeyBounds
     w0 = p.ekey.astype(np.float64)
     lams = np.zeros(1)
     if np.isfinite(max_length_m) and max_length_m > 0.0:
-        least = float(remaining_key_bound(p)[p.source])
-        scale = max(abs(least) if least < BIG else 0.0, float(1 << p.shift)) / max_length_m
-        grid = scale * 2.0 ** np.arange(-LAMBDA_SPAN, LAMBDA_SPAN + 1, dtype=np.float64)
-        lams = np.concatenate([lams, grid])
+        lams = np.concatenate([lams, _grid(p, max_length_m)])
     w = w0[None] + lams[:, None] * p.length_m[None]
     rows = _continuation(p, alpha, w)
     if lams.size == 1:
         return KeyBounds(rows, lams, np.zeros(1))
-    keep = 1 + _best_duals(p, w[1:], rows[1:], lams[1:] * max_length_m)
-    keep = np.r_[0, keep]
+    keep = np.r_[0, 1 + _best_duals(p, w[1:], rows[1:], lams[1:] * max_length_m)]
     return KeyBounds(rows[keep], lams[keep], np.zeros(keep.size))
 
 
@@ -548,10 +544,8 @@ def side_key_bounds(
     if side.shape[0] == 0:
         return base
     lam = float(base.lam[1]) if base.lam.size > 1 else 0.0
-    least = float(remaining_key_bound(p)[p.source])
     reach = max_length_m if np.isfinite(max_length_m) else float(np.sum(p.length_m))
-    scale = max(abs(least) if least < BIG else 0.0, float(1 << p.shift)) / max(reach, 1.0)
-    mus = scale * 2.0 ** np.arange(-LAMBDA_SPAN, LAMBDA_SPAN + 1, dtype=np.float64)
+    mus = _grid(p, reach)
     w0 = p.ekey.astype(np.float64) + lam * p.length_m
     w = w0[None] + mus[:, None] * np.sum(side, axis=0)[None]
     rows = _continuation(p, alpha, w)
@@ -562,6 +556,16 @@ def side_key_bounds(
         np.concatenate([base.lam, np.full(keep.size, lam)]),
         np.concatenate([base.mu, mus[keep]]),
     )
+
+
+def _grid(p: SearchProblem, reach_m: float) -> FloatArray:
+    """The multipliers ``scale * 2**i``, ``|i| <=`` :data:`LAMBDA_SPAN` (key units per
+    metre): ``scale`` is the least key to the target (turns ignored; at least one cost
+    quantum) over ``reach_m``."""
+    least = float(remaining_key_bound(p)[p.source])
+    scale = max(abs(least) if least < BIG else 0.0, float(1 << p.shift)) / max(reach_m, 1.0)
+    out: FloatArray = scale * 2.0 ** np.arange(-LAMBDA_SPAN, LAMBDA_SPAN + 1, dtype=np.float64)
+    return out
 
 
 def _best_duals(p: SearchProblem, w: FloatArray, rows: FloatArray, less: FloatArray) -> IntArray:
