@@ -145,6 +145,18 @@ class _Pick:
     _picked: list[int] = field(default_factory=list)
     _shares: dict[tuple[int, int], float] = field(default_factory=dict)
 
+    @classmethod
+    def of(cls, graph: Graph, mission: Mission) -> _Pick:
+        """The pick of ``options.routes`` routes under the mission's options."""
+        o = mission.options
+        return cls(
+            graph,
+            k=o.routes,
+            max_share=o.max_share,
+            tolerance_m=corridor_m(mission),
+            max_length_factor=o.max_length_factor,
+        )
+
     @property
     def full(self) -> bool:
         return len(self.chosen) >= self.k
@@ -369,21 +381,18 @@ class _Searches:
         """The exact cheapest route under the side constraints and those of the required
         waypoints (:func:`~planner_core.search.best_constrained_route`); ``bounds`` from
         :meth:`side_bounds` (None: those of the range)."""
-        side = self._full(side)
-        if self.problem.transitions > self.max_pairs:  # not searched: no bounds either
-            return best_constrained_route(
-                self.problem, max_turn_deg=self.turn, side=side, max_pairs=self.max_pairs
-            )
+        if bounds is None and self.problem.transitions <= self.max_pairs:  # else refused
+            bounds = self._range_bounds(max_length_m)
         res = best_constrained_route(
             self.problem,
             max_turn_deg=self.turn,
-            side=side,
+            side=self._full(side),
             max_length_m=max_length_m,
             ub_key=ub_key,
             max_pairs=self.max_pairs,
             max_work=self.work_left,
             deadline=self.deadline,
-            bounds=self._range_bounds(max_length_m) if bounds is None else bounds,
+            bounds=bounds,
             labels_per_edge=labels_per_edge,
         )
         if self.work_left is not None:
@@ -443,13 +452,7 @@ def select_free_routes(
     into_end = graph.dst == graph.n_nodes - 1
     shift = float(-np.min(costs.terms[into_end, 3], initial=0.0))
     search_cost = np.maximum(np.where(into_end, costs.total + shift, costs.total), 0.0)
-    pick = _Pick(
-        graph,
-        k=o.routes,
-        max_share=o.max_share,
-        tolerance_m=corridor_m(mission),
-        max_length_factor=o.max_length_factor,
-    )
+    pick = _Pick.of(graph, mission)
     _, _, to_go = geodesic_inverse(
         graph.lonlat[:, 0], graph.lonlat[:, 1], mission.end[0], mission.end[1]
     )
@@ -576,15 +579,7 @@ def select_routes(
     Complexity: the searches (O(E K log E) per pass) plus O(c k) route overlap tests for c
     candidates examined.
     """
-    o = mission.options
-    k = o.routes
-    pick = _Pick(
-        graph,
-        k=k,
-        max_share=o.max_share,
-        tolerance_m=corridor_m(mission),
-        max_length_factor=o.max_length_factor,
-    )
+    pick = _Pick.of(graph, mission)
     searches = _Searches(graph, costs, mission, turns=turns, deadline=deadline)
     box: list[tuple[SearchResult, bool]] = []  # (result, ran_out) so far, if the budget cuts in
     exhaustive = timed_out = False

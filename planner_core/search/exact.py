@@ -506,7 +506,30 @@ def _within_range(
     f_key = lab.key[ranking.in_e].ravel()[ranking.order]
     within = f_key[ranking.length[ranking.order] <= max_length_m]
     ub = int(within[k - 1]) if within.size >= k else BIG
-    edges = _constrained.constrained_routes(
+    edges = _constrained_pass(
+        p, alpha=alpha, k=k, max_length_m=max_length_m, ub=ub, lb_len=lb_len, deadline=deadline
+    )
+    if edges is None:
+        return None
+    return [p.route(e, certified=True) for e in edges]
+
+
+def _constrained_pass(
+    p: SearchProblem,
+    *,
+    alpha: float,
+    k: int,
+    max_length_m: float,
+    ub: int,
+    lb_len: FloatArray,
+    deadline: Deadline | None,
+    **options: Any,
+) -> list[IntArray] | None:
+    """:func:`~._constrained.constrained_routes` with the stream's label capacity
+    (:data:`CONSTRAINED_LABELS`, at most 64 an edge), the turn-free key bound, chunks of
+    about ``4 k`` label operations a node and the deadline checked between them;
+    ``options``: its side-resource keywords."""
+    return _constrained.constrained_routes(
         p,
         alpha=alpha,
         k=k,
@@ -517,10 +540,8 @@ def _within_range(
         capacity=min(CONSTRAINED_LABELS, max(64 * p.n_edges, 1024)),
         chunks=_node_chunks(p, 4 * k),
         check=None if deadline is None else lambda: deadline.check("search"),
+        **options,
     )
-    if edges is None:
-        return None
-    return [p.route(e, certified=True) for e in edges]
 
 
 def ranked_routes(
@@ -753,23 +774,12 @@ def best_constrained_route(
     stats: dict[str, float | int] = {"constrained_pairs": pairs}
     if pairs > max_pairs:
         return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats=stats)
-    edges = _constrained.constrained_routes(
-        p,
-        alpha=float(max_turn_deg),
-        k=1,
-        max_length_m=float(max_length_m),
-        ub=BIG if ub_key is None else int(ub_key),
-        lb_len=_length_bound_kernel(p),
-        lbk=_fillet.remaining_key_bound(p),
-        capacity=min(CONSTRAINED_LABELS, max(64 * p.n_edges, 1024)),
-        chunks=_node_chunks(p, 4),
-        check=None if deadline is None else lambda: deadline.check("search"),
-        side=side,
-        work_limit=max_work,
-        bounds=bounds,
-        stats=stats,
+    edges = _constrained_pass(
+        p, alpha=float(max_turn_deg), k=1, max_length_m=float(max_length_m),
+        ub=BIG if ub_key is None else int(ub_key), lb_len=_length_bound_kernel(p),
+        deadline=deadline, side=side, work_limit=max_work, bounds=bounds, stats=stats,
         labels_per_edge=labels_per_edge,
-    )
+    )  # fmt: skip
     if edges is None:
         return SearchResult(routes=(), exhaustive=False, labels_per_edge=1, stats=stats)
     exact = labels_per_edge is None
