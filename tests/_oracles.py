@@ -184,6 +184,19 @@ def k_best(
     return chosen
 
 
+def random_walls(rng: np.random.Generator, n: int) -> list[tuple[float, float, float, float]]:
+    """``n`` random wall segments (x0, y0, x1, y1) in the 100 x 100 square of
+    :func:`random_dag`, 4 to 30 long: obstacles for the fillet arcs."""
+    walls = []
+    for _ in range(n):
+        x, y = rng.uniform(0.0, 100.0, 2)
+        ang = rng.uniform(0.0, math.pi)
+        half = rng.uniform(2.0, 15.0)
+        walls.append((x - half * math.cos(ang), y - half * math.sin(ang),
+                      x + half * math.cos(ang), y + half * math.sin(ang)))  # fmt: skip
+    return walls
+
+
 def random_dag(
     rng: np.random.Generator,
     *,

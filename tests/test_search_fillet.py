@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from _oracles import QUANTUM, all_paths, as_problem, flyable, k_best, random_dag
+from _oracles import QUANTUM, all_paths, as_problem, flyable, k_best, random_dag, random_walls
 
 from planner_core.search import FilletTurns, SearchProblem, k_best_routes
 
@@ -23,14 +23,7 @@ def _fillet_dag(seed: int, *, obstacles: int = 0) -> dict[str, Any]:
     g = random_dag(rng, n_nodes=int(rng.integers(4, 10)), density=0.75, planar=True)
     g["max_turn_deg"] = float(rng.choice([45.0, 60.0, 90.0, 150.0]))
     g["turn_radius_m"] = float(rng.choice([2.0, 5.0, 10.0, 20.0]))
-    walls = []
-    for _ in range(obstacles):
-        x, y = rng.uniform(0.0, 100.0, 2)
-        ang = rng.uniform(0.0, math.pi)
-        half = rng.uniform(2.0, 15.0)
-        walls.append((x - half * math.cos(ang), y - half * math.sin(ang),
-                      x + half * math.cos(ang), y + half * math.sin(ang)))  # fmt: skip
-    g["obstacles"] = walls
+    g["obstacles"] = random_walls(rng, obstacles)
     return g
 
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from _oracles import QUANTUM, all_paths, as_problem, flyable, k_best, random_dag, turn
+from _oracles import QUANTUM, all_paths, as_problem, flyable, k_best, random_dag, random_walls, turn
 
 from planner_core.search import (
     SearchProblem,
@@ -48,14 +48,7 @@ def _fillet_dag(seed: int, *, obstacles: int) -> dict[str, Any]:
     g["turn_radius_m"] = float(rng.choice([2.0, 5.0, 10.0, 20.0]))
     g["source_course_deg"] = float(rng.uniform(0.0, 360.0))
     g["source_lead_m"] = float(rng.choice([math.inf, 5.0, 20.0]))
-    walls = []
-    for _ in range(obstacles):
-        x, y = rng.uniform(0.0, 100.0, 2)
-        ang = rng.uniform(0.0, math.pi)
-        half = rng.uniform(2.0, 15.0)
-        walls.append((x - half * math.cos(ang), y - half * math.sin(ang),
-                      x + half * math.cos(ang), y + half * math.sin(ang)))  # fmt: skip
-    g["obstacles"] = walls
+    g["obstacles"] = random_walls(rng, obstacles)
     return g
 
 

@@ -15,6 +15,8 @@ alternatives deepen towards a held route) against the brute-force optimum.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from _oracles import QUANTUM, as_problem
@@ -40,9 +42,7 @@ def test_the_best_route_under_side_constraints_is_exact(seed: int) -> None:
     side = _side(seed, problem.n_edges, rows=1 + seed % 3)
     ranged = seed % 4 == 0
     limit = sorted(p.length for p in every)[len(every) // 2] if ranged else np.inf
-    feasible = [
-        p for p in every if p.length <= limit and np.all(side[:, list(p.edges)].sum(axis=1) <= 0.0)
-    ]
+    feasible = _feasible(every, side, limit)
     result = best_constrained_route(
         problem, max_turn_deg=g["max_turn_deg"], side=side, max_length_m=limit
     )
@@ -74,16 +74,25 @@ def test_a_spent_budget_is_not_a_proof() -> None:
     assert skipped.routes == () and skipped.exhaustive is False
 
 
-def _limit(seed: int, every: list) -> float:
-    return sorted(p.length for p in every)[len(every) // 2] if seed % 2 == 0 else np.inf
+def _feasible(every: list, side: np.ndarray, limit: float) -> list:
+    """The enumerated paths within the range whose every side sum is at most 0."""
+    return [
+        p for p in every if p.length <= limit and np.all(side[:, list(p.edges)].sum(axis=1) <= 0.0)
+    ]
+
+
+def _case(seed: int, rows: int) -> tuple[dict, list, Any, np.ndarray, float]:
+    """The graph of the seed, its paths, its problem, ``rows`` side rows and a range (the
+    median path length for even seeds, none for odd ones)."""
+    g, every = _graph(seed)
+    problem = as_problem(g)
+    limit = sorted(p.length for p in every)[len(every) // 2] if seed % 2 == 0 else np.inf
+    return g, every, problem, _side(seed, problem.n_edges, rows=rows), limit
 
 
 @pytest.mark.parametrize("seed", range(60))
 def test_the_key_bounds_are_lower_bounds_of_every_continuation(seed: int) -> None:
-    g, every = _graph(seed)
-    problem = as_problem(g)
-    side = _side(seed, problem.n_edges, rows=1 + seed % 2)
-    limit = _limit(seed, every)
+    g, every, problem, side, limit = _case(seed, rows=1 + seed % 2)
     base = key_bounds(problem, g["max_turn_deg"], limit)
     bounds = side_key_bounds(problem, g["max_turn_deg"], limit, side, base)
     assert bounds.lag.shape[0] == bounds.lam.size == bounds.mu.size > base.lag.shape[0]
@@ -103,14 +112,9 @@ def test_the_key_bounds_are_lower_bounds_of_every_continuation(seed: int) -> Non
 
 @pytest.mark.parametrize("seed", range(60))
 def test_searches_under_caps_and_the_quick_search(seed: int) -> None:
-    g, every = _graph(seed)
-    problem = as_problem(g)
-    side = _side(seed, problem.n_edges, rows=1 + seed % 3)
-    limit = _limit(seed, every)
+    g, every, problem, side, limit = _case(seed, rows=1 + seed % 3)
     alpha = g["max_turn_deg"]
-    feasible = [
-        p for p in every if p.length <= limit and np.all(side[:, list(p.edges)].sum(axis=1) <= 0.0)
-    ]
+    feasible = _feasible(every, side, limit)
     bounds = side_key_bounds(problem, alpha, limit, side, key_bounds(problem, alpha, limit))
     keys = sorted(int(problem.ekey[list(p.edges)].sum()) for p in feasible)
     caps = [keys[0] - 1, keys[0], keys[-1]] if keys else [0]
